@@ -1,0 +1,39 @@
+# Parameters of leela_docking_core (private namespace). Units: m, s, rad, m/s, rad/s.
+# Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.
+station: room301               # which station of config/stations.yaml to dock to
+control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4)
+use_mux: true                  # take the mux_cmdvel input while driving, hand it back after
+mux_service: mux_cmdvel/select
+mux_timeout: 5.0               # s to wait for the mux at a goal's start -> MUX_UNAVAILABLE
+mux_fallback_input: cmd_vel_nav  # handed back if the mux's previous input was already ours
+base_frame: base_link
+camera_tf_timeout: 1.0         # s to wait for the camera mount transform
+tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
+tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
+tracker_reset_angle: 0.35      # rad, likewise for its heading
+
+guidance: "2a"                 # thesis 7.3.3 variant: "1" (straight at the centre marker) or "2a"
+target_tolerance: 0.05         # m, 2a: this near the target point T starts the final leg
+robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detection degrades above)
+search_turns: 2.0              # full turns before STATION_NOT_FOUND
+search_timeout: 100.0          # s of searching before STATION_NOT_FOUND
+centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
+markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST
+docking_timeout: 90.0          # s for the approach -> DOCKING_TIMEOUT
+mating_start_distance: 0.06    # m before contact where the approach turns into MATING
+mating_speed: 0.04             # m/s, forward speed while mating
+mating_timeout: 15.0           # s of mating without contact -> back off, MATING_TIMEOUT
+undock_distance: 0.50          # m to drive back when undocking
+undock_speed: 0.10             # m/s, backward speed
+undock_timeout: 20.0           # s for the undock distance -> UNDOCK_TIMEOUT
+obstacle_timeout: 30.0         # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT
+odometry_timeout: 1.0          # s without odometry while active -> ODOMETRY_LOST
+cruise_speed: 0.10             # m/s, approach speed
+min_speed: 0.03                # m/s, slowest approach speed (weak motors stall below)
+slowdown_distance: 0.25        # m before the mating start where the approach slows down
+heading_gain: 1.5              # 1/s, P gain on the heading error
+max_angular_speed: 0.5         # rad/s
+turn_in_place_error: 0.35      # rad, turn without driving above this heading error
+max_linear_accel: 0.4          # m/s^2
+max_angular_accel: 1.5         # rad/s^2

@@ -1,0 +1,80 @@
+# Parameters of the simulation stand-ins (SPEC 6): leela_simulator, fake_marker, fake_move_base.
+# Loaded by launch/include/simulation_world.launch into each node's private namespace. Every
+# parameter is checked at start-up; a wrong or misspelt one stops the node with its name.
+# Units are given on each line; "sim s" is simulated time (the /clock the simulator publishes).
+
+leela_simulator:
+  # stations_file: set by the launch file (default: this package's config/stations.yaml)
+  # initial_station: name of the station whose approach point is the initial pose (default: the
+  #   first one in stations_file). initial_x, initial_y (m, map) and initial_yaw (rad, map)
+  #   override it when given (the launch file passes its x, y, yaw args when they are not empty).
+  sim_step: 0.02             # sim s, physics step
+  real_time_factor: 4.0      # 1, sim seconds per wall second
+  odom_rate: 50.0            # Hz (sim), /odom, /base_pose_ground_truth and tf
+  endstop_rate: 20.0         # Hz (sim), /dock_endstop
+  seed: 0                    # 1, random seed of the motor noise
+  map_frame: map
+  odom_frame: odom
+  base_frame: base_link
+  motor:
+    time_constant: 0.15            # s, first-order lag of the executed v and w (0 = none)
+    max_linear_speed: 0.6          # m/s
+    max_angular_speed: 2.0         # rad/s
+    max_linear_acceleration: 1.0   # m/s^2
+    max_angular_acceleration: 4.0  # rad/s^2
+    # Slip noise on the executed velocity (the ground truth); odometry does not see it, and
+    # map->odom absorbs the drift (perfect localization). A robot standing still does not drift.
+    linear_noise: 0.02             # 1, sigma of v as a fraction of |v|
+    angular_noise: 0.02            # 1, sigma of w as a fraction of |w|
+    angular_noise_per_speed: 0.02  # rad/s per m/s, extra sigma of w while driving
+  world:
+    robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+    face_width: 0.4                # m, width of the station face that blocks the robot
+    contact_distance: 0.005        # m, plates within this of the station face touch
+
+fake_marker:
+  # stations_file: set by the launch file (default: this package's config/stations.yaml)
+  rate: 14.0                 # Hz (sim), camera frame rate (thesis: 14 Hz webcam)
+  seed: 0                    # 1, random seed of the detection noise and dropouts
+  map_frame: map
+  base_frame: base_link
+  camera_frame: camera_optical_frame
+  camera:
+    horizontal_fov_deg: 60.0       # deg, full horizontal field of view (720p webcam)
+    vertical_fov_deg: 36.0         # deg, full vertical field of view
+    max_view_angle_deg: 80.0       # deg, max angle marker normal vs ray to the camera (thesis 6)
+    require_all_corners: true      # true: all four corners in the image; false: the centre only
+    range_scale: 1.0               # 1, multiplies Table 6.3's d_max (d_min stays)
+    # Position noise sigma = k * d^2 (m, d = camera-marker distance in m): 4 mm along and
+    # 1.5 mm across the view ray at 1 m (thesis: distance error < 1 cm under 1 m).
+    position_noise_along: 0.004    # 1/m
+    position_noise_lateral: 0.0015 # 1/m
+    # Rotation noise sigma about each marker axis = a + b * d (deg): 2.5 deg at 0.5 m, 7 deg at
+    # 2 m (thesis: ~5 deg near, > 10 deg far for one 50 mm marker; kept milder so the
+    # three-marker fusion can still dock).
+    rotation_noise_deg: 1.0        # deg
+    rotation_noise_deg_per_m: 3.0  # deg/m
+    dropout: 0.03                  # 1, probability that a visible marker is missed in a frame
+    blur_angular_speed: 0.15       # rad/s, camera turn rate above which detection degrades
+    blur_dropout_per_rad_s: 2.0    # 1/(rad/s), extra dropout per rad/s above that rate
+
+fake_move_base:
+  control_rate: 10.0         # Hz (sim), cmd_vel_nav while a goal is active
+  time_limit: 60.0           # sim s, abort a goal not reached by then
+  fail_first_goals: 0        # 1, abort this many goals first (tests of retries)
+  seed: 0                    # 1, random seed of the aim offsets
+  map_frame: map
+  base_frame: base_link
+  navigation:
+    max_linear_speed: 0.4          # m/s
+    min_linear_speed: 0.05         # m/s, slowest forward speed while driving
+    max_angular_speed: 0.8         # rad/s
+    min_angular_speed: 0.1         # rad/s, slowest turn in place
+    linear_gain: 1.0               # 1/s, v = gain * distance
+    angular_gain: 2.0              # 1/s, w = gain * heading error
+    turn_in_place_angle: 0.5       # rad, heading error above which it turns in place
+    xy_tolerance: 0.03             # m, position tolerance at the aim point
+    yaw_tolerance: 0.035           # rad, heading tolerance at the aim point
+    # Aim offset like move_base's imprecision (thesis 7.3.3: 5-10 cm, < 5 deg).
+    position_sigma: 0.04           # m, per axis
+    yaw_sigma_deg: 2.0             # deg

@@ -1,0 +1,48 @@
+<?xml version="1.0"?>
+<!-- The whole system in simulation (thesis 7.3.2 leela_docking_simulation.launch), without Stage,
+     amcl or move_base (SPEC 6): the simulated world, the docking nodes, the dock/charge/undock
+     test loop and, unless headless, rviz. The simulator owns /clock and runs faster than real
+     time (real_time_factor). With cycles > 0 the launch ends when the test loop has run them. -->
+<launch>
+  <arg name="headless" default="false"/>
+  <arg name="rviz" default="$(eval not headless)"/>
+  <arg name="cycles" default="3"/>
+  <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
+  <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
+  <arg name="guidance" default="2a"/>
+  <arg name="real_time_factor" default="4.0"/>
+  <arg name="seed" default="0"/>
+  <arg name="results_file" default=""/>
+  <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
+  <arg name="station" default="room301"/>
+
+  <param name="use_sim_time" value="true"/>
+
+  <include file="$(find leela_docking)/launch/include/simulation_world.launch">
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="initial_station" value="$(arg station)"/>
+  </include>
+
+  <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="station" value="$(arg station)"/>
+    <arg name="guidance" value="$(arg guidance)"/>
+  </include>
+
+  <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
+        required="true">
+    <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
+    <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
+    <param name="cycles" value="$(arg cycles)"/>
+    <param name="charge_time" value="$(arg charge_time)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="results_file" value="$(arg results_file)"/>
+    <param name="stations_file" value="$(arg stations_file)"/>
+    <param name="station" value="$(arg station)"/>
+  </node>
+
+  <node pkg="rviz" type="rviz" name="rviz" if="$(arg rviz)"
+        args="-d $(find leela_docking)/config/leela_docking.rviz"/>
+</launch>

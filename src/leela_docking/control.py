@@ -1,0 +1,82 @@
+"""Velocity commands: the heading P controller of thesis 7.3.4 and the speed/acceleration limits.
+
+Thesis: constant forward speed, angular velocity from a P controller on the heading error (the
+motor board's own loop supplies the integral part). Added here: turn in place when the heading
+error is large, slow down for the last centimetres, and per-axis acceleration limits that never
+mix linear and angular quantities.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+
+class Twist2D(NamedTuple):
+    linear: float = 0.0   # m/s, + forward
+    angular: float = 0.0  # rad/s, + counter-clockwise
+
+
+STOP = Twist2D(0.0, 0.0)
+
+
+def clamp(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+@dataclass
+class HeadingControllerParams:
+    cruise_speed: float = 0.10           # m/s, forward speed of the approach
+    min_speed: float = 0.03              # m/s, slowest forward speed (weak motors stall below)
+    slowdown_distance: float = 0.25      # m, start slowing down this far from the goal
+    heading_gain: float = 1.5            # 1/s, P gain: angular speed per rad of heading error
+    max_angular_speed: float = 0.5       # rad/s
+    turn_in_place_error: float = 0.35    # rad, above this heading error turn without driving
+
+
+def heading_control(heading_error: float, distance: float, params: HeadingControllerParams,
+                    speed: float = None) -> Twist2D:
+    """Forward speed and turn rate for a heading error (rad) and a distance to go (m).
+
+    ``speed`` overrides the cruise speed (mating uses its own). The forward speed tapers linearly
+    to ``min_speed`` inside ``slowdown_distance`` and is zero while the error exceeds
+    ``turn_in_place_error``.
+    """
+    cruise = params.cruise_speed if speed is None else speed
+    angular = clamp(params.heading_gain * heading_error, params.max_angular_speed)
+    if abs(heading_error) > params.turn_in_place_error:
+        return Twist2D(0.0, angular)
+    taper = min(1.0, max(0.0, distance) / params.slowdown_distance) if params.slowdown_distance > 0 else 1.0
+    linear = max(min(params.min_speed, cruise), cruise * taper)
+    return Twist2D(linear, angular)
+
+
+class VelocityLimiter:
+    """Speed and acceleration limits applied to each axis on its own.
+
+    ``limit(command, dt)`` returns the command the robot can follow from the previous output;
+    ``stop()`` is the emergency path: zero at once, no ramp.
+    """
+
+    def __init__(self, max_linear_speed: float, max_angular_speed: float,
+                 max_linear_accel: float, max_angular_accel: float):
+        self.max_linear_speed = max_linear_speed
+        self.max_angular_speed = max_angular_speed
+        self.max_linear_accel = max_linear_accel
+        self.max_angular_accel = max_angular_accel
+        self.last = STOP
+
+    def limit(self, command: Twist2D, dt: float) -> Twist2D:
+        if not (math.isfinite(command.linear) and math.isfinite(command.angular)):
+            return self.stop()
+        dt = max(0.0, dt)
+        v = clamp(command.linear, self.max_linear_speed)
+        w = clamp(command.angular, self.max_angular_speed)
+        v = self.last.linear + clamp(v - self.last.linear, self.max_linear_accel * dt)
+        w = self.last.angular + clamp(w - self.last.angular, self.max_angular_accel * dt)
+        self.last = Twist2D(v, w)
+        return self.last
+
+    def stop(self) -> Twist2D:
+        self.last = STOP
+        return STOP

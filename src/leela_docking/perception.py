@@ -1,0 +1,185 @@
+"""The robot's pose in the station frame from marker observations, and its filter over time.
+
+Pipeline: a marker detection (camera optical frame) -> ``MarkerObservation`` (planar, base_link)
+-> ``estimate_station_in_base`` (all visible markers of one station fused) -> ``StationTracker``
+(the station's pose in the odom frame, smoothed, propagated by odometry between detections).
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .geometry import Pose2D, Transform3D, circular_mean, is_finite, rigid_fit_2d, wrap_angle
+from .station import Station
+
+
+class MarkerObservation(NamedTuple):
+    """One station marker seen from base_link, projected on the floor plane.
+
+    ``x, y``: marker centre in base_link (m). ``normal_yaw``: heading in base_link of the marker's
+    face normal (its z axis, pointing out of the station), rad.
+    """
+
+    marker_id: int
+    x: float
+    y: float
+    normal_yaw: float
+
+
+def observation_from_camera(marker_id: int, base_T_camera: Transform3D,
+                            camera_T_marker: Transform3D) -> Optional[MarkerObservation]:
+    """Project a 3D marker pose seen by the camera onto base_link's floor plane.
+
+    Returns None when the pose is not finite or the marker's normal is (nearly) vertical, so no
+    planar heading can be read from it.
+    """
+    if not (np.all(np.isfinite(camera_T_marker.rotation)) and np.all(np.isfinite(camera_T_marker.translation))):
+        return None
+    base_T_marker = base_T_camera.compose(camera_T_marker)
+    normal = base_T_marker.rotation[:, 2]
+    if math.hypot(normal[0], normal[1]) < 0.3:  # normal more than ~73 deg from the floor plane
+        return None
+    p = base_T_marker.translation
+    return MarkerObservation(marker_id, float(p[0]), float(p[1]), math.atan2(normal[1], normal[0]))
+
+
+class StationEstimate(NamedTuple):
+    """The station's pose in base_link and what it was computed from."""
+
+    base_T_station: Pose2D
+    marker_ids: Tuple[int, ...]
+    centre_seen: bool
+
+
+def estimate_station_in_base(station: Station,
+                             observations: Sequence[MarkerObservation]) -> Optional[StationEstimate]:
+    """Fuse every visible marker of ``station`` into one station pose in base_link.
+
+    One marker: its position and face normal give the pose. Several: the heading is the circular
+    mean of the rigid fit of the marker centres (precise, as the baseline is wide) and of the face
+    normals (noisy, one per marker), the fit weighted by its baseline; the position then follows
+    from the centroid. Observations of other stations' markers are ignored. Returns None when no
+    marker of the station is in ``observations``.
+    """
+    pairs = [(station.marker(o.marker_id), o) for o in observations]
+    pairs = [(m, o) for m, o in pairs if m is not None and is_finite(o.x, o.y, o.normal_yaw)]
+    if not pairs:
+        return None
+    # Marker centres in the station frame (face plane, x = 0) and as observed in base_link.
+    model = np.array([[0.0, m.y] for m, _ in pairs])
+    seen = np.array([[o.x, o.y] for _, o in pairs])
+    yaws = [o.normal_yaw for _, o in pairs]
+    weights = [1.0] * len(pairs)
+    if len(pairs) >= 2:
+        baseline = float(model[:, 1].max() - model[:, 1].min())
+        if baseline > 1e-3:
+            yaws.append(rigid_fit_2d(model, seen).yaw)
+            # A 0.1 m baseline fits heading several times better than one marker's normal.
+            weights.append(4.0 * len(pairs) * baseline / 0.1)
+    yaw = circular_mean(yaws, weights)
+    c, s = math.cos(yaw), math.sin(yaw)
+    cm, co = model.mean(axis=0), seen.mean(axis=0)
+    base_T_station = Pose2D(co[0] - (c * cm[0] - s * cm[1]), co[1] - (s * cm[0] + c * cm[1]), yaw)
+    ids = tuple(sorted(m.id for m, _ in pairs))
+    return StationEstimate(base_T_station, ids, station.centre_marker_id in ids)
+
+
+class PoseHistory:
+    """Recent odometry poses by time, to know where the robot was when a camera frame was taken."""
+
+    def __init__(self, horizon: float = 2.0):
+        self.horizon = horizon
+        self._times: List[float] = []
+        self._poses: List[Pose2D] = []
+
+    def add(self, stamp: float, pose: Pose2D) -> None:
+        if self._times and stamp < self._times[-1]:
+            self.clear()  # time jumped back (simulation restart, bag loop)
+        self._times.append(stamp)
+        self._poses.append(pose)
+        cut = bisect.bisect_left(self._times, stamp - self.horizon)
+        if cut > 0:
+            del self._times[:cut], self._poses[:cut]
+
+    def clear(self) -> None:
+        self._times.clear()
+        self._poses.clear()
+
+    @property
+    def latest(self) -> Optional[Tuple[float, Pose2D]]:
+        return (self._times[-1], self._poses[-1]) if self._times else None
+
+    def at(self, stamp: float) -> Optional[Pose2D]:
+        """Pose interpolated at ``stamp``; the nearest end when outside by at most 0.2 s."""
+        if not self._times:
+            return None
+        i = bisect.bisect_left(self._times, stamp)
+        if i == 0:
+            return self._poses[0] if self._times[0] - stamp <= 0.2 else None
+        if i == len(self._times):
+            return self._poses[-1] if stamp - self._times[-1] <= 0.2 else None
+        t0, t1 = self._times[i - 1], self._times[i]
+        p0, p1 = self._poses[i - 1], self._poses[i]
+        f = 0.0 if t1 <= t0 else (stamp - t0) / (t1 - t0)
+        return Pose2D(p0.x + f * (p1.x - p0.x), p0.y + f * (p1.y - p0.y),
+                      wrap_angle(p0.yaw + f * wrap_angle(p1.yaw - p0.yaw)))
+
+
+@dataclass
+class TrackerParams:
+    smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
+    reset_distance: float = 0.25  # m: a detection this far from the estimate restarts the filter
+    reset_angle: float = 0.35     # rad: likewise for heading
+
+
+class StationTracker:
+    """The station's pose in the odom frame, filtered over detections.
+
+    The station does not move, so in the odom frame consecutive detections should agree up to
+    noise and odometry drift: an exponential filter smooths them, and a detection far from the
+    estimate restarts it (a mistaken earlier view must not stick). Between detections the robot's
+    pose in the station frame follows from odometry alone.
+    """
+
+    def __init__(self, params: TrackerParams = TrackerParams()):
+        self.params = params
+        self.odom_T_station: Optional[Pose2D] = None
+        self.last_seen = -math.inf
+        self.last_centre_seen = -math.inf
+        self.markers_visible = 0
+
+    def reset(self) -> None:
+        self.odom_T_station = None
+        self.last_seen = self.last_centre_seen = -math.inf
+        self.markers_visible = 0
+
+    def no_detection(self) -> None:
+        """A camera frame was processed and no marker of the station was in it."""
+        self.markers_visible = 0
+
+    def update(self, stamp: float, odom_T_base: Pose2D, estimate: StationEstimate) -> None:
+        measured = odom_T_base.compose(estimate.base_T_station)
+        current = self.odom_T_station
+        a = self.params.smoothing
+        if (current is None
+                or math.hypot(measured.x - current.x, measured.y - current.y) > self.params.reset_distance
+                or abs(wrap_angle(measured.yaw - current.yaw)) > self.params.reset_angle):
+            self.odom_T_station = measured
+        else:
+            self.odom_T_station = Pose2D(current.x + a * (measured.x - current.x),
+                                         current.y + a * (measured.y - current.y),
+                                         wrap_angle(current.yaw + a * wrap_angle(measured.yaw - current.yaw)))
+        self.last_seen = max(self.last_seen, stamp)
+        if estimate.centre_seen:
+            self.last_centre_seen = max(self.last_centre_seen, stamp)
+        self.markers_visible = len(estimate.marker_ids)
+
+    def station_T_base(self, odom_T_base: Pose2D) -> Optional[Pose2D]:
+        """The robot's pose in the station frame now, or None if the station was never seen."""
+        if self.odom_T_station is None:
+            return None
+        return self.odom_T_station.inverse().compose(odom_T_base)

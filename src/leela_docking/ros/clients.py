@@ -1,0 +1,90 @@
+"""Action-client steps shared by leela_dock, leela_undock and leela_docking_testing.
+
+Each step returns an ``Outcome``: ``ok`` and a text for the operator, plus the docking result
+code for docking goals. Nothing here retries: the callers decide (thesis 7.3.1).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple, Optional
+
+import actionlib
+import rospy
+from actionlib_msgs.msg import GoalStatus
+from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
+
+from ..errors import DockingCommand, DockingResult
+from ..geometry import Pose2D
+from .conversions import pose_from_pose2d
+
+STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
+
+
+class Outcome(NamedTuple):
+    ok: bool
+    text: str
+    docking_result: Optional[int] = None   # leela_docking result code for docking goals
+
+
+def connect(name: str, action, timeout: float) -> actionlib.SimpleActionClient:
+    """A client of the action server ``name``; raises RuntimeError if it does not appear in time."""
+    client = actionlib.SimpleActionClient(name, action)
+    rospy.loginfo("waiting for the %s action server", name)
+    if not client.wait_for_server(rospy.Duration(timeout)):
+        raise RuntimeError(f"action server '{name}' not available after {timeout:g} s")
+    return client
+
+
+def move_base_to(client: actionlib.SimpleActionClient, pose: Pose2D, timeout: float,
+                 frame: str = "map") -> Outcome:
+    """Send one move_base goal and wait for it; cancels it on timeout."""
+    goal = MoveBaseGoal()
+    goal.target_pose.header.frame_id = frame
+    goal.target_pose.header.stamp = rospy.Time.now()
+    goal.target_pose.pose = pose_from_pose2d(pose)
+    client.send_goal(goal)
+    if not client.wait_for_result(rospy.Duration(timeout)):
+        client.cancel_goal()
+        return Outcome(False, f"move_base did not reach ({pose.x:.2f}, {pose.y:.2f}) in {timeout:g} s")
+    state = client.get_state()
+    if state != GoalStatus.SUCCEEDED:
+        return Outcome(False, f"move_base to ({pose.x:.2f}, {pose.y:.2f}) ended {STATUS_NAMES.get(state, state)}")
+    return Outcome(True, f"move_base reached ({pose.x:.2f}, {pose.y:.2f})")
+
+
+def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: float) -> Outcome:
+    """Send one leela_docking goal and wait for its result code."""
+    from leela_docking.msg import leela_dockingGoal  # generated at build time
+    client.send_goal(leela_dockingGoal(docking_command=command))
+    if not client.wait_for_result(rospy.Duration(timeout)):
+        client.cancel_goal()
+        client.wait_for_result(rospy.Duration(2.0))
+        return Outcome(False, f"no docking result in {timeout:g} s (cancelled)", int(DockingResult.PREEMPTED))
+    result = client.get_result()
+    if result is None:
+        return Outcome(False, f"docking goal ended {STATUS_NAMES.get(client.get_state())} without a result",
+                       int(DockingResult.PREEMPTED))
+    code = result.docking_result
+    try:
+        name = DockingResult(code).name
+    except ValueError:
+        name = f"unknown code {code}"
+    verb = "dock" if command == DockingCommand.DOCK else "undock" if command == DockingCommand.UNDOCK else str(command)
+    return Outcome(code == DockingResult.SUCCESS, f"{verb}: {name} ({code}) {result.message}", code)
+
+
+def dock_attempt(move_base: actionlib.SimpleActionClient, docking: actionlib.SimpleActionClient,
+                 approach: Pose2D, move_base_timeout: float, docking_timeout: float) -> Outcome:
+    """One attempt of leela_dock: move_base to the approach point, then the dock goal."""
+    reached = move_base_to(move_base, approach, move_base_timeout)
+    if not reached.ok:
+        return reached
+    return docking_goal(docking, DockingCommand.DOCK, docking_timeout)
+
+
+def move_base_client(timeout: float) -> actionlib.SimpleActionClient:
+    return connect("move_base", MoveBaseAction, timeout)
+
+
+def docking_client(timeout: float) -> actionlib.SimpleActionClient:
+    from leela_docking.msg import leela_dockingAction
+    return connect("leela_docking", leela_dockingAction, timeout)

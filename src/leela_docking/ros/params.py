@@ -1,0 +1,81 @@
+"""Checked node parameters from the ROS parameter server.
+
+``load_dataclass`` reads a namespace (default the node's private one) into a dataclass with
+``config.dataclass_from_params``; on a ``ConfigError`` (a missing, mistyped, out-of-range or
+misspelt parameter) the node logs the message, which names the parameter by its full ROS name,
+and stops with exit code 1 instead of running on a wrong value.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Dict, Iterable, Mapping, Optional
+
+import rospy
+
+from ..config import dataclass_from_params
+from ..errors import ConfigError
+
+
+def param_dict(namespace: str = "~") -> Dict[str, Any]:
+    """All parameters under ``namespace`` as a dict ({} when there are none)."""
+    name = rospy.resolve_name(namespace)
+    if not rospy.has_param(name):
+        return {}
+    value = rospy.get_param(name)
+    if not isinstance(value, dict):
+        raise ConfigError(name, f"must be a namespace of parameters, got {value!r}")
+    return value
+
+
+def stop_node(error: Exception) -> None:
+    """Log a start-up error and end the node with exit code 1."""
+    rospy.logfatal(str(error))
+    rospy.signal_shutdown(str(error))
+    sys.exit(1)
+
+
+def load_dataclass(cls, namespace: str = "~",
+                   checks: Optional[Mapping[str, Callable[[Any], Optional[str]]]] = None,
+                   exclude: Iterable[str] = ()):
+    """Build ``cls`` from the parameters under ``namespace``; keys in ``exclude`` (other
+    sub-namespaces or parameters read elsewhere) are skipped, every other unknown key is an
+    error. Stops the node on a ConfigError."""
+    try:
+        source = {k: v for k, v in param_dict(namespace).items() if k not in set(exclude)}
+        prefix = rospy.resolve_name(namespace).rstrip("/") + "/"
+        return dataclass_from_params(cls, source, prefix=prefix, checks=checks)
+    except ConfigError as error:
+        stop_node(error)
+
+
+def run_or_stop(function: Callable[[], Any]) -> Any:
+    """Call ``function`` (e.g. loading the stations file); stop the node on a ConfigError."""
+    try:
+        return function()
+    except ConfigError as error:
+        stop_node(error)
+
+
+def default_stations_file() -> str:
+    """config/stations.yaml of the leela_docking package."""
+    import os
+    try:
+        import rospkg
+        return os.path.join(rospkg.RosPack().get_path("leela_docking"), "config", "stations.yaml")
+    except Exception:  # not in a ROS package path: the source tree this module lives in
+        here = os.path.dirname(os.path.abspath(__file__))
+        return os.path.normpath(os.path.join(here, "..", "..", "..", "config", "stations.yaml"))
+
+
+def load_stations(param: str = "~stations_file"):
+    """The StationDatabase from the YAML file named by ``param`` (default: the package's
+    config/stations.yaml). Stops the node when the file is missing or invalid."""
+    from ..station import StationDatabase
+    name = rospy.resolve_name(param)
+    path = rospy.get_param(name, "") or default_stations_file()
+    try:
+        return StationDatabase.from_yaml_file(path)
+    except ConfigError as error:
+        stop_node(ConfigError(name, f"{path}: {error}"))
+    except Exception as error:  # unreadable file or YAML syntax
+        stop_node(ConfigError(name, f"cannot load stations from {path}: {error}"))

@@ -1,0 +1,127 @@
+"""A stand-in for move_base (not packaged here): drive to a goal pose with move_base's
+imprecision (thesis 7.3.3: 5-10 cm and < 5 deg from the approach point).
+
+The controller turns in place toward the goal, drives to it with a P controller on the heading,
+then turns to the goal yaw. It aims at the goal plus a random offset (``perturbed_goal``) and stops
+within the xy and yaw tolerances, so arrivals scatter around the goal like the real planner's.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from ..geometry import Pose2D, wrap_angle
+
+
+@dataclass
+class NavigationParams:
+    """Goal-driving parameters (SI units; degrees where named)."""
+
+    max_linear_speed: float = 0.4       # m/s, cruise speed
+    min_linear_speed: float = 0.05      # m/s, slowest forward speed while driving
+    max_angular_speed: float = 0.8      # rad/s, turning speed limit
+    min_angular_speed: float = 0.1      # rad/s, slowest turn while turning in place
+    linear_gain: float = 1.0            # 1/s, v = gain * distance (before limits)
+    angular_gain: float = 2.0           # 1/s, w = gain * heading error (before limits)
+    turn_in_place_angle: float = 0.5    # rad, heading error above which the robot turns in place
+    xy_tolerance: float = 0.03          # m, position tolerance at the (perturbed) goal
+    yaw_tolerance: float = 0.035        # rad, heading tolerance at the (perturbed) goal
+    position_sigma: float = 0.04        # m, sigma of the aim offset per axis
+    yaw_sigma_deg: float = 2.0          # deg, sigma of the aim offset in yaw
+
+
+def _pos(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _nonneg(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+NAVIGATION_CHECKS = {
+    "max_linear_speed": _pos, "min_linear_speed": _pos, "max_angular_speed": _pos,
+    "min_angular_speed": _pos, "linear_gain": _pos, "angular_gain": _pos,
+    "turn_in_place_angle": _pos, "xy_tolerance": _pos, "yaw_tolerance": _pos,
+    "position_sigma": _nonneg, "yaw_sigma_deg": _nonneg,
+}
+
+
+class Phase(IntEnum):
+    TURN_TO_GOAL = 0
+    DRIVE = 1
+    TURN_TO_YAW = 2
+    DONE = 3
+
+
+class Command(NamedTuple):
+    v: float        # m/s
+    w: float        # rad/s
+    phase: Phase    # the phase for the next call
+    done: bool
+
+
+def perturbed_goal(goal: Pose2D, params: NavigationParams, rng: np.random.Generator) -> Pose2D:
+    """Where the stand-in actually aims: ``goal`` plus a gaussian offset."""
+    return Pose2D(goal.x + rng.normal(0.0, params.position_sigma) * (params.position_sigma > 0),
+                  goal.y + rng.normal(0.0, params.position_sigma) * (params.position_sigma > 0),
+                  wrap_angle(goal.yaw + math.radians(rng.normal(0.0, params.yaw_sigma_deg))
+                             * (params.yaw_sigma_deg > 0)))
+
+
+def _turn(error: float, p: NavigationParams) -> float:
+    w = p.angular_gain * error
+    w = max(-p.max_angular_speed, min(p.max_angular_speed, w))
+    if abs(w) < p.min_angular_speed:
+        w = math.copysign(p.min_angular_speed, error)
+    return w
+
+
+def drive_command(pose: Pose2D, goal: Pose2D, phase: Phase, params: NavigationParams) -> Command:
+    """One control step: velocity toward ``goal`` from ``pose`` (both map_T_base) in ``phase``."""
+    p = params
+    distance = pose.distance_to(goal.x, goal.y)
+    if phase in (Phase.TURN_TO_GOAL, Phase.DRIVE) and distance <= p.xy_tolerance:
+        phase = Phase.TURN_TO_YAW
+    if phase == Phase.TURN_TO_GOAL:
+        error = wrap_angle(pose.bearing_to(goal.x, goal.y) - pose.yaw)
+        if abs(error) <= p.yaw_tolerance:
+            phase = Phase.DRIVE
+        else:
+            return Command(0.0, _turn(error, p), phase, False)
+    if phase == Phase.DRIVE:
+        error = wrap_angle(pose.bearing_to(goal.x, goal.y) - pose.yaw)
+        if abs(error) > p.turn_in_place_angle:   # overshot or pushed off: turn again
+            return Command(0.0, _turn(error, p), Phase.TURN_TO_GOAL, False)
+        v = max(p.min_linear_speed, min(p.max_linear_speed, p.linear_gain * distance))
+        w = max(-p.max_angular_speed, min(p.max_angular_speed, p.angular_gain * error))
+        return Command(v, w, phase, False)
+    if phase == Phase.TURN_TO_YAW:
+        error = wrap_angle(goal.yaw - pose.yaw)
+        if abs(error) <= p.yaw_tolerance:
+            return Command(0.0, 0.0, Phase.DONE, True)
+        return Command(0.0, _turn(error, p), phase, False)
+    return Command(0.0, 0.0, Phase.DONE, True)
+
+
+class GoalDriver:
+    """Drives one goal: holds the aim point and the phase between control steps."""
+
+    def __init__(self, goal: Pose2D, params: NavigationParams,
+                 rng: Optional[np.random.Generator] = None):
+        self.goal = goal
+        self.params = params
+        self.aim = perturbed_goal(goal, params, rng) if rng is not None else goal
+        self.phase = Phase.TURN_TO_GOAL
+
+    def step(self, pose: Pose2D) -> Command:
+        command = drive_command(pose, self.aim, self.phase, self.params)
+        self.phase = command.phase
+        return command
+
+    @property
+    def done(self) -> bool:
+        return self.phase == Phase.DONE

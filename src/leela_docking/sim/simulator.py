@@ -1,0 +1,74 @@
+"""The simulated robot in its world: motors, ground truth, odometry and the dock endstop.
+
+Ground truth (map_T_base) moves with the executed velocity and is stopped by station faces.
+Odometry (odom_T_base) integrates the motor velocity, what the encoders measure, so it drifts
+from the truth by the slip noise only. Odometry starts at (and is reset to) the ground truth,
+so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulates: publishing it
+stands in for a perfect amcl, which keeps map->base_link equal to the ground truth.
+"""
+from __future__ import annotations
+
+from typing import Iterable, Optional
+
+import numpy as np
+
+from ..geometry import Pose2D
+from ..station import Station
+from .diff_drive import DiffDrive, MotorParams, integrate
+from .world import WorldParams, block_at_faces, touching_station
+
+
+class Simulator:
+    """One robot among the stations. Time (s) starts at 0 and advances only with ``step``."""
+
+    def __init__(self, stations: Iterable[Station], initial_pose: Pose2D,
+                 motor: Optional[MotorParams] = None, world: Optional[WorldParams] = None,
+                 seed: int = 0):
+        self.stations = tuple(stations)
+        self.world = world or WorldParams()
+        self.drive = DiffDrive(motor or MotorParams(), np.random.default_rng(seed))
+        self.time = 0.0
+        self.truth = initial_pose
+        self.odom = initial_pose
+        self.blocked = False
+
+    def set_command(self, v: float, w: float) -> None:
+        """The motor board's input: kept until the next call. ValueError if not finite."""
+        self.drive.set_command(v, w)
+
+    def teleport(self, pose: Pose2D) -> None:
+        """Put the robot at ``pose`` (map), standing still, with the last command forgotten.
+        Odometry is reset to the same pose, so map->odom becomes the identity again."""
+        self.drive.stop()
+        self.truth = pose
+        self.odom = pose
+        self.blocked = False
+
+    def step(self, dt: float) -> None:
+        """Advance the physics by ``dt`` (s)."""
+        v, w, v_exec, w_exec = self.drive.step(dt)
+        proposed = integrate(self.truth, v_exec, w_exec, dt)
+        allowed, self.blocked = block_at_faces(self.stations, self.truth, proposed, self.world)
+        if self.blocked:
+            # The wheels stall against the face: the encoders count only what the body moved.
+            moved = allowed.relative_to(self.truth)
+            self.odom = self.odom.compose(moved)
+            self.drive.stall(moved.x / dt)
+        else:
+            self.odom = integrate(self.odom, v, w, dt)
+        self.truth = allowed
+        self.time += dt
+
+    @property
+    def velocity(self):
+        """(v, w) of the motors, m/s and rad/s: the odometry's twist."""
+        return self.drive.v, self.drive.w
+
+    @property
+    def map_T_odom(self) -> Pose2D:
+        return self.truth.compose(self.odom.inverse())
+
+    @property
+    def endstop(self) -> bool:
+        """True while the plates touch a station's plates, aligned within its tolerances."""
+        return touching_station(self.stations, self.truth, self.world) is not None

@@ -1,0 +1,163 @@
+"""The charging station model and the database of stations loaded from YAML.
+
+Station frame (REP-103, metres): origin on the floor under the centre marker, in the plane of the
+marker face; x is the face normal pointing out into the room, z up, y to the left of the normal
+(the right-hand side of a viewer who faces the station). A robot docked to the station faces it:
+its heading in the station frame is pi.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
+
+from .config import read_number, read_string, reject_unknown
+from .errors import ConfigError
+from .geometry import Pose2D
+
+
+@dataclass(frozen=True)
+class StationMarker:
+    """One marker on the station face: its id and the position of its centre (station frame)."""
+
+    id: int
+    y: float
+    z: float
+
+
+@dataclass(frozen=True)
+class Station:
+    """A charging station: where it is, what markers it carries, and where a robot stops."""
+
+    name: str
+    pose: Pose2D                          # map_T_station
+    markers: Tuple[StationMarker, ...]
+    centre_marker_id: int
+    marker_size: float                    # side of the black square, m
+    approach_distance: float              # approach point on the normal, m from the face
+    target_distance: float                # guidance 2a: target T on the normal, m from the face
+    connector_offset: float = 0.0         # station contact plates ahead of the face, m
+    contact_lateral_tolerance: float = 0.025  # |lateral offset| that still closes the endstop, m
+    contact_yaw_tolerance: float = 0.14   # |heading error| that still closes the endstop, rad
+
+    def marker(self, marker_id: int) -> Optional[StationMarker]:
+        for m in self.markers:
+            if m.id == marker_id:
+                return m
+        return None
+
+    @property
+    def centre_marker(self) -> StationMarker:
+        return self.marker(self.centre_marker_id)
+
+    @property
+    def marker_ids(self) -> Tuple[int, ...]:
+        return tuple(m.id for m in self.markers)
+
+    def approach_pose(self) -> Pose2D:
+        """Approach point in the map, heading toward the station (what leela_dock's x, y, a are)."""
+        return self.pose.compose(Pose2D(self.approach_distance, 0.0, math.pi))
+
+    def mating_pose(self, robot_connector_x: float) -> Pose2D:
+        """base_link in the station frame at contact, for a robot whose plates are at
+        ``robot_connector_x`` (m, ahead of base_link)."""
+        return Pose2D(self.connector_offset + robot_connector_x, 0.0, math.pi)
+
+    @staticmethod
+    def from_dict(data: Mapping[str, Any], prefix: str = "stations[?].") -> "Station":
+        known = ("name", "pose", "markers", "centre_marker_id", "marker_size", "approach_distance",
+                 "target_distance", "connector_offset", "contact_lateral_tolerance",
+                 "contact_yaw_tolerance")
+        if not isinstance(data, Mapping):
+            raise ConfigError(prefix.rstrip("."), f"must be a mapping, got {data!r}")
+        reject_unknown(data, known, prefix)
+        name = read_string(data, "name", prefix=prefix)
+        prefix = prefix.replace("?", name)
+        pose_data = data.get("pose")
+        if not isinstance(pose_data, Mapping):
+            raise ConfigError(prefix + "pose", "must be a mapping {x, y, yaw}")
+        reject_unknown(pose_data, ("x", "y", "yaw"), prefix + "pose.")
+        pose = Pose2D(*(read_number(pose_data, k, prefix=prefix + "pose.") for k in ("x", "y", "yaw")))
+        markers_data = data.get("markers")
+        if not isinstance(markers_data, list) or not markers_data:
+            raise ConfigError(prefix + "markers", "must be a non-empty list of {id, y, z}")
+        markers = []
+        for i, m in enumerate(markers_data):
+            p = f"{prefix}markers[{i}]."
+            if not isinstance(m, Mapping):
+                raise ConfigError(p.rstrip("."), "must be a mapping {id, y, z}")
+            reject_unknown(m, ("id", "y", "z"), p)
+            markers.append(StationMarker(read_number(m, "id", prefix=p, integer=True, minimum=0),
+                                         read_number(m, "y", prefix=p),
+                                         read_number(m, "z", prefix=p, minimum=0.0)))
+        ids = [m.id for m in markers]
+        if len(set(ids)) != len(ids):
+            raise ConfigError(prefix + "markers", f"marker ids must be unique, got {ids}")
+        centre = read_number(data, "centre_marker_id", prefix=prefix, integer=True)
+        if centre not in ids:
+            raise ConfigError(prefix + "centre_marker_id", f"must be one of the marker ids {ids}, got {centre}")
+        station = Station(
+            name=name, pose=pose, markers=tuple(markers), centre_marker_id=centre,
+            marker_size=read_number(data, "marker_size", prefix=prefix, minimum=0.0, strict_minimum=True),
+            approach_distance=read_number(data, "approach_distance", prefix=prefix, minimum=0.0, strict_minimum=True),
+            target_distance=read_number(data, "target_distance", prefix=prefix, minimum=0.0, strict_minimum=True),
+            connector_offset=read_number(data, "connector_offset", 0.0, prefix=prefix),
+            contact_lateral_tolerance=read_number(data, "contact_lateral_tolerance", 0.025, prefix=prefix,
+                                                  minimum=0.0, strict_minimum=True),
+            contact_yaw_tolerance=read_number(data, "contact_yaw_tolerance", 0.14, prefix=prefix,
+                                              minimum=0.0, strict_minimum=True),
+        )
+        if station.target_distance >= station.approach_distance:
+            raise ConfigError(prefix + "target_distance",
+                              f"must be < approach_distance ({station.approach_distance}), "
+                              f"got {station.target_distance}")
+        return station
+
+
+class StationDatabase:
+    """All configured stations; marker ids are unique across stations."""
+
+    def __init__(self, stations: Iterable[Station]):
+        self.stations: Tuple[Station, ...] = tuple(stations)
+        if not self.stations:
+            raise ConfigError("stations", "must list at least one station")
+        self._by_name: Dict[str, Station] = {}
+        self._by_marker: Dict[int, Station] = {}
+        for s in self.stations:
+            if s.name in self._by_name:
+                raise ConfigError("stations", f"station name '{s.name}' is used twice")
+            self._by_name[s.name] = s
+            for m in s.markers:
+                if m.id in self._by_marker:
+                    raise ConfigError(f"stations.{s.name}.markers",
+                                      f"marker id {m.id} is also used by station "
+                                      f"'{self._by_marker[m.id].name}'")
+                self._by_marker[m.id] = s
+
+    @staticmethod
+    def from_dict(data: Mapping[str, Any]) -> "StationDatabase":
+        """Parse ``{stations: [...]}`` as in config/stations.yaml."""
+        if not isinstance(data, Mapping) or not isinstance(data.get("stations"), list):
+            raise ConfigError("stations", "must be a list of stations")
+        return StationDatabase(Station.from_dict(s) for s in data["stations"])
+
+    @staticmethod
+    def from_yaml_file(path: str) -> "StationDatabase":
+        import yaml  # PyYAML ships with ROS; imported here so the core loads without it
+        with open(path) as f:
+            return StationDatabase.from_dict(yaml.safe_load(f))
+
+    def get(self, name: str) -> Station:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise ConfigError("station", f"no station named '{name}' (have {sorted(self._by_name)})")
+
+    def by_marker_id(self, marker_id: int) -> Optional[Station]:
+        return self._by_marker.get(marker_id)
+
+    def __iter__(self):
+        return iter(self.stations)
+
+    def __len__(self):
+        return len(self.stations)

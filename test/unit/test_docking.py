@@ -1,0 +1,294 @@
+"""The state machine, driven period by period with time as an input (no sleeping)."""
+import math
+import os
+
+import pytest
+
+from leela_docking.control import Twist2D
+from leela_docking.docking import DockingInputs, DockingParams, DockingStateMachine
+from leela_docking.errors import ConfigError, DockingResult, DockingState, InvalidCommandError
+from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.station import StationDatabase
+
+STATION = StationDatabase.from_yaml_file(
+    os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")).get("room301")
+DT = 0.1
+ODOM_T_STATION = Pose2D(1.0, -2.0, 0.4)   # arbitrary: the machine must not care where odom is
+
+
+class World:
+    """A kinematic robot in the station frame, with perfect perception unless told otherwise."""
+
+    def __init__(self, params=None, robot=Pose2D(0.80, 0.0, math.pi), **kw):
+        self.params = params or DockingParams(**kw)
+        self.sm = DockingStateMachine(self.params, STATION)
+        self.robot = robot
+        self.now = 0.0
+        self.visible = True          # station markers visible when the camera faces them
+        self.odom_ok = True
+        self.obstacle = 0
+        self.endstop = False
+        self.contact_x = STATION.mating_pose(self.params.robot_connector_x).x
+        self.stuck = False
+        self.last_seen = self.last_centre = -math.inf
+        self.commands = []
+
+    def faces_station(self):
+        bearing = wrap_angle(self.robot.bearing_to(0.0, 0.0) - self.robot.yaw)
+        return abs(bearing) < math.radians(30)
+
+    def inputs(self):
+        if self.visible and self.faces_station():
+            self.last_seen = self.last_centre = self.now
+        station_pose = self.robot if self.last_seen > -math.inf else None
+        odom = ODOM_T_STATION.compose(self.robot) if self.odom_ok else None
+        return DockingInputs(self.now, odom, self.now if self.odom_ok else -math.inf, station_pose,
+                             self.last_seen, self.last_centre, 3 if self.last_seen == self.now else 0,
+                             self.obstacle, self.endstop)
+
+    def step(self):
+        out = self.sm.step(self.inputs())
+        self.commands.append(out)
+        v, w = out.command
+        if not self.stuck:
+            nxt = self.robot.compose(Pose2D(v * DT, 0.0, w * DT))
+            if nxt.x < self.contact_x:   # the face blocks the robot; contact closes the endstop
+                nxt = Pose2D(self.contact_x, nxt.y, nxt.yaw)
+                self.endstop = abs(nxt.y) < 0.02
+            self.robot = nxt
+        self.now += DT
+        return out
+
+    def run(self, command, until=lambda out: out.result is not None, limit=3000):
+        self.sm.start(command, self.now)
+        for _ in range(limit):
+            out = self.step()
+            if until(out):
+                return out
+        raise AssertionError("did not finish")
+
+
+def test_unknown_command_is_rejected_with_its_code():
+    sm = DockingStateMachine(DockingParams(), STATION)
+    with pytest.raises(InvalidCommandError) as err:
+        sm.start(1, 0.0)
+    assert err.value.result == DockingResult.INVALID_COMMAND
+    assert sm.state == DockingState.IDLE
+
+
+@pytest.mark.parametrize("variant, start", [
+    ("2a", Pose2D(0.80, 0.0, math.pi)),
+    ("2a", Pose2D(0.82, 0.08, math.pi + 0.08)),
+    ("2a", Pose2D(0.75, -0.10, math.pi - 0.08)),
+    ("1", Pose2D(0.80, 0.0, math.pi + 0.05)),
+])
+def test_docks_from_around_the_approach_point(variant, start):
+    w = World(robot=start, guidance=variant)
+    states = []
+    out = w.run(0, until=lambda o: states.append(o.state) or o.result is not None)
+    assert out.result == DockingResult.SUCCESS
+    assert out.command == Twist2D(0.0, 0.0)
+    assert abs(w.robot.y) < 0.02 and abs(wrap_angle(w.robot.yaw - math.pi)) < math.radians(6)
+    seen = [s for i, s in enumerate(states) if i == 0 or s != states[i - 1]]
+    # The centre marker is in view at once: the first period already leaves SEARCHING_STATION.
+    assert seen[:3] == [DockingState.DOCKING_STATION, DockingState.MATING, DockingState.IDLE]
+
+
+def test_variant_2a_passes_through_the_target_point():
+    w = World(robot=Pose2D(0.80, 0.12, math.pi))
+    closest = math.inf
+    w.sm.start(0, 0.0)
+    while w.sm.result is None:
+        w.step()
+        closest = min(closest, w.robot.distance_to(STATION.target_distance, 0.0))
+    assert closest <= DockingParams().target_tolerance + 0.01
+
+
+def test_commands_respect_speed_and_acceleration_limits():
+    w = World(robot=Pose2D(0.80, 0.1, math.pi + 0.2))
+    w.run(0)
+    p = w.params
+    previous = Twist2D()
+    for out in w.commands:
+        assert abs(out.command.linear) <= p.cruise_speed + 1e-9
+        assert abs(out.command.angular) <= p.max_angular_speed + 1e-9
+        if out.command != Twist2D():   # stops are immediate on purpose
+            assert abs(out.command.linear - previous.linear) <= p.max_linear_accel * DT + 1e-9
+            assert abs(out.command.angular - previous.angular) <= p.max_angular_accel * DT + 1e-9
+        previous = out.command
+
+
+def test_station_out_of_view_is_found_by_rotation():
+    w = World(robot=Pose2D(0.8, 0.0, math.pi + 2.0))
+    out = w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    assert all(0 < o.command.angular <= 0.15 and o.command.linear == 0 for o in w.commands[1:-1])
+    assert w.faces_station()
+    assert w.run(0).result == DockingResult.SUCCESS
+
+
+def test_no_station_fails_after_two_turns():
+    w = World()
+    w.visible = False
+    start_yaw, turned = w.robot.yaw, 0.0
+    out = w.run(0)
+    turned = sum(abs(o.command.angular) * DT for o in w.commands)
+    assert out.result == DockingResult.STATION_NOT_FOUND
+    assert 4 * math.pi - 0.2 <= turned <= 4 * math.pi + 0.2
+    assert out.state == DockingState.IDLE and out.command == Twist2D()
+
+
+def test_search_time_limit_when_the_robot_cannot_turn():
+    w = World(search_timeout=20.0)
+    w.visible, w.stuck = False, True
+    out = w.run(0)
+    assert out.result == DockingResult.STATION_NOT_FOUND and "20 s" in out.message
+    assert 20.0 <= w.now <= 21.0
+
+
+def test_markers_lost_mid_approach_abort():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION and w.robot.x < 0.9)
+    w.visible = False
+    lost_at = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.MARKERS_LOST
+    assert w.params.markers_lost_timeout <= w.now - lost_at <= w.params.markers_lost_timeout + 2 * DT
+
+
+def drive_until(w, predicate, limit=3000):
+    for _ in range(limit):
+        out = w.step()
+        if predicate(out):
+            return out
+    raise AssertionError("condition never met")
+
+
+def test_obstacle_stops_then_resumes():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION and o.command.linear > 0.05)
+    w.obstacle = 1
+    out = w.step()
+    assert out.command == Twist2D() and out.waiting_for_obstacle
+    x = w.robot.x
+    for _ in range(50):
+        assert w.step().command == Twist2D()
+    assert w.robot.x == x
+    w.obstacle = 0
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.SUCCESS
+
+
+def test_obstacle_that_stays_times_out():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0)
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
+    w.obstacle = 3
+    t0 = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.OBSTACLE_TIMEOUT
+    assert 5.0 <= w.now - t0 <= 5.0 + 2 * DT
+
+
+def test_zones_are_per_direction():
+    # The undock zone does not stop docking, the dock zone does not stop undocking.
+    w = World()
+    w.obstacle = 2
+    assert w.run(0).result == DockingResult.SUCCESS
+    w.obstacle = 1
+    assert w.run(2).result == DockingResult.SUCCESS
+    w.obstacle = 2
+    w.sm.start(2, w.now)
+    assert w.step().waiting_for_obstacle
+
+
+def test_endstop_that_never_closes_backs_off_and_fails():
+    w = World()
+    w.contact_x = -1.0          # no face: the robot drives on and never touches
+    out = w.run(0)
+    assert out.result == DockingResult.MATING_TIMEOUT
+    states = [o.state for o in w.commands]
+    assert DockingState.UNDOCKING in states[states.index(DockingState.MATING):]
+    assert any(o.command.linear < 0 for o in w.commands)
+    assert out.command == Twist2D()
+
+
+def test_failed_back_off_reports_both():
+    w = World(undock_timeout=3.0)
+    w.contact_x = -1.0
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.state == DockingState.UNDOCKING)
+    w.stuck = True
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.UNDOCK_TIMEOUT and "MATING" not in out.message
+    assert "no endstop contact" in out.message and "back-off failed" in out.message
+
+
+def test_undock_drives_back_the_set_distance():
+    w = World(robot=Pose2D(STATION.mating_pose(0.18).x, 0.0, math.pi))
+    w.endstop = True
+    out = w.run(2)
+    assert out.result == DockingResult.SUCCESS
+    travelled = w.robot.x - STATION.mating_pose(0.18).x
+    assert w.params.undock_distance <= travelled <= w.params.undock_distance + 0.03
+    assert abs(w.robot.y) < 1e-6
+
+
+def test_undock_time_limit():
+    w = World(undock_timeout=4.0)
+    w.stuck = True
+    out = w.run(2)
+    assert out.result == DockingResult.UNDOCK_TIMEOUT and 4.0 <= w.now <= 4.0 + 2 * DT
+
+
+def test_already_docked_succeeds_without_moving():
+    w = World()
+    w.endstop = True
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS and len(w.commands) == 1 and "already docked" in out.message
+
+
+def test_odometry_lost_stops_with_its_code():
+    w = World()
+    w.odom_ok = False
+    out = w.run(0)
+    assert out.result == DockingResult.ODOMETRY_LOST and out.command == Twist2D()
+
+
+def test_cancel_stops_at_once():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.command.linear > 0.05)
+    out = w.sm.cancel()
+    assert out.result == DockingResult.PREEMPTED and out.command == Twist2D()
+    assert w.sm.step(w.inputs()).command == Twist2D()
+
+
+@pytest.mark.parametrize("params, name", [
+    ({"search_angular_speed": 0.2}, "search_angular_speed"),
+    ({"cruise_speed": -0.1}, "cruise_speed"),
+    ({"guidance": "7"}, "guidance"),
+    ({"mating_timout": 3.0}, "mating_timout"),
+    ({"undock_distance": "far"}, "undock_distance"),
+])
+def test_bad_parameters_name_themselves(params, name):
+    with pytest.raises(ConfigError) as err:
+        DockingParams.from_params(params, prefix="~")
+    assert f"'~{name}'" in str(err.value)
+
+
+def test_numeric_guidance_from_yaml():
+    assert DockingParams.from_params({"guidance": 1}).guidance == "1"
+
+
+def test_shipped_docking_yaml_is_complete_and_valid():
+    import yaml
+    from leela_docking.docking import CoreNodeParams
+    with open(os.path.join(os.path.dirname(__file__), "..", "..", "config", "docking.yaml")) as f:
+        source = yaml.safe_load(f)
+    node, machine = CoreNodeParams.split(source, "~")
+    assert machine == DockingParams()   # the YAML states the defaults, so both agree
+    assert node == CoreNodeParams()
+    # stations_file is set by the launch files (a package path), everything else lives here.
+    assert set(source) | {"stations_file"} == (set(CoreNodeParams.__dataclass_fields__)
+                                               | set(DockingParams.__dataclass_fields__))

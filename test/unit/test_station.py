@@ -1,0 +1,68 @@
+import copy
+import math
+import os
+
+import pytest
+import yaml
+
+from leela_docking.errors import ConfigError
+from leela_docking.station import StationDatabase
+
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
+
+
+def load():
+    with open(CONFIG) as f:
+        return yaml.safe_load(f)
+
+
+def test_shipped_station_file_loads():
+    db = StationDatabase.from_yaml_file(CONFIG)
+    station = db.get("room301")
+    assert station.centre_marker.y == 0.0
+    assert len(station.markers) == 3
+    assert db.by_marker_id(0) is station and db.by_marker_id(99) is None
+
+
+def test_approach_point_is_the_thesis_leela_dock_default():
+    approach = StationDatabase.from_yaml_file(CONFIG).get("room301").approach_pose()
+    assert (approach.x, approach.y) == pytest.approx((0.66, -0.69))
+    assert abs(abs(approach.yaw) - math.pi) < 1e-9
+
+
+def test_mating_pose_faces_the_station():
+    station = StationDatabase.from_yaml_file(CONFIG).get("room301")
+    mating = station.mating_pose(0.18)
+    assert mating.x == pytest.approx(station.connector_offset + 0.18) and mating.yaw == pytest.approx(math.pi)
+
+
+@pytest.mark.parametrize("edit, name", [
+    (lambda s: s.pop("marker_size"), "marker_size"),
+    (lambda s: s.update(marker_size=-0.05), "marker_size"),
+    (lambda s: s.update(centre_marker_id=7), "centre_marker_id"),
+    (lambda s: s.update(target_distance=2.0), "target_distance"),
+    (lambda s: s.update(colour="red"), "colour"),
+    (lambda s: s["markers"].append({"id": 1, "y": 0.3, "z": 0.1}), "markers"),
+    (lambda s: s["markers"][0].update(y=float("nan")), "markers[0].y"),
+    (lambda s: s["pose"].pop("yaw"), "pose.yaw"),
+])
+def test_bad_station_names_the_parameter(edit, name):
+    data = load()
+    edit(data["stations"][0])
+    with pytest.raises(ConfigError) as err:
+        StationDatabase.from_dict(data)
+    assert name in str(err.value)
+
+
+def test_marker_ids_unique_across_stations():
+    data = load()
+    other = copy.deepcopy(data["stations"][0])
+    other["name"] = "lab"
+    data["stations"].append(other)
+    with pytest.raises(ConfigError, match="marker id 0 is also used by station 'room301'"):
+        StationDatabase.from_dict(data)
+
+
+def test_unknown_station_name():
+    with pytest.raises(ConfigError, match="no station named 'kitchen'"):
+        StationDatabase.from_yaml_file(CONFIG).get("kitchen")
