@@ -49,6 +49,7 @@ fake_marker:
     # 1.5 mm across the view ray at 1 m (thesis: distance error < 1 cm under 1 m).
     position_noise_along: 0.004    # 1/m
     position_noise_lateral: 0.0015 # 1/m
+    position_noise_floor: 0.001    # m, sigma added in quadrature at every distance (pixel noise)
     # Rotation noise sigma about each marker axis = a + b * d (deg): 2.5 deg at 0.5 m, 7 deg at
     # 2 m (thesis: ~5 deg near, > 10 deg far for one 50 mm marker; kept milder so the
     # three-marker fusion can still dock).
@@ -57,6 +58,10 @@ fake_marker:
     dropout: 0.03                  # 1, probability that a visible marker is missed in a frame
     blur_angular_speed: 0.15       # rad/s, camera turn rate above which detection degrades
     blur_dropout_per_rad_s: 2.0    # 1/(rad/s), extra dropout per rad/s above that rate
+    # The real camera sits a little off its calibrated mount (URDF): one error per run drawn
+    # from these sigmas (seeded); no filter removes it, so it shows as lateral error at contact.
+    mount_yaw_error_deg: 0.5       # deg, sigma of the camera's yaw off the nominal mount
+    mount_lateral_error: 0.002     # m, sigma of its sideways offset
 
 fake_move_base:
   control_rate: 10.0         # Hz (sim), cmd_vel_nav while a goal is active

@@ -21,9 +21,13 @@ export ROS_MASTER_URI="http://127.0.0.1:$PORT"
 export ROS_HOSTNAME=127.0.0.1
 echo "simulate: $CYCLES cycle(s), ROS master on port $PORT, logs in $ROS_LOG_DIR"
 LOG="$ROS_LOG_DIR/simulate-$(date +%Y%m%d-%H%M%S)-$$.log"
+RESULTS="${LOG%.log}.json"
+echo "simulate: full roslaunch output in $LOG"
 set +e
+# Show the test loop's per-cycle lines (and any error) as they come; everything goes to the log.
 roslaunch -p "$PORT" leela_docking leela_docking_simulation.launch \
-  headless:=true cycles:="$CYCLES" "$@" 2>&1 | tee "$LOG"
+  headless:=true cycles:="$CYCLES" results_file:="$RESULTS" "$@" 2>&1 | tee "$LOG" \
+  | grep --line-buffered -E '^(cycle |RESULT )|\[(FATAL|ERROR)\]'
 rc=${PIPESTATUS[0]}
 set -e
 # roslaunch itself exits 0 when a required node ends, whatever that node's exit code: take the
@@ -36,5 +40,11 @@ if [ "$rc" -eq 0 ]; then
     rc=1
   fi
 fi
-echo "simulate: exit code $rc"
+if [ ! -s "$RESULTS" ]; then
+  echo "simulate: no results were written (see $LOG)"
+  exit 1
+fi
+echo "simulate: per-cycle results in $RESULTS"
+# The summary is the very last line.
+/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["summary"])' "$RESULTS"
 exit "$rc"

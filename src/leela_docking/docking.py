@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
-from .config import dataclass_from_params, non_negative, positive
+from .config import dataclass_from_params, non_negative, positive, reject_unknown
 from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
 from .errors import (DockingCommand, DockingError, DockingResult, DockingState, InvalidCommandError,
                      MarkersLostError, MatingTimeoutError, ObstacleTimeoutError, OdometryLostError,
@@ -103,6 +103,7 @@ class CoreNodeParams:
     def split(source, prefix: str = "") -> "Tuple[CoreNodeParams, DockingParams]":
         """Read one parameter namespace holding both the node's and the state machine's keys."""
         own = set(CoreNodeParams.__dataclass_fields__)
+        reject_unknown(source, own | set(DockingParams.__dataclass_fields__), prefix)
         node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in own}, prefix,
                                      {"control_rate": positive, "mux_timeout": positive,
                                       "camera_tf_timeout": positive, "tracker_smoothing": positive})

@@ -140,3 +140,15 @@ def test_dropout_and_fast_turns_hide_markers():
     assert observe_markers([STATION], camera, always, rng) == []
     assert len(observe_markers([STATION], camera, EXACT, rng, camera_angular_speed=0.1)) == 3
     assert observe_markers([STATION], camera, EXACT, rng, camera_angular_speed=1.0) == []
+
+
+def test_mount_error_is_a_small_yaw_and_shift_of_the_optical_frame():
+    from leela_docking.sim.camera_model import mount_error
+    params = CameraParams(mount_yaw_error_deg=0.5, mount_lateral_error=0.002)
+    errors = [mount_error(params, np.random.default_rng(seed)) for seed in range(200)]
+    yaws = [math.degrees(math.atan2(e.rotation[0, 2], e.rotation[0, 0])) for e in errors]
+    shifts = [e.translation[0] for e in errors]
+    assert 0.35 < np.std(yaws) < 0.65 and 0.0014 < np.std(shifts) < 0.0026
+    assert all(abs(e.rotation[1, 1] - 1.0) < 1e-12 for e in errors)  # only about the optical y axis
+    none = mount_error(CameraParams(mount_yaw_error_deg=0.0, mount_lateral_error=0.0), np.random.default_rng(0))
+    assert np.allclose(none.rotation, np.eye(3)) and np.allclose(none.translation, 0.0)

@@ -49,10 +49,17 @@ def load_dataclass(cls, namespace: str = "~",
 
 
 def run_or_stop(function: Callable[[], Any]) -> Any:
-    """Call ``function`` (e.g. loading the stations file); stop the node on a ConfigError."""
+    """Call ``function`` (e.g. loading the stations file); stop the node on a ConfigError, or
+    on an unreadable file or YAML syntax error (start-up input, never a bug to hide)."""
+    errors = (ConfigError, OSError)
+    try:
+        import yaml
+        errors = errors + (yaml.YAMLError,)
+    except ImportError:
+        pass
     try:
         return function()
-    except ConfigError as error:
+    except errors as error:
         stop_node(error)
 
 

@@ -53,11 +53,16 @@ class CameraParams:
     range_scale: float = 1.0                # 1, multiplies Table 6.3's d_max (worse light < 1)
     position_noise_along: float = 0.004     # 1/m, sigma along the view ray = k * d^2 (m)
     position_noise_lateral: float = 0.0015  # 1/m, sigma across the view ray = k * d^2 (m)
+    position_noise_floor: float = 0.001     # m, sigma added (in quadrature) at every distance
     rotation_noise_deg: float = 1.0         # deg, sigma of the rotation about each marker axis ...
     rotation_noise_deg_per_m: float = 3.0   # deg/m, ... plus this much per metre of distance
     dropout: float = 0.03                   # 1, probability that a visible marker is missed
     blur_angular_speed: float = 0.15        # rad/s, camera yaw rate above which detection degrades
     blur_dropout_per_rad_s: float = 2.0     # 1/(rad/s), extra dropout per rad/s above that rate
+    # The real camera sits a little off its calibrated mount (URDF): one error per run, drawn
+    # from these sigmas, which no filter removes - the main source of lateral error at contact.
+    mount_yaw_error_deg: float = 0.5        # deg, sigma of the camera's yaw off its nominal mount
+    mount_lateral_error: float = 0.002      # m, sigma of its sideways offset
 
 
 def _non_negative(v):
@@ -71,6 +76,9 @@ CAMERA_CHECKS = {
     "range_scale": lambda v: None if v > 0 else "must be > 0",
     "position_noise_along": _non_negative,
     "position_noise_lateral": _non_negative,
+    "position_noise_floor": _non_negative,
+    "mount_yaw_error_deg": _non_negative,
+    "mount_lateral_error": _non_negative,
     "rotation_noise_deg": _non_negative,
     "rotation_noise_deg_per_m": _non_negative,
     "dropout": lambda v: None if 0 <= v <= 1 else "must be in [0, 1]",
@@ -160,8 +168,8 @@ def add_noise(camera_T_marker: Transform3D, params: CameraParams,
     across1 = np.cross(along, helper)
     across1 /= np.linalg.norm(across1)
     across2 = np.cross(along, across1)
-    s_along = params.position_noise_along * d * d
-    s_lat = params.position_noise_lateral * d * d
+    s_along = math.hypot(params.position_noise_along * d * d, params.position_noise_floor)
+    s_lat = math.hypot(params.position_noise_lateral * d * d, params.position_noise_floor)
     noisy_t = (t + along * rng.normal(0.0, s_along) * (s_along > 0)
                + across1 * rng.normal(0.0, s_lat) * (s_lat > 0)
                + across2 * rng.normal(0.0, s_lat) * (s_lat > 0))
@@ -170,6 +178,14 @@ def add_noise(camera_T_marker: Transform3D, params: CameraParams,
     if s_rot > 0.0:
         rotation = rotation @ rotation_from_vector(rng.normal(0.0, s_rot, 3))
     return Transform3D(rotation, noisy_t)
+
+
+def mount_error(params: CameraParams, rng: np.random.Generator) -> Transform3D:
+    """nominal_camera_T_true_camera: a random yaw (about the optical y axis, which points down)
+    and sideways shift (optical x) of the real camera against its calibrated mount."""
+    yaw = math.radians(rng.normal(0.0, params.mount_yaw_error_deg)) if params.mount_yaw_error_deg > 0 else 0.0
+    shift = rng.normal(0.0, params.mount_lateral_error) if params.mount_lateral_error > 0 else 0.0
+    return Transform3D(rotation_from_vector(np.array([0.0, yaw, 0.0])), np.array([shift, 0.0, 0.0]))
 
 
 def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, params: CameraParams,

@@ -1,0 +1,80 @@
+"""Node-level parameters of the simulation nodes (rates, frames, seeds, limits).
+
+Kept in the core, next to the model parameters, so a unit test can check config/simulation.yaml
+against them without ROS. Each node reads its private namespace into one of these, and its
+sub-namespaces (motor, world, camera, navigation) into the model dataclasses.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .camera_model import CAMERA_CHECKS, CameraParams
+from .diff_drive import MOTOR_CHECKS, MotorParams
+from .navigation_standin import NAVIGATION_CHECKS, NavigationParams
+from .world import WORLD_CHECKS, WorldParams
+
+NAN = float("nan")
+
+
+@dataclass
+class SimulatorNodeParams:
+    sim_step: float = 0.02           # s, physics step (sim time)
+    real_time_factor: float = 4.0    # 1, sim seconds per wall second
+    odom_rate: float = 50.0          # Hz (sim time), /odom, tf and ground truth
+    endstop_rate: float = 20.0       # Hz (sim time), /dock_endstop
+    seed: int = 0                    # random seed of the motor noise
+    initial_x: float = NAN           # m, map; NaN (unset) = the approach point of initial_station
+    initial_y: float = NAN           # m, map
+    initial_yaw: float = NAN         # rad, map
+    map_frame: str = "map"
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
+
+
+SIMULATOR_CHECKS = {
+    "sim_step": lambda v: None if 0 < v <= 0.1 else "must be in (0, 0.1]",
+    "real_time_factor": lambda v: None if v > 0 else "must be > 0",
+    "odom_rate": lambda v: None if v > 0 else "must be > 0",
+    "endstop_rate": lambda v: None if v > 0 else "must be > 0",
+}
+
+
+@dataclass
+class FakeMarkerNodeParams:
+    rate: float = 14.0               # Hz (sim time), camera frame rate (thesis: 14 Hz webcam)
+    seed: int = 0                    # random seed of the detection noise and dropouts
+    map_frame: str = "map"
+    base_frame: str = "base_link"
+    camera_frame: str = "camera_optical_frame"
+
+
+FAKE_MARKER_CHECKS = {"rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]"}
+
+
+@dataclass
+class FakeMoveBaseNodeParams:
+    control_rate: float = 10.0     # Hz (sim time), cmd_vel_nav rate while a goal is active
+    time_limit: float = 60.0       # s (sim time), abort a goal not reached by then
+    fail_first_goals: int = 0      # 1, abort this many goals first (tests of retries)
+    seed: int = 0                  # random seed of the aim offsets
+    map_frame: str = "map"
+    base_frame: str = "base_link"
+
+
+FAKE_MOVE_BASE_CHECKS = {
+    "control_rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]",
+    "time_limit": lambda v: None if v > 0 else "must be > 0",
+    "fail_first_goals": lambda v: None if v >= 0 else "must be >= 0",
+}
+
+# Per node: (node parameters, checks, {sub-namespace: (model parameters, checks)}, parameters
+# read outside the dataclasses).
+NODES = {
+    "leela_simulator": (SimulatorNodeParams, SIMULATOR_CHECKS,
+                        {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS)},
+                        ("stations_file", "initial_station")),
+    "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
+                    {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),
+    "fake_move_base": (FakeMoveBaseNodeParams, FAKE_MOVE_BASE_CHECKS,
+                       {"navigation": (NavigationParams, NAVIGATION_CHECKS)}, ()),
+}

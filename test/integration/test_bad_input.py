@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""rostest node: leela_docking_core against bad input.
+
+- A wrong parameter (out of range, misspelt, unknown station) stops a second core instance at
+  start with exit code 1 and a message naming the parameter.
+- NaN, infinite and zero-quaternion marker poses of the station's own ids, and markers of ids no
+  station has, are dropped: the running core stays alive, a dock goal finds no station
+  (STATION_NOT_FOUND after the shortened search) and the mux is handed back.
+"""
+import math
+import subprocess
+import sys
+import threading
+import unittest
+
+import actionlib
+import roslib.packages
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+from leela_docking.errors import DockingResult
+from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
+
+
+def run_core(name, *args, timeout=60.0):
+    """Start another leela_docking_core with private parameters ``args``; (exit code, output)."""
+    executable = roslib.packages.find_node("leela_docking", "leela_docking_core")[0]
+    cmd = [executable, f"__name:={name}"] + list(args)
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=timeout)
+    return proc.returncode, proc.stdout.decode(errors="replace")
+
+
+def marker(marker_id, x, y, z, qw=1.0):
+    pose = PoseStamped()
+    pose.header.frame_id = "camera_optical_frame"
+    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+    pose.pose.orientation.w = qw
+    return ArMarker(id=marker_id, confidence=100, pose=pose)
+
+
+class BadInputTest(unittest.TestCase):
+
+    def test_wrong_parameters_stop_the_node_naming_them(self):
+        # Private parameters stay on the server: one node name per case.
+        for i, (args, name) in enumerate(((["_cruise_speed:=-0.1"], "/bad_core_0/cruise_speed"),
+                                          (["_mating_timout:=3.0"], "/bad_core_1/mating_timout"),
+                                          (["_search_angular_speed:=0.5"], "/bad_core_2/search_angular_speed"),
+                                          (["_station:=kitchen"], "station"))):
+            code, output = run_core(f"bad_core_{i}", *args)
+            self.assertEqual(code, 1, f"{args}: exit code {code}, output:\n{output}")
+            self.assertIn(f"parameter '{name}'", output, f"{args}: output:\n{output}")
+
+    def test_bad_markers_are_dropped_and_the_core_keeps_running(self):
+        pub = rospy.Publisher("ar_pose_marker", ArMarkers, queue_size=5)
+        selected = []
+        rospy.Subscriber("mux_cmdvel/selected", String, lambda m: selected.append(m.data))
+        stop = threading.Event()
+
+        def flood():
+            rate = rospy.Rate(14.0)
+            while not stop.is_set() and not rospy.is_shutdown():
+                msg = ArMarkers()
+                msg.header.stamp = rospy.Time.now()
+                msg.header.frame_id = "camera_optical_frame"
+                msg.markers = [marker(1, float("nan"), 0.0, 0.5), marker(0, 0.0, float("inf"), 0.5),
+                               marker(2, 0.0, 0.0, 0.5, qw=0.0),       # zero quaternion
+                               marker(77, 0.0, 0.0, 0.6)]             # an id of no station
+                pub.publish(msg)
+                rate.sleep()
+
+        client = actionlib.SimpleActionClient("leela_docking", leela_dockingAction)
+        self.assertTrue(client.wait_for_server(rospy.Duration(30.0)), "no leela_docking server")
+        thread = threading.Thread(target=flood, daemon=True)
+        thread.start()
+        try:
+            rospy.sleep(1.0)
+            client.send_goal(leela_dockingGoal(docking_command=leela_dockingGoal.DOCK))
+            self.assertTrue(client.wait_for_result(rospy.Duration(60.0)), "no result")
+        finally:
+            stop.set()
+        result = client.get_result()
+        self.assertEqual(result.docking_result, DockingResult.STATION_NOT_FOUND, result.message)
+        # Still alive and serving: a second goal is answered, here with its own error code.
+        client.send_goal(leela_dockingGoal(docking_command=7))
+        self.assertTrue(client.wait_for_result(rospy.Duration(20.0)))
+        self.assertEqual(client.get_result().docking_result, DockingResult.INVALID_COMMAND)
+        rospy.sleep(0.5)
+        self.assertTrue(selected and selected[-1] == "/cmd_vel_nav", f"mux selected: {selected[-3:]}")
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_bad_input")
+    rostest.rosrun("leela_docking", "bad_input", BadInputTest, sys.argv)

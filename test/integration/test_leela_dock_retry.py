@@ -1,0 +1,48 @@
+#!/usr/bin/env python3
+"""rostest node (leela_dock_retry.test): with fake_move_base aborting its first goal, the
+leela_dock client (run here as a child process) retries the attempt, moves to the approach point
+with a second move_base goal and ends docked, exit code 0."""
+import os
+import subprocess
+import sys
+
+import rospy
+import roslib.packages
+from actionlib_msgs.msg import GoalStatus
+from move_base_msgs.msg import MoveBaseActionGoal, MoveBaseActionResult
+
+from scenario import Recorder, Scenario, run_scenarios
+from leela_docking.geometry import Pose2D
+from leela_docking.msg import leela_dockingActionGoal
+
+
+class LeelaDockRetry(Scenario):
+
+    def test_leela_dock_retries_after_move_base_failure(self):
+        w = self.world
+        self.assertEqual(rospy.get_param("/fake_move_base/fail_first_goals"), 1)
+        move_base_goals = Recorder("/move_base/goal", MoveBaseActionGoal)
+        move_base_results = Recorder("/move_base/result", MoveBaseActionResult, lambda m: m.status.status)
+        docking_goals = Recorder("/leela_docking/goal", leela_dockingActionGoal,
+                                 lambda m: m.goal.docking_command)
+        self.start_at(Pose2D(1.5, -0.2, 0.5))  # 1 m off the approach point, facing away
+        node = roslib.packages.find_node("leela_docking", "leela_dock")
+        self.assertTrue(node, "leela_dock executable not found")
+        # Wall-time guard only (the client's own limits are in sim time): 5 attempts would be
+        # far more than this test needs.
+        process = subprocess.run([node[0], "__name:=leela_dock", "_attempts:=3"], env=os.environ.copy(),
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                 timeout=150.0)
+        print(process.stdout)
+        self.assertEqual(process.returncode, 0, "leela_dock did not dock:\n" + process.stdout[-3000:])
+        w.sleep(0.5)
+        self.assertEqual(len(move_base_goals.since()), 2, "move_base did not receive exactly 2 goals")
+        self.assertEqual([s for _, s in move_base_results.since()], [GoalStatus.ABORTED, GoalStatus.SUCCEEDED])
+        self.assertEqual([c for _, c in docking_goals.since()], [0], "expected exactly one dock goal")
+        self.assert_docked()
+        self.assert_still()
+        self.assert_mux_released()
+
+
+if __name__ == "__main__":
+    run_scenarios("test_leela_dock_retry", "leela_dock_retry", LeelaDockRetry, sys.argv)

@@ -1,0 +1,60 @@
+"""config/simulation.yaml against the simulation nodes' parameter dataclasses."""
+import math
+import os
+import re
+from dataclasses import asdict, fields
+
+import pytest
+
+yaml = pytest.importorskip("yaml")
+
+from leela_docking.config import dataclass_from_params  # noqa: E402
+from leela_docking.errors import ConfigError  # noqa: E402
+from leela_docking.sim.node_params import NODES  # noqa: E402
+
+PATH = os.path.join(os.path.dirname(__file__), "..", "..", "config", "simulation.yaml")
+
+
+@pytest.fixture(scope="module")
+def config():
+    with open(PATH) as f:
+        return yaml.safe_load(f)
+
+
+def test_the_file_has_exactly_the_three_nodes(config):
+    assert sorted(config) == sorted(NODES)
+
+
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_every_value_is_valid_and_equals_the_code_default(config, node):
+    cls, checks, subs, _external = NODES[node]
+    section = config[node]
+    top = {k: v for k, v in section.items() if k not in subs}
+    params = dataclass_from_params(cls, top, prefix=node + "/", checks=checks)
+    for name, value in asdict(params).items():
+        default = getattr(cls(), name)
+        if isinstance(default, float) and math.isnan(default):
+            continue
+        assert value == default, f"{node}/{name}"
+    for sub, (sub_cls, sub_checks) in subs.items():
+        sub_params = dataclass_from_params(sub_cls, section[sub], prefix=f"{node}/{sub}/",
+                                           checks=sub_checks)
+        assert sub_params == sub_cls(), f"{node}/{sub} differs from the code defaults"
+        assert sorted(section[sub]) == sorted(f.name for f in fields(sub_cls)), \
+            f"{node}/{sub} must list every parameter"
+
+
+def test_numeric_parameters_have_a_comment_with_units():
+    with open(PATH) as f:
+        for number, line in enumerate(f, 1):
+            m = re.match(r"\s*(\w+):\s*(-?[0-9.]+)\s*(#.*)?$", line)
+            if m:
+                assert m.group(3), f"simulation.yaml:{number}: '{m.group(1)}' has no comment"
+
+
+def test_a_bad_value_is_reported_with_its_name(config):
+    cls, checks, subs, _ = NODES["leela_simulator"]
+    motor_cls, motor_checks = subs["motor"]
+    bad = dict(config["leela_simulator"]["motor"], time_constant=-0.1)
+    with pytest.raises(ConfigError, match="leela_simulator/motor/time_constant"):
+        dataclass_from_params(motor_cls, bad, prefix="leela_simulator/motor/", checks=motor_checks)
