@@ -39,6 +39,7 @@
   <exec_depend>tf2_geometry_msgs</exec_depend>
   <exec_depend>topic_tools</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz</exec_depend>
 
   <!-- Python libraries (rosdep keys) -->
   <exec_depend>python3-numpy</exec_depend>

@@ -12,8 +12,12 @@ tracker_smoothing: 0.4         # weight of a new detection in the filtered stati
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
 
-guidance: "2a"                 # thesis 7.3.3 variant: "1" (straight at the centre marker) or "2a"
-target_tolerance: 0.05         # m, 2a: this near the target point T starts the final leg
+# Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
+# on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
+# marker in view; "3a" an arc to T tangent to the normal; "3b" as 3a with T as far out as possible.
+guidance: "2a"
+target_tolerance: 0.05         # m, 2a-3b: this near the target point T starts the final leg
+guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction and centre marker
 robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
 search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detection degrades above)
 search_turns: 2.0              # full turns before STATION_NOT_FOUND

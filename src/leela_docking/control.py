@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 
 class Twist2D(NamedTuple):
@@ -35,19 +35,20 @@ class HeadingControllerParams:
 
 
 def heading_control(heading_error: float, distance: float, params: HeadingControllerParams,
-                    speed: float = None) -> Twist2D:
+                    speed: Optional[float] = None, curvature: float = 0.0) -> Twist2D:
     """Forward speed and turn rate for a heading error (rad) and a distance to go (m).
 
     ``speed`` overrides the cruise speed (mating uses its own). The forward speed tapers linearly
     to ``min_speed`` inside ``slowdown_distance`` and is zero while the error exceeds
-    ``turn_in_place_error``.
+    ``turn_in_place_error``. ``curvature`` (1/m) of an arc to follow adds its feed-forward turn
+    rate ``v * curvature`` to the P term.
     """
     cruise = params.cruise_speed if speed is None else speed
-    angular = clamp(params.heading_gain * heading_error, params.max_angular_speed)
     if abs(heading_error) > params.turn_in_place_error:
-        return Twist2D(0.0, angular)
+        return Twist2D(0.0, clamp(params.heading_gain * heading_error, params.max_angular_speed))
     taper = min(1.0, max(0.0, distance) / params.slowdown_distance) if params.slowdown_distance > 0 else 1.0
     linear = max(min(params.min_speed, cruise), cruise * taper)
+    angular = clamp(params.heading_gain * heading_error + linear * curvature, params.max_angular_speed)
     return Twist2D(linear, angular)
 
 

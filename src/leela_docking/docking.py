@@ -27,6 +27,7 @@ from .station import Station
 # Bits of /obstacle_detected (thesis table 7.1): 1 dock zone, 2 undock zone, 3 both.
 DOCK_ZONE = 1
 UNDOCK_ZONE = 2
+UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
 
 
 @dataclass
@@ -34,7 +35,8 @@ class DockingParams:
     """Parameters of the state machine. Units: m, s, rad, m/s, rad/s. Defaults: config/docking.yaml."""
 
     guidance: str = "2a"                  # guidance variant, one of guidance.VARIANTS
-    target_tolerance: float = 0.05        # m, variant 2a: this near T switches to the final leg
+    target_tolerance: float = 0.05        # m, variants 2a-3b: this near T starts the final leg
+    guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle driving direction vs centre marker
     robot_connector_x: float = 0.18       # m, robot contact plates ahead of base_link
     search_angular_speed: float = 0.15    # rad/s, turn rate while searching (<= 0.15, SPEC 3)
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
@@ -61,7 +63,7 @@ class DockingParams:
 
     @staticmethod
     def from_params(source, prefix: str = "") -> "DockingParams":
-        positive_fields = ("target_tolerance", "search_angular_speed", "search_turns", "search_timeout",
+        positive_fields = ("target_tolerance", "guidance_view_angle", "search_angular_speed", "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
@@ -141,7 +143,8 @@ class DockingStateMachine:
         self.params = params
         self.station = station
         self.mating_pose = station.mating_pose(params.robot_connector_x)
-        self.guidance = make_guidance(params.guidance, station.target_distance, params.target_tolerance)
+        self.guidance = make_guidance(params.guidance, station.target_distance, params.target_tolerance,
+                                      params.guidance_view_angle)
         self.heading_params = params.heading_params()
         self.limiter = VelocityLimiter(max(params.cruise_speed, params.undock_speed, params.mating_speed),
                                        max(params.max_angular_speed, params.search_angular_speed),
@@ -261,7 +264,8 @@ class DockingStateMachine:
             self._enter(DockingState.MATING)
             return self._mating(inputs)
         aim = self.guidance.aim(robot, self.mating_pose)
-        return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params)
+        return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
+                               curvature=aim.curvature)
 
     def _mating(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
@@ -292,10 +296,13 @@ class DockingStateMachine:
         if self._active_time > p.undock_timeout:
             raise UndockTimeoutError(f"undock distance {p.undock_distance:g} m not covered in "
                                      f"{p.undock_timeout:g} s")
-        # Straight back: hold the heading the robot had in the station.
+        # Straight back: hold the heading the robot had in the station; slow down for the last
+        # centimetres so the motor lag does not carry the robot far past the distance.
         heading_error = wrap_angle(start.yaw - pose.yaw)
         angular = max(-p.max_angular_speed, min(p.max_angular_speed, p.heading_gain * heading_error))
-        return Twist2D(-p.undock_speed, angular)
+        remaining = p.undock_distance - start.distance_to(pose.x, pose.y)
+        speed = max(min(p.min_speed, p.undock_speed), p.undock_speed * min(1.0, remaining / UNDOCK_SLOWDOWN))
+        return Twist2D(-speed, angular)
 
     def _output(self, command: Twist2D, waiting: bool, station_pose: Optional[Pose2D]) -> DockingOutput:
         distance = (distance_to_mating(station_pose, self.mating_pose) if station_pose is not None

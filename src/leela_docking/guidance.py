@@ -2,12 +2,20 @@
 
 All poses are in the station frame (see station.py): x along the face normal, the robot docked at
 ``mating_pose`` facing the station (heading pi). A guidance law returns an ``Aim``: the heading
-the robot should have now and how far it still has to go; control.py turns it into velocities.
+the robot should have now, the path curvature to follow (arcs), and how far it still has to go;
+control.py turns it into velocities.
+
+- 1: straight at the centre marker (works only when starting on the station normal).
+- 2a: to a target point T on the normal at ``target_distance``, then as 1 (the thesis' choice).
+- 2b: as 2a with T as far from the station as still lets the camera keep the centre marker.
+- 3a: an arc to T, tangent to the normal at T, so no turn in place is needed there; then as 1.
+- 3b: as 3a with T as far as possible.
+Thesis results on the real robot: 1 only on the normal; 2a robust; 2b unstable; 3a < 50 %; 3b ~25 %.
 """
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Tuple
 
 from .errors import ConfigError
 from .geometry import Pose2D, wrap_angle
@@ -17,14 +25,47 @@ class Aim(NamedTuple):
     heading_error: float      # desired heading - current heading, rad, wrapped
     distance: float           # m still to drive to the mating point (along the path)
     phase: str                # which leg of the variant is active, for logs and feedback
+    curvature: float = 0.0    # 1/m, signed (+ left), of the path to follow now (arcs)
 
 
 def _aim_at(robot: Pose2D, x: float, y: float, distance: float, phase: str) -> Aim:
     return Aim(wrap_angle(robot.bearing_to(x, y) - robot.yaw), distance, phase)
 
 
+def _final_leg(robot: Pose2D, mating: Pose2D) -> Aim:
+    return _aim_at(robot, 0.0, 0.0, max(0.0, robot.x - mating.x), "centre_marker")
+
+
+def _angle_between(a: float, b: float) -> float:
+    return abs(wrap_angle(a - b))
+
+
+def arc_to_target(robot: Pose2D, target_x: float) -> Tuple[float, float, float]:
+    """The circle through the robot's position, tangent to the normal at T = (target_x, 0).
+
+    Returns (heading at the robot along the arc toward T, signed curvature 1/m, arc length m).
+    Travelling the arc ends at T heading toward the station (heading pi). On the normal the arc
+    degenerates to the straight line.
+    """
+    dx, py = robot.x - target_x, robot.y
+    chord = math.hypot(dx, py)
+    if abs(py) < 1e-6 or chord < 1e-9:
+        return math.atan2(-py, -dx), 0.0, chord
+    # Centre (target_x, cy): |P - C| = |cy| gives dx^2 + py^2 - 2 py cy = 0.
+    cy = (dx * dx + py * py) / (2.0 * py)
+    sense = -1.0 if cy > 0 else 1.0     # turning sense (+1 ccw) that arrives at T heading -x
+    rx, ry = robot.x - target_x, py - cy  # radius vector C -> P
+    heading = math.atan2(sense * rx, -sense * ry)   # sense * perp(r), perp(v) = (-v_y, v_x)
+    radius = abs(cy)
+    # Swept angle from P to T along the travel direction.
+    start = math.atan2(ry, rx)
+    end = math.atan2(-cy, 0.0)
+    swept = (end - start) * sense % (2.0 * math.pi)
+    return heading, sense / radius, radius * swept
+
+
 class StraightAtCentreMarker:
-    """Variant 1: drive straight at the centre marker (only works from the station normal)."""
+    """Variant 1: drive straight at the centre marker."""
 
     name = "1"
 
@@ -32,54 +73,89 @@ class StraightAtCentreMarker:
         pass
 
     def aim(self, robot: Pose2D, mating: Pose2D) -> Aim:
-        return _aim_at(robot, 0.0, 0.0, max(0.0, robot.x - mating.x), "centre_marker")
+        return _final_leg(robot, mating)
 
 
-class TargetPointThenCentre:
-    """Variant 2a (the thesis' choice): drive to target T on the normal, then as variant 1.
+class TargetPoint:
+    """Variants 2a, 2b, 3a, 3b: reach a target T on the normal (straight or on an arc), then the
+    final leg straight at the centre marker.
 
-    T is ``target_distance`` from the face. The robot switches for good to the final leg when it
-    is within ``target_tolerance`` of T or nearer the face than T is.
+    ``target_distance`` is T's distance from the face for 2a/3a and the nearest T allowed for
+    2b/3b, which place T once per approach, as far out as keeps the centre marker within
+    ``view_angle`` of the initial driving direction (the camera sees about +-30 deg). The final
+    leg starts for good within ``target_tolerance`` of T or once the robot is nearer the face
+    than T.
     """
 
-    name = "2a"
-
-    def __init__(self, target_distance: float, target_tolerance: float):
+    def __init__(self, name: str, target_distance: float, target_tolerance: float,
+                 view_angle: float = 0.4):
+        self.name = name
+        self.arc = name in ("3a", "3b")
+        self.farthest = name in ("2b", "3b")
         self.target_distance = target_distance
         self.target_tolerance = target_tolerance
-        self._final = False
+        self.view_angle = view_angle
+        self.reset()
 
     def reset(self) -> None:
         self._final = False
+        self._target: Optional[float] = None
+
+    def _heading_to(self, robot: Pose2D, target_x: float) -> float:
+        if self.arc:
+            return arc_to_target(robot, target_x)[0]
+        return robot.bearing_to(target_x, 0.0)
+
+    def place_target(self, robot: Pose2D) -> float:
+        """T's distance from the face for this approach (see the class docstring)."""
+        if not self.farthest:
+            return self.target_distance
+        lo, hi = self.target_distance, robot.x - self.target_tolerance
+        if hi <= lo:
+            return lo
+        centre_bearing = robot.bearing_to(0.0, 0.0)
+
+        def visible(t: float) -> bool:
+            return _angle_between(self._heading_to(robot, t), centre_bearing) <= self.view_angle
+
+        if visible(hi):
+            return hi
+        if not visible(lo):
+            return lo
+        for _ in range(40):   # the angle grows as T moves out toward the robot: bisect
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if visible(mid) else (lo, mid)
+        return lo
 
     def aim(self, robot: Pose2D, mating: Pose2D) -> Aim:
-        if not self._final and (robot.distance_to(self.target_distance, 0.0) <= self.target_tolerance
-                                or robot.x <= self.target_distance):
+        if self._target is None:
+            self._target = self.place_target(robot)
+        t = self._target
+        if not self._final and (robot.distance_to(t, 0.0) <= self.target_tolerance or robot.x <= t):
             self._final = True
         if self._final:
-            return _aim_at(robot, 0.0, 0.0, max(0.0, robot.x - mating.x), "centre_marker")
-        remaining = robot.distance_to(self.target_distance, 0.0) + (self.target_distance - mating.x)
-        return _aim_at(robot, self.target_distance, 0.0, remaining, "target_point")
+            return _final_leg(robot, mating)
+        if self.arc:
+            heading, curvature, length = arc_to_target(robot, t)
+            return Aim(wrap_angle(heading - robot.yaw), length + (t - mating.x), "arc_to_target", curvature)
+        remaining = robot.distance_to(t, 0.0) + (t - mating.x)
+        return _aim_at(robot, t, 0.0, remaining, "target_point")
 
 
-VARIANTS = ("1", "2a")
+VARIANTS = ("1", "2a", "2b", "3a", "3b")
 
 
-def make_guidance(variant: str, target_distance: float, target_tolerance: float):
-    """The guidance law named ``variant`` (see VARIANTS)."""
+def make_guidance(variant: str, target_distance: float, target_tolerance: float,
+                  view_angle: float = 0.4):
+    """The guidance law named ``variant`` (one of VARIANTS)."""
     variant = str(variant)
     if variant == "1":
         return StraightAtCentreMarker()
-    if variant == "2a":
-        return TargetPointThenCentre(target_distance, target_tolerance)
+    if variant in VARIANTS:
+        return TargetPoint(variant, target_distance, target_tolerance, view_angle)
     raise ConfigError("guidance", f"must be one of {list(VARIANTS)}, got {variant!r}")
 
 
 def distance_to_mating(robot: Pose2D, mating: Pose2D) -> float:
     """Distance (m) along the normal from the robot's base_link to its position at contact."""
     return robot.x - mating.x
-
-
-def angle_off_normal(robot: Pose2D) -> float:
-    """Angle (rad) between the station normal and the ray from the station to the robot."""
-    return math.atan2(robot.y, robot.x)

@@ -113,15 +113,16 @@ class PoseHistory:
     def latest(self) -> Optional[Tuple[float, Pose2D]]:
         return (self._times[-1], self._poses[-1]) if self._times else None
 
-    def at(self, stamp: float) -> Optional[Pose2D]:
-        """Pose interpolated at ``stamp``; the nearest end when outside by at most 0.2 s."""
+    def at(self, stamp: float, tolerance: float = 0.5) -> Optional[Pose2D]:
+        """Pose interpolated at ``stamp``; the nearest end when outside by at most ``tolerance``
+        (s: odometry and camera frames arrive with their own delays)."""
         if not self._times:
             return None
         i = bisect.bisect_left(self._times, stamp)
         if i == 0:
-            return self._poses[0] if self._times[0] - stamp <= 0.2 else None
+            return self._poses[0] if self._times[0] - stamp <= tolerance else None
         if i == len(self._times):
-            return self._poses[-1] if stamp - self._times[-1] <= 0.2 else None
+            return self._poses[-1] if stamp - self._times[-1] <= tolerance else None
         t0, t1 = self._times[i - 1], self._times[i]
         p0, p1 = self._poses[i - 1], self._poses[i]
         f = 0.0 if t1 <= t0 else (stamp - t0) / (t1 - t0)

@@ -292,3 +292,13 @@ def test_shipped_docking_yaml_is_complete_and_valid():
     # stations_file is set by the launch files (a package path), everything else lives here.
     assert set(source) | {"stations_file"} == (set(CoreNodeParams.__dataclass_fields__)
                                                | set(DockingParams.__dataclass_fields__))
+
+
+@pytest.mark.parametrize("variant", ["2b", "3a", "3b"])
+@pytest.mark.parametrize("start", [Pose2D(0.80, 0.0, math.pi), Pose2D(0.82, 0.08, math.pi + 0.08),
+                                   Pose2D(0.75, -0.10, math.pi - 0.08)])
+def test_other_variants_dock_in_the_ideal_world(variant, start):
+    w = World(robot=start, guidance=variant)
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS, out.message
+    assert abs(w.robot.y) < 0.02 and abs(wrap_angle(w.robot.yaw - math.pi)) < math.radians(8)

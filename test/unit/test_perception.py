@@ -87,7 +87,7 @@ def test_pose_history_interpolates():
     mid = h.at(0.5)
     assert (mid.x, mid.y) == pytest.approx((0.5, 1.0))
     assert abs(wrap_angle(mid.yaw - math.pi)) < 1e-9  # across the +-pi seam, not through 0
-    assert h.at(5.0) is None and h.at(1.1) == Pose2D(1.0, 2.0, -math.pi + 0.1)
+    assert h.at(5.0) is None and h.at(1.4) == Pose2D(1.0, 2.0, -math.pi + 0.1)
     h.add(3.0, Pose2D())
     assert h.at(0.5) is None  # beyond the horizon
 
