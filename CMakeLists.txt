@@ -42,8 +42,13 @@ catkin_install_python(
     nodes/leela_undock
     nodes/leela_docking_testing
     nodes/fake_marker
+    nodes/marker_detector
     nodes/leela_simulator
     nodes/fake_move_base
+    nodes/camera_renderer
+    nodes/dock_connector
+    nodes/dock_connector_emulator
+    nodes/lidarSubscriber
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

@@ -11,9 +11,17 @@ import math
 from dataclasses import dataclass
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
+import numpy as np
+
 from .config import read_number, read_string, reject_unknown
 from .errors import ConfigError
-from .geometry import Pose2D
+from .geometry import Pose2D, Transform3D
+
+# A marker's axes (msg/ArMarker.msg: x right and y up for a viewer facing it, z out of the face)
+# as columns in the station frame: x_m = y_s, y_m = z_s, z_m = x_s.
+STATION_R_MARKER = np.array([[0.0, 0.0, 1.0],
+                             [1.0, 0.0, 0.0],
+                             [0.0, 1.0, 0.0]])
 
 
 @dataclass(frozen=True)
@@ -23,6 +31,10 @@ class StationMarker:
     id: int
     y: float
     z: float
+
+    def station_T_marker(self) -> Transform3D:
+        """The marker frame in the station frame (it sits in the face plane x = 0)."""
+        return Transform3D(STATION_R_MARKER, np.array([0.0, self.y, self.z]))
 
 
 @dataclass(frozen=True)

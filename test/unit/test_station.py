@@ -66,3 +66,13 @@ def test_marker_ids_unique_across_stations():
 def test_unknown_station_name():
     with pytest.raises(ConfigError, match="no station named 'kitchen'"):
         StationDatabase.from_yaml_file(CONFIG).get("kitchen")
+
+
+def test_marker_frame_faces_out_of_the_station():
+    import numpy as np
+    marker = StationDatabase.from_yaml_file(CONFIG).get("room301").marker(0)
+    t = marker.station_T_marker()
+    assert np.allclose(t.rotation[:, 2], [1, 0, 0])          # z out of the face = station normal
+    assert np.allclose(t.rotation[:, 1], [0, 0, 1])          # y up
+    assert np.isclose(np.linalg.det(t.rotation), 1.0)        # right-handed
+    assert np.allclose(t.translation, [0.0, marker.y, marker.z])

@@ -36,12 +36,6 @@ DETECTION_RANGE_TABLE: Tuple[Tuple[float, float, float], ...] = (
     (0.100, 0.148, 5.36),
 )
 
-# Marker axes in the station frame (columns): x_m = y_s, y_m = z_s, z_m = x_s.
-STATION_R_MARKER = np.array([[0.0, 0.0, 1.0],
-                             [1.0, 0.0, 0.0],
-                             [0.0, 1.0, 0.0]])
-
-
 @dataclass
 class CameraParams:
     """Camera and detector model (degrees where named, otherwise SI)."""
@@ -118,7 +112,7 @@ def map_T_marker(station: Station, marker: StationMarker) -> Transform3D:
     c, s = math.cos(station.pose.yaw), math.sin(station.pose.yaw)
     map_R_station = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     map_T_station = Transform3D(map_R_station, np.array([station.pose.x, station.pose.y, 0.0]))
-    return map_T_station.compose(Transform3D(STATION_R_MARKER, np.array([0.0, marker.y, marker.z])))
+    return map_T_station.compose(marker.station_T_marker())
 
 
 def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:

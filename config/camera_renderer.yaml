@@ -1,0 +1,44 @@
+# Parameters of nodes/camera_renderer, the simulator's webcam (SPEC 6): it renders the station's
+# markers so the real marker detector runs in the loop. Load at the root namespace (the top-level
+# key is the node's private namespace), like config/simulation.yaml. Every parameter is checked
+# at start-up; a wrong or misspelt one stops the node with its name. "sim s" is simulated time.
+# Grey levels are of the 8-bit output image; reflectances are linear (0 black .. 1 white).
+
+camera_renderer:
+  # stations_file: set by the launch file (default: this package's config/stations.yaml)
+  rate: 14.0                 # Hz (sim), frame rate (thesis: 14 Hz webcam)
+  encoding: bgr8             # bgr8 (a webcam) or mono8
+  map_frame: map             # the simulator's map -> base_link is the ground truth
+  base_frame: base_link
+  camera_frame: camera_optical_frame
+  camera_info_file: ""       # "" = this package's config/camera_info.yaml (the detector's calibration)
+  render:
+    # Markers: the dictionary must match the detector's (marker_detector's detector/dictionary).
+    dictionary: DICT_4X4_50        # cv2.aruco predefined dictionary
+    marker_border_bits: 1          # cells, black border of each pattern
+    quiet_zone: 0.01               # m, white margin around each 50 mm black square
+    # Station box and room (the wall stands station_depth behind each station's face).
+    face_width: 0.40               # m, as leela_simulator/world/face_width
+    face_height: 0.30              # m, from the floor
+    station_depth: 0.12            # m, face to the wall
+    face_reflectance: 0.35         # 1, grey station body
+    marker_white: 0.85             # 1, paper
+    marker_black: 0.04             # 1, print
+    clutter: 14                    # 1, posters, sockets, boxes, stains, papers, cables
+    seed: 0                        # 1, textures; the per-frame noise uses seed + 1
+    # Light: illumination = light_gain * (1 + gradient . p), p in the map (m).
+    light_gain: 1.0                # 1, global (with the exposure: > 1 saturates the whites)
+    light_gradient_x: 0.05         # 1/m
+    light_gradient_y: -0.08        # 1/m
+    light_gradient_z: -0.15        # 1/m, darker up the wall
+    vignetting: 0.25               # 1, light lost at the image corners
+    gamma: 2.2                     # 1, output = 255 * (light * reflectance)^(1/gamma), clipped
+    # Motion blur: the frame integrates the exposure; at 0.15 rad/s a 20 ms exposure smears 4 px.
+    exposure_time: 0.02            # s
+    # Sensor noise, sigma^2 = noise_sigma^2 + shot_noise * grey level.
+    noise_sigma: 2.0               # grey levels
+    shot_noise: 0.06               # grey levels (variance per grey level)
+    # Cost: the face region only is rendered finely; the background at 1/background_scale.
+    supersample: 2                 # 1, subsamples per pixel side while markers are small ...
+    supersample_below: 50.0        # px, ... i.e. their side is shorter than this
+    background_scale: 2            # 1

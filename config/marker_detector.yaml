@@ -1,0 +1,50 @@
+# Parameters of nodes/marker_detector (the camera detector that replaces ar_track_alvar; SPEC 3, 6).
+# Loaded into the node's private namespace. Marker ids, positions and size come from stations_file
+# (default: this package's config/stations.yaml) and are not repeated here. Every parameter is
+# checked at start-up; a wrong or misspelt one stops the node with its name.
+
+# stations_file: set by the launch file (default: this package's config/stations.yaml)
+image_topic: /cv_camera/image_raw          # sensor_msgs/Image (cv_camera, thesis 7.2)
+camera_info_topic: /cv_camera/camera_info  # sensor_msgs/CameraInfo (calibration, thesis 6.1.2)
+output_topic: /ar_pose_marker              # leela_docking/ArMarkers, what fake_marker also publishes
+camera_frame: ""                  # frame_id of the output; "" = the image's header.frame_id
+station_frame_prefix: station_    # tf child frame = prefix + station name + suffix,
+station_frame_suffix: _detected   #   e.g. station_room301_detected, parent = the camera frame
+publish_tf: true
+warn_period: 5.0                  # s, a repeated warning (dropped frames, markers) at most this often
+
+detector:
+  # Chosen by measurement (synthetic 1280x720 renders, 60 deg HFOV, blur 0.8 px, noise 3 grey
+  # levels, bearing +-20 deg, one core): a 50 mm marker is detected >= 90 % of the time up to
+  # 3.25 m with DICT_APRILTAG_36h11 and 2.75 m with DICT_4X4_50 (Alvar, Table 6.3: 2.5 m); no
+  # false detection of either on 60 noise / clutter / random-grid images; same time per frame.
+  # 36h11's minimum Hamming distance of 11 (4x4_50: 4) makes a misread id far less likely.
+  # Print the markers with OpenCV (cv2.aruco.generateImageMarker). OpenCV's 36h11 images are the
+  # official AprilTag images turned by 180 deg: for tags printed from the official images set
+  # official_apriltag_images: true (else every pose is turned 180 deg about the marker normal).
+  dictionary: DICT_APRILTAG_36h11
+  official_apriltag_images: false
+  # subpix: joint station yaw error 0.38 deg rms at 0.5-1 m (100 views), single marker 0.9 deg;
+  # apriltag 0.32 deg joint but 4.1 deg single marker and ~30x slower; contour 1.1; none 0.8 deg.
+  corner_refinement: subpix        # none | subpix | contour | apriltag
+  border_margin: 3.0               # px, a corner this close to the image border drops the marker
+  # 2.5 sides: a neighbour missed by the coarse pass (markers 2 sides apart, centre to centre)
+  # still lies wholly inside the ROI.
+  roi_margin: 2.5                  # marker sides added around the last detection's bounding box
+  roi_min_margin: 24.0             # px, the least margin of the ROI
+  roi_threshold_window: 7          # px (odd), the ROI search's one adaptive-threshold window
+  full_search_period: 15           # frames, a full-frame search at least this often (0.5 s at 30 fps)
+  full_search_downscale: 0.5       # 1, a full search first runs on the image scaled by this
+  # IPPE's two planar solutions: the best is accepted when err_best / err_second < ambiguity_ratio,
+  # or when the two rotations are within ambiguity_max_angle_deg (a frontal view); otherwise the
+  # one within consistency_angle_deg of a reference (the station's joint pose, or its pose in the
+  # previous frame no older than track_timeout), otherwise the marker is dropped.
+  ambiguity_ratio: 0.2             # 1, one marker (4 corners)
+  # The joint solve over >= 8 corners separates its two solutions better: in 103 ambiguous-looking
+  # views at 1-3 m (solutions > 3 deg apart) the best one was never the wrong one below a ratio
+  # of 0.7 (56 views); 0.5 keeps a margin.
+  joint_ambiguity_ratio: 0.5       # 1
+  ambiguity_max_angle_deg: 3.0     # deg
+  consistency_angle_deg: 25.0      # deg
+  track_timeout: 0.5               # s
+  max_reprojection_error: 2.0      # px RMS, a worse single or joint pose is dropped

@@ -1,0 +1,429 @@
+"""The docking connector's serial protocol (thesis 7.3.1 "dock_connector.py", 7.4), pure Python.
+
+Frames (fixed length; all bytes unsigned 8 bit):
+
+- request, computer -> microcontroller, 4 bytes: ``0x05, Len=2, Cmd, CS``
+  (Cmd 0 = report status; relay commands were planned but never implemented);
+- response, microcontroller -> computer, 8 bytes:
+  ``0x05, Len=6, DockStatus, Uhigh, Ulow, Ihigh, Ilow, CS``.
+
+``Len`` is "the length of the rest of the message" (thesis: "delka zbytku zpravy, zde Len = 2"
+for the request, and the response's Len "has the same meaning"), so the response carries 6.
+``CS`` is the bitwise negation of the 8-bit sum of all the other bytes: ``(~sum) & 0xFF``.
+DockStatus: bits 0-1 relay state, bit 2 connector inserted (the optical gate: contact),
+bit 3 unused, bits 4-7 error states. U and I are raw 10-bit ADC readings (0..1023).
+
+Contents: the codec (``encode_request``, ``encode_response``), a resynchronising byte-stream
+parser (``FrameParser``), the ADC scaling (``AdcScaling``), the node's parameters
+(``ConnectorParams``) and its polling / silence / reconnect policy (``ConnectorMonitor``, time
+passed in). No rospy, no pyserial: the emulator and the unit tests use the same code as the node.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional, Tuple
+
+START_BYTE = 0x05
+REQUEST_SIZE = 4             # bytes of a request frame
+RESPONSE_SIZE = 8            # bytes of a response frame
+REQUEST_LEN = REQUEST_SIZE - 2    # the Len field: bytes after Len (Cmd, CS)
+RESPONSE_LEN = RESPONSE_SIZE - 2  # the Len field: bytes after Len (status, U, I, CS)
+CMD_STATUS = 0               # the only implemented command
+ADC_MAX = 1023               # 10-bit ADC
+
+RELAY_MASK = 0x03            # bits 0-1
+CONTACT_BIT = 0x04           # bit 2
+UNUSED_BIT = 0x08            # bit 3
+ERROR_MASK = 0xF0            # bits 4-7
+
+
+def checksum(data: bytes) -> int:
+    """The frame checksum over ``data`` (every byte except CS): negated 8-bit sum."""
+    return (~sum(data)) & 0xFF
+
+
+def encode_request(cmd: int = CMD_STATUS) -> bytes:
+    """The 4-byte request frame for command ``cmd`` (0..255)."""
+    if not 0 <= cmd <= 0xFF:
+        raise ValueError(f"command {cmd} is not a byte")
+    body = bytes((START_BYTE, REQUEST_LEN, cmd))
+    return body + bytes((checksum(body),))
+
+
+def encode_response(status: int, voltage_raw: int, current_raw: int) -> bytes:
+    """The 8-byte response frame (what the firmware sends). Raw values are 16-bit big-endian;
+    a value above 1023 can be encoded (to test the receiver) but the parser rejects it."""
+    for name, value, top in (("status", status, 0xFF), ("voltage_raw", voltage_raw, 0xFFFF),
+                             ("current_raw", current_raw, 0xFFFF)):
+        if not 0 <= value <= top:
+            raise ValueError(f"{name} {value} out of 0..{top}")
+    body = bytes((START_BYTE, RESPONSE_LEN, status, voltage_raw >> 8, voltage_raw & 0xFF,
+                  current_raw >> 8, current_raw & 0xFF))
+    return body + bytes((checksum(body),))
+
+
+@dataclass(frozen=True)
+class DockStatus:
+    """The DockStatus byte, bit by bit."""
+
+    raw: int
+
+    @property
+    def relay(self) -> int:
+        """Relay state, bits 0-1 (0..3; reserved, the thesis firmware leaves them 0)."""
+        return self.raw & RELAY_MASK
+
+    @property
+    def contact(self) -> bool:
+        """Bit 2: the connector is inserted (the optical gate is interrupted)."""
+        return bool(self.raw & CONTACT_BIT)
+
+    @property
+    def unused_bit(self) -> bool:
+        return bool(self.raw & UNUSED_BIT)
+
+    @property
+    def errors(self) -> int:
+        """Error states, bits 4-7 shifted down (0..15; 0 = no error)."""
+        return (self.raw & ERROR_MASK) >> 4
+
+    def error_bits(self) -> List[int]:
+        """Numbers (4..7) of the error bits that are set."""
+        return [bit for bit in range(4, 8) if self.raw & (1 << bit)]
+
+
+@dataclass(frozen=True)
+class Response:
+    """One accepted response frame."""
+
+    status: DockStatus
+    voltage_raw: int      # ADC counts 0..1023
+    current_raw: int      # ADC counts 0..1023
+    frame: bytes          # the 8 bytes as received
+
+    @property
+    def contact(self) -> bool:
+        return self.status.contact
+
+
+@dataclass(frozen=True)
+class Request:
+    """One accepted request frame (the emulator's side)."""
+
+    cmd: int
+    frame: bytes
+
+
+@dataclass
+class ParserCounts:
+    good: int = 0               # frames accepted
+    bad_checksum: int = 0       # a start byte and the right Len, but CS wrong
+    bad_length: int = 0         # a start byte followed by a wrong Len
+    out_of_range: int = 0       # checksum right but an ADC value above 1023
+    resyncs: int = 0            # good frames found after bytes had to be discarded
+    discarded_bytes: int = 0    # bytes dropped while looking for a frame
+
+
+class FrameParser:
+    """Finds fixed-length frames in a byte stream fed in arbitrary chunks.
+
+    Scans for the start byte 0x05, checks Len, then CS. On a bad frame it drops ONLY the start
+    byte and scans again, so a real frame that begins inside a false one (noise that happened to
+    contain 0x05) is still found. Greedy: a valid frame is taken as soon as it is complete, so
+    the result does not depend on how the stream is chunked.
+    """
+
+    def __init__(self, size: int = RESPONSE_SIZE, max_raw: int = ADC_MAX):
+        if size not in (REQUEST_SIZE, RESPONSE_SIZE):
+            raise ValueError(f"frame size {size} is neither {REQUEST_SIZE} nor {RESPONSE_SIZE}")
+        self.size = size
+        self.len_field = size - 2
+        self.max_raw = max_raw
+        self.counts = ParserCounts()
+        self._buffer = bytearray()
+        self._lost_sync = False  # bytes were discarded since the last good frame
+
+    def reset(self) -> None:
+        """Forget buffered bytes (after the port was reopened); counts are kept."""
+        self._buffer.clear()
+        self._lost_sync = False
+
+    @property
+    def pending(self) -> int:
+        """Bytes buffered, waiting for the rest of a frame."""
+        return len(self._buffer)
+
+    def _discard(self, n: int) -> None:
+        del self._buffer[:n]
+        self.counts.discarded_bytes += n
+        self._lost_sync = True
+
+    def feed(self, data: bytes) -> list:
+        """Add ``data``; return the frames completed by it (``Response`` or ``Request``)."""
+        buf = self._buffer
+        buf += data
+        out = []
+        size = self.size
+        counts = self.counts
+        while buf:
+            start = buf.find(START_BYTE)
+            if start < 0:
+                self._discard(len(buf))
+                break
+            if start:
+                self._discard(start)
+            if len(buf) < 2:
+                break
+            if buf[1] != self.len_field:
+                counts.bad_length += 1
+                self._discard(1)
+                continue
+            if len(buf) < size:
+                break
+            frame = bytes(buf[:size])
+            if checksum(frame[:-1]) != frame[-1]:
+                counts.bad_checksum += 1
+                self._discard(1)
+                continue
+            if size == RESPONSE_SIZE:
+                voltage = (frame[3] << 8) | frame[4]
+                current = (frame[5] << 8) | frame[6]
+                if voltage > self.max_raw or current > self.max_raw:
+                    counts.out_of_range += 1
+                    self._discard(1)
+                    continue
+                out.append(Response(DockStatus(frame[2]), voltage, current, frame))
+            else:
+                out.append(Request(frame[2], frame))
+            del buf[:size]
+            counts.good += 1
+            if self._lost_sync:
+                counts.resyncs += 1
+                self._lost_sync = False
+        return out
+
+
+# -- ADC scaling -----------------------------------------------------------------------------
+
+@dataclass
+class AdcScaling:
+    """Raw ADC counts -> volts and amperes.
+
+    pin voltage = raw * adc_reference / adc_counts (AVR convention: the ADC returns
+    floor(Vin * 1024 / Vref)); battery voltage = pin voltage * divider_ratio
+    ((R1 + R2) / R2); battery current = (pin voltage - current_zero_offset) /
+    current_sensitivity, positive INTO the battery (charging), as sensor_msgs/BatteryState
+    expects; a negative sensitivity flips a sensor mounted the other way round.
+    """
+
+    adc_reference: float = 5.0          # V, ADC reference voltage
+    adc_counts: int = 1024              # 1, counts per reference voltage
+    divider_ratio: float = 4.0          # 1, battery voltage / ADC pin voltage
+    current_sensitivity: float = 0.185  # V/A, current sensor (e.g. ACS712-05B)
+    current_zero_offset: float = 2.5    # V, sensor output at zero current
+
+    def pin_volts(self, raw: int) -> float:
+        return raw * self.adc_reference / self.adc_counts
+
+    def voltage(self, raw: int) -> float:
+        """Battery voltage (V) from the raw U reading."""
+        return self.pin_volts(raw) * self.divider_ratio
+
+    def current(self, raw: int) -> float:
+        """Battery current (A, + = charging) from the raw I reading."""
+        return (self.pin_volts(raw) - self.current_zero_offset) / self.current_sensitivity
+
+    def _raw(self, pin_volts: float) -> int:
+        raw = int(round(pin_volts * self.adc_counts / self.adc_reference))
+        return max(0, min(ADC_MAX, raw))
+
+    def voltage_raw(self, volts: float) -> int:
+        """The raw reading closest to battery voltage ``volts`` (clamped to 0..1023)."""
+        return self._raw(volts / self.divider_ratio)
+
+    def current_raw(self, amperes: float) -> int:
+        """The raw reading closest to battery current ``amperes`` (clamped to 0..1023)."""
+        return self._raw(self.current_zero_offset + amperes * self.current_sensitivity)
+
+
+ADC_CHECKS = {
+    "adc_reference": lambda v: None if v > 0 else "must be > 0",
+    "adc_counts": lambda v: None if v >= 1 else "must be >= 1",
+    "divider_ratio": lambda v: None if v >= 1 else "must be >= 1 (a divider only divides)",
+    "current_sensitivity": lambda v: None if v != 0 else "must not be 0",
+}
+
+
+# -- the node's parameters and policy --------------------------------------------------------
+
+FAST_POLL_STATES = (2, 3)  # DockingState.DOCKING_STATION, MATING (docking_state topic values)
+
+
+@dataclass
+class ConnectorParams:
+    """Parameters of the dock_connector node (config/dock_connector.yaml)."""
+
+    port: str = "/dev/usbDock"          # serial device (the udev symlink, thesis 7.5)
+    baud: int = 115200                  # bit/s
+    slow_rate: float = 1.0              # Hz, polling while not docking
+    fast_rate: float = 20.0             # Hz, polling while DOCKING_STATION or MATING
+    silence_timeout: float = 2.5        # s without a good frame -> no contact, values stale
+    reconnect_interval: float = 2.0     # s between attempts to (re)open the port
+    charging_current_threshold: float = 0.1  # A, contact and more current -> CHARGING
+    warn_throttle: float = 5.0          # s, at most one warning of each kind per this period
+    design_capacity: float = 7.2        # Ah, 12 V 7.2 Ah lead-acid battery (SPEC 1)
+    battery_frame: str = "base_link"    # frame_id of sensor_msgs/BatteryState
+    adc_reference: float = 5.0
+    adc_counts: int = 1024
+    divider_ratio: float = 4.0
+    current_sensitivity: float = 0.185
+    current_zero_offset: float = 2.5
+
+    def scaling(self) -> AdcScaling:
+        return AdcScaling(self.adc_reference, self.adc_counts, self.divider_ratio,
+                          self.current_sensitivity, self.current_zero_offset)
+
+
+def _rate(v) -> Optional[str]:
+    return None if 0 < v <= 200 else "must be in (0, 200] Hz"
+
+
+CONNECTOR_CHECKS = dict(ADC_CHECKS)
+CONNECTOR_CHECKS.update({
+    "baud": lambda v: None if v in (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200,
+                                    230400) else "must be a standard baud rate",
+    "slow_rate": _rate,
+    "fast_rate": _rate,
+    "silence_timeout": lambda v: None if v > 0 else "must be > 0",
+    "reconnect_interval": lambda v: None if v > 0 else "must be > 0",
+    "charging_current_threshold": lambda v: None if v >= 0 else "must be >= 0",
+    "warn_throttle": lambda v: None if v >= 0 else "must be >= 0",
+    "design_capacity": lambda v: None if v > 0 else "must be > 0",
+})
+
+
+def check_connector_params(p: ConnectorParams) -> Optional[Tuple[str, str]]:
+    """Checks across parameters: (name, problem) or None."""
+    if p.fast_rate < p.slow_rate:
+        return "fast_rate", f"must be >= slow_rate ({p.slow_rate}), got {p.fast_rate}"
+    if p.silence_timeout <= 1.0 / p.slow_rate:
+        return ("silence_timeout", f"must be longer than one slow polling period "
+                f"({1.0 / p.slow_rate:g} s), got {p.silence_timeout}")
+    return None
+
+
+@dataclass
+class Reading:
+    """The connector's state as the node reports it."""
+
+    fresh: bool                 # a good frame within silence_timeout
+    contact: bool               # endstop: only True from a fresh, accepted frame
+    voltage: float = math.nan   # V
+    current: float = math.nan   # A, + = charging
+    status: Optional[DockStatus] = None
+    voltage_raw: int = -1
+    current_raw: int = -1
+
+
+@dataclass
+class MonitorCounts:
+    timeouts: int = 0          # requests not answered by a good frame before the next poll
+    reconnects: int = 0        # successful reopenings after the port was lost
+    open_failures: int = 0     # attempts to open the port that failed
+    port_errors: int = 0       # read/write errors that closed the port
+    requests: int = 0
+
+
+class ConnectorMonitor:
+    """When to poll, when to (re)open the port, and what to report; time ``now`` in seconds
+    (monotonic) is passed in, so each rule is a unit test."""
+
+    def __init__(self, params: ConnectorParams):
+        self.p = params
+        self.scaling = params.scaling()
+        self.counts = MonitorCounts()
+        self.docking_state = 0
+        self.connected = False
+        self.ever_connected = False
+        self.last_frame: Optional[Response] = None
+        self.last_frame_time = -math.inf
+        self.next_poll = -math.inf
+        self.next_open = -math.inf
+        self.awaiting = False   # a request is out and no good frame came since
+
+    # polling ------------------------------------------------------------------------------
+    @property
+    def fast(self) -> bool:
+        return self.docking_state in FAST_POLL_STATES
+
+    @property
+    def poll_period(self) -> float:
+        return 1.0 / (self.p.fast_rate if self.fast else self.p.slow_rate)
+
+    def set_docking_state(self, state: int, now: float) -> None:
+        was_fast = self.fast
+        self.docking_state = int(state)
+        if self.fast and not was_fast:
+            self.next_poll = now  # the approach has begun: do not wait out a slow period
+
+    def poll_due(self, now: float) -> bool:
+        """True when a request should be sent now; the caller then sends it and calls
+        ``request_sent``."""
+        return self.connected and now >= self.next_poll
+
+    def request_sent(self, now: float) -> None:
+        if self.awaiting:
+            self.counts.timeouts += 1
+        self.awaiting = True
+        self.counts.requests += 1
+        # Keep the phase, but never let a stall make a burst of catch-up requests.
+        self.next_poll = max(self.next_poll + self.poll_period, now)
+        if self.next_poll <= now:
+            self.next_poll = now + self.poll_period
+
+    def on_frame(self, frame: Response, now: float) -> None:
+        self.last_frame = frame
+        self.last_frame_time = now
+        self.awaiting = False
+
+    # the port -----------------------------------------------------------------------------
+    def open_due(self, now: float) -> bool:
+        return not self.connected and now >= self.next_open
+
+    def opened(self, now: float) -> None:
+        if self.ever_connected:
+            self.counts.reconnects += 1
+        self.connected = True
+        self.ever_connected = True
+        self.awaiting = False
+        self.next_poll = now
+
+    def open_failed(self, now: float) -> None:
+        self.counts.open_failures += 1
+        self.next_open = now + self.p.reconnect_interval
+
+    def lost(self, now: float) -> None:
+        """A read or write failed: the caller has closed the port. The last reading is dropped
+        at once (no contact while in doubt), not only after ``silence_timeout``."""
+        self.counts.port_errors += 1
+        self.last_frame = None
+        self.last_frame_time = -math.inf
+        self.connected = False
+        self.awaiting = False
+        self.next_open = now + self.p.reconnect_interval
+
+    # the report ---------------------------------------------------------------------------
+    def fresh(self, now: float) -> bool:
+        return self.last_frame is not None and now - self.last_frame_time <= self.p.silence_timeout
+
+    def reading(self, now: float) -> Reading:
+        if not self.fresh(now):
+            return Reading(fresh=False, contact=False)
+        f = self.last_frame
+        return Reading(True, f.contact, self.scaling.voltage(f.voltage_raw),
+                       self.scaling.current(f.current_raw), f.status, f.voltage_raw, f.current_raw)
+
+    def charging(self, reading: Reading) -> bool:
+        return (reading.fresh and reading.contact
+                and reading.current > self.p.charging_current_threshold)

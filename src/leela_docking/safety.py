@@ -1,0 +1,292 @@
+"""Lidar safety zones and the /obstacle_detected code (thesis 7.3.1 "lidarSubscriber", Fig 7.4,
+table 7.1).
+
+Two rectangles around the lidar, their sides at ``front`` (a) ahead, ``side`` (b) to the left
+and right and ``back`` (c) behind the lidar, measured along the axes of base_link (x forward,
+y left, REP-103): the dock zone (aD, bD, cD) and the undock zone (aU, bU, cU). A reading inside a
+zone sets its bit of the output code: 0 none, 1 dock zone, 2 undock zone, 3 both.
+
+As in the thesis, each zone is turned once into 360 limits, one per 1-degree bin of beam
+direction; each scan is resampled to the same 360 bins (the nearest reading per bin) and compared
+with the limits. Bin ``i`` holds the directions [i - 0.5, i + 0.5) degrees from base_link's x
+axis, seen from the lidar. Its limit is the LARGEST distance at which a ray of the bin leaves the
+rectangle, so every reading inside a zone is flagged whatever its direction within the bin (fail
+safe); a reading outside is flagged only when it lies within ``range * BIN_WIDTH`` of the
+rectangle (the over-reach of the quantisation, a few millimetres at Leela's zones).
+
+Frames and units: metres, radians; beam angles in the lidar frame as in sensor_msgs/LaserScan,
+turned into base_link directions by the lidar's mounting (``LidarMount``). No rospy here.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Deque, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .config import dataclass_from_params, positive
+from .geometry import TWO_PI, rotation_from_quaternion, wrap_angle
+
+N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
+BIN_WIDTH = TWO_PI / N_BINS       # rad
+# Bins are widened by this much when their limit is computed, so that a beam whose angle lands
+# on a bin boundary after floating-point rounding is still judged by a limit covering it.
+_BIN_PAD = 1e-9                   # rad
+
+# Bits of the output code (thesis table 7.1).
+NO_OBSTACLE = 0
+DOCK_ZONE = 1
+UNDOCK_ZONE = 2
+BOTH_ZONES = DOCK_ZONE | UNDOCK_ZONE
+
+
+class Zone(NamedTuple):
+    """A rectangle around the lidar, sides parallel to base_link's axes (m, all > 0)."""
+
+    front: float   # a: distance of the front side ahead of the lidar (+x)
+    side: float    # b: distance of the left and of the right side (+-y)
+    back: float    # c: distance of the back side behind the lidar (-x)
+
+    def contains(self, x: float, y: float) -> bool:
+        """Is the point (x, y), relative to the lidar along base_link's axes, strictly inside?"""
+        return -self.back < x < self.front and -self.side < y < self.side
+
+    def distance_outside(self, x: float, y: float) -> float:
+        """Euclidean distance (m) of the point (x, y) from the rectangle; 0 inside or on it."""
+        dx = max(x - self.front, -self.back - x, 0.0)
+        dy = max(abs(y) - self.side, 0.0)
+        return math.hypot(dx, dy)
+
+    def corners(self) -> Tuple[Tuple[float, float], ...]:
+        """Front left, back left, back right, front right (m, relative to the lidar)."""
+        return ((self.front, self.side), (-self.back, self.side),
+                (-self.back, -self.side), (self.front, -self.side))
+
+
+def ray_limit(zone: Zone, angle) -> np.ndarray:
+    """Distance (m) from the lidar at which the ray in direction ``angle`` (rad from base_link's
+    x axis; a number or an array) leaves the rectangle ``zone``."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along_x = np.where(c > 0, zone.front / c, np.where(c < 0, zone.back / -c, np.inf))
+        along_y = np.where(s != 0, zone.side / np.abs(s), np.inf)
+    return np.minimum(along_x, along_y)
+
+
+def bin_of(angle) -> np.ndarray:
+    """Bin index 0..359 of a base_link direction ``angle`` (rad; a number or an array)."""
+    index = np.floor(np.asarray(angle, dtype=float) / BIN_WIDTH + 0.5).astype(np.int64)
+    return np.mod(index, N_BINS)
+
+
+def bin_centre(index) -> np.ndarray:
+    """Direction (rad, in [-pi, pi)) of the centre of bin ``index``."""
+    return np.vectorize(wrap_angle, otypes=[float])(np.asarray(index, dtype=float) * BIN_WIDTH)
+
+
+def bin_limits(zone: Zone) -> np.ndarray:
+    """The 360 precomputed limits of ``zone`` (m): for each bin, the largest distance at which a
+    ray of the bin's directions leaves the rectangle.
+
+    Along each side the exit distance grows monotonically towards the corner and falls beyond it,
+    so the maximum over a bin is at one of its two edges or at a corner direction inside it.
+    """
+    centres = np.arange(N_BINS) * BIN_WIDTH
+    low = centres - BIN_WIDTH / 2.0 - _BIN_PAD
+    high = centres + BIN_WIDTH / 2.0 + _BIN_PAD
+    limits = np.maximum(ray_limit(zone, low), ray_limit(zone, high))
+    for cx, cy in zone.corners():
+        corner = math.atan2(cy, cx)
+        # The corner's direction, shifted by whole turns into the bin interval if it fits there.
+        shifted = corner + TWO_PI * np.round((centres - corner) / TWO_PI)
+        inside = (shifted >= low) & (shifted <= high)
+        limits = np.where(inside, np.maximum(limits, math.hypot(cx, cy)), limits)
+    return limits
+
+
+class LidarMount(NamedTuple):
+    """How lidar beam angles map to base_link directions: ``yaw + theta`` (upright) or
+    ``yaw - theta`` (mounted upside down, ``mirrored``); ``x``, ``y`` (m) the lidar's position in
+    base_link (for drawing the zones only: the zones are defined around the lidar)."""
+
+    yaw: float = 0.0
+    mirrored: bool = False
+    x: float = 0.0
+    y: float = 0.0
+    tilt: float = 0.0   # rad between the lidar's z axis and base_link's (or its reverse)
+
+    @staticmethod
+    def from_quaternion(translation: Sequence[float], quaternion: Sequence[float]) -> "LidarMount":
+        """From the transform base_link <- lidar frame (translation m, quaternion x, y, z, w)."""
+        r = rotation_from_quaternion(*quaternion)
+        mirrored = bool(r[2, 2] < 0.0)
+        # Direction of the lidar's x axis in base_link: beam 0 points there.
+        yaw = math.atan2(r[1, 0], r[0, 0])
+        tilt = math.acos(min(1.0, abs(float(r[2, 2]))))
+        return LidarMount(yaw, mirrored, float(translation[0]), float(translation[1]), tilt)
+
+    def to_base(self, theta):
+        """Beam angle(s) ``theta`` (rad, lidar frame) -> base_link direction(s) (rad)."""
+        theta = np.asarray(theta, dtype=float)
+        return self.yaw - theta if self.mirrored else self.yaw + theta
+
+    def to_lidar(self, direction):
+        """base_link direction(s) (rad) -> beam angle(s) in the lidar frame (rad)."""
+        direction = np.asarray(direction, dtype=float)
+        return self.yaw - direction if self.mirrored else direction - self.yaw
+
+
+class Resampled(NamedTuple):
+    """A scan on the 360 bins: ``nearest`` the minimum usable range per bin (m; inf where the bin
+    is free: only +inf or over-range readings, or no usable reading at all)."""
+
+    nearest: np.ndarray
+    usable_beams: int      # readings that say something: finite in range, +inf, -inf
+    empty_bins: int        # bins without any usable reading (not watched in this scan)
+
+
+def scan_problem(n_ranges: int, angle_min: float, angle_max: float, angle_increment: float,
+                 range_min: float, range_max: float) -> Optional[str]:
+    """Why a LaserScan header cannot be used (None when it can)."""
+    if n_ranges == 0:
+        return "scan has zero beams"
+    if not all(math.isfinite(v) for v in (angle_min, angle_max, angle_increment)):
+        return (f"non-finite angles (angle_min {angle_min}, angle_max {angle_max}, "
+                f"angle_increment {angle_increment})")
+    if angle_increment == 0.0 and n_ranges > 1:
+        return f"angle_increment is 0 with {n_ranges} beams"
+    if angle_increment != 0.0:
+        expected = (angle_max - angle_min) / angle_increment + 1.0
+        if abs(n_ranges - expected) > 1.0:
+            return (f"scan has {n_ranges} beams but angle_min {angle_min:.4f}, angle_max "
+                    f"{angle_max:.4f}, angle_increment {angle_increment:.6f} imply {expected:.1f}")
+    if math.isnan(range_min) or math.isnan(range_max) or range_min < 0.0 or not range_max > range_min:
+        return f"range_min {range_min} / range_max {range_max} inconsistent"
+    return None
+
+
+def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
+             range_min: float, range_max: float, mount: LidarMount = LidarMount()) -> Resampled:
+    """Resample one scan's readings to the 360 base_link-direction bins (REP-117 semantics).
+
+    Beam ``j`` points at ``angle_min + j * angle_increment`` in the lidar frame. Per reading:
+    finite in [range_min, range_max]: a return at that range; +inf or finite above range_max: no
+    return within range (free); -inf: an object too close to measure, taken as range 0 so it is
+    inside every zone (fail safe); NaN or finite below range_min: invalid, ignored.
+    """
+    r = np.asarray(ranges, dtype=float)
+    theta = angle_min + angle_increment * np.arange(r.size)
+    with np.errstate(invalid="ignore"):
+        measured = (r >= range_min) & (r <= range_max)           # False for NaN
+        free = (r == np.inf) | (r > range_max)
+        too_close = r == -np.inf
+    usable = measured | free | too_close
+    values = np.where(too_close, 0.0, np.where(measured, r, np.inf))
+    bins = bin_of(mount.to_base(theta))
+    nearest = np.full(N_BINS, np.inf)
+    np.minimum.at(nearest, bins[usable], values[usable])
+    covered = np.zeros(N_BINS, dtype=bool)
+    covered[bins[usable]] = True
+    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - np.count_nonzero(covered)))
+
+
+class ZoneClassifier:
+    """The precomputed limits of both zones and the 0..3 code of a resampled scan."""
+
+    def __init__(self, dock: Zone, undock: Zone):
+        self.dock = dock
+        self.undock = undock
+        self.dock_limits = bin_limits(dock)
+        self.undock_limits = bin_limits(undock)
+
+    def classify(self, nearest: np.ndarray) -> int:
+        """Code of the 360 nearest ranges: a bit per zone with a reading nearer than its limit."""
+        code = NO_OBSTACLE
+        if np.any(nearest < self.dock_limits):
+            code |= DOCK_ZONE
+        if np.any(nearest < self.undock_limits):
+            code |= UNDOCK_ZONE
+        return code
+
+    def classify_scan(self, ranges: Sequence[float], angle_min: float, angle_increment: float,
+                      range_min: float, range_max: float,
+                      mount: LidarMount = LidarMount()) -> Tuple[int, Resampled]:
+        resampled = resample(ranges, angle_min, angle_increment, range_min, range_max, mount)
+        return self.classify(resampled.nearest), resampled
+
+
+class ScanMonitor:
+    """Scan bookkeeping of the node, with time passed in (s): accepted and rejected counts, the
+    accepted-scan rate, and silence (no accepted scan for more than ``timeout``, counted from
+    the start too). Rejected scans do not count as signs of life: a lidar that sends only
+    unusable scans is as silent as one that sends none."""
+
+    def __init__(self, timeout: float, now: float, rate_window: float = 3.0):
+        self.timeout = timeout
+        self.rate_window = rate_window
+        self.last_accepted = now
+        self.accepted = 0
+        self.rejected = 0
+        self.last_problem = ""
+        self._stamps: Deque[float] = deque()
+
+    def accept(self, now: float) -> None:
+        self.accepted += 1
+        self.last_accepted = now
+        self._stamps.append(now)
+        self._trim(now)
+
+    def reject(self, problem: str) -> None:
+        self.rejected += 1
+        self.last_problem = problem
+
+    def silent(self, now: float) -> bool:
+        if now < self.last_accepted:        # the clock jumped back (simulation restarted)
+            self.last_accepted = now
+            self._stamps.clear()
+        return now - self.last_accepted > self.timeout
+
+    def rate(self, now: float) -> float:
+        """Accepted scans per second over the last ``rate_window`` seconds (0 if fewer than 2)."""
+        self._trim(now)
+        if len(self._stamps) < 2 or self._stamps[-1] <= self._stamps[0]:
+            return 0.0
+        return (len(self._stamps) - 1) / (self._stamps[-1] - self._stamps[0])
+
+    def _trim(self, now: float) -> None:
+        while self._stamps and (self._stamps[0] < now - self.rate_window or self._stamps[0] > now):
+            self._stamps.popleft()
+
+
+@dataclass
+class LidarSafetyParams:
+    """Parameters of the lidarSafety node (m, s, Hz, rad). Defaults and reasons:
+    config/lidar_safety.yaml."""
+
+    aD: float = 0.17              # dock zone: front side ahead of the lidar
+    bD: float = 0.25              # dock zone: left and right sides
+    cD: float = 0.25              # dock zone: back side behind the lidar
+    aU: float = 0.17              # undock zone: front side
+    bU: float = 0.20              # undock zone: left and right sides
+    cU: float = 0.45              # undock zone: back side
+    scan_timeout: float = 0.5     # s without a usable scan -> 3 (both zones), fail safe
+    silence_rate: float = 10.0    # Hz, rate of the 3s published while the lidar is silent
+    base_frame: str = "base_link"
+    max_tilt: float = 0.1         # rad, a lidar tilted more than this from level is warned about
+    publish_zones: bool = True    # visualization_msgs/Marker of both rectangles on ~zones
+
+    @staticmethod
+    def from_params(source, prefix: str = "") -> "LidarSafetyParams":
+        checks = {name: positive for name in ("aD", "bD", "cD", "aU", "bU", "cU", "scan_timeout",
+                                              "silence_rate")}
+        checks["max_tilt"] = lambda v: None if 0.0 <= v < math.pi / 2 else "must be in [0, pi/2)"
+        return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
+
+    def dock_zone(self) -> Zone:
+        return Zone(self.aD, self.bD, self.cD)
+
+    def undock_zone(self) -> Zone:
+        return Zone(self.aU, self.bU, self.cU)

@@ -1,0 +1,346 @@
+#!/usr/bin/env python3
+"""rostest node: dock_connector talking to dock_connector_emulator over a real pty.
+
+The emulator is driven through its JSON-lines control socket (~control). The node runs with
+slow_rate 2 Hz, fast_rate 20 Hz, silence_timeout 1 s and reconnect_interval 0.5 s.
+"""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import unittest
+
+import roslib.packages
+import rospy
+import rostest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import BatteryState
+from std_msgs.msg import Bool, Float32, Int32
+
+WAIT = 15.0        # s, upper bound for anything to happen (never a timing assertion)
+VOLT_LSB = 5.0 / 1024 * 4.0       # V per count with the default scaling
+AMP_LSB = 5.0 / 1024 / 0.185      # A per count
+
+
+class Latest:
+    """The last message of a topic, and every message since ``clear``."""
+
+    def __init__(self, topic, cls):
+        self.lock = threading.Lock()
+        self.msg = None
+        self.history = []
+        rospy.Subscriber(topic, cls, self._cb, queue_size=100)
+
+    def _cb(self, msg):
+        with self.lock:
+            self.msg = msg
+            self.history.append(msg)
+
+    def clear(self):
+        with self.lock:
+            self.msg = None
+            self.history = []
+
+    def since_clear(self):
+        with self.lock:
+            return list(self.history)
+
+
+class DockConnectorTest(unittest.TestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        cls.control_path = rospy.get_param("~control")
+        cls.endstop = Latest("dock_endstop", Bool)
+        cls.voltage = Latest("battery_voltage", Float32)
+        cls.current = Latest("battery_current", Float32)
+        cls.battery = Latest("battery_state", BatteryState)
+        cls.diag = Latest("diagnostics", DiagnosticArray)
+        cls.state_pub = rospy.Publisher("docking_state", Int32, queue_size=1, latch=True)
+        deadline = time.monotonic() + WAIT
+        while True:  # the emulator's socket appears when it has started
+            try:
+                cls.control({"cmd": "stats"})
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+
+    @classmethod
+    def control(cls, msg):
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            s.settimeout(5.0)
+            s.connect(cls.control_path)
+            s.sendall((json.dumps(msg) + "\n").encode())
+            reply = b""
+            while not reply.endswith(b"\n"):
+                chunk = s.recv(1 << 20)
+                if not chunk:
+                    break
+                reply += chunk
+        reply = json.loads(reply.decode())
+        assert reply["ok"], reply
+        return reply
+
+    def setUp(self):
+        # A healthy device, polled fast (MATING) so that each test gets answers quickly.
+        self.control({"cmd": "silence", "on": False})
+        for fault in ("bad_checksum", "bad_length", "truncate"):
+            self.control({"cmd": fault, "count": 0})
+        self.control({"cmd": "set", "contact": False, "voltage": 12.6, "current": 0.0,
+                      "relay": 0, "errors": 0})
+        self.set_docking_state(3)
+        self.wait_for(lambda: self.endstop.msg is not None and not self.endstop.msg.data
+                      and self.battery.msg is not None and self.battery.msg.present,
+                      "a fresh no-contact reading at the start of the test")
+
+    def set_docking_state(self, state):
+        self.state_pub.publish(Int32(state))
+
+    def wait_for(self, predicate, what, timeout=WAIT):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            if predicate():
+                return
+            time.sleep(0.02)
+        self.fail(f"timed out waiting for {what}")
+
+    def wait_endstop(self, value):
+        self.endstop.clear()
+        self.wait_for(lambda: self.endstop.msg is not None and self.endstop.msg.data == value,
+                      f"dock_endstop {value}")
+
+    def diagnostics(self):
+        """The node's diagnostic status (level, message, values) from the next /diagnostics."""
+        self.diag.clear()
+        found = []
+
+        def ready():
+            for array in self.diag.since_clear():
+                for status in array.status:
+                    if status.name == "dock_connector: Docking connector":
+                        found.append(status)
+                        return True
+            return False
+
+        self.wait_for(ready, "a Docking connector diagnostic status")
+        status = found[-1]
+        return status.level, status.message, {kv.key: kv.value for kv in status.values}
+
+    def request_rate(self, seconds):
+        """Requests per second the emulator receives over about ``seconds``."""
+        self.control({"cmd": "reset_stats"})
+        time.sleep(seconds)
+        times = self.control({"cmd": "stats"})["request_times"]
+        self.assertGreaterEqual(len(times), 2, "the emulator got almost no requests")
+        return (len(times) - 1) / (times[-1] - times[0])
+
+    # -- the tests -------------------------------------------------------------------------
+    def test_endstop_round_trip(self):
+        self.control({"cmd": "set", "contact": True})
+        self.wait_endstop(True)
+        self.control({"cmd": "set", "contact": False})
+        self.wait_endstop(False)
+        self.control({"cmd": "set", "contact": True})
+        self.wait_endstop(True)
+
+    def test_battery_values_in_volts_and_amperes(self):
+        self.control({"cmd": "set", "voltage": 13.8, "current": 1.5, "contact": True})
+        self.voltage.clear()
+        self.current.clear()
+        self.wait_for(lambda: self.voltage.msg is not None and abs(self.voltage.msg.data - 13.8) <= VOLT_LSB
+                      and self.current.msg is not None and abs(self.current.msg.data - 1.5) <= AMP_LSB,
+                      "battery_voltage 13.8 V and battery_current 1.5 A")
+        self.battery.clear()
+        self.wait_for(lambda: self.battery.msg is not None
+                      and self.battery.msg.power_supply_status == BatteryState.POWER_SUPPLY_STATUS_CHARGING,
+                      "battery_state CHARGING")
+        msg = self.battery.msg
+        self.assertTrue(msg.present)
+        self.assertAlmostEqual(msg.voltage, 13.8, delta=VOLT_LSB)
+        self.assertAlmostEqual(msg.current, 1.5, delta=AMP_LSB)
+        self.assertAlmostEqual(msg.design_capacity, 7.2, places=4)
+        self.assertEqual(msg.power_supply_health, BatteryState.POWER_SUPPLY_HEALTH_GOOD)
+        # discharging: no contact, current out of the battery
+        self.control({"cmd": "set", "voltage": 12.2, "current": -0.8, "contact": False})
+        self.battery.clear()
+        self.wait_for(lambda: self.battery.msg is not None
+                      and self.battery.msg.power_supply_status == BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+                      and abs(self.battery.msg.current + 0.8) <= AMP_LSB
+                      and abs(self.battery.msg.voltage - 12.2) <= VOLT_LSB,
+                      "battery_state DISCHARGING at 12.2 V, -0.8 A")
+        # raw values go through the same scaling
+        self.control({"cmd": "set", "voltage_raw": 512, "current_raw": 512})
+        self.voltage.clear()
+        self.wait_for(lambda: self.voltage.msg is not None and abs(self.voltage.msg.data - 10.0) < 1e-3
+                      and self.current.msg is not None and abs(self.current.msg.data) < 1e-3,
+                      "raw 512/512 -> 10.0 V, 0.0 A")
+
+    def test_relay_and_error_bits_in_diagnostics(self):
+        self.control({"cmd": "set", "relay": 2, "errors": 0b0101, "contact": True})
+        self.wait_endstop(True)  # contact is reported; the fault goes to diagnostics
+
+        def faulted():
+            level, _, values = self.diagnostics()
+            return level == 2 and values.get("error bits (4-7)") == "4,6"
+
+        self.wait_for(faulted, "diagnostics ERROR with error bits 4,6")
+        _, message, values = self.diagnostics()
+        self.assertIn("error bits", message)
+        self.assertEqual(values["relay state (bits 0-1)"], "2")
+        self.battery.clear()
+        self.wait_for(lambda: self.battery.msg is not None and self.battery.msg.power_supply_health
+                      == BatteryState.POWER_SUPPLY_HEALTH_UNSPEC_FAILURE, "battery health failure")
+
+    def test_polling_rate_follows_docking_state(self):
+        self.set_docking_state(0)   # IDLE: slow (2 Hz)
+        time.sleep(1.0)
+        slow = self.request_rate(4.0)
+        self.set_docking_state(1)   # SEARCHING_STATION: still slow
+        time.sleep(0.5)
+        searching = self.request_rate(3.0)
+        self.set_docking_state(3)   # MATING: fast (20 Hz)
+        time.sleep(0.5)
+        fast = self.request_rate(2.0)
+        self.set_docking_state(2)   # DOCKING_STATION: fast
+        time.sleep(0.5)
+        docking = self.request_rate(2.0)
+        rospy.loginfo("requests/s: idle %.1f, searching %.1f, mating %.1f, docking %.1f",
+                      slow, searching, fast, docking)
+        self.assertGreater(fast, 4 * slow)
+        self.assertGreater(docking, 4 * slow)
+        self.assertGreater(fast, 4 * searching)
+
+    def test_recovery_after_noise_and_corrupt_frames(self):
+        self.control({"cmd": "set", "contact": True})
+        self.wait_endstop(True)
+        _, _, before = self.diagnostics()
+        for _ in range(5):
+            self.control({"cmd": "noise", "bytes": 64})
+        self.control({"cmd": "noise", "data": [5, 6, 4, 5, 6]})
+        self.control({"cmd": "bad_checksum", "count": 5})
+        self.wait_for(self._faults_done, "bad checksums sent")
+        self.control({"cmd": "bad_length", "count": 5})
+        self.wait_for(self._faults_done, "bad lengths sent")
+        self.control({"cmd": "truncate", "count": 5})
+        self.wait_for(self._faults_done, "truncated frames sent")
+        self.control({"cmd": "set", "voltage": 13.1})
+        self.voltage.clear()
+        self.wait_for(lambda: self.voltage.msg is not None and abs(self.voltage.msg.data - 13.1) <= VOLT_LSB,
+                      "battery_voltage 13.1 V after the noise")
+        self.wait_endstop(True)
+
+        def counted():
+            _, _, after = self.diagnostics()
+            return all(int(after[k]) > int(before[k]) for k in ("bad checksums", "bad lengths", "resyncs"))
+
+        self.wait_for(counted, "bad checksums, bad lengths and resyncs counted in diagnostics")
+
+    def _faults_done(self):
+        faults = self.control({"cmd": "stats"})["faults"]
+        return not (faults["bad_checksum"] or faults["bad_length"] or faults["truncate"])
+
+    def test_rejected_frames_never_report_contact(self):
+        self.wait_endstop(False)
+        # contact=1, but every frame corrupt: the endstop must stay False throughout
+        self.control({"cmd": "bad_checksum", "count": 1000000})
+        self.control({"cmd": "set", "contact": True})
+        self.endstop.clear()
+        start = self.control({"cmd": "stats"})["requests"]
+        self.wait_for(lambda: self.control({"cmd": "stats"})["requests"] >= start + 40,
+                      "40 corrupt answers")
+        self.assertTrue(self.endstop.since_clear(), "no dock_endstop published meanwhile")
+        self.assertFalse(any(m.data for m in self.endstop.since_clear()),
+                         "contact reported from a frame with a bad checksum")
+        for fault in ("bad_length", "truncate"):
+            self.control({"cmd": "bad_checksum", "count": 0})
+            self.control({"cmd": fault, "count": 1000000})
+            self.endstop.clear()
+            start = self.control({"cmd": "stats"})["requests"]
+            self.wait_for(lambda: self.control({"cmd": "stats"})["requests"] >= start + 40,
+                          f"40 answers with {fault}")
+            self.assertFalse(any(m.data for m in self.endstop.since_clear()),
+                             f"contact reported from frames with {fault}")
+            self.control({"cmd": fault, "count": 0})
+        self.wait_endstop(True)  # and back once the frames are good
+
+    def test_silence_timeout_reports_no_contact(self):
+        self.control({"cmd": "set", "contact": True})
+        self.wait_endstop(True)
+        self.control({"cmd": "silence", "on": True})
+        self.wait_endstop(False)
+        self.battery.clear()
+        self.wait_for(lambda: self.battery.msg is not None and not self.battery.msg.present,
+                      "battery_state present=False while silent")
+        level, message, values = self.diagnostics()
+        self.assertEqual(level, 1, message)
+        self.assertGreater(int(values["timeouts"]), 0)
+        self.control({"cmd": "silence", "on": False})
+        self.wait_endstop(True)
+
+    def test_unplug_and_replug(self):
+        self.control({"cmd": "set", "contact": True, "voltage": 13.3})
+        self.wait_endstop(True)
+        _, _, before = self.diagnostics()
+        self.control({"cmd": "unplug", "seconds": 2.0})
+        self.wait_endstop(False)
+
+        def port_down():
+            level, message, values = self.diagnostics()
+            return level == 2 and values["connected"] == "False"
+
+        self.wait_for(port_down, "diagnostics ERROR, port not connected")
+        self.voltage.clear()
+        self.wait_endstop(True)
+        self.wait_for(lambda: self.voltage.msg is not None and abs(self.voltage.msg.data - 13.3) <= VOLT_LSB,
+                      "battery_voltage 13.3 V after replugging")
+        _, _, after = self.diagnostics()
+        self.assertGreater(int(after["reconnects"]), int(before["reconnects"]))
+        self.assertEqual(after["connected"], "True")
+
+    def test_wrong_parameter_stops_the_node_naming_it(self):
+        for i, (arg, name) in enumerate((("_slow_rate:=0.0", "slow_rate"), ("_baud:=12345", "baud"),
+                                          ("_silence_timout:=1.0", "silence_timout"),
+                                          ("_silence_timeout:=0.1", "silence_timeout"))):
+            proc = subprocess.run([connector_executable(), f"__name:=bad_connector_{i}", arg],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60)
+            output = proc.stdout.decode(errors="replace")
+            self.assertEqual(proc.returncode, 1, f"{arg}: output:\n{output}")
+            self.assertIn(f"parameter '/bad_connector_{i}/{name}'", output, f"{arg}: output:\n{output}")
+
+    def test_missing_port_is_an_error_naming_it_and_the_node_keeps_retrying(self):
+        port = f"/tmp/leela_no_such_port_{os.getpid()}"
+        endstop = Latest("lost/dock_endstop", Bool)
+        proc = subprocess.Popen([connector_executable(), "__name:=lost_connector", f"_port:={port}",
+                                 "_reconnect_interval:=0.2", "_warn_throttle:=0.2", "_slow_rate:=5.0",
+                                 "dock_endstop:=lost/dock_endstop", "battery_state:=lost/battery_state",
+                                 "battery_voltage:=lost/battery_voltage",
+                                 "battery_current:=lost/battery_current", "diagnostics:=lost/diagnostics"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            self.wait_for(lambda: len(endstop.since_clear()) >= 5, "5 dock_endstop messages without a port")
+            self.assertFalse(any(m.data for m in endstop.since_clear()))
+            self.assertIsNone(proc.poll(), "the node stopped instead of retrying")
+        finally:
+            proc.send_signal(signal.SIGINT)
+            try:
+                output = proc.communicate(timeout=20)[0].decode(errors="replace")
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                output = proc.communicate()[0].decode(errors="replace")
+        self.assertIn(f"cannot open {port}", output)
+        self.assertGreaterEqual(output.count(f"cannot open {port}"), 2, output)  # it retried
+
+
+def connector_executable():
+    return roslib.packages.find_node("leela_docking", "dock_connector")[0]
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_dock_connector")
+    rostest.rosrun("leela_docking", "dock_connector", DockConnectorTest, sys.argv)

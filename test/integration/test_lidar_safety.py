@@ -1,0 +1,309 @@
+#!/usr/bin/env python3
+"""rostest node: lidarSafety end to end.
+
+The lidar is mounted turned round (tf base_link -> laser, yaw pi, from this node's
+StaticTransformBroadcaster); scans are RPLidar-A1-like (angle_min -pi .. angle_max pi, 355..362
+beams so they never fall on whole degrees, range_min 0.15, range_max 12, every 13th beam NaN and
+every 29th +inf) of a room with small round obstacles placed in base_link. Checked on
+/obstacle_detected: dock zone only -> 1, undock zone only -> 2, both -> 3, none (with the station
+face pressed against the contact plates) -> 0; NaN/inf-heavy, -inf and below-range_min scans; a
+720-beam scan with a negative increment; zero-beam and wrong-length scans leave the output
+unchanged and are warned about and counted in /diagnostics; silence and scans without a
+transform give 3 after scan_timeout, and scans coming back give their code again. A wrong
+parameter stops a second instance, naming it.
+"""
+import math
+import subprocess
+import sys
+import threading
+import time
+import unittest
+
+import roslib.packages
+import rospy
+import rostest
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TransformStamped
+from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import UInt8
+
+INF = float("inf")
+NAN = float("nan")
+MOUNT_YAW = math.pi                 # lidar turned round on the robot
+SCAN_RATE = 7.0                     # Hz, the RPLidar A1 scans at 5.5-10 Hz
+ROOM = (1.6, -1.2, 1.0, -0.9)       # m, walls ahead, behind, left, right of the lidar (base_link)
+STATION_FACE = 0.18                 # m, the face at contact, against the contact plates
+
+# Obstacles: (x, y, radius) in base_link, metres (lidar at the origin).
+DOCK_ONLY = [(0.0, 0.225, 0.015)]        # beside: in bD 0.25, not in bU 0.20
+UNDOCK_ONLY = [(-0.35, 0.0, 0.02)]       # behind: in cU 0.45, not in cD 0.25
+BOTH = DOCK_ONLY + UNDOCK_ONLY
+
+
+def ray_distance(direction, obstacles, station_face):
+    """Distance along a base_link direction to the nearest wall, obstacle or station face."""
+    c, s = math.cos(direction), math.sin(direction)
+    hits = []
+    front, back, left, right = ROOM
+    if c > 0:
+        hits.append(front / c)
+    if c < 0:
+        hits.append(back / c)
+    if s > 0:
+        hits.append(left / s)
+    if s < 0:
+        hits.append(right / s)
+    if station_face and c > 0:
+        d = STATION_FACE / c
+        if abs(d * s) <= 0.20:               # a 40 cm wide face
+            hits.append(d)
+    for x, y, radius in obstacles:
+        along = x * c + y * s
+        off = x * s - y * c
+        if along > 0 and abs(off) < radius:
+            hits.append(along - math.sqrt(radius * radius - off * off))
+    return min(hits)
+
+
+def rplidar_scan(obstacles=(), station_face=False, n=357, every_nan=13, every_inf=29,
+                 override=None):
+    scan = LaserScan()
+    scan.header.stamp = rospy.Time.now()
+    scan.header.frame_id = "laser"
+    scan.angle_min, scan.angle_max = -math.pi, math.pi
+    scan.angle_increment = 2 * math.pi / (n - 1)
+    scan.scan_time = 1.0 / SCAN_RATE
+    scan.time_increment = scan.scan_time / n
+    scan.range_min, scan.range_max = 0.15, 12.0
+    ranges = []
+    for j in range(n):
+        theta = scan.angle_min + j * scan.angle_increment
+        r = ray_distance(theta + MOUNT_YAW, obstacles, station_face)
+        if override is not None:
+            r = override(j, r)
+        elif every_nan and j % every_nan == 0:
+            r = NAN
+        elif every_inf and j % every_inf == 0:
+            r = INF
+        ranges.append(r)
+    scan.ranges = ranges
+    return scan
+
+
+def reversed_720_scan(obstacles=()):
+    """A different scanner: 720 beams from +pi downwards (negative increment)."""
+    scan = LaserScan()
+    scan.header.stamp = rospy.Time.now()
+    scan.header.frame_id = "laser"
+    scan.angle_increment = -math.pi / 360
+    scan.angle_min = math.pi
+    scan.angle_max = math.pi + 719 * scan.angle_increment
+    scan.range_min, scan.range_max = 0.1, 30.0
+    scan.ranges = [ray_distance(scan.angle_min + j * scan.angle_increment + MOUNT_YAW, obstacles, False)
+                   for j in range(720)]
+    return scan
+
+
+class LidarSafetyTest(unittest.TestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        cls.codes = []                      # (arrival time, code)
+        cls.logs = []
+        cls.diagnostics = []
+        cls.lock = threading.Lock()
+        rospy.Subscriber("obstacle_detected", UInt8, cls.on_code)
+        rospy.Subscriber("/rosout", Log, cls.on_log)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diagnostics)
+        cls.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+        cls.tf = tf2_ros.StaticTransformBroadcaster()
+        t = TransformStamped()
+        t.header.stamp = rospy.Time.now()
+        t.header.frame_id, t.child_frame_id = "base_link", "laser"
+        t.transform.translation.z = 0.21
+        t.transform.rotation.z, t.transform.rotation.w = math.sin(MOUNT_YAW / 2), math.cos(MOUNT_YAW / 2)
+        cls.tf.sendTransform(t)
+        cls.make_scan = None                 # () -> LaserScan, or None for a silent lidar
+        cls.sent = 0
+        threading.Thread(target=cls.publish_scans, daemon=True).start()
+
+    @classmethod
+    def on_code(cls, msg):
+        with cls.lock:
+            cls.codes.append((time.monotonic(), msg.data))
+
+    @classmethod
+    def on_log(cls, msg):
+        if msg.name.endswith("lidarSafety"):
+            with cls.lock:
+                cls.logs.append((msg.level, msg.msg))
+
+    @classmethod
+    def on_diagnostics(cls, msg):
+        for status in msg.status:
+            if status.name.startswith("lidarSafety"):
+                with cls.lock:
+                    cls.diagnostics.append(status)
+
+    @classmethod
+    def publish_scans(cls):
+        beams = [357, 360, 355, 362, 358]   # the A1's beam count changes from scan to scan
+        rate = rospy.Rate(SCAN_RATE)
+        while not rospy.is_shutdown():
+            make = cls.make_scan
+            if make is not None:
+                scan = make(beams[cls.sent % len(beams)])
+                cls.scan_pub.publish(scan)
+                cls.sent += 1
+            rate.sleep()
+
+    # -- helpers ---------------------------------------------------------------------------
+    def send(self, make):
+        type(self).make_scan = make
+
+    def wait_for_code(self, code, timeout=20.0, stable=3):
+        """Wait until ``stable`` codes in a row, received after this call, equal ``code``."""
+        with self.lock:
+            start = len(self.codes)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            with self.lock:
+                recent = [c for _, c in self.codes[start:]]
+            if len(recent) >= stable and all(c == code for c in recent[-stable:]):
+                return
+            time.sleep(0.02)
+        self.fail(f"/obstacle_detected never settled on {code}: last {recent[-10:]}")
+
+    def codes_since(self, index):
+        with self.lock:
+            return [c for _, c in self.codes[index:]]
+
+    def wait_for_log(self, words, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if any(words in text for _, text in self.logs):
+                    return
+            time.sleep(0.05)
+        self.fail(f"no lidarSafety log message with {words!r}: {[t for _, t in self.logs][-5:]}")
+
+    def wait_for_diagnostics(self, check, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                statuses = list(self.diagnostics)
+            for status in reversed(statuses):
+                values = {kv.key: kv.value for kv in status.values}
+                if check(status, values):
+                    return values
+            time.sleep(0.05)
+        self.fail(f"no matching diagnostics; last: {statuses[-1] if statuses else None}")
+
+    # -- the cases -------------------------------------------------------------------------
+    def test_1_zones(self):
+        for obstacles, face, code in ((DOCK_ONLY, False, 1), (UNDOCK_ONLY, False, 2), (BOTH, False, 3),
+                                      ((), True, 0), (BOTH, True, 3), ((), False, 0)):
+            self.send(lambda n, o=obstacles, f=face: rplidar_scan(o, f, n))
+            self.wait_for_code(code)
+
+    def test_2_invalid_readings(self):
+        # Almost every beam NaN, the rest +inf, the obstacle still seen: NaN ignored, inf free.
+        def nan_heavy(n, obstacles):
+            return rplidar_scan(obstacles, n=n, override=lambda j, r: (
+                r if r < 0.5 else INF if j % 3 == 0 else NAN))
+        self.send(lambda n: nan_heavy(n, DOCK_ONLY))
+        self.wait_for_code(1)
+        self.send(lambda n: nan_heavy(n, ()))
+        self.wait_for_code(0)
+        # A finite reading below range_min is invalid (REP-117): ignored.
+        self.send(lambda n: rplidar_scan(n=n, override=lambda j, r: 0.05 if j % 4 == 0 else r))
+        self.wait_for_code(0)
+        # -inf: too close to measure: an obstacle in both zones (fail safe).
+        self.send(lambda n: rplidar_scan(n=n, override=lambda j, r: -INF if j == 40 else r))
+        self.wait_for_code(3)
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+
+    def test_3_other_scan_shape(self):
+        self.send(lambda n: reversed_720_scan(UNDOCK_ONLY))
+        self.wait_for_code(2)
+        self.send(lambda n: reversed_720_scan(BOTH))
+        self.wait_for_code(3)
+        self.send(lambda n: reversed_720_scan())
+        self.wait_for_code(0)
+
+    def test_4_rejected_scans_leave_the_output_unchanged(self):
+        self.send(lambda n: rplidar_scan(DOCK_ONLY, n=n))
+        self.wait_for_code(1)
+        with self.lock:
+            start = len(self.codes)
+
+        def zero_beams(n):
+            scan = rplidar_scan(n=n)
+            scan.ranges = []
+            return scan
+
+        def wrong_length(n):
+            scan = rplidar_scan(n=n)
+            scan.ranges = scan.ranges[:300]
+            return scan
+        self.send(zero_beams)
+        self.wait_for_log("zero beams")
+        self.send(wrong_length)
+        self.wait_for_log("imply")
+        self.send(lambda n: rplidar_scan(DOCK_ONLY, n=n))
+        self.wait_for_code(1)
+        # Whatever came between (the timeout is 1.5 s, the bad scans ~1 s), it was the old code.
+        self.assertEqual(set(self.codes_since(start)), {1})
+        values = self.wait_for_diagnostics(lambda s, v: int(v.get("scans rejected", "0")) >= 2)
+        self.assertIn(values["last rejection"].split(" ")[0], ("scan", "none"))
+        # Only unusable scans for longer than scan_timeout: as silent as no scans at all.
+        self.send(zero_beams)
+        self.wait_for_code(3)
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+
+    def test_5_silence(self):
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+        self.send(None)
+        self.wait_for_code(3)
+        self.wait_for_log("no usable scan")
+        values = self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.ERROR)
+        self.assertEqual(values["silent"], "True")
+        self.send(lambda n: rplidar_scan(UNDOCK_ONLY, n=n))
+        self.wait_for_code(2)
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+        values = self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.OK)
+        self.assertEqual(values["silent"], "False")
+        self.assertGreater(float(values["scan rate (Hz)"]), 0.0)
+
+    def test_6_missing_transform(self):
+        # Scans of a frame tf does not know: ignored with a warning, 3 after scan_timeout.
+        def unknown_frame(n):
+            scan = rplidar_scan(n=n)
+            scan.header.frame_id = "laser_nowhere"
+            return scan
+        self.send(unknown_frame)
+        self.wait_for_code(3)
+        self.wait_for_log("no transform base_link -> laser_nowhere")
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+
+    def test_7_wrong_parameter_stops_the_node(self):
+        executable = roslib.packages.find_node("leela_docking", "lidarSubscriber")[0]
+        for i, (arg, name) in enumerate((("_aD:=-0.1", "/bad_lidar_0/aD"),
+                                         ("_c_U:=0.4", "/bad_lidar_1/c_U"))):
+            proc = subprocess.run([executable, f"__name:=bad_lidar_{i}", arg], stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, timeout=60)
+            output = proc.stdout.decode(errors="replace")
+            self.assertEqual(proc.returncode, 1, output)
+            self.assertIn(f"parameter '{name}'", output)
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_lidar_safety")
+    rostest.rosrun("leela_docking", "lidar_safety", LidarSafetyTest, sys.argv)

@@ -1,0 +1,379 @@
+"""The camera detector's core (marker_detection) on synthetic renders of the station face.
+
+The renderer below is deliberately tiny (one homography warp of a face texture, supersampled,
+optional blur and noise); it is not the simulator's renderer (sim/render.py).
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+
+from leela_docking.geometry import Transform3D  # noqa: E402
+from leela_docking.marker_detection import (CameraInfoError, CameraModel, DetectorParams,  # noqa: E402
+                                            ImageError, MarkerDetector, PoseCandidates,
+                                            image_to_gray, resolve_ambiguity,
+                                            rotation_angle)
+from leela_docking.station import StationDatabase  # noqa: E402
+
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
+STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
+STATION = STATIONS.get("room301")
+WIDTH, HEIGHT, HFOV = 1280, 720, 60.0
+CAMERA = CameraModel.from_fov(WIDTH, HEIGHT, HFOV)
+
+
+# --------------------------------------------------------------------------------------------
+# A tiny renderer
+# --------------------------------------------------------------------------------------------
+
+def face_texture(station, dictionary="DICT_APRILTAG_36h11", ids=None, texel=0.05 / 120,
+                 face=(0.40, 0.30), black=25, white=225):
+    """The station face (grey uint8), a viewer facing it sees +y_s to the right and z_s up.
+    Returns (texture, texel (m), y_left (m), z_top (m))."""
+    d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
+    w, h = int(round(face[0] / texel)), int(round(face[1] / texel))
+    z_top = max(m.z for m in station.markers) + face[1] / 2.0
+    y_left = -face[0] / 2.0
+    tex = np.full((h, w), white, np.uint8)
+    side = int(round(station.marker_size / texel))
+    for m in station.markers:
+        img = cv2.aruco.generateImageMarker(d, m.id if ids is None else ids[m.id], side)
+        img = np.where(img > 127, white, black).astype(np.uint8)
+        u0 = int(round((m.y - y_left) / texel - side / 2.0))
+        v0 = int(round((z_top - m.z) / texel - side / 2.0))
+        tex[v0:v0 + side, u0:u0 + side] = img
+    return tex, texel, y_left, z_top
+
+
+def camera_in_station(distance, bearing_deg=0.0, yaw_offset_deg=0.0, height=0.17,
+                      look_at=(0.0, 0.0, 0.17)) -> Transform3D:
+    """station_T_camera (optical): the camera ``distance`` m from the station origin along the
+    direction ``bearing_deg`` off the face normal, looking at ``look_at`` and then turned by
+    ``yaw_offset_deg`` (to the left, about the vertical)."""
+    b = math.radians(bearing_deg)
+    pos = np.array([distance * math.cos(b), distance * math.sin(b), height])
+    fwd = np.asarray(look_at, float) - pos
+    heading = math.atan2(fwd[1], fwd[0]) + math.radians(yaw_offset_deg)
+    z = np.array([math.cos(heading), math.sin(heading), 0.0])      # optical z: forward, level
+    x = np.array([math.sin(heading), -math.cos(heading), 0.0])      # optical x: right
+    y = np.cross(z, x)                                              # optical y: down
+    return Transform3D(np.column_stack([x, y, z]), pos)
+
+
+def render(camera_T_station: Transform3D, texture=None, camera=CAMERA, size=(WIDTH, HEIGHT),
+           background=128, supersample=3, blur=0.6, noise=2.0, rng=None):
+    """The grey image of the station face seen from ``camera_T_station``."""
+    tex, texel, y_left, z_top = texture if texture is not None else face_texture(STATION)
+    s = supersample
+    k = camera.matrix.copy()
+    k_hi = np.array([[k[0, 0] * s, 0, s * (k[0, 2] + 0.5) - 0.5],
+                     [0, k[1, 1] * s, s * (k[1, 2] + 0.5) - 0.5], [0, 0, 1]])
+    r, t = camera_T_station.rotation, camera_T_station.translation
+    h = k_hi @ np.column_stack([r[:, 1] * texel, -r[:, 2] * texel,
+                                r[:, 1] * (y_left + 0.5 * texel) + r[:, 2] * (z_top - 0.5 * texel) + t])
+    w, hh = size
+    if isinstance(background, np.ndarray):
+        hi = cv2.resize(background, (w * s, hh * s), interpolation=cv2.INTER_NEAREST)
+    else:
+        hi = np.full((hh * s, w * s), background, np.uint8)
+    cv2.warpPerspective(tex, h, (w * s, hh * s), dst=hi, flags=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_TRANSPARENT)
+    img = cv2.resize(hi, (w, hh), interpolation=cv2.INTER_AREA) if s > 1 else hi
+    if blur > 0:
+        img = cv2.GaussianBlur(img, (0, 0), blur)
+    if noise > 0:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        img = np.clip(img + rng.normal(0, noise, img.shape), 0, 255).astype(np.uint8)
+    return img
+
+
+def view(distance, bearing_deg=0.0, yaw_offset_deg=0.0, **kw) -> Transform3D:
+    """camera_T_station for ``camera_in_station``."""
+    return camera_in_station(distance, bearing_deg, yaw_offset_deg, **kw).inverse()
+
+
+def station_yaw_error(estimated: Transform3D, true: Transform3D) -> float:
+    """Error (rad) of the station's heading (its x axis about the vertical) in the camera."""
+    def heading(t):   # optical frame: horizontal plane is x (right) and z (forward)
+        n = t.rotation[:, 0]
+        return math.atan2(n[0], n[2])
+    e = heading(estimated) - heading(true)
+    return (e + math.pi) % (2 * math.pi) - math.pi
+
+
+def fresh(**kw) -> MarkerDetector:
+    return MarkerDetector(STATIONS, DetectorParams(**kw))
+
+
+def marker_truth(camera_T_station: Transform3D, marker_id: int) -> Transform3D:
+    return camera_T_station.compose(STATION.marker(marker_id).station_T_marker())
+
+
+# --------------------------------------------------------------------------------------------
+# Frames and configuration
+# --------------------------------------------------------------------------------------------
+
+
+def test_config_file_matches_the_parameter_classes():
+    import yaml
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.marker_detection import (DETECTOR_CHECKS, MARKER_DETECTOR_NODE_CHECKS,
+                                                MarkerDetectorNodeParams)
+    with open(os.path.join(CONFIG, "marker_detector.yaml")) as f:
+        data = yaml.safe_load(f)
+    detector = dataclass_from_params(DetectorParams, data.pop("detector"), "detector/", DETECTOR_CHECKS)
+    dataclass_from_params(MarkerDetectorNodeParams, data, "", MARKER_DETECTOR_NODE_CHECKS)
+    MarkerDetector(STATIONS, detector)  # the dictionary and refinement exist in this OpenCV
+
+
+# --------------------------------------------------------------------------------------------
+# Image decoding
+# --------------------------------------------------------------------------------------------
+
+def _padded(rows: np.ndarray, pad: int) -> tuple:
+    """(bytes, step) of an (h, w*bpp) uint8 array with ``pad`` junk bytes after each row."""
+    h = rows.shape[0]
+    junk = np.full((h, pad), 77, np.uint8)
+    full = np.hstack([rows, junk])
+    return full.tobytes(), full.shape[1]
+
+
+@pytest.mark.parametrize("pad", [0, 5])
+def test_image_decoders_honour_the_row_step(pad):
+    rng = np.random.default_rng(1)
+    w, h = 8, 5
+    bgr = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    cases = {
+        "mono8": gray.reshape(h, w),
+        "bgr8": bgr.reshape(h, -1),
+        "rgb8": bgr[:, :, ::-1].reshape(h, -1),
+        "bgra8": np.dstack([bgr, np.full((h, w), 9, np.uint8)]).reshape(h, -1),
+        "rgba8": np.dstack([bgr[:, :, ::-1], np.full((h, w), 9, np.uint8)]).reshape(h, -1),
+    }
+    for encoding, rows in cases.items():
+        data, step = _padded(np.ascontiguousarray(rows), pad)
+        out = image_to_gray(encoding, w, h, step, data)
+        assert out.shape == (h, w) and out.dtype == np.uint8, encoding
+        assert np.abs(out.astype(int) - gray).max() <= 1, encoding
+    # YUV 4:2:2: the Y bytes are the grey image. sensor_msgs "yuv422" = UYVY, "yuv422_yuy2" = YUYV.
+    chroma = rng.integers(0, 256, (h, w), dtype=np.uint8)
+    uyvy = np.empty((h, 2 * w), np.uint8)
+    uyvy[:, 0::2], uyvy[:, 1::2] = chroma, gray
+    yuyv = np.empty((h, 2 * w), np.uint8)
+    yuyv[:, 0::2], yuyv[:, 1::2] = gray, chroma
+    for encoding, rows in (("yuv422", uyvy), ("uyvy", uyvy), ("yuv422_yuy2", yuyv), ("yuyv", yuyv)):
+        data, step = _padded(rows, pad)
+        np.testing.assert_array_equal(image_to_gray(encoding, w, h, step, data), gray, encoding)
+    # 16 bit: the high byte, in either byte order.
+    words = gray.astype(np.uint16) * 256 + 17
+    for big in (False, True):
+        rows = words.astype(">u2" if big else "<u2").view(np.uint8).reshape(h, 2 * w)
+        data, step = _padded(rows, pad)
+        np.testing.assert_array_equal(image_to_gray("mono16", w, h, step, data, is_bigendian=big), gray)
+
+
+@pytest.mark.parametrize("args, text", [
+    (("bayer_rggb8", 4, 2, 4, bytes(8)), "unsupported encoding"),
+    (("mono8", 0, 0, 0, b""), "empty"),
+    (("bgr8", 4, 2, 8, bytes(16)), "shorter than a row"),
+    (("mono8", 4, 2, 4, bytes(7)), "need 8"),
+    (("yuv422", 3, 2, 6, bytes(12)), "even width"),
+])
+def test_bad_images_raise_image_error(args, text):
+    with pytest.raises(ImageError, match=text):
+        image_to_gray(*args)
+
+
+def test_camera_info_checks():
+    k = [1000.0, 0, 640, 0, 1000.0, 360, 0, 0, 1]
+    CameraModel.from_camera_info(k, [0.1, -0.2, 0, 0, 0], "plumb_bob", 1280, 720)
+    with pytest.raises(CameraInfoError, match="focal length"):
+        CameraModel.from_camera_info([0.0] * 9, [], "", 1280, 720)   # an uncalibrated camera
+    with pytest.raises(CameraInfoError, match="distortion_model"):
+        CameraModel.from_camera_info(k, [0.1, 0.0, 0.0, 0.0], "equidistant")
+    with pytest.raises(CameraInfoError, match="K must be"):
+        CameraModel.from_camera_info(k[:8], [], "plumb_bob")
+
+
+def test_empty_image_and_size_mismatch_are_errors_not_crashes():
+    det = fresh()
+    with pytest.raises(ImageError):
+        det.process(np.zeros((0, 0), np.uint8), CAMERA)
+    with pytest.raises(CameraInfoError, match="camera_info says"):
+        det.process(np.zeros((480, 640), np.uint8), CAMERA)
+    assert det.process(np.full((HEIGHT, WIDTH), 128, np.uint8), CAMERA).markers == []
+
+
+# --------------------------------------------------------------------------------------------
+# Pose accuracy
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("distance, bearing, yaw_offset", [(0.5, 0.0, 0.0), (0.8, 15.0, 5.0),
+                                                           (1.0, -25.0, -8.0), (1.5, 30.0, 0.0)])
+def test_joint_station_pose(distance, bearing, yaw_offset):
+    truth = view(distance, bearing, yaw_offset)
+    result = fresh().process(render(truth), CAMERA)
+    assert len(result.stations) == 1
+    s = result.stations[0]
+    assert s.joint and s.marker_ids == (0, 1, 2) and s.name == "room301"
+    assert np.linalg.norm(s.camera_T_station.translation - truth.translation) < 0.01 * distance ** 2 + 0.003
+    assert abs(math.degrees(station_yaw_error(s.camera_T_station, truth))) < 0.5 + 0.75 * distance
+    # Each marker is reported at the pose the joint station pose implies (consistent).
+    assert sorted(m.marker_id for m in result.markers) == [0, 1, 2]
+    for m in result.markers:
+        assert m.source == "joint"
+        implied = s.camera_T_station.compose(STATION.marker(m.marker_id).station_T_marker())
+        np.testing.assert_allclose(m.camera_T_marker.translation, implied.translation, atol=1e-9)
+        assert np.linalg.norm(m.camera_T_marker.translation
+                              - marker_truth(truth, m.marker_id).translation) < 0.01 * distance ** 2 + 0.003
+
+
+@pytest.mark.parametrize("distance, bearing", [(0.4, 20.0), (0.8, 30.0)])
+def test_single_marker_pose(distance, bearing):
+    # The side markers carry ids of no station: ignored, and the centre marker is alone.
+    texture = face_texture(STATION, ids={0: 40, 1: 1, 2: 41})
+    truth = view(distance, bearing)
+    result = fresh(full_search_downscale=1.0).process(render(truth, texture), CAMERA)
+    assert result.rejected.get("unknown_id") == 2
+    assert [m.marker_id for m in result.markers] == [1]
+    m = result.markers[0]
+    assert m.source == "single"
+    t = marker_truth(truth, 1)
+    assert np.linalg.norm(m.camera_T_marker.translation - t.translation) < 0.01
+    assert math.degrees(rotation_angle(m.camera_T_marker.rotation, t.rotation)) < 3.0
+    s = result.stations[0]
+    assert not s.joint and s.marker_ids == (1,)
+
+
+# --------------------------------------------------------------------------------------------
+# The ambiguity gate
+# --------------------------------------------------------------------------------------------
+
+def _rot_y(deg):
+    a = math.radians(deg)
+    return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+
+
+def _candidates(e1, e2, deg1=20.0, deg2=-20.0):
+    return PoseCandidates((Transform3D(_rot_y(deg1), np.array([0, 0, 1.0])),
+                           Transform3D(_rot_y(deg2), np.array([0, 0, 1.0]))), (e1, e2))
+
+
+def test_ambiguity_gate():
+    close, within = math.radians(3.0), math.radians(25.0)
+    # A clear winner passes the ratio gate.
+    r = resolve_ambiguity(_candidates(0.1, 1.0), 0.2, close)
+    assert r.how == "ratio" and r.pose is not None and r.ratio == pytest.approx(0.1)
+    # Similar errors, solutions 40 deg apart, nothing to compare with: dropped.
+    assert resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close).pose is None
+    # ... with a reference, the nearer solution, even when it fits slightly worse.
+    r = resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close, reference=_rot_y(-15.0), reference_angle=within)
+    assert r.how == "reference" and math.degrees(rotation_angle(r.pose.rotation, _rot_y(-20.0))) < 1e-6
+    # ... but not a reference far from both.
+    assert resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close, reference=_rot_y(90.0),
+                             reference_angle=within).pose is None
+    # Two nearly equal solutions (frontal view): the best.
+    assert resolve_ambiguity(_candidates(0.5, 0.6, 1.0, -1.0), 0.2, close).how == "close"
+
+
+def test_ambiguous_single_marker_is_resolved_by_the_previous_frame():
+    # A far, near-frontal single marker is ambiguous; with the station's pose of the previous
+    # frame as reference the right solution is taken, without it the marker is dropped.
+    texture = face_texture(STATION, ids={0: 40, 1: 1, 2: 41})
+    truth = view(2.0, 6.0)
+    img = render(truth, texture, rng=np.random.default_rng(4))
+    det = fresh()
+    first = det.process(img, CAMERA, stamp=0.0)
+    assert first.markers == [] and first.rejected.get("ambiguous") == 1
+    det._last_pose["room301"] = (0.0, truth)
+    second = det.process(img, CAMERA, stamp=0.1)
+    assert [m.marker_id for m in second.markers] == [1]
+    t = marker_truth(truth, 1)
+    assert math.degrees(rotation_angle(second.markers[0].camera_T_marker.rotation, t.rotation)) < 15.0
+    # Too old a reference is no reference.
+    det._last_pose["room301"] = (0.0, truth)
+    assert det.process(img, CAMERA, stamp=5.0).markers == []
+
+
+# --------------------------------------------------------------------------------------------
+# Tracking
+# --------------------------------------------------------------------------------------------
+
+def test_roi_tracking_and_recovery_after_a_jump():
+    det = fresh(full_search_period=4)
+    a = view(0.9, 10.0)
+    img_a = render(a)
+    assert det.process(img_a, CAMERA, 0.0).search in ("full", "coarse+roi")
+    second = det.process(img_a, CAMERA, 0.033)
+    assert second.search == "roi" and len(second.markers) == 3
+    assert det.process(img_a, CAMERA, 0.066).search == "roi"
+    assert det.process(img_a, CAMERA, 0.1).search == "roi"
+    # The periodic full search, every 4th frame.
+    assert det.process(img_a, CAMERA, 0.133).search in ("full", "coarse+roi")
+    # The station jumps across the image: the ROI finds nothing, the full search recovers it.
+    b = view(0.9, 10.0, yaw_offset_deg=-22.0)
+    jumped = det.process(render(b), CAMERA, 0.166)
+    assert jumped.search.startswith("roi+") and len(jumped.markers) == 3
+    assert np.linalg.norm(jumped.stations[0].camera_T_station.translation - b.translation) < 0.01
+    assert det.process(render(b), CAMERA, 0.2).search == "roi"
+
+
+def test_far_station_needs_the_full_resolution_search():
+    truth = view(3.0, 0.0)
+    result = fresh().process(render(truth), CAMERA)
+    assert result.search == "full"   # 18 px markers: too small for the half-resolution pass
+    assert sorted(m.marker_id for m in result.markers) + sorted(result.rejected) != []
+
+
+# --------------------------------------------------------------------------------------------
+# Bad input
+# --------------------------------------------------------------------------------------------
+
+def test_marker_cut_by_the_border_is_dropped():
+    # Turned so that marker 0 (on the viewer's right) straddles the image's right border.
+    for yaw in np.arange(14.0, 22.0, 0.5):
+        truth = view(0.5, 0.0, yaw_offset_deg=yaw)
+        corners = [(truth.compose(STATION.marker(0).station_T_marker())).apply(c)
+                   for c in ((-0.025, 0, 0), (0.025, 0, 0))]
+        u = [CAMERA.matrix[0, 0] * p[0] / p[2] + CAMERA.matrix[0, 2] for p in corners]
+        if min(u) < WIDTH - 8 < max(u) < WIDTH + 30:
+            break
+    else:
+        pytest.fail("no view cuts marker 0")
+    result = fresh().process(render(truth), CAMERA)
+    ids = sorted(m.marker_id for m in result.markers)
+    assert 0 not in ids and ids == [1, 2]
+    if "at_border" not in result.rejected:   # OpenCV may not even find the cut square
+        assert len(ids) == 2
+
+
+def test_markers_of_another_station_never_enter_this_stations_pose():
+    two = StationDatabase.from_dict({"stations": [
+        {"name": "room301", "pose": {"x": 0, "y": 0, "yaw": 0}, "markers": [
+            {"id": 0, "y": 0.1, "z": 0.17}, {"id": 1, "y": 0.0, "z": 0.17}, {"id": 2, "y": -0.1, "z": 0.17}],
+         "centre_marker_id": 1, "marker_size": 0.05, "approach_distance": 0.8, "target_distance": 0.45},
+        {"name": "kitchen", "pose": {"x": 5, "y": 0, "yaw": 0}, "markers": [
+            {"id": 3, "y": 0.1, "z": 0.17}, {"id": 4, "y": 0.0, "z": 0.17}, {"id": 5, "y": -0.1, "z": 0.17}],
+         "centre_marker_id": 4, "marker_size": 0.05, "approach_distance": 0.8, "target_distance": 0.45}]})
+    # A face with room301's markers 1, 2 and, in marker 0's place, kitchen's marker 5.
+    texture = face_texture(STATION, ids={0: 5, 1: 1, 2: 2})
+    truth = view(0.7, 10.0)
+    result = MarkerDetector(two, DetectorParams()).process(render(truth, texture), CAMERA)
+    room = [s for s in result.stations if s.name == "room301"][0]
+    assert room.marker_ids == (1, 2) and room.joint
+    assert np.linalg.norm(room.camera_T_station.translation - truth.translation) < 0.01
+    assert {m.marker_id: m.station_name for m in result.markers}[5] == "kitchen"
+
+
+def test_noise_images_give_no_detection():
+    rng = np.random.default_rng(11)
+    det = fresh()
+    for _ in range(3):
+        img = rng.normal(128, 60, (HEIGHT, WIDTH)).clip(0, 255).astype(np.uint8)
+        assert det.process(img, CAMERA).markers == []

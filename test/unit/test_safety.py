@@ -1,0 +1,464 @@
+"""The lidar safety core: zone limits, resampling of any LaserScan shape, the 0..3 code."""
+import math
+import os
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import assume, given, settings, strategies as st
+
+from leela_docking.errors import ConfigError
+from leela_docking.geometry import quaternion_from_yaw
+from leela_docking.safety import (BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
+                                  UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor, Zone,
+                                  ZoneClassifier, bin_centre, bin_limits, bin_of, ray_limit,
+                                  resample, scan_problem)
+
+DEG = math.pi / 180.0
+INF = float("inf")
+NAN = float("nan")
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "lidar_safety.yaml")
+
+DEFAULTS = LidarSafetyParams()
+LEELA = ZoneClassifier(DEFAULTS.dock_zone(), DEFAULTS.undock_zone())
+YAW_PI = LidarMount(math.pi)        # RPLidar mounted turned round, as it often is
+
+
+# -- scans built from points -------------------------------------------------------------------
+def rplidar_scan(points, mount=LidarMount(), n=357, range_min=0.15, range_max=12.0):
+    """An RPLidar-A1-like scan (angle_min -pi .. angle_max pi, ``n`` beams, so the beams do not
+    fall on whole degrees) of base_link-aligned points (x, y) relative to the lidar: each point
+    sets the nearest beam; every 17th beam is NaN, every 23rd +inf, the rest a far wall (5 m)."""
+    inc = 2 * math.pi / (n - 1)
+    ranges = [NAN if j % 17 == 0 else INF if j % 23 == 0 else 5.0 for j in range(n)]
+    for x, y in points:
+        theta = float(mount.to_lidar(math.atan2(y, x)))
+        j = int(round((theta + math.pi) / inc)) % (n - 1)
+        r = math.hypot(x, y)
+        ranges[j] = min(r, ranges[j]) if not math.isnan(ranges[j]) else r
+    return dict(ranges=ranges, angle_min=-math.pi, angle_increment=inc, range_min=range_min,
+                range_max=range_max)
+
+
+def single_beam_scan(x, y, mount, n, k, inc, range_min, fill):
+    """A scan of ``n`` beams whose beam ``k`` points exactly at (x, y); the others ``fill``."""
+    theta = float(mount.to_lidar(math.atan2(y, x)))
+    ranges = [fill] * n
+    ranges[k] = math.hypot(x, y)
+    return dict(ranges=ranges, angle_min=theta - k * inc, angle_increment=inc,
+                range_min=range_min, range_max=20.0)
+
+
+def code_of(scan, classifier=LEELA, mount=LidarMount()):
+    return classifier.classify_scan(mount=mount, **scan)[0]
+
+
+# -- the exit distance of a ray ----------------------------------------------------------------
+ZONE = Zone(front=0.3, side=0.2, back=0.4)
+
+
+@pytest.mark.parametrize("angle, expected", [
+    (0.0, 0.3), (math.pi, 0.4), (-math.pi, 0.4), (math.pi / 2, 0.2), (-math.pi / 2, 0.2),
+    (math.atan2(0.2, 0.3), math.hypot(0.3, 0.2)),          # front-left corner
+    (math.atan2(-0.2, 0.3), math.hypot(0.3, 0.2)),         # front-right corner
+    (math.atan2(0.2, -0.4), math.hypot(0.4, 0.2)),         # back-left corner
+    (math.atan2(-0.2, -0.4), math.hypot(0.4, 0.2)),        # back-right corner
+    (30 * DEG, 0.3 / math.cos(30 * DEG)),                  # front side (0.346 < 0.2 / sin 30 = 0.4)
+    (60 * DEG, 0.2 / math.sin(60 * DEG)),                  # left side
+    (160 * DEG, 0.4 / math.cos(20 * DEG)),                 # back side (0.426 < 0.2 / sin 20 = 0.585)
+    (2 * math.pi, 0.3), (-3 * math.pi / 2, 0.2),           # whole turns do not matter
+])
+def test_ray_limit_by_hand(angle, expected):
+    assert float(ray_limit(ZONE, angle)) == pytest.approx(expected, rel=1e-12)
+
+
+def test_ray_limit_is_vectorised():
+    limits = ray_limit(ZONE, np.array([0.0, math.pi / 2, math.pi]))
+    assert limits == pytest.approx([0.3, 0.2, 0.4])
+
+
+# -- bins and precomputed limits ---------------------------------------------------------------
+@pytest.mark.parametrize("degrees, index", [
+    (0.0, 0), (0.49, 0), (0.5, 1), (-0.49, 0), (-0.51, 359), (1.0, 1), (90.0, 90), (180.0, 180),
+    (-180.0, 180), (359.6, 0), (-90.0, 270), (720.2, 0),
+])
+def test_bin_of(degrees, index):
+    assert int(bin_of(degrees * DEG)) == index
+
+
+def test_bin_centres_wrap_to_minus_pi_pi():
+    assert float(bin_centre(0)) == 0.0
+    assert float(bin_centre(90)) == pytest.approx(math.pi / 2)
+    assert float(bin_centre(180)) == pytest.approx(-math.pi)
+    assert float(bin_centre(359)) == pytest.approx(-DEG)
+
+
+def test_bin_limits_by_hand():
+    limits = bin_limits(ZONE)
+    assert limits.shape == (N_BINS,)
+    # Along an axis the limit is the side's distance at the bin's edge, half a degree off.
+    assert limits[0] == pytest.approx(0.3 / math.cos(0.5 * DEG))
+    assert limits[90] == pytest.approx(0.2 / math.cos(0.5 * DEG))
+    assert limits[180] == pytest.approx(0.4 / math.cos(0.5 * DEG))
+    assert limits[270] == pytest.approx(0.2 / math.cos(0.5 * DEG))
+    # The bin holding a corner direction reaches that corner.
+    for cx, cy in ZONE.corners():
+        corner_bin = int(bin_of(math.atan2(cy, cx)))
+        assert limits[corner_bin] == pytest.approx(math.hypot(cx, cy))
+
+
+def test_square_zone_corner_beam_at_45_degrees():
+    square = Zone(0.25, 0.25, 0.25)
+    limits = bin_limits(square)
+    for index in (45, 135, 225, 315):
+        assert limits[index] == pytest.approx(math.hypot(0.25, 0.25))
+    # The neighbours reach only their own edge next to the corner, 0.5 degree away from it.
+    assert limits[44] == pytest.approx(0.25 / math.cos(44.5 * DEG))
+    assert limits[46] == pytest.approx(0.25 / math.sin(45.5 * DEG))
+
+
+def test_corner_on_a_bin_edge_counts_for_both_bins():
+    # atan2(b, a) = 30.5 deg exactly: the edge between bins 30 and 31.
+    a = 1.0
+    zone = Zone(a, a * math.tan(30.5 * DEG), 1.0)
+    limits = bin_limits(zone)
+    corner = math.hypot(zone.front, zone.side)
+    assert limits[30] == pytest.approx(corner)
+    assert limits[31] == pytest.approx(corner)
+
+
+@settings(max_examples=200)
+@given(st.floats(0.05, 3.0), st.floats(0.05, 3.0), st.floats(0.05, 3.0))
+def test_bin_limit_is_the_maximum_over_the_bin(a, b, c):
+    zone = Zone(a, b, c)
+    limits = bin_limits(zone)
+    offsets = np.linspace(-0.5, 0.5, 201) * BIN_WIDTH
+    samples = ray_limit(zone, np.arange(N_BINS)[:, None] * BIN_WIDTH + offsets[None, :])
+    sampled_max = samples.max(axis=1)
+    assert np.all(limits >= sampled_max * (1 - 1e-12))
+    # ... and not more than the exit distance can grow over one sample step (slope <= r^2 / d).
+    slack = max(a, b, c, math.hypot(max(a, c), b)) ** 2 / min(a, b, c) * (offsets[1] - offsets[0])
+    assert np.all(limits <= sampled_max + slack)
+
+
+# -- the lidar mount ---------------------------------------------------------------------------
+def test_mount_from_quaternions():
+    upright = LidarMount.from_quaternion((0.0, 0.0, 0.21), (0.0, 0.0, 0.0, 1.0))
+    assert (upright.yaw, upright.mirrored, upright.x, upright.y) == (0.0, False, 0.0, 0.0)
+    assert upright.tilt == pytest.approx(0.0)
+    turned = LidarMount.from_quaternion((0.05, -0.01, 0.2), quaternion_from_yaw(math.pi))
+    assert abs(turned.yaw) == pytest.approx(math.pi)
+    assert not turned.mirrored and (turned.x, turned.y) == (0.05, -0.01)
+    # Beam 0 of a lidar turned round looks backwards; its beam at +90 deg looks to the right.
+    assert math.cos(float(turned.to_base(0.0))) == pytest.approx(-1.0)
+    assert math.sin(float(turned.to_base(math.pi / 2))) == pytest.approx(-1.0)
+    upside_down = LidarMount.from_quaternion((0, 0, 0), (1.0, 0.0, 0.0, 0.0))   # roll pi
+    assert upside_down.mirrored and upside_down.yaw == pytest.approx(0.0)
+    assert float(upside_down.to_base(0.3)) == pytest.approx(-0.3)
+    pitched = LidarMount.from_quaternion((0, 0, 0), (0.0, 1.0, 0.0, 0.0))       # pitch pi
+    assert pitched.mirrored and abs(pitched.yaw) == pytest.approx(math.pi)
+    assert math.sin(float(pitched.to_base(math.pi / 2))) == pytest.approx(1.0)  # still left
+    tilted = LidarMount.from_quaternion((0, 0, 0), (math.sin(0.05), 0.0, 0.0, math.cos(0.05)))
+    assert tilted.tilt == pytest.approx(0.1)
+
+
+@given(st.floats(-4, 4), st.booleans(), st.floats(-10, 10))
+def test_mount_to_lidar_inverts_to_base(yaw, mirrored, direction):
+    mount = LidarMount(yaw, mirrored)
+    assert float(mount.to_base(mount.to_lidar(direction))) == pytest.approx(direction, abs=1e-9)
+
+
+# -- scan headers ------------------------------------------------------------------------------
+@pytest.mark.parametrize("header", [
+    (360, -math.pi, math.pi, 2 * math.pi / 359, 0.15, 12.0),        # RPLidar A1 (rplidar_ros)
+    (357, -math.pi, math.pi, 2 * math.pi / 356, 0.15, 12.0),
+    (720, 0.0, 2 * math.pi - 0.5 * DEG, 0.5 * DEG, 0.1, 30.0),      # 720 beams from 0
+    (1081, -135 * DEG, 135 * DEG, 0.25 * DEG, 0.02, 30.0),          # 270 deg scanner
+    (360, math.pi, -math.pi + DEG, -DEG, 0.15, 12.0),               # negative increment
+    (361, -math.pi, math.pi, DEG, 0.15, 12.0),                      # within one beam: accepted
+    (1, 0.3, 0.3, 0.0, 0.1, 5.0),                                   # a single beam
+])
+def test_usable_scan_headers(header):
+    assert scan_problem(*header) is None
+
+
+@pytest.mark.parametrize("header, words", [
+    ((0, -math.pi, math.pi, DEG, 0.15, 12.0), "zero beams"),
+    ((300, -math.pi, math.pi, DEG, 0.15, 12.0), "imply 361"),
+    ((363, -math.pi, math.pi, DEG, 0.15, 12.0), "363 beams"),
+    ((360, -math.pi, math.pi, -DEG, 0.15, 12.0), "imply"),             # sign of the increment
+    ((360, NAN, math.pi, DEG, 0.15, 12.0), "non-finite"),
+    ((360, -math.pi, math.pi, 0.0, 0.15, 12.0), "angle_increment is 0"),
+    ((360, -math.pi, math.pi - DEG, DEG, 12.0, 0.15), "inconsistent"),
+    ((360, -math.pi, math.pi - DEG, DEG, -1.0, 12.0), "inconsistent"),
+])
+def test_unusable_scan_headers_are_named(header, words):
+    problem = scan_problem(*header)
+    assert problem is not None and words in problem
+
+
+# -- resampling (REP-117) ----------------------------------------------------------------------
+def test_resample_rep117_readings():
+    # Four beams on the bins of 0, 90, 180 and 270 degrees, upright lidar.
+    def nearest(values, range_min=0.15, range_max=12.0):
+        return resample(values, 0.0, math.pi / 2, range_min, range_max).nearest[[0, 90, 180, 270]]
+    assert list(nearest([1.0, INF, NAN, 0.05])) == [1.0, INF, INF, INF]   # NaN, < min: ignored
+    assert list(nearest([-INF, 13.0, 0.15, 12.0])) == [0.0, INF, 0.15, 12.0]  # -inf: 0 (fail safe)
+    out = resample([NAN, 0.05, INF, 2.0], 0.0, math.pi / 2, 0.15, 12.0)
+    assert out.usable_beams == 2 and out.empty_bins == N_BINS - 2
+
+
+def test_resample_takes_the_minimum_per_bin_and_leaves_empty_bins_free():
+    # Three beams within bin 10 (9.6, 10.0, 10.4 deg) and one in bin 11.
+    out = resample([2.0, 0.7, 1.5, 0.4], 9.6 * DEG, 0.4 * DEG, 0.1, 10.0)
+    assert out.nearest[10] == 0.7 and out.nearest[11] == 0.4
+    assert np.isinf(np.delete(out.nearest, [10, 11])).all()
+    assert out.empty_bins == N_BINS - 2
+
+
+def reference_resample(ranges, angle_min, inc, range_min, range_max, mount):
+    """Beam by beam, in plain Python, for comparison."""
+    nearest = [INF] * N_BINS
+    for j, r in enumerate(ranges):
+        if math.isnan(r) or (math.isfinite(r) and r < range_min):
+            continue
+        value = 0.0 if r == -INF else INF if r > range_max else r
+        direction = mount.yaw + (-1 if mount.mirrored else 1) * (angle_min + j * inc)
+        degrees = math.degrees(direction) % 360.0
+        index = int(math.floor(degrees + 0.5)) % N_BINS
+        nearest[index] = min(nearest[index], value)
+    return nearest
+
+
+reading = st.one_of(st.floats(0.0, 15.0), st.sampled_from([INF, -INF, NAN]))
+
+
+@settings(max_examples=300)
+@given(st.lists(reading, min_size=1, max_size=800), st.floats(-7, 7),
+       st.sampled_from([DEG, 0.5 * DEG, -DEG, 2 * math.pi / 359, 0.37 * DEG, -0.25 * DEG, 3 * DEG]),
+       st.floats(-4, 4), st.booleans())
+def test_resample_matches_beam_by_beam(ranges, angle_min, inc, yaw, mirrored):
+    mount = LidarMount(yaw, mirrored)
+    got = resample(ranges, angle_min, inc, 0.15, 12.0, mount).nearest
+    expected = reference_resample(ranges, angle_min, inc, 0.15, 12.0, mount)
+    # Beams within 1e-9 deg of a bin edge may land on either side: compare away from edges only.
+    directions = np.degrees(mount.to_base(angle_min + inc * np.arange(len(ranges)))) % 1.0
+    assume(not np.any(np.abs(directions - 0.5) < 1e-7))
+    assert list(got) == expected
+
+
+# -- the zones as a robot sees them ------------------------------------------------------------
+@settings(max_examples=1000)
+@given(a=st.floats(0.05, 2.0), b=st.floats(0.05, 2.0), c=st.floats(0.05, 2.0),
+       u=st.floats(-1.0, 1.0), v=st.floats(-1.0, 1.0), yaw=st.floats(-math.pi, math.pi),
+       mirrored=st.booleans(), n=st.integers(1, 800), k_frac=st.floats(0, 1),
+       inc=st.sampled_from([DEG, 2 * math.pi / 359, 0.5 * DEG, -DEG, 0.25 * DEG, 0.83 * DEG]),
+       range_min=st.floats(0.0, 0.15), fill=st.sampled_from([INF, NAN, 30.0]))
+def test_a_point_inside_a_zone_is_always_flagged(a, b, c, u, v, yaw, mirrored, n, k_frac, inc,
+                                                 range_min, fill):
+    zone = Zone(a, b, c)
+    x = u * (a if u > 0 else c)
+    y = v * b
+    assume(zone.contains(x, y) and min(a - x, x + c, b - abs(y)) > 1e-9)
+    assume(math.hypot(x, y) >= range_min)       # nearer than range_min the lidar cannot see it
+    mount = LidarMount(yaw, mirrored)
+    scan = single_beam_scan(x, y, mount, n, int(k_frac * (n - 1)), inc, range_min, fill)
+    far = Zone(0.01, 0.01, 0.01)                # the other zone: empty around the lidar
+    assert code_of(scan, ZoneClassifier(zone, far), mount) & DOCK_ZONE
+    assert code_of(scan, ZoneClassifier(far, zone), mount) & UNDOCK_ZONE
+
+
+@settings(max_examples=1000)
+@given(a=st.floats(0.05, 2.0), b=st.floats(0.05, 2.0), c=st.floats(0.05, 2.0),
+       x=st.floats(-5.0, 5.0), y=st.floats(-5.0, 5.0), yaw=st.floats(-math.pi, math.pi),
+       mirrored=st.booleans(), n=st.integers(1, 800), k_frac=st.floats(0, 1),
+       inc=st.sampled_from([DEG, 2 * math.pi / 359, 0.5 * DEG, -DEG, 0.25 * DEG, 0.83 * DEG]),
+       fill=st.sampled_from([INF, NAN, 30.0]))
+def test_a_point_outside_a_zone_beyond_the_bin_width_is_never_flagged(a, b, c, x, y, yaw, mirrored,
+                                                                      n, k_frac, inc, fill):
+    # A bin's limit is the farthest exit of its rays, so the flagged sector may over-reach the
+    # rectangle by at most the chord of one bin at the point's range: range * BIN_WIDTH.
+    zone = Zone(a, b, c)
+    r = math.hypot(x, y)
+    assume(zone.distance_outside(x, y) > r * (BIN_WIDTH + 1e-8) + 1e-9)
+    mount = LidarMount(yaw, mirrored)
+    scan = single_beam_scan(x, y, mount, n, int(k_frac * (n - 1)), inc, 0.0, fill)
+    assert code_of(scan, ZoneClassifier(zone, zone), mount) == NO_OBSTACLE
+
+
+@settings(max_examples=300)
+@given(a=st.floats(0.05, 2.0), b=st.floats(0.05, 2.0), c=st.floats(0.05, 2.0),
+       index=st.integers(0, N_BINS - 1), s=st.floats(0.0, 3.0))
+def test_flagged_exactly_when_nearer_than_the_bin_limit(a, b, c, index, s):
+    # At a bin's centre ray the code follows the precomputed limit exactly, and that limit is
+    # never below the ray's own exit distance (so the exact zone test is never looser).
+    zone = Zone(a, b, c)
+    classifier = ZoneClassifier(zone, zone)
+    centre = float(bin_centre(index))
+    limit = classifier.dock_limits[index]
+    assert limit >= float(ray_limit(zone, centre))
+    r = s * limit
+    assume(abs(r - limit) > 1e-12)
+    nearest = np.full(N_BINS, INF)
+    nearest[index] = r
+    assert classifier.classify(nearest) == (BOTH_ZONES if r < limit else NO_OBSTACLE)
+    x, y = r * math.cos(centre), r * math.sin(centre)
+    if zone.contains(x, y):
+        assert r < limit
+
+
+# -- Leela's default zones ---------------------------------------------------------------------
+BODY_FRONT, BODY_SIDE = 0.18, 0.14      # m, half of 36 x 28 cm; lidar at the centre
+
+
+@pytest.mark.parametrize("point, code", [
+    ((0.5, 0.0), NO_OBSTACLE),                    # ahead, beyond the body: the docking way
+    ((0.0, 0.22), DOCK_ZONE),                     # beside: hit by a corner when turning in place
+    ((-0.20, 0.22), DOCK_ZONE),
+    ((-0.35, 0.0), UNDOCK_ZONE),                  # 17 cm behind the body: in the way backing out
+    ((-0.43, 0.15), UNDOCK_ZONE),
+    ((-0.22, 0.0), BOTH_ZONES),                   # 4 cm behind the body
+    ((0.0, -0.17), BOTH_ZONES),                   # 3 cm beside the body
+    ((0.16, 0.0), BOTH_ZONES),                    # over the body's front (e.g. a hand)
+    ((-0.30, 0.23), NO_OBSTACLE),                 # beside and behind both
+])
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI, LidarMount(0.0, True),
+                                   LidarMount(math.pi / 2)])
+def test_leela_default_zones(point, code, mount):
+    assert code_of(rplidar_scan([point], mount), mount=mount) == code
+
+
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
+def test_station_face_at_contact_flags_no_zone(mount):
+    # A 40 cm wide station face pressed against the contact plates (x = 0.18 m, robot_connector_x)
+    # seen by every beam that hits it: neither zone may stop the final centimetres of mating.
+    face = [(BODY_FRONT, y) for y in np.linspace(-0.2, 0.2, 161)]
+    assert code_of(rplidar_scan(face, mount), mount=mount) == NO_OBSTACLE
+    # 1.5 cm nearer it would be something on the robot's front: flagged.
+    face = [(BODY_FRONT - 0.015, y) for y in np.linspace(-0.2, 0.2, 161)]
+    assert code_of(rplidar_scan(face, mount), mount=mount) == BOTH_ZONES
+
+
+def test_default_zones_cover_the_footprint_turning_circle_behind_and_beside():
+    # Turning in place, the body's corners sweep a circle of radius hypot(0.18, 0.14) = 0.228 m;
+    # the dock zone holds that circle everywhere except ahead (where the station is).
+    radius = math.hypot(BODY_FRONT, BODY_SIDE)
+    zone = DEFAULTS.dock_zone()
+    for angle in np.radians(np.arange(0, 360, 1.0)):
+        x, y = radius * math.cos(angle), radius * math.sin(angle)
+        if x < DEFAULTS.aD:
+            assert zone.contains(x, y), (x, y)
+    # Backing out at the undock zone: 27 cm clear behind the body.
+    assert DEFAULTS.cU - BODY_FRONT == pytest.approx(0.27)
+    assert DEFAULTS.bU > BODY_SIDE
+
+
+# -- every scan shape gives the same answer ----------------------------------------------------
+def shaped_scan(points, n, angle_min, inc, mount=LidarMount()):
+    """``n`` beams from ``angle_min`` by ``inc``, all +inf except the beams nearest the points."""
+    ranges = [INF] * n
+    for x, y in points:
+        theta = float(mount.to_lidar(math.atan2(y, x)))
+        j = int(round(((theta - angle_min) / inc))) % int(round(2 * math.pi / abs(inc)))
+        if j < n:
+            ranges[j] = math.hypot(x, y)
+    return dict(ranges=ranges, angle_min=angle_min, angle_increment=inc, range_min=0.15,
+                range_max=12.0)
+
+
+SHAPES = {
+    "rplidar 360 irregular": (357, -math.pi, 2 * math.pi / 356),
+    "720 from 0": (720, 0.0, 0.5 * DEG),
+    "270 deg, front": (1081, -135 * DEG, 0.25 * DEG),
+    "negative increment from pi": (360, math.pi, -DEG),
+    "from -pi": (360, -math.pi, DEG),
+}
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
+@pytest.mark.parametrize("points, code", [
+    ([(0.0, 0.22)], DOCK_ZONE), ([(-0.35, 0.01)], UNDOCK_ZONE),
+    ([(0.0, 0.22), (-0.35, 0.01)], BOTH_ZONES), ([(1.0, 0.0)], NO_OBSTACLE),
+])
+def test_every_scan_shape_gives_the_same_code(shape, mount, points, code):
+    n, angle_min, inc = SHAPES[shape]
+    scan = shaped_scan(points, n, angle_min, inc, mount)
+    assert scan_problem(n, angle_min, angle_min + (n - 1) * inc, inc, 0.15, 12.0) is None
+    if shape.startswith("270"):
+        # Only what the 270 degree scanner faces is watched: behind the lidar it is blind.
+        seen = [(x, y) for x, y in points
+                if abs(math.remainder(float(mount.to_lidar(math.atan2(y, x))), 2 * math.pi)) < 135 * DEG]
+        code = code_of(shaped_scan(seen, *SHAPES["from -pi"], mount), mount=mount)
+    assert code_of(scan, mount=mount) == code
+
+
+def test_a_270_degree_scan_leaves_the_blind_sector_free_and_counts_it():
+    n, angle_min, inc = SHAPES["270 deg, front"]
+    out = resample([INF] * n, angle_min, inc, 0.15, 12.0)
+    assert out.empty_bins == 89                    # 135.5 .. 224.5 deg: no beam
+    assert code_of(shaped_scan([(-0.35, 0.0)], n, angle_min, inc)) == NO_OBSTACLE
+
+
+def test_minus_inf_anywhere_flags_both_zones():
+    scan = rplidar_scan([])
+    scan["ranges"][100] = -INF
+    assert code_of(scan) == BOTH_ZONES
+
+
+def test_nan_and_below_range_min_readings_are_ignored():
+    scan = rplidar_scan([])
+    for j in range(0, 357, 3):
+        scan["ranges"][j] = NAN
+    for j in range(1, 357, 3):
+        scan["ranges"][j] = 0.05            # below range_min 0.15: invalid (e.g. the lidar's mast)
+    assert code_of(scan) == NO_OBSTACLE
+
+
+def test_all_nan_scan_is_free_but_has_no_usable_beam():
+    code, out = LEELA.classify_scan([NAN] * 360, -math.pi, 2 * math.pi / 359, 0.15, 12.0)
+    assert code == NO_OBSTACLE and out.usable_beams == 0 and out.empty_bins == N_BINS
+
+
+# -- the scan monitor ---------------------------------------------------------------------------
+def test_monitor_silence_from_start_and_after_scans():
+    monitor = ScanMonitor(timeout=0.5, now=100.0)
+    assert not monitor.silent(100.4)
+    assert monitor.silent(100.6)               # never a scan: silent after the timeout
+    monitor.accept(100.7)
+    assert not monitor.silent(101.1)
+    monitor.reject("scan has zero beams")      # unusable scans are no sign of life
+    assert monitor.silent(101.3)
+    assert (monitor.accepted, monitor.rejected, monitor.last_problem) == (1, 1, "scan has zero beams")
+
+
+def test_monitor_rate_and_clock_jump_back():
+    monitor = ScanMonitor(timeout=0.5, now=0.0, rate_window=3.0)
+    assert monitor.rate(0.0) == 0.0
+    for i in range(1, 12):
+        monitor.accept(i * 0.2)
+    assert monitor.rate(2.2) == pytest.approx(5.0)
+    assert monitor.rate(20.0) == 0.0           # old scans leave the window
+    assert monitor.silent(20.0)
+    assert not monitor.silent(1.0)             # simulation restarted: time begins again
+    assert not monitor.silent(1.4) and monitor.silent(1.6)
+
+
+# -- parameters -----------------------------------------------------------------------------------
+def test_config_file_holds_every_parameter_with_the_code_defaults():
+    with open(CONFIG) as f:
+        values = yaml.safe_load(f)
+    assert LidarSafetyParams.from_params(values) == LidarSafetyParams()
+    assert set(values) == set(vars(LidarSafetyParams()))
+
+
+@pytest.mark.parametrize("values, name", [
+    ({"aD": -0.1}, "/lidarSafety/aD"), ({"cU": 0.0}, "/lidarSafety/cU"),
+    ({"scan_timeout": 0}, "/lidarSafety/scan_timeout"), ({"bD": "wide"}, "/lidarSafety/bD"),
+    ({"a_D": 0.3}, "/lidarSafety/a_D"), ({"max_tilt": 2.0}, "/lidarSafety/max_tilt"),
+    ({"publish_zones": 1}, "/lidarSafety/publish_zones"),
+])
+def test_wrong_parameters_are_named(values, name):
+    with pytest.raises(ConfigError) as error:
+        LidarSafetyParams.from_params(values, prefix="/lidarSafety/")
+    assert error.value.name == name
