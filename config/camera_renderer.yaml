@@ -11,10 +11,16 @@ camera_renderer:
   map_frame: map             # the simulator's map -> base_link is the ground truth
   base_frame: base_link
   camera_frame: camera_optical_frame
+  # The real camera sits a little off its calibrated mount: one error per run, drawn from these
+  # sigmas (as fake_marker's camera/mount_*); it shows as lateral error at contact.
+  mount_yaw_error_deg: 0.5       # deg
+  mount_lateral_error: 0.002     # m
+  mount_seed: 0                  # 1
   camera_info_file: ""       # "" = this package's config/camera_info.yaml (the detector's calibration)
   render:
-    # Markers: the dictionary must match the detector's (marker_detector's detector/dictionary).
-    dictionary: DICT_4X4_50        # cv2.aruco predefined dictionary
+    # Markers: "" draws each station's own dictionary (config/stations.yaml), which the detector
+    # reads too; a cv2.aruco name here overrides it for experiments.
+    dictionary: ""
     marker_border_bits: 1          # cells, black border of each pattern
     quiet_zone: 0.01               # m, white margin around each 50 mm black square
     # Station box and room (the wall stands station_depth behind each station's face).

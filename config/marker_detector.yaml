@@ -22,7 +22,9 @@ detector:
   # Print the markers with OpenCV (cv2.aruco.generateImageMarker). OpenCV's 36h11 images are the
   # official AprilTag images turned by 180 deg: for tags printed from the official images set
   # official_apriltag_images: true (else every pose is turned 180 deg about the marker normal).
-  dictionary: DICT_APRILTAG_36h11
+  # The family itself is the station's (config/stations.yaml: dictionary); a name here overrides
+  # it for experiments.
+  dictionary: ""
   official_apriltag_images: false
   # subpix: joint station yaw error 0.38 deg rms at 0.5-1 m (100 views), single marker 0.9 deg;
   # apriltag 0.32 deg joint but 4.1 deg single marker and ~30x slower; contour 1.1; none 0.8 deg.

@@ -16,6 +16,9 @@ leela_simulator:
   map_frame: map
   odom_frame: odom
   base_frame: base_link
+  scan_rate: 10.0            # Hz (sim), /scan of the simulated RPLidar A1 (0 = no lidar)
+  laser_frame: laser         # frame_id of /scan; its mounting in base_frame is read once from
+                             #   /robot_description (config/leela.urdf: laser_joint)
   motor:
     time_constant: 0.15            # s, first-order lag of the executed v and w (0 = none)
     max_linear_speed: 0.6          # m/s
@@ -31,6 +34,33 @@ leela_simulator:
     robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
     face_width: 0.4                # m, width of the station face that blocks the robot
     contact_distance: 0.005        # m, plates within this of the station face touch
+  # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,
+  # angle_max pi, 355..362 beams a scan, each cast a little off its nominal angle. It sees the
+  # room's walls, one box per station (front side = the marker face) and the obstacles below
+  # or on /simulator/obstacles (visualization_msgs/Marker, at run time). The robot's body is
+  # below the scan plane and not in the world. Nothing here stops the robot: it is sensed only.
+  lidar:
+    beams_min: 355                 # 1, fewest beams of a scan (drawn uniformly per scan)
+    beams_max: 362                 # 1, most beams of a scan
+    angle_jitter_deg: 0.1          # deg, sigma of each beam's true angle off its nominal one
+    range_min: 0.15                # m, nearer surfaces read -inf (REP-117: too close)
+    range_max: 12.0                # m, nothing within it reads +inf
+    range_noise: 0.001             # m, sigma of the range noise at 0 m ...
+    range_noise_fraction: 0.005    # 1, ... plus this fraction of the range (A1: ~1 % accuracy)
+    dropout: 0.01                  # 1, probability of a missing reading (+inf) per beam
+    grazing_angle_deg: 80.0        # deg, incidence from the surface normal beyond which ...
+    grazing_dropout: 0.5           # 1, ... a reading drops out with this probability
+    # The room: an axis-parallel rectangle in the map, 3 x 4 m. room301 (face at x -0.14, y
+    # -0.69) stands against its back wall; the test loop's far points (1.6, 0.4), (0.9, 0.9) and
+    # (0.9, -1.9) are >= 0.6 m from every wall, nothing between them and the approach point.
+    room_min_x: -0.34              # m, map
+    room_max_x: 2.66               # m, map
+    room_min_y: -2.5               # m, map
+    room_max_y: 1.5                # m, map
+    station_width: 0.4             # m, each station's box across its face (= world/face_width)
+    station_depth: 0.2             # m, the box behind the face
+    obstacles: []                  # fixed boxes in the map: [[x, y, yaw, length, width], ...]
+                                   #   (m, m, rad, m, m)
 
 fake_marker:
   # stations_file: set by the launch file (default: this package's config/stations.yaml)

@@ -16,6 +16,10 @@ stations:
       - {id: 2, y: -0.10, z: 0.17}
     centre_marker_id: 1
     marker_size: 0.05            # m, side of the black square
+    # The markers' family (cv2.aruco name), read by the detector, the simulator's camera and the
+    # marker sheet. AprilTag 36h11: longer range and far fewer misread ids than ArUco 4x4
+    # (measured: config/marker_detector.yaml).
+    dictionary: DICT_APRILTAG_36h11
     approach_distance: 0.80      # m, approach point (where move_base brings the robot) from the face
     target_distance: 0.45        # m, guidance 2a target point T from the face
     connector_offset: 0.0        # m, station contact plates ahead of the marker face

@@ -10,7 +10,9 @@
   <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
   <arg name="guidance" default="2a"/>
-  <arg name="real_time_factor" default="4.0"/>
+  <arg name="camera" default="fake"/>           <!-- fake: fake_marker; rendered: images + marker_detector -->
+  <!-- Rendering 1280x720 images at 14 Hz takes most of a core: the rendered camera runs slower. -->
+  <arg name="real_time_factor" default="$(eval 4.0 if camera == 'fake' else 1.0)"/>
   <arg name="seed" default="0"/>
   <arg name="results_file" default=""/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
@@ -23,12 +25,16 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="initial_station" value="$(arg station)"/>
+    <arg name="camera" value="$(arg camera)"/>
   </include>
 
   <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
+    <!-- The simulator publishes dock_endstop itself; it has no lidar yet. -->
+    <arg name="lidar" value="false"/>
+    <arg name="connector" value="false"/>
   </include>
 
   <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"

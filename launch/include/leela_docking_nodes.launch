@@ -1,13 +1,23 @@
 <?xml version="1.0"?>
 <!-- This package's own robot-side nodes, shared by the robot bring-up (leela_docking_301.launch)
-     and the simulation: the cmd_vel mux and the docking core. The mux forwards one input to
-     /cmd_vel: cmd_vel_nav (move_base, teleop; selected at start) or cmd_vel_docking (the core
-     selects it while it drives and hands the previous input back afterwards). -->
+     and the simulation: the cmd_vel mux, the docking core, the lidar safety zones (lidarSafety)
+     and the dock connector (dock_connector). The mux forwards one input to /cmd_vel: cmd_vel_nav
+     (move_base, teleop; selected at start) or cmd_vel_docking (the core selects it while it
+     drives and hands the previous input back afterwards). -->
 <launch>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
   <arg name="guidance" default="2a"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
+  <!-- lidarSafety reads `scan`; without a lidar it reports an obstacle (fail safe), so a setup
+       without one (or a test that publishes obstacle_detected itself) sets lidar:=false. -->
+  <arg name="lidar" default="true"/>
+  <arg name="lidar_params" default="$(find leela_docking)/config/lidar_safety.yaml"/>
+  <!-- dock_connector publishes dock_endstop and the battery from the connector's serial port;
+       the simulator publishes dock_endstop itself (connector:=false). -->
+  <arg name="connector" default="true"/>
+  <arg name="connector_port" default="/dev/usbDock"/>
+  <arg name="connector_params" default="$(find leela_docking)/config/dock_connector.yaml"/>
 
   <node pkg="topic_tools" type="mux" name="mux_cmdvel" respawn="true"
         args="cmd_vel cmd_vel_nav cmd_vel_docking mux:=mux_cmdvel"/>
@@ -17,5 +27,14 @@
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="station" value="$(arg station)"/>
     <param name="guidance" value="$(arg guidance)"/>
+  </node>
+
+  <node pkg="leela_docking" type="lidarSubscriber" name="lidarSafety" output="screen" if="$(arg lidar)">
+    <rosparam command="load" file="$(arg lidar_params)"/>
+  </node>
+
+  <node pkg="leela_docking" type="dock_connector" name="dock_connector" output="screen" if="$(arg connector)">
+    <rosparam command="load" file="$(arg connector_params)"/>
+    <param name="port" value="$(arg connector_port)"/>
   </node>
 </launch>

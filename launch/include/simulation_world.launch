@@ -12,6 +12,9 @@
   <arg name="seed" default="0"/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="params_file" default="$(find leela_docking)/config/simulation.yaml"/>
+  <!-- The camera: "fake" = fake_marker reports what a detector would (thesis 7.3.1); "rendered"
+       = camera_renderer draws the images and the real marker_detector reads them. -->
+  <arg name="camera" default="fake"/>
   <!-- Where fake_move_base publishes: the mux input by default; /cmd_vel for a mux-less test. -->
   <arg name="nav_cmd_vel" default="cmd_vel_nav"/>
 
@@ -30,10 +33,23 @@
     <param name="initial_yaw" value="$(arg yaw)" if="$(eval arg('yaw') != '')"/>
   </node>
 
-  <node pkg="leela_docking" type="fake_marker" name="fake_marker" output="screen">
+  <node pkg="leela_docking" type="fake_marker" name="fake_marker" output="screen"
+        if="$(eval camera == 'fake')">
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="seed" value="$(eval int(arg('seed')) + 1)"/>
   </node>
+  <group if="$(eval camera == 'rendered')">
+    <rosparam command="load" file="$(find leela_docking)/config/camera_renderer.yaml"/>
+    <node pkg="leela_docking" type="camera_renderer" name="camera_renderer" output="screen">
+      <param name="stations_file" value="$(arg stations_file)"/>
+      <param name="render/seed" value="$(eval int(arg('seed')) + 3)"/>
+      <param name="mount_seed" value="$(eval int(arg('seed')) + 4)"/>
+    </node>
+    <node pkg="leela_docking" type="marker_detector" name="marker_detector" output="screen">
+      <rosparam command="load" file="$(find leela_docking)/config/marker_detector.yaml"/>
+      <param name="stations_file" value="$(arg stations_file)"/>
+    </node>
+  </group>
 
   <node pkg="leela_docking" type="fake_move_base" name="fake_move_base" output="screen">
     <param name="seed" value="$(eval int(arg('seed')) + 2)"/>

@@ -161,7 +161,7 @@ class CameraModel:
 class DetectorParams:
     """Detection and pose estimation (config/marker_detector.yaml, ``detector`` namespace)."""
 
-    dictionary: str = "DICT_APRILTAG_36h11"   # cv2.aruco predefined dictionary name
+    dictionary: str = ""      # cv2.aruco dictionary; "" = the stations' own (stations.yaml)
     corner_refinement: str = "subpix"         # none | subpix | contour | apriltag
     official_apriltag_images: bool = False    # markers printed from the AprilTag library's images
     border_margin: float = 3.0                # px, a corner this close to the image border drops the marker
@@ -183,7 +183,7 @@ def _choice(options):
 
 
 DETECTOR_CHECKS = {
-    "dictionary": _choice(DICTIONARIES),
+    "dictionary": lambda v: None if v == "" or v in DICTIONARIES else f"must be '' or one of {list(DICTIONARIES)}",
     "corner_refinement": _choice(CORNER_REFINEMENTS),
     "border_margin": lambda v: None if v >= 0 else "must be >= 0",
     "roi_margin": lambda v: None if v >= 0 else "must be >= 0",
@@ -400,16 +400,27 @@ class FrameResult:
 # Detector
 # --------------------------------------------------------------------------------------------
 
-def make_aruco_detector(params: DetectorParams, threshold_window: int = 0):
-    """The cv2.aruco.ArucoDetector for ``params`` (dictionary and corner refinement).
+def stations_dictionary(stations: StationDatabase, override: str = "") -> str:
+    """The one dictionary to detect: ``override`` or the stations' common ``dictionary``."""
+    if override:
+        return override
+    names = sorted({s.dictionary for s in stations})
+    if len(names) != 1:
+        raise ConfigError("stations", f"all stations must use one marker dictionary (one detector "
+                                      f"reads one), got {names}")
+    return names[0]
+
+
+def make_aruco_detector(params: DetectorParams, dictionary_name: str, threshold_window: int = 0):
+    """The cv2.aruco.ArucoDetector for ``dictionary_name`` and ``params``' corner refinement.
     ``threshold_window`` (px, odd) > 0: one adaptive-threshold pass with that window instead of
     OpenCV's three (3, 13, 23 px) - about 3x faster, enough where the marker size is known."""
-    if params.dictionary not in DICTIONARIES:
-        raise ConfigError("dictionary", f"must be one of {list(DICTIONARIES)}, got {params.dictionary!r}")
+    if dictionary_name not in DICTIONARIES:
+        raise ConfigError("dictionary", f"must be one of {list(DICTIONARIES)}, got {dictionary_name!r}")
     if params.corner_refinement not in CORNER_REFINEMENTS:
         raise ConfigError("corner_refinement", f"must be one of {sorted(CORNER_REFINEMENTS)}, "
                                                f"got {params.corner_refinement!r}")
-    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, params.dictionary))
+    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary_name))
     dp = cv2.aruco.DetectorParameters()
     dp.cornerRefinementMethod = getattr(cv2.aruco, CORNER_REFINEMENTS[params.corner_refinement])
     # Small far markers: the default 3 % of the image's larger side (38 px at 1280) is ~1.7 m
@@ -430,8 +441,9 @@ class MarkerDetector:
     def __init__(self, stations: StationDatabase, params: DetectorParams = DetectorParams()):
         self.stations = stations
         self.params = params
-        self.aruco = make_aruco_detector(params)
-        self.aruco_roi = make_aruco_detector(params, params.roi_threshold_window)
+        self.dictionary = stations_dictionary(stations, params.dictionary)
+        self.aruco = make_aruco_detector(params, self.dictionary)
+        self.aruco_roi = make_aruco_detector(params, self.dictionary, params.roi_threshold_window)
         self._objects = {s.name: self._station_points(s) for s in stations}
         self._roi: Optional[Tuple[int, int, int, int]] = None    # x0, y0, x1, y1 (px)
         self._since_full = 0

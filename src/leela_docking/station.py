@@ -51,6 +51,7 @@ class Station:
     connector_offset: float = 0.0         # station contact plates ahead of the face, m
     contact_lateral_tolerance: float = 0.025  # |lateral offset| that still closes the endstop, m
     contact_yaw_tolerance: float = 0.14   # |heading error| that still closes the endstop, rad
+    dictionary: str = "DICT_APRILTAG_36h11"  # cv2.aruco dictionary the markers are printed from
 
     def marker(self, marker_id: int) -> Optional[StationMarker]:
         for m in self.markers:
@@ -79,7 +80,7 @@ class Station:
     def from_dict(data: Mapping[str, Any], prefix: str = "stations[?].") -> "Station":
         known = ("name", "pose", "markers", "centre_marker_id", "marker_size", "approach_distance",
                  "target_distance", "connector_offset", "contact_lateral_tolerance",
-                 "contact_yaw_tolerance")
+                 "contact_yaw_tolerance", "dictionary")
         if not isinstance(data, Mapping):
             raise ConfigError(prefix.rstrip("."), f"must be a mapping, got {data!r}")
         reject_unknown(data, known, prefix)
@@ -118,7 +119,11 @@ class Station:
                                                   minimum=0.0, strict_minimum=True),
             contact_yaw_tolerance=read_number(data, "contact_yaw_tolerance", 0.14, prefix=prefix,
                                               minimum=0.0, strict_minimum=True),
+            dictionary=read_string(data, "dictionary", "DICT_APRILTAG_36h11", prefix=prefix),
         )
+        if not station.dictionary.startswith("DICT_"):
+            raise ConfigError(prefix + "dictionary", "must name a cv2.aruco predefined dictionary "
+                              f"such as DICT_APRILTAG_36h11, got {station.dictionary!r}")
         if station.target_distance >= station.approach_distance:
             raise ConfigError(prefix + "target_distance",
                               f"must be < approach_distance ({station.approach_distance}), "

@@ -82,7 +82,7 @@ class CameraRendererTest(unittest.TestCase):
         self.assertGreater(gray.std(), 10.0, "a blank image")
         station = StationDatabase.from_yaml_file(default_stations_file()).get("room301")
         dictionary = cv2.aruco.getPredefinedDictionary(
-            getattr(cv2.aruco, rospy.get_param("/camera_renderer/render/dictionary")))
+            getattr(cv2.aruco, rospy.get_param("/camera_renderer/render/dictionary") or station.dictionary))
         corners, ids, _ = cv2.aruco.ArucoDetector(dictionary, cv2.aruco.DetectorParameters()).detectMarkers(gray)
         found = [] if ids is None else sorted(int(i) for i in np.ravel(ids))
         self.assertIn(station.centre_marker_id, found)

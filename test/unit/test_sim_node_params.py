@@ -58,3 +58,13 @@ def test_a_bad_value_is_reported_with_its_name(config):
     bad = dict(config["leela_simulator"]["motor"], time_constant=-0.1)
     with pytest.raises(ConfigError, match="leela_simulator/motor/time_constant"):
         dataclass_from_params(motor_cls, bad, prefix="leela_simulator/motor/", checks=motor_checks)
+
+
+def test_the_lidar_section_passes_the_checks_across_its_fields(config):
+    from leela_docking.sim.lidar import LIDAR_CHECKS, LidarParams, check_lidar_params
+    section = config["leela_simulator"]["lidar"]
+    params = dataclass_from_params(LidarParams, section, prefix="leela_simulator/lidar/",
+                                   checks=LIDAR_CHECKS)
+    check_lidar_params(params, "leela_simulator/lidar/")
+    # The station box is the face that blocks the robot (world/face_width).
+    assert params.station_width == config["leela_simulator"]["world"]["face_width"]

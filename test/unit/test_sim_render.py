@@ -46,7 +46,7 @@ def aruco(subpix=True):
     params = cv2.aruco.DetectorParameters()
     if subpix:
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), params)
+    return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, STATION.dictionary)), params)
 
 
 def detect(img, subpix=True):

@@ -174,9 +174,11 @@ def add_noise(camera_T_marker: Transform3D, params: CameraParams,
     return Transform3D(rotation, noisy_t)
 
 
-def mount_error(params: CameraParams, rng: np.random.Generator) -> Transform3D:
+def mount_error(params, rng: np.random.Generator) -> Transform3D:
     """nominal_camera_T_true_camera: a random yaw (about the optical y axis, which points down)
-    and sideways shift (optical x) of the real camera against its calibrated mount."""
+    and sideways shift (optical x) of the real camera against its calibrated mount. ``params``
+    has ``mount_yaw_error_deg`` and ``mount_lateral_error`` (the sigmas; CameraParams or the
+    camera renderer's node parameters)."""
     yaw = math.radians(rng.normal(0.0, params.mount_yaw_error_deg)) if params.mount_yaw_error_deg > 0 else 0.0
     shift = rng.normal(0.0, params.mount_lateral_error) if params.mount_lateral_error > 0 else 0.0
     return Transform3D(rotation_from_vector(np.array([0.0, yaw, 0.0])), np.array([shift, 0.0, 0.0]))

@@ -2,7 +2,7 @@
 
 Kept in the core, next to the model parameters, so a unit test can check config/simulation.yaml
 against them without ROS. Each node reads its private namespace into one of these, and its
-sub-namespaces (motor, world, camera, navigation) into the model dataclasses.
+sub-namespaces (motor, world, lidar, camera, navigation) into the model dataclasses.
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
+from .lidar import LIDAR_CHECKS, LidarParams
 from .navigation_standin import NAVIGATION_CHECKS, NavigationParams
 from .world import WORLD_CHECKS, WorldParams
 
@@ -29,6 +30,8 @@ class SimulatorNodeParams:
     map_frame: str = "map"
     odom_frame: str = "odom"
     base_frame: str = "base_link"
+    scan_rate: float = 10.0          # Hz (sim time), /scan of the simulated lidar; 0 = no lidar
+    laser_frame: str = "laser"       # frame_id of /scan; its mounting from robot_description
 
 
 SIMULATOR_CHECKS = {
@@ -36,6 +39,7 @@ SIMULATOR_CHECKS = {
     "real_time_factor": lambda v: None if v > 0 else "must be > 0",
     "odom_rate": lambda v: None if v > 0 else "must be > 0",
     "endstop_rate": lambda v: None if v > 0 else "must be > 0",
+    "scan_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no scans)",
 }
 
 
@@ -71,7 +75,8 @@ FAKE_MOVE_BASE_CHECKS = {
 # read outside the dataclasses).
 NODES = {
     "leela_simulator": (SimulatorNodeParams, SIMULATOR_CHECKS,
-                        {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS)},
+                        {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS),
+                         "lidar": (LidarParams, LIDAR_CHECKS)},
                         ("stations_file", "initial_station")),
     "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
                     {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),

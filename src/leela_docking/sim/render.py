@@ -151,7 +151,7 @@ class RenderParams:
     """Scene, lighting and camera effects (config/camera_renderer.yaml). Reflectances are
     linear (0 black .. 1 white); grey levels are of the 8-bit output."""
 
-    dictionary: str = "DICT_4X4_50"      # cv2.aruco predefined dictionary of the markers
+    dictionary: str = ""                 # cv2.aruco dictionary; "" = each station's own
     marker_border_bits: int = 1          # cells, black border of each marker pattern
     quiet_zone: float = 0.01             # m, white margin around each marker's black square
     face_width: float = 0.40             # m, station face (as leela_simulator/world/face_width)
@@ -189,8 +189,8 @@ def _unit(v):
 
 
 def _dictionary_name(v):
-    return None if isinstance(getattr(cv2.aruco, v, None), int) and v.startswith("DICT_") \
-        else "must be a cv2.aruco predefined dictionary (DICT_4X4_50, DICT_APRILTAG_36h11, ...)"
+    return None if v == "" or (isinstance(getattr(cv2.aruco, v, None), int) and v.startswith("DICT_")) \
+        else "must be '' (the station's) or a cv2.aruco predefined dictionary (DICT_APRILTAG_36h11, ...)"
 
 
 RENDER_CHECKS = {
@@ -344,12 +344,13 @@ class FaceTexture:
         zs = [0.0, p.face_height] + [m.z + s * half for m in station.markers for s in (-1, 1)]
         self.y_left, self.y_right = min(ys), max(ys)
         self.z_bottom, self.z_top = max(0.0, min(zs)), max(zs)
-        dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, p.dictionary))
+        dictionary_name = p.dictionary or station.dictionary
+        dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary_name))
         cells = dictionary.markerSize + 2 * p.marker_border_bits
         self.bits = {}
         for m in station.markers:
             if m.id >= len(dictionary.bytesList):
-                raise ValueError(f"marker id {m.id} of station {station.name} is not in {p.dictionary}")
+                raise ValueError(f"marker id {m.id} of station {station.name} is not in {dictionary_name}")
             img = cv2.aruco.generateImageMarker(dictionary, m.id, cells, borderBits=p.marker_border_bits)
             self.bits[m.id] = (img > 127).astype(np.float64)
         self.levels: Dict[int, Tuple[np.ndarray, np.ndarray]] = {}
@@ -917,9 +918,15 @@ class CameraRendererNodeParams:
     base_frame: str = "base_link"
     camera_frame: str = "camera_optical_frame"
     camera_info_file: str = ""            # "" = this package's config/camera_info.yaml
+    # The real camera sits a little off its calibrated mount (as fake_marker's camera/mount_*).
+    mount_yaw_error_deg: float = 0.5      # deg, sigma of the camera's yaw off the nominal mount
+    mount_lateral_error: float = 0.002    # m, sigma of its sideways offset
+    mount_seed: int = 0                   # 1, seed of the mount error drawn once at start
 
 
 CAMERA_RENDERER_NODE_CHECKS = {
+    "mount_yaw_error_deg": lambda v: None if v >= 0 else "must be >= 0",
+    "mount_lateral_error": lambda v: None if v >= 0 else "must be >= 0",
     "rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]",
     "encoding": lambda v: None if v in ("bgr8", "mono8") else "must be bgr8 or mono8",
 }

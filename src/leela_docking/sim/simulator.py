@@ -5,6 +5,10 @@ Odometry (odom_T_base) integrates the motor velocity, what the encoders measure,
 from the truth by the slip noise only. Odometry starts at (and is reset to) the ground truth,
 so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulates: publishing it
 stands in for a perfect amcl, which keeps map->base_link equal to the ground truth.
+
+The lidar (``scan``) is cast from the ground truth into the room, the station boxes and the
+obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
+change the motor noise of a seed.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ import numpy as np
 from ..geometry import Pose2D
 from ..station import Station
 from .diff_drive import DiffDrive, MotorParams, integrate
+from .lidar import LaserMount, LidarParams, LidarScan, LidarWorld, SimulatedLidar
 from .world import WorldParams, block_at_faces, touching_station
 
 
@@ -23,7 +28,7 @@ class Simulator:
 
     def __init__(self, stations: Iterable[Station], initial_pose: Pose2D,
                  motor: Optional[MotorParams] = None, world: Optional[WorldParams] = None,
-                 seed: int = 0):
+                 seed: int = 0, lidar: Optional[LidarParams] = None):
         self.stations = tuple(stations)
         self.world = world or WorldParams()
         self.drive = DiffDrive(motor or MotorParams(), np.random.default_rng(seed))
@@ -31,6 +36,9 @@ class Simulator:
         self.truth = initial_pose
         self.odom = initial_pose
         self.blocked = False
+        lidar = lidar or LidarParams()
+        self.lidar_world = LidarWorld.from_params(lidar, (s.pose for s in self.stations))
+        self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
 
     def set_command(self, v: float, w: float) -> None:
         """The motor board's input: kept until the next call. ValueError if not finite."""
@@ -58,6 +66,10 @@ class Simulator:
             self.odom = integrate(self.odom, v, w, dt)
         self.truth = allowed
         self.time += dt
+
+    def scan(self, mount: LaserMount) -> LidarScan:
+        """One lidar scan from the ground truth, the lidar mounted at ``mount`` (base_T_laser)."""
+        return self.lidar.scan(self.lidar_world, self.truth, mount)
 
     @property
     def velocity(self):

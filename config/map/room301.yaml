@@ -1,0 +1,9 @@
+# Map of room 301 for map_server (thesis 5.1.3: yaml + pgm). This one is the simulator's default
+# room (src/leela_docking/sim/lidar.py: walls x -0.34..2.66, y -2.5..1.5 m) with the station body
+# against the back wall; on the real robot replace it with a map made in the room (gmapping).
+image: room301.pgm
+resolution: 0.05          # m per pixel
+origin: [-0.64, -2.80, 0.0]  # m, m, rad: the lower-left pixel in the map frame
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196

@@ -1,0 +1,83 @@
+<?xml version="1.0"?>
+<!-- Leela's bring-up in room 301 with docking (thesis 7.3.2 leela_docking_301.launch): run on the
+     robot, which starts standing docked in the station (amcl's initial pose). Everything but the
+     higher-level control: start leela_Dock.launch / leela_Undock.launch / leela_Docking_testing
+     .launch (or any action client) afterwards.
+       roslaunch leela_docking leela_docking_301.launch
+     The robot's own motor driver and odometry nodes (thesis: leela_USB, odometry) come from the
+     robot's driver package: set driver_pkg (and the node types) to yours. -->
+<launch>
+  <arg name="station" default="room301"/>
+  <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
+  <arg name="guidance" default="2a"/>
+  <arg name="map_file" default="$(find leela_docking)/config/map/room301.yaml"/>
+  <!-- Docked in room301's station: base_link 0.18 m in front of the face, facing it. -->
+  <arg name="initial_x" default="0.04"/>
+  <arg name="initial_y" default="-0.69"/>
+  <arg name="initial_a" default="3.14159"/>
+  <arg name="driver_pkg" default="leela_driver"/>
+  <arg name="motor_driver_type" default="leela_USB"/>
+  <arg name="odometry_type" default="odometry"/>
+  <arg name="camera_device" default="0"/>
+
+  <!-- Robot model: base_link, laser, camera_link, camera_optical_frame, connector_link. -->
+  <param name="robot_description" textfile="$(find leela_docking)/config/leela.urdf"/>
+  <node pkg="joint_state_publisher" type="joint_state_publisher" name="joint_state_publisher"/>
+  <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
+
+  <!-- Motor board (keeps executing the last /cmd_vel) and odometry: the robot's own driver. -->
+  <node pkg="$(arg driver_pkg)" type="$(arg motor_driver_type)" name="leela_USB" output="screen">
+    <param name="port" value="/dev/usbLeela"/>
+  </node>
+  <node pkg="$(arg driver_pkg)" type="$(arg odometry_type)" name="odometry" output="screen"/>
+
+  <!-- RPLidar A1 on /dev/usbLidar (config/udev/20-leela_USB.rules), publishes /scan. -->
+  <node pkg="rplidar_ros" type="rplidarNode" name="rplidarNode" output="screen">
+    <param name="serial_port" value="/dev/usbLidar"/>
+    <param name="serial_baudrate" value="115200"/>
+    <param name="frame_id" value="laser"/>
+    <param name="inverted" value="false"/>
+    <param name="angle_compensate" value="true"/>
+  </node>
+
+  <!-- Map, localization and planning. amcl publishes map -> odom. move_base drives through the
+       mux input cmd_vel_nav, so the docking core can take the motors over. -->
+  <node pkg="map_server" type="map_server" name="map_view" args="$(arg map_file)"/>
+  <node pkg="amcl" type="amcl" name="amcl" output="screen">
+    <rosparam command="load" file="$(find leela_docking)/config/navigation/amcl.yaml"/>
+    <param name="initial_pose_x" value="$(arg initial_x)"/>
+    <param name="initial_pose_y" value="$(arg initial_y)"/>
+    <param name="initial_pose_a" value="$(arg initial_a)"/>
+  </node>
+  <node pkg="move_base" type="move_base" name="move_base" output="screen">
+    <remap from="cmd_vel" to="cmd_vel_nav"/>
+    <rosparam command="load" file="$(find leela_docking)/config/navigation/move_base.yaml"/>
+    <rosparam command="load" ns="global_costmap" file="$(find leela_docking)/config/navigation/costmap_common.yaml"/>
+    <rosparam command="load" ns="local_costmap" file="$(find leela_docking)/config/navigation/costmap_common.yaml"/>
+    <rosparam command="load" file="$(find leela_docking)/config/navigation/global_costmap.yaml"/>
+    <rosparam command="load" file="$(find leela_docking)/config/navigation/local_costmap.yaml"/>
+  </node>
+
+  <!-- USB webcam, 1280x720 at the thesis' 14 Hz, calibration config/camera_info.yaml; the marker
+       detector (OpenCV; the thesis used ar_track_alvar) publishes /ar_pose_marker. -->
+  <node pkg="cv_camera" type="cv_camera_node" name="cv_camera" output="screen">
+    <param name="device_id" value="$(arg camera_device)"/>
+    <param name="image_width" value="1280"/>
+    <param name="image_height" value="720"/>
+    <param name="rate" value="14.0"/>
+    <param name="frame_id" value="camera_optical_frame"/>
+    <param name="camera_info_url" value="file://$(find leela_docking)/config/camera_info.yaml"/>
+  </node>
+  <node pkg="leela_docking" type="marker_detector" name="marker_detector" output="screen">
+    <rosparam command="load" file="$(find leela_docking)/config/marker_detector.yaml"/>
+    <param name="stations_file" value="$(arg stations_file)"/>
+  </node>
+
+  <!-- This package's nodes: mux_cmdvel, leela_docking_core, lidarSafety, dock_connector. -->
+  <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="station" value="$(arg station)"/>
+    <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="connector_port" value="/dev/usbDock"/>
+  </include>
+</launch>

@@ -1,0 +1,342 @@
+"""A simulated 2D lidar like Leela's RPLidar A1 (SPEC 6: the simulation stands in for Stage).
+
+The world is a set of line segments in the map (metres): the walls of a rectangular room, one box
+per charging station (its front side is the marker face, the station frame's x = 0 plane, the box
+``station_width`` wide and ``station_depth`` deep behind it), extra boxes from the parameters and
+boxes or polylines added and removed at run time by name (a person's legs in a test).
+
+A scan is cast from the lidar's pose in the map (the robot's ground truth composed with the
+lidar's mounting in base_link, ``LaserMount``) and returned as ``sensor_msgs/LaserScan`` would
+carry it, in the lidar's own frame: ``n`` beams from angle_min = -pi to angle_max = +pi,
+angle_increment = 2 pi / (n - 1), so the first and the last beam share a direction, as the
+rplidar_ros driver publishes it. Like the A1, which delivers about 360 samples per turn at
+irregular angles, ``n`` varies from scan to scan (``beams_min`` .. ``beams_max``) and each beam
+is cast at its nominal angle plus a small random error (``angle_jitter_deg``), but is reported at
+the nominal angle.
+
+Readings (REP-117): the range to the nearest segment plus gaussian noise (sigma = ``range_noise``
++ ``range_noise_fraction`` * range); +inf when nothing is hit within ``range_max``, for a random
+dropout (``dropout``) and, with probability ``grazing_dropout``, for a beam meeting its surface
+more than ``grazing_angle_deg`` from the normal (little light comes back); -inf for a surface
+nearer than ``range_min``. Segments are infinitely tall and thin: the scan plane sees all of
+them, and the robot body, below the lidar, is not in the world.
+
+Vectorised numpy, no rospy: one scan of 360 beams against ~30 segments takes ~0.1 ms.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..geometry import Pose2D, Transform3D
+
+INF = float("inf")
+
+
+@dataclass
+class LidarParams:
+    """Sensor model and world of the simulated lidar (SI units; degrees where named).
+
+    The default room (x -0.34 .. 2.66, y -2.5 .. 1.5 in the map: 3 x 4 m) has config/stations.yaml's
+    room301 station (face at x = -0.14, y -0.69) against its back wall and holds the test loop's
+    far points (1.6, 0.4), (0.9, 0.9) and (0.9, -1.9) at >= 0.6 m from every wall, with nothing
+    between them and the approach point (0.66, -0.69).
+    """
+
+    beams_min: int = 355                # 1, fewest beams of a scan (the A1: about 360 a turn)
+    beams_max: int = 362                # 1, most beams of a scan (drawn uniformly per scan)
+    angle_jitter_deg: float = 0.1       # deg, sigma of each beam's true angle off its nominal one
+    range_min: float = 0.15             # m, nearer surfaces read -inf
+    range_max: float = 12.0             # m, nothing hit within it reads +inf
+    range_noise: float = 0.001          # m, sigma of the range noise at 0 m ...
+    range_noise_fraction: float = 0.005  # 1, ... plus this fraction of the range
+    dropout: float = 0.01               # 1, probability of a missing reading (+inf) per beam
+    grazing_angle_deg: float = 80.0     # deg, incidence beyond which readings may drop out ...
+    grazing_dropout: float = 0.5        # 1, ... with this probability
+    room_min_x: float = -0.34           # m, map: the room's walls (an axis-parallel rectangle)
+    room_max_x: float = 2.66            # m
+    room_min_y: float = -2.5            # m
+    room_max_y: float = 1.5             # m
+    station_width: float = 0.4          # m, each station's box across its face
+    station_depth: float = 0.2          # m, and behind its face
+    # Extra fixed boxes in the map: [x, y, yaw, length, width] each (m, m, rad, m, m).
+    obstacles: List[List[float]] = field(default_factory=list)
+
+
+def _probability(v):
+    return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
+
+
+def _positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _non_negative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+def _boxes(v):
+    if not isinstance(v, list):
+        return "must be a list of [x, y, yaw, length, width]"
+    for i, box in enumerate(v):
+        if (not isinstance(box, (list, tuple)) or len(box) != 5
+                or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                           and math.isfinite(c) for c in box)):
+            return f"entry {i} must be [x, y, yaw, length, width] (5 finite numbers)"
+        if not (box[3] > 0 and box[4] > 0):
+            return f"entry {i}: length and width must be > 0"
+    return None
+
+
+LIDAR_CHECKS = {
+    "beams_min": lambda v: None if v >= 2 else "must be >= 2",
+    "beams_max": _positive,
+    "angle_jitter_deg": _non_negative,
+    "range_min": _non_negative,
+    "range_max": _positive,
+    "range_noise": _non_negative,
+    "range_noise_fraction": _non_negative,
+    "dropout": _probability,
+    "grazing_angle_deg": lambda v: None if 0 < v <= 90 else "must be in (0, 90]",
+    "grazing_dropout": _probability,
+    "station_width": _positive,
+    "station_depth": _positive,
+    "obstacles": _boxes,
+}
+
+
+def check_lidar_params(p: LidarParams, prefix: str = "") -> None:
+    """The checks across fields (ConfigError naming the parameter)."""
+    if p.beams_max < p.beams_min:
+        raise ConfigError(prefix + "beams_max", f"must be >= beams_min {p.beams_min}, got {p.beams_max}")
+    if not p.range_max > p.range_min:
+        raise ConfigError(prefix + "range_max", f"must be > range_min {p.range_min}, got {p.range_max}")
+    if not p.room_max_x > p.room_min_x:
+        raise ConfigError(prefix + "room_max_x", f"must be > room_min_x {p.room_min_x}, got {p.room_max_x}")
+    if not p.room_max_y > p.room_min_y:
+        raise ConfigError(prefix + "room_max_y", f"must be > room_min_y {p.room_min_y}, got {p.room_max_y}")
+
+
+# -- world ---------------------------------------------------------------------------------------
+def polyline_segments(points: Sequence[Tuple[float, float]], closed: bool = False) -> np.ndarray:
+    """Segments (k, 4) [x1, y1, x2, y2] joining ``points`` in order (and back, if ``closed``)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 2:
+        return np.zeros((0, 4))
+    ends = np.roll(pts, -1, axis=0) if closed else pts[1:]
+    starts = pts if closed else pts[:-1]
+    return np.hstack([starts, ends])
+
+
+def box_segments(pose: Pose2D, length: float, width: float) -> np.ndarray:
+    """The 4 sides of a box centred at ``pose`` (map), ``length`` along its x, ``width`` along y."""
+    hx, hy = length / 2.0, width / 2.0
+    corners = [pose.transform_point(x, y) for x, y in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
+    return polyline_segments(corners, closed=True)
+
+
+def circle_segments(x: float, y: float, radius: float, sides: int = 12) -> np.ndarray:
+    """A regular polygon of ``sides`` around (x, y) whose sides touch the circle (a leg)."""
+    r = radius / math.cos(math.pi / sides)   # circumscribed: the polygon contains the circle
+    a = np.arange(sides) * 2.0 * math.pi / sides
+    return polyline_segments(np.column_stack([x + r * np.cos(a), y + r * np.sin(a)]), closed=True)
+
+
+def room_segments(min_x: float, max_x: float, min_y: float, max_y: float) -> np.ndarray:
+    return polyline_segments([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y)],
+                             closed=True)
+
+
+def station_segments(station_pose: Pose2D, width: float, depth: float) -> np.ndarray:
+    """The station's box: its front side in the face plane (station x = 0), ``depth`` behind."""
+    return box_segments(station_pose.compose(Pose2D(-depth / 2.0, 0.0, 0.0)), depth, width)
+
+
+class LidarWorld:
+    """Fixed segments plus named run-time obstacles, all in the map (m)."""
+
+    def __init__(self, fixed: np.ndarray):
+        self.fixed = np.asarray(fixed, dtype=float).reshape(-1, 4)
+        self.dynamic: Dict[str, np.ndarray] = {}
+        self._all: Optional[np.ndarray] = None
+
+    @staticmethod
+    def from_params(p: LidarParams, station_poses: Iterable[Pose2D]) -> "LidarWorld":
+        parts = [room_segments(p.room_min_x, p.room_max_x, p.room_min_y, p.room_max_y)]
+        parts += [station_segments(pose, p.station_width, p.station_depth) for pose in station_poses]
+        parts += [box_segments(Pose2D(b[0], b[1], b[2]), b[3], b[4]) for b in p.obstacles]
+        return LidarWorld(np.vstack(parts))
+
+    def set_obstacle(self, name: str, segments: np.ndarray) -> None:
+        """Add (or replace) the run-time obstacle ``name``."""
+        self.dynamic[name] = np.asarray(segments, dtype=float).reshape(-1, 4)
+        self._all = None
+
+    def remove_obstacle(self, name: str) -> bool:
+        """Remove ``name``; False when there was none of that name."""
+        self._all = None
+        return self.dynamic.pop(name, None) is not None
+
+    def clear_obstacles(self) -> None:
+        self.dynamic.clear()
+        self._all = None
+
+    @property
+    def segments(self) -> np.ndarray:
+        if self._all is None:
+            self._all = np.vstack([self.fixed] + list(self.dynamic.values()))
+        return self._all
+
+
+def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
+         ) -> Tuple[np.ndarray, np.ndarray]:
+    """Rays from ``origin`` (x, y) in the directions ``angles`` (rad, map) against ``segments``.
+
+    Returns the distance to the nearest hit per ray (+inf: none) and the cosine of the incidence
+    angle there (|ray . segment normal|; 0 where nothing is hit). A ray along a segment or
+    starting on one does not hit it (t > 0 strictly).
+    """
+    angles = np.asarray(angles, dtype=float)
+    if len(segments) == 0:
+        return np.full(angles.shape, INF), np.zeros(angles.shape)
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]           # ray directions (N, 1)
+    px, py = segments[:, 0] - origin[0], segments[:, 1] - origin[1]   # segment starts (M,)
+    ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+    # origin + t d = start + u e: t = (w x e) / (d x e), u = (w x d) / (d x e), w = start - origin.
+    denom = c * ey - s * ex                                            # (N, M)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / denom                                          # inf when parallel
+        t = (px * ey - py * ex) * inverse
+        u = (px * s - py * c) * inverse
+        t[~((t > 0.0) & (u >= 0.0) & (u <= 1.0))] = INF               # NaN fails every test
+    nearest = t.argmin(axis=1)
+    rows = np.arange(len(angles))
+    ranges = t[rows, nearest]
+    cos_incidence = np.abs(denom[rows, nearest]) / np.hypot(ex, ey)[nearest]
+    cos_incidence[~np.isfinite(ranges)] = 0.0
+    return ranges, cos_incidence
+
+
+# -- the lidar's mounting ---------------------------------------------------------------------------
+def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def mount_from_urdf(urdf_xml: str, base_frame: str, laser_frame: str) -> Transform3D:
+    """base_T_laser from the joints of a URDF (the chain of joints from ``base_frame`` down to
+    ``laser_frame``, each at its origin: movable joints are taken at position 0).
+    ValueError when the text is not a URDF or the chain does not exist."""
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError as error:
+        raise ValueError(f"robot_description is not XML: {error}")
+    parent_of = {}
+    for joint in root.iter("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            continue
+        origin = joint.find("origin")
+        xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+        rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+        if len(xyz) != 3 or len(rpy) != 3:
+            raise ValueError(f"joint '{joint.get('name')}': origin needs 3 values in xyz and rpy")
+        parent_of[child.get("link")] = (parent.get("link"), Transform3D(rotation_from_rpy(*rpy),
+                                                                        np.array(xyz)))
+    chain = Transform3D.identity()
+    link = laser_frame
+    for _ in range(len(parent_of) + 1):
+        if link == base_frame:
+            return chain
+        if link not in parent_of:
+            raise ValueError(f"no chain of joints from '{base_frame}' to '{laser_frame}' "
+                             f"in robot_description (stuck at '{link}')")
+        parent, t = parent_of[link]
+        chain = t.compose(chain)
+        link = parent
+    raise ValueError("robot_description has a loop of joints")
+
+
+class LaserMount(NamedTuple):
+    """base_T_laser, reduced to what a planar scan needs."""
+
+    x: float
+    y: float
+    rotation: np.ndarray     # 3x3, the laser axes in base_link
+
+    @staticmethod
+    def from_transform(t: Transform3D) -> "LaserMount":
+        return LaserMount(float(t.translation[0]), float(t.translation[1]), np.asarray(t.rotation))
+
+    @staticmethod
+    def planar(x: float = 0.0, y: float = 0.0, yaw: float = 0.0, upside_down: bool = False) -> "LaserMount":
+        return LaserMount(x, y, rotation_from_rpy(math.pi if upside_down else 0.0, 0.0, yaw))
+
+    def base_directions(self, laser_angles: np.ndarray) -> np.ndarray:
+        """Directions (rad, base_link) of beams at ``laser_angles`` (rad, laser frame), projected
+        onto base_link's xy plane (a turned lidar adds its yaw, an upside-down one mirrors)."""
+        c, s = np.cos(laser_angles), np.sin(laser_angles)
+        r = self.rotation
+        return np.arctan2(r[1, 0] * c + r[1, 1] * s, r[0, 0] * c + r[0, 1] * s)
+
+    @property
+    def tilt(self) -> float:
+        """Angle (rad) between the laser's z axis and base_link's (0 level, pi upside down)."""
+        return math.acos(max(-1.0, min(1.0, float(self.rotation[2, 2]))))
+
+
+# -- the sensor -------------------------------------------------------------------------------------
+class LidarScan(NamedTuple):
+    """One scan, as sensor_msgs/LaserScan carries it (laser frame, rad, m)."""
+
+    angle_min: float
+    angle_max: float
+    angle_increment: float
+    ranges: np.ndarray
+    intensities: np.ndarray
+    range_min: float
+    range_max: float
+
+
+QUALITY = 47.0   # the A1's usual reading quality; 0 where there is no reading
+
+
+class SimulatedLidar:
+    """The sensor model; ``rng`` (numpy Generator) makes the noise, beam counts and dropouts."""
+
+    def __init__(self, params: LidarParams, rng: np.random.Generator):
+        self.p = params
+        self.rng = rng
+
+    def scan(self, world: LidarWorld, map_T_base: Pose2D, mount: LaserMount,
+             beams: Optional[int] = None) -> LidarScan:
+        p = self.p
+        n = int(beams if beams is not None else self.rng.integers(p.beams_min, p.beams_max + 1))
+        increment = 2.0 * math.pi / (n - 1)
+        nominal = -math.pi + increment * np.arange(n)
+        true_angles = nominal + self.rng.normal(0.0, math.radians(p.angle_jitter_deg), n) \
+            if p.angle_jitter_deg > 0 else nominal
+        ox, oy = map_T_base.transform_point(mount.x, mount.y)
+        directions = map_T_base.yaw + mount.base_directions(true_angles)
+        true_ranges, cos_incidence = cast((ox, oy), directions, world.segments)
+        sigma = p.range_noise + p.range_noise_fraction * np.where(np.isfinite(true_ranges),
+                                                                   true_ranges, 0.0)
+        noise = self.rng.normal(0.0, 1.0, n) * sigma
+        draw = self.rng.random(n)
+        grazing = cos_incidence < math.cos(math.radians(p.grazing_angle_deg))
+        dropped = (draw < p.dropout) | (grazing & (self.rng.random(n) < p.grazing_dropout))
+        with np.errstate(invalid="ignore"):
+            ranges = np.maximum(true_ranges + noise, p.range_min)
+        ranges = np.where((true_ranges > p.range_max) | dropped, INF, ranges)
+        ranges = np.where(true_ranges < p.range_min, -INF, ranges)
+        intensities = np.where(np.isfinite(ranges), QUALITY, 0.0)
+        return LidarScan(-math.pi, math.pi, increment, ranges, intensities, p.range_min, p.range_max)

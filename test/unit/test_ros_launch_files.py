@@ -1,0 +1,94 @@
+"""The launch files, loaded with roslaunch's own XML loader (nothing is started): the robot
+bring-up's nodes, parameters and remaps, the shared include, the simulation and the clients."""
+import os
+
+import pytest
+
+roslaunch = pytest.importorskip("roslaunch")
+from roslaunch.config import ROSLaunchConfig  # noqa: E402
+from roslaunch.xmlloader import XmlLoader  # noqa: E402
+
+LAUNCH = os.path.join(os.path.dirname(__file__), "..", "..", "launch")
+
+
+def load(name, *args):
+    """(config, {node name: node}) of launch/NAME with roslaunch-style ``arg:=value`` args."""
+    config = ROSLaunchConfig()
+    path = os.path.normpath(os.path.join(LAUNCH, name))
+    XmlLoader().load(path, config, argv=["roslaunch", path] + list(args), verbose=False)
+    return config, {n.name: n for n in config.nodes}
+
+
+def param(config, name):
+    return config.params[name].value
+
+
+def test_robot_bringup_starts_every_node_of_thesis_7_3_2():
+    config, nodes = load("leela_docking_301.launch")
+    expected = {
+        "leela_docking_core": ("leela_docking", "leela_docking_core"),
+        "lidarSafety": ("leela_docking", "lidarSubscriber"),
+        "dock_connector": ("leela_docking", "dock_connector"),
+        "mux_cmdvel": ("topic_tools", "mux"),
+        "joint_state_publisher": ("joint_state_publisher", "joint_state_publisher"),
+        "robot_state_publisher": ("robot_state_publisher", "robot_state_publisher"),
+        "leela_USB": ("leela_driver", "leela_USB"),
+        "odometry": ("leela_driver", "odometry"),
+        "rplidarNode": ("rplidar_ros", "rplidarNode"),
+        "map_view": ("map_server", "map_server"),
+        "amcl": ("amcl", "amcl"),
+        "move_base": ("move_base", "move_base"),
+        "cv_camera": ("cv_camera", "cv_camera_node"),
+        "marker_detector": ("leela_docking", "marker_detector"),
+    }
+    assert {name: (n.package, n.type) for name, n in nodes.items()} == expected
+    assert "/use_sim_time" not in config.params or param(config, "/use_sim_time") is False
+
+
+def test_robot_bringup_uses_the_udev_names_and_the_mux():
+    config, nodes = load("leela_docking_301.launch")
+    assert param(config, "/rplidarNode/serial_port") == "/dev/usbLidar"
+    assert param(config, "/leela_USB/port") == "/dev/usbLeela"
+    assert param(config, "/dock_connector/port") == "/dev/usbDock"
+    assert ["cmd_vel", "cmd_vel_nav"] in [list(r) for r in nodes["move_base"].remap_args]
+    assert nodes["mux_cmdvel"].args.split()[:3] == ["cmd_vel", "cmd_vel_nav", "cmd_vel_docking"]
+    assert param(config, "/cv_camera/image_width") == 1280 and param(config, "/cv_camera/image_height") == 720
+    assert param(config, "/cv_camera/camera_info_url").endswith("config/camera_info.yaml")
+    assert param(config, "/marker_detector/image_topic") == "/cv_camera/image_raw"
+    assert param(config, "/leela_docking_core/station") == "room301"
+
+
+def test_robot_starts_docked_where_the_station_says():
+    from leela_docking.station import StationDatabase
+    config, _ = load("leela_docking_301.launch")
+    station = StationDatabase.from_yaml_file(param(config, "/leela_docking_core/stations_file")).get("room301")
+    docked = station.pose.compose(station.mating_pose(param(config, "/leela_docking_core/robot_connector_x")))
+    assert param(config, "/amcl/initial_pose_x") == pytest.approx(docked.x, abs=1e-3)
+    assert param(config, "/amcl/initial_pose_y") == pytest.approx(docked.y, abs=1e-3)
+    assert abs(param(config, "/amcl/initial_pose_a")) == pytest.approx(abs(docked.yaw), abs=1e-3)
+
+
+def test_shared_include_options():
+    _, nodes = load("include/leela_docking_nodes.launch")
+    assert set(nodes) == {"mux_cmdvel", "leela_docking_core", "lidarSafety", "dock_connector"}
+    _, nodes = load("include/leela_docking_nodes.launch", "lidar:=false", "connector:=false")
+    assert set(nodes) == {"mux_cmdvel", "leela_docking_core"}
+
+
+@pytest.mark.parametrize("camera, detector_nodes", [("fake", {"fake_marker"}),
+                                                    ("rendered", {"camera_renderer", "marker_detector"})])
+def test_simulation_runs_the_real_core_with_either_camera(camera, detector_nodes):
+    config, nodes = load("leela_docking_simulation.launch", "headless:=true", f"camera:={camera}")
+    assert param(config, "/use_sim_time") is True
+    assert {"leela_simulator", "fake_move_base", "leela_docking_core", "mux_cmdvel",
+            "leela_docking_testing"} | detector_nodes <= set(nodes)
+    assert not ({"fake_marker", "camera_renderer", "marker_detector"} - detector_nodes) & set(nodes)
+    assert "rviz" not in nodes and nodes["leela_docking_testing"].required
+
+
+def test_dock_client_parameters():
+    config, nodes = load("leela_Dock.launch", "x:=1.0", "y:=2.0", "a:=0.5")
+    assert (param(config, "/leela_dock/x"), param(config, "/leela_dock/y"), param(config, "/leela_dock/a")) == (1.0, 2.0, 0.5)
+    assert param(config, "/leela_dock/attempts") == 5
+    _, nodes = load("leela_Undock.launch")
+    assert set(nodes) == {"leela_undock"}

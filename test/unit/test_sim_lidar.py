@@ -1,0 +1,275 @@
+"""The simulated RPLidar A1 (leela_docking.sim.lidar): ray casting, the world, the scan model."""
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+from leela_docking.config import dataclass_from_params
+from leela_docking.errors import ConfigError
+from leela_docking.geometry import Pose2D
+from leela_docking.safety import LidarMount, LidarSafetyParams, ZoneClassifier
+from leela_docking.sim.lidar import (LIDAR_CHECKS, LaserMount, LidarParams, LidarWorld,
+                                     SimulatedLidar, box_segments, cast, check_lidar_params,
+                                     circle_segments, mount_from_urdf, room_segments,
+                                     station_segments)
+
+URDF = os.path.join(os.path.dirname(__file__), "..", "..", "config", "leela.urdf")
+EXACT = LidarParams(beams_min=361, beams_max=361, angle_jitter_deg=0.0, range_noise=0.0,
+                    range_noise_fraction=0.0, dropout=0.0, grazing_dropout=0.0)
+ROOM = room_segments(-1.0, 3.0, -2.0, 1.0)       # 4 x 3 m
+
+
+def rng(seed=0):
+    return np.random.default_rng(seed)
+
+
+def nominal_angle(scan, direction):
+    """Index of the beam whose nominal angle is nearest to ``direction`` (rad, laser frame)."""
+    angles = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+    return int(np.argmin(np.abs(np.angle(np.exp(1j * (angles - direction))))))
+
+
+# -- cast --------------------------------------------------------------------------------------
+def test_a_beam_hits_each_wall_at_its_distance():
+    r, cos_i = cast((0.5, -0.5), np.array([0.0, math.pi / 2, math.pi, -math.pi / 2]), ROOM)
+    assert r == pytest.approx([2.5, 1.5, 1.5, 1.5])
+    assert cos_i == pytest.approx([1.0, 1.0, 1.0, 1.0])
+
+
+def test_a_diagonal_beam_and_a_corner():
+    # 45 deg from (0, 0): the wall y = 1 at x = 1, distance sqrt(2), incidence 45 deg.
+    r, cos_i = cast((0.0, 0.0), np.array([math.pi / 4]), ROOM)
+    assert r[0] == pytest.approx(math.sqrt(2.0))
+    assert cos_i[0] == pytest.approx(math.cos(math.pi / 4))
+    # Straight into the corner (3, 1) from (0, -2): it is on both walls.
+    angle = math.atan2(3.0, 3.0)
+    r, _ = cast((0.0, -2.0 + 1e-9), np.array([angle]), ROOM)
+    assert r[0] == pytest.approx(math.hypot(3.0, 3.0), abs=1e-6)
+
+
+def test_the_nearest_of_several_segments_wins_and_rays_along_a_segment_do_not_hit_it():
+    segments = np.array([[2.0, -1.0, 2.0, 1.0], [1.0, -1.0, 1.0, 1.0], [0.0, 0.0, 5.0, 0.0]])
+    r, _ = cast((0.0, 0.0), np.array([0.0, math.pi]), segments)
+    assert r[0] == pytest.approx(1.0)
+    assert r[1] == math.inf
+
+
+def test_no_segments_means_no_hits():
+    r, cos_i = cast((0.0, 0.0), np.linspace(-3, 3, 7), np.zeros((0, 4)))
+    assert np.all(r == math.inf) and np.all(cos_i == 0.0)
+
+
+# -- world -----------------------------------------------------------------------------------------
+def test_the_station_box_has_its_face_in_the_face_plane():
+    station = Pose2D(-0.14, -0.69, 0.0)
+    seg = station_segments(station, 0.4, 0.2)
+    # A robot facing the station with base_link 0.18 m from the face sees it at 0.18 m.
+    r, cos_i = cast((0.04, -0.69), np.array([math.pi, math.pi - 0.5]), seg)
+    assert r[0] == pytest.approx(0.18)
+    assert r[1] == pytest.approx(0.18 / math.cos(0.5))
+    # Beside the face (more than 0.2 m off the normal) the beam misses.
+    r, _ = cast((0.04, -0.69), np.array([math.pi - math.atan2(0.21, 0.18)]), seg)
+    assert r[0] == math.inf
+    # From behind, its back side is 0.2 m behind the face.
+    r, _ = cast((-1.0, -0.69), np.array([0.0]), seg)
+    assert r[0] == pytest.approx(1.0 - 0.34)
+
+
+def test_a_turned_station_box():
+    station = Pose2D(1.0, 2.0, math.pi / 2)     # face normal along +y
+    seg = station_segments(station, 0.4, 0.2)
+    r, _ = cast((1.0, 3.0), np.array([-math.pi / 2]), seg)
+    assert r[0] == pytest.approx(1.0)
+
+
+def test_box_and_circle_obstacles():
+    box = box_segments(Pose2D(1.0, 0.0, math.pi / 4), 0.2, 0.2)
+    r, _ = cast((0.0, 0.0), np.array([0.0]), box)
+    assert r[0] == pytest.approx(1.0 - 0.1 * math.sqrt(2.0))
+    leg = circle_segments(1.0, 0.0, 0.05, sides=12)
+    r, _ = cast((0.0, 0.0), np.array([0.0]), leg)
+    # The polygon contains the circle: its sides touch it, its corners stick out.
+    assert 1.0 - 0.05 / math.cos(math.pi / 12) - 1e-9 <= r[0] <= 0.95 + 1e-9
+
+
+def test_run_time_obstacles_are_added_replaced_and_removed():
+    world = LidarWorld(ROOM)
+    origin, ahead = (0.0, 0.0), np.array([0.0])
+    assert cast(origin, ahead, world.segments)[0][0] == pytest.approx(3.0)
+    world.set_obstacle("legs/0", box_segments(Pose2D(1.0, 0.0, 0.0), 0.1, 0.1))
+    assert cast(origin, ahead, world.segments)[0][0] == pytest.approx(0.95)
+    world.set_obstacle("legs/0", box_segments(Pose2D(0.5, 0.0, 0.0), 0.1, 0.1))
+    assert cast(origin, ahead, world.segments)[0][0] == pytest.approx(0.45)
+    assert world.remove_obstacle("legs/0")
+    assert not world.remove_obstacle("legs/0")
+    assert cast(origin, ahead, world.segments)[0][0] == pytest.approx(3.0)
+    world.set_obstacle("a", box_segments(Pose2D(1.0, 0.0, 0.0), 0.1, 0.1))
+    world.clear_obstacles()
+    assert len(world.segments) == 4
+
+
+def test_the_default_room_holds_the_station_and_the_far_points_with_room_to_turn():
+    p = LidarParams()
+    station = Pose2D(-0.14, -0.69, 0.0)
+    assert p.room_min_x <= station.x - p.station_depth
+    for x, y in [(1.6, 0.4), (0.9, 0.9), (0.9, -1.9), (0.66, -0.69)]:
+        clearance = min(x - p.room_min_x, p.room_max_x - x, y - p.room_min_y, p.room_max_y - y)
+        assert clearance >= 0.6, (x, y)
+    world = LidarWorld.from_params(p, [station])
+    assert len(world.segments) == 8
+
+
+# -- mounting ------------------------------------------------------------------------------------
+def test_the_urdf_mount_of_leela():
+    with open(URDF) as f:
+        t = mount_from_urdf(f.read(), "base_link", "laser")
+    assert t.translation == pytest.approx([0.0, 0.0, 0.21])
+    mount = LaserMount.from_transform(t)
+    assert mount.tilt == pytest.approx(0.0)
+    assert mount.base_directions(np.array([0.3]))[0] == pytest.approx(0.3)
+
+
+def test_a_chain_of_joints_turned_round_and_upside_down():
+    urdf = """<robot name="r"><link name="base_link"/><link name="plate"/><link name="laser"/>
+      <joint name="a" type="fixed"><parent link="base_link"/><child link="plate"/>
+        <origin xyz="0.1 0 0.2" rpy="0 0 1.5707963267948966"/></joint>
+      <joint name="b" type="fixed"><parent link="plate"/><child link="laser"/>
+        <origin xyz="0.05 0 0" rpy="0 0 1.5707963267948966"/></joint></robot>"""
+    mount = LaserMount.from_transform(mount_from_urdf(urdf, "base_link", "laser"))
+    assert (mount.x, mount.y) == pytest.approx((0.1, 0.05))
+    assert mount.base_directions(np.array([0.0, 0.5])) == pytest.approx([math.pi, -math.pi + 0.5])
+    flipped = LaserMount.planar(upside_down=True)
+    assert flipped.base_directions(np.array([0.5]))[0] == pytest.approx(-0.5)
+    assert flipped.tilt == pytest.approx(math.pi)
+    with pytest.raises(ValueError, match="no chain"):
+        mount_from_urdf(urdf, "base_link", "camera")
+    with pytest.raises(ValueError, match="not XML"):
+        mount_from_urdf("<robot", "base_link", "laser")
+
+
+# -- the scan ------------------------------------------------------------------------------------
+def test_an_exact_scan_in_the_laser_frame_of_a_turned_lidar():
+    world = LidarWorld(ROOM)
+    robot = Pose2D(0.5, -0.5, math.pi / 2)           # facing the wall y = 1, 1.5 m away
+    mount = LaserMount.planar(0.1, 0.0, math.pi)     # lidar 0.1 m ahead, turned round
+    scan = SimulatedLidar(EXACT, rng()).scan(world, robot, mount)
+    assert len(scan.ranges) == 361
+    assert (scan.angle_min, scan.angle_max) == (-math.pi, math.pi)
+    assert scan.angle_increment == pytest.approx(2 * math.pi / 360)
+    # Laser angle pi (its back) is the robot's front: the wall 1.5 - 0.1 m away.
+    assert scan.ranges[nominal_angle(scan, math.pi)] == pytest.approx(1.4)
+    assert scan.ranges[0] == pytest.approx(1.4)      # -pi: the same direction
+    # Laser angle 0 is the robot's back: the wall y = -2, 1.6 m behind the lidar at y = -0.4.
+    assert scan.ranges[nominal_angle(scan, 0.0)] == pytest.approx(1.6)
+    # Laser angle +pi/2 is the robot's right (map +x): the wall x = 3, 2.5 m away.
+    assert scan.ranges[nominal_angle(scan, math.pi / 2)] == pytest.approx(2.5)
+
+
+def test_beams_into_free_space_and_beyond_range_max_are_inf_and_too_near_is_minus_inf():
+    p = LidarParams(**{**EXACT.__dict__, "range_max": 4.0})
+    world = LidarWorld(np.array([[5.0, -1.0, 5.0, 1.0]]))
+    scan = SimulatedLidar(p, rng()).scan(world, Pose2D(), LaserMount.planar())
+    assert scan.ranges[nominal_angle(scan, 0.0)] == math.inf          # 5 m > range_max 4 m
+    assert scan.ranges[nominal_angle(scan, math.pi / 2)] == math.inf  # nothing there
+    world = LidarWorld(np.array([[0.1, -1.0, 0.1, 1.0]]))
+    scan = SimulatedLidar(p, rng()).scan(world, Pose2D(), LaserMount.planar())
+    assert scan.ranges[nominal_angle(scan, 0.0)] == -math.inf         # 0.1 m < range_min 0.15
+    i = nominal_angle(scan, 1.0)
+    beam = scan.angle_min + i * scan.angle_increment
+    assert scan.ranges[i] == pytest.approx(0.1 / math.cos(beam))
+
+
+def test_noise_beam_count_and_dropouts_are_seeded_and_plausible():
+    world = LidarWorld(ROOM)
+    p = LidarParams()
+    a = [SimulatedLidar(p, rng(7)).scan(world, Pose2D(0.5, -0.5, 0.3), LaserMount.planar())
+         for _ in range(2)]
+    np.testing.assert_array_equal(a[0].ranges, a[1].ranges)
+    lidar = SimulatedLidar(p, rng(7))
+    scans = [lidar.scan(world, Pose2D(0.5, -0.5, 0.3), LaserMount.planar()) for _ in range(200)]
+    counts = {len(s.ranges) for s in scans}
+    assert counts <= set(range(355, 363)) and len(counts) >= 6
+    assert not np.array_equal(scans[0].ranges[:300], scans[1].ranges[:300])
+    # The beam straight ahead: noise about 1 mm + 0.5 % of ~2.6 m.
+    exact = SimulatedLidar(EXACT, rng()).scan(world, Pose2D(0.5, -0.5, 0.3), LaserMount.planar())
+    truth = exact.ranges[nominal_angle(exact, 0.0)]
+    ahead = np.array([s.ranges[nominal_angle(s, 0.0)] for s in scans])
+    ahead = ahead[np.isfinite(ahead)]
+    sigma = p.range_noise + p.range_noise_fraction * truth
+    assert abs(np.mean(ahead) - truth) < 4 * sigma
+    assert 0.5 * sigma < np.std(ahead) < 2.0 * sigma
+    # Dropouts: about 1 % of the beams, plus grazing ones; never NaN.
+    dropped = np.mean([np.mean(s.ranges == math.inf) for s in scans])
+    assert 0.003 < dropped < 0.05
+    assert not any(np.isnan(s.ranges).any() for s in scans)
+    assert all(((s.intensities > 0) == np.isfinite(s.ranges)).all() for s in scans)
+
+
+def test_a_scan_of_the_default_world_takes_well_under_a_millisecond():
+    p = LidarParams()
+    world = LidarWorld.from_params(p, [Pose2D(-0.14, -0.69, 0.0)])
+    for i in range(5):   # ~30 segments: 8 fixed plus a few legs
+        world.set_obstacle(f"leg{i}", circle_segments(1.0 + 0.2 * i, 0.0, 0.04, sides=4))
+    assert 25 <= len(world.segments) <= 35
+    lidar = SimulatedLidar(p, rng())
+    lidar.scan(world, Pose2D(0.66, -0.69, math.pi), LaserMount.planar())
+    n, per_scan = 50, math.inf
+    for _ in range(5):   # the best of 5 rounds: a busy machine must not fail the test
+        start = time.perf_counter()
+        for _ in range(n):
+            lidar.scan(world, Pose2D(0.66, -0.69, math.pi), LaserMount.planar())
+        per_scan = min(per_scan, (time.perf_counter() - start) / n)
+    print(f"simulated scan: {per_scan * 1e3:.3f} ms for 360 beams x {len(world.segments)} segments")
+    assert per_scan < 1e-3
+
+
+# -- against the lidarSafety zones (config/lidar_safety.yaml's defaults) --------------------------
+def zones_code(robot, yaw_error=0.0, p=EXACT):
+    world = LidarWorld.from_params(p, [Pose2D(-0.14, -0.69, 0.0)])
+    safety = LidarSafetyParams()
+    classifier = ZoneClassifier(safety.dock_zone(), safety.undock_zone())
+    scan = SimulatedLidar(p, rng()).scan(world, robot, LaserMount.planar())
+    code, _ = classifier.classify_scan(scan.ranges, scan.angle_min, scan.angle_increment,
+                                       scan.range_min, scan.range_max, LidarMount())
+    return code
+
+
+def mating(yaw_error=0.0):
+    """base_link with the plates (0.18 m ahead) on room301's face, turned by ``yaw_error``."""
+    yaw = math.pi + yaw_error
+    return Pose2D(-0.14 - 0.18 * math.cos(yaw), -0.69 - 0.18 * math.sin(yaw), yaw)
+
+
+def test_the_station_face_at_contact_is_outside_the_zones_when_aligned():
+    assert zones_code(Pose2D(0.66, -0.69, math.pi)) == 0
+    assert zones_code(mating()) == 0
+    assert zones_code(mating(), p=LidarParams()) == 0
+
+
+def test_the_face_enters_both_zones_at_contact_beyond_about_2_3_degrees_of_yaw_error():
+    # Documents a limit of config/lidar_safety.yaml (aD = aU = 0.17 m, bD 0.25, bU 0.20) with a
+    # 0.4 m wide face: the plates touch at 0.18 m, but with a heading error err the face's edge,
+    # 0.2 m to the side, comes 0.2 * tan(err) nearer, inside a = 0.17 m (less the 1-degree bins'
+    # over-reach) from err ~2.3 deg on, and it lies within both zones' sides. The endstop
+    # closes up to 8 deg (contact_yaw_tolerance), so such a contact reads as code 3.
+    for deg in (0.0, 1.0, 2.0, -2.0):
+        assert zones_code(mating(math.radians(deg))) == 0, deg
+    for deg in (2.6, -2.6, 4.0, 8.0):
+        assert zones_code(mating(math.radians(deg))) == 3, deg
+
+
+# -- parameters ----------------------------------------------------------------------------------
+def test_parameter_checks():
+    ok = dataclass_from_params(LidarParams, {"obstacles": [[1, 2, 0, 0.1, 0.1]]}, "l/", LIDAR_CHECKS)
+    assert ok.obstacles == [[1, 2, 0, 0.1, 0.1]]
+    with pytest.raises(ConfigError, match="l/obstacles"):
+        dataclass_from_params(LidarParams, {"obstacles": [[1, 2, 0]]}, "l/", LIDAR_CHECKS)
+    with pytest.raises(ConfigError, match="l/dropout"):
+        dataclass_from_params(LidarParams, {"dropout": 1.5}, "l/", LIDAR_CHECKS)
+    with pytest.raises(ConfigError, match="l/beams_max"):
+        check_lidar_params(LidarParams(beams_min=362, beams_max=355), "l/")
+    with pytest.raises(ConfigError, match="l/room_max_x"):
+        check_lidar_params(LidarParams(room_min_x=1.0, room_max_x=0.0), "l/")
+    check_lidar_params(LidarParams())
