@@ -89,7 +89,7 @@ def range_csv_rows(results):
 
 
 def probe_csv_rows(results):
-    from .sweeps import CRITERIA
+    from .stats import CRITERIA
     header = ["marker_size_m", "distance_m"] + list(CRITERIA)
     rows = [[r.marker_size, d] + [rates[c] for c in CRITERIA] for r in results for d, rates in r.probes.items()]
     return header, rows
@@ -100,8 +100,8 @@ def probe_csv_rows(results):
 # --------------------------------------------------------------------------------------------
 
 def distance_rows(points) -> Tuple[List[str], List[List[str]]]:
-    header = ["d [m]", "single posed [%]", "single dist. err. mean ± sd [mm]", "single |yaw err| mean / p95 [°]",
-              "fusion posed [%]", "joint [%]", "fusion dist. err. mean ± sd [mm]", "fusion |yaw err| mean / p95 [°]"]
+    header = ["d [m]", "single posed [%]", "single dist. err. mean ± sd [mm]", "single abs. yaw err. mean / p95 [°]",
+              "fusion posed [%]", "joint [%]", "fusion dist. err. mean ± sd [mm]", "fusion abs. yaw err. mean / p95 [°]"]
     rows = []
     for p in points:
         cells = [fmt(p.distance, 2)]
@@ -141,7 +141,7 @@ def distance_csv_rows(points):
 
 def speed_rows(points) -> Tuple[List[str], List[List[str]]]:
     header = ["ω [rad/s]", "d [m]", "blur [px]", "centre marker detected [%]", "centre marker posed [%]",
-              "fusion posed [%]", "joint [%]", "fusion |yaw err| mean [°]"]
+              "fusion posed [%]", "joint [%]", "fusion abs. yaw err. mean [°]"]
     rows = []
     for p in sorted(points, key=lambda q: (q.distance, q.speed)):
         y = stats.summary(e.yaw_error_deg for e in p.fusion)
@@ -227,7 +227,8 @@ def plot_range(results, path: str, note: str = "") -> None:
         ax.set_ylabel(f"{'minimum' if end == 'near' else 'maximum'} detection distance [{unit}]")
     a_min.set_title("Table 6.3: d_min (nearest detection)")
     a_max.set_title("Table 6.3: d_max (farthest detection)")
-    a_max.legend(fontsize=7.5, loc="upper left")
+    a_min.legend(fontsize=7, loc="upper left")
+    a_max.legend(fontsize=7, loc="upper left")
     if note:
         _note(fig, note)
     fig.tight_layout(rect=(0, 0.03, 1, 1))

@@ -13,6 +13,10 @@ import numpy as np
 from ..geometry import Transform3D, wrap_angle
 
 
+# What is counted per frame (sweeps.Observation's flags; defined there).
+CRITERIA = ("single_detected", "single_posed", "two_detected", "fusion_posed", "joint")
+
+
 def station_heading(camera_T_station: Transform3D) -> float:
     """The station's yaw as the camera sees it (rad): the angle, in the camera's horizontal
     plane (optical x-z), between the face normal and the ray back to the camera; 0 when the

@@ -173,7 +173,7 @@ class Harness:
 # Rates and errors of a set of observations
 # --------------------------------------------------------------------------------------------
 
-CRITERIA = ("single_detected", "single_posed", "two_detected", "fusion_posed", "joint")
+CRITERIA = stats.CRITERIA
 
 
 def rates(obs: Sequence[Observation]) -> Dict[str, float]:
@@ -290,13 +290,15 @@ def speed_sweep(harness: Harness, speeds: Sequence[float], distance: float, fram
     """At each angular speed (rad/s): ``frames`` frames at 14 Hz of a camera ``distance`` m in
     front turning back and forth about its vertical axis between +-``amplitude_deg`` at that
     constant speed (markers always in view, as in the thesis' Fig 6.9 fixture); each frame blurred
-    over the renderer's exposure time."""
+    over the renderer's exposure time. Speed 0: the camera stands still at a random angle in that
+    range (placement jitter only)."""
     exposure = harness.renderer.params.exposure_time
     amplitude = math.radians(amplitude_deg)
     out = []
     for w in speeds:
         base = scene.camera_view(harness.station, distance)
         phase = float(rng.uniform())
+        still = float(rng.uniform(-amplitude, amplitude))      # w = 0: a camera standing still there
         poses, previous, blur = [], [], []
         for k in range(frames):
             t = k * harness.period
@@ -304,7 +306,7 @@ def speed_sweep(harness: Harness, speeds: Sequence[float], distance: float, fram
             if w > 0:
                 angle, direction = scene.triangle_wave(t, w, amplitude, phase)
             else:
-                angle, direction = float(rng.uniform(-amplitude, amplitude)), 1
+                angle, direction = still, 1
             pose = scene.turned(base, angle)
             pose = Transform3D(pose.rotation, jitter)
             prev = scene.turned(pose, -direction * w * exposure) if w > 0 else None
