@@ -68,6 +68,14 @@ class World:
         raise AssertionError("did not finish")
 
 
+def drive_until(w, predicate, limit=3000):
+    for _ in range(limit):
+        out = w.step()
+        if predicate(out):
+            return out
+    raise AssertionError("condition never met")
+
+
 def test_unknown_command_is_rejected_with_its_code():
     sm = DockingStateMachine(DockingParams(), STATION)
     with pytest.raises(InvalidCommandError) as err:
@@ -153,14 +161,6 @@ def test_markers_lost_mid_approach_abort():
     out = drive_until(w, lambda o: o.result is not None)
     assert out.result == DockingResult.MARKERS_LOST
     assert w.params.markers_lost_timeout <= w.now - lost_at <= w.params.markers_lost_timeout + 2 * DT
-
-
-def drive_until(w, predicate, limit=3000):
-    for _ in range(limit):
-        out = w.step()
-        if predicate(out):
-            return out
-    raise AssertionError("condition never met")
 
 
 def test_obstacle_stops_then_resumes():
