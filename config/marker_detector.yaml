@@ -28,7 +28,12 @@ detector:
   official_apriltag_images: false
   # subpix: joint station yaw error 0.38 deg rms at 0.5-1 m (100 views), single marker 0.9 deg;
   # apriltag 0.32 deg joint but 4.1 deg single marker and ~30x slower; contour 1.1; none 0.8 deg.
-  corner_refinement: subpix        # none | subpix | contour | apriltag
+  # edges (subpix, then lines fitted to the black square's four outer edges on undistorted
+  # points, intersected): corner error against the simulator's true corners 0.165 px median
+  # (subpix 0.358) on 34 rendered frames at 0.3-1 m; bash bench/detector (300 frames): joint
+  # yaw error 0.044 deg median (subpix 0.101, AprilTag 3 library 0.066), position 0.66 mm
+  # (0.88, 0.69); 3.98 ms per frame (subpix 3.25), 7.5x faster than AprilTag 3 (decimate 2).
+  corner_refinement: edges         # none | subpix | contour | apriltag | edges
   border_margin: 3.0               # px, a corner this close to the image border drops the marker
   # 2.5 sides: a neighbour missed by the coarse pass (markers 2 sides apart, centre to centre)
   # still lies wholly inside the ROI.
@@ -50,3 +55,13 @@ detector:
   consistency_angle_deg: 25.0      # deg
   track_timeout: 0.5               # s
   max_reprojection_error: 2.0      # px RMS, a worse single or joint pose is dropped
+  # Upright prior (the station stands upright, the camera is mounted nearly level): of two
+  # ambiguous solutions the one whose station up axis is within upright_max_tilt_deg of the
+  # camera's up (-y optical), when exactly one is; when both are (a far frontal view: the pitch
+  # mirror about the line of sight, tilted +-t around the truth) and their headings agree within
+  # ambiguity_max_angle_deg, the levelled solution (held upright, their heading, translation
+  # fitted). Straight on at 1.5-2.5 m, no previous frame (100 frames, simulator renders): station
+  # pose output 86 % -> 100 %, centre marker alone 11 % -> 100 %, |yaw error| median 0.49 ->
+  # 0.51 deg, max 4.9 -> 4.3 deg. Set false on a camera that is not level.
+  upright_prior: true
+  upright_max_tilt_deg: 15.0       # deg

@@ -46,8 +46,11 @@ DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_4X4_250", "DICT_4X4_1000",
                 "DICT_6X6_50", "DICT_6X6_100", "DICT_6X6_250", "DICT_6X6_1000",
                 "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_16h5", "DICT_APRILTAG_25h9",
                 "DICT_APRILTAG_36h10", "DICT_APRILTAG_36h11")
+# corner_refinement -> the cv2.aruco refinement it runs. "edges": cv2.aruco's SUBPIX corners, then
+# ``refine_corners_edges`` (lines fitted to the four outer edges of the black square, intersected).
 CORNER_REFINEMENTS = {"none": "CORNER_REFINE_NONE", "subpix": "CORNER_REFINE_SUBPIX",
-                      "contour": "CORNER_REFINE_CONTOUR", "apriltag": "CORNER_REFINE_APRILTAG"}
+                      "contour": "CORNER_REFINE_CONTOUR", "apriltag": "CORNER_REFINE_APRILTAG",
+                      "edges": "CORNER_REFINE_SUBPIX"}
 
 
 def set_threads(n: int) -> None:
@@ -162,7 +165,7 @@ class DetectorParams:
     """Detection and pose estimation (config/marker_detector.yaml, ``detector`` namespace)."""
 
     dictionary: str = ""      # cv2.aruco dictionary; "" = the stations' own (stations.yaml)
-    corner_refinement: str = "subpix"         # none | subpix | contour | apriltag
+    corner_refinement: str = "edges"          # none | subpix | contour | apriltag | edges
     official_apriltag_images: bool = False    # markers printed from the AprilTag library's images
     border_margin: float = 3.0                # px, a corner this close to the image border drops the marker
     roi_margin: float = 2.5                   # marker sides added around the last detection's box
@@ -176,6 +179,8 @@ class DetectorParams:
     consistency_angle_deg: float = 25.0       # deg, tie-break by a reference rotation within this
     track_timeout: float = 0.5                # s, the previous station pose serves as reference this long
     max_reprojection_error: float = 2.0       # px RMS, a worse single or joint solution is dropped
+    upright_prior: bool = True                # resolve the two planar solutions by the station's up axis
+    upright_max_tilt_deg: float = 15.0        # deg, the station's z axis this close to the camera's up (-y)
 
 
 def _choice(options):
@@ -197,6 +202,7 @@ DETECTOR_CHECKS = {
     "consistency_angle_deg": lambda v: None if 0 < v <= 180 else "must be in (0, 180]",
     "track_timeout": lambda v: None if v >= 0 else "must be >= 0",
     "max_reprojection_error": lambda v: None if v > 0 else "must be > 0",
+    "upright_max_tilt_deg": lambda v: None if 0 < v < 90 else "must be in (0, 90)",
 }
 
 
@@ -324,17 +330,28 @@ def refine_pose(object_points: np.ndarray, image_points: np.ndarray, camera: Cam
 class Resolution(NamedTuple):
     pose: Optional[Transform3D]   # the chosen solution, None when dropped
     ratio: float                  # err_best / err_second (0 when there was one solution)
-    how: str                      # "unique" | "ratio" | "close" | "reference" | "ambiguous"
+    how: str                      # "unique" | "ratio" | "close" | "upright" | "reference" | "ambiguous"
+                                  # (| "levelled": levelled_solution, in MarkerDetector)
+
+
+def upright_tilt(camera_R_station: np.ndarray) -> float:
+    """The angle (rad) between the station's up axis (its z; a marker's y) seen in the camera
+    optical frame and the camera's up (-y_optical): ~0 for a level camera and an upright station."""
+    return math.acos(max(-1.0, min(1.0, -float(np.asarray(camera_R_station)[1, 2]))))
 
 
 def resolve_ambiguity(candidates: PoseCandidates, ratio_limit: float, close_angle: float,
                       reference: Optional[np.ndarray] = None,
-                      reference_angle: float = math.pi) -> Resolution:
+                      reference_angle: float = math.pi,
+                      upright_limit: Optional[float] = None) -> Resolution:
     """Choose between the two IPPE solutions (rotations compared in the same frame).
 
     - one solution, or err_best / err_second < ``ratio_limit``: the best ("unique", "ratio");
     - the two rotations within ``close_angle`` (rad) of each other (a frontal view, where the
       mirror solutions nearly coincide): the best ("close");
+    - ``upright_limit`` (rad) given, the poses being camera_T_station (station z up): when exactly
+      one solution's up axis is within ``upright_limit`` of the camera's up (``upright_tilt``),
+      that one ("upright": the station stands upright, the camera is mounted nearly level);
     - else the solution whose rotation is nearest ``reference`` (3x3, e.g. the station's pose
       from the other markers or the previous frame), if within ``reference_angle`` ("reference");
     - else none ("ambiguous").
@@ -347,12 +364,213 @@ def resolve_ambiguity(candidates: PoseCandidates, ratio_limit: float, close_angl
         return Resolution(poses[0], ratio, "ratio")
     if rotation_angle(poses[0].rotation, poses[1].rotation) <= close_angle:
         return Resolution(poses[0], ratio, "close")
+    if upright_limit is not None:
+        upright = [i for i, p in enumerate(poses) if upright_tilt(p.rotation) <= upright_limit]
+        if len(upright) == 1:
+            return Resolution(poses[upright[0]], ratio, "upright")
     if reference is not None:
         angles = [rotation_angle(p.rotation, reference) for p in poses]
         i = int(np.argmin(angles))
         if angles[i] <= reference_angle:
             return Resolution(poses[i], ratio, "reference")
     return Resolution(None, ratio, "ambiguous")
+
+
+def levelled_solution(candidates: PoseCandidates, object_points: np.ndarray, image_points: np.ndarray,
+                      camera: CameraModel, upright_limit: float,
+                      max_heading_difference: float) -> Optional[Transform3D]:
+    """camera_T_station held upright, for the two-solution ambiguity that the upright rule of
+    ``resolve_ambiguity`` cannot settle: a near-frontal view, whose two solutions are the pitch
+    mirror of each other about the line of sight, tilted alike (by +-t) around the truth, with
+    nearly the same heading. When both are within ``upright_limit`` (rad) of upright and their
+    headings within ``max_heading_difference`` (rad) of each other: the
+    rotation with the station's z along the camera's up (-y) and their mean heading, and the
+    translation that best fits ``object_points`` (station frame) to ``image_points`` (px) with
+    that rotation (linear least squares on the undistorted points). None otherwise."""
+    poses = candidates.poses
+    if len(poses) != 2 or any(upright_tilt(p.rotation) > upright_limit for p in poses):
+        return None
+    up = np.array([0.0, -1.0, 0.0])
+    level = [p.rotation[:, 0] - (p.rotation[:, 0] @ up) * up for p in poses]   # headings
+    if min(np.linalg.norm(h) for h in level) < 1e-6:
+        return None
+    cos = float(level[0] @ level[1]) / (np.linalg.norm(level[0]) * np.linalg.norm(level[1]))
+    if math.acos(max(-1.0, min(1.0, cos))) > max_heading_difference:
+        return None     # a heading (yaw) mirror, e.g. of one square marker: no prior settles it
+    x = level[0] / np.linalg.norm(level[0]) + level[1] / np.linalg.norm(level[1])
+    x = x / np.linalg.norm(x)
+    rotation = np.column_stack([x, np.cross(up, x), up])
+    q = np.asarray(object_points, dtype=np.float64).reshape(-1, 3) @ rotation.T
+    uv = normalised_points(image_points, camera)
+    a = np.zeros((2 * len(q), 3))
+    a[0::2, 0] = 1.0
+    a[1::2, 1] = 1.0
+    a[0::2, 2] = -uv[:, 0]
+    a[1::2, 2] = -uv[:, 1]
+    b = np.empty(2 * len(q))
+    b[0::2] = uv[:, 0] * q[:, 2] - q[:, 0]
+    b[1::2] = uv[:, 1] * q[:, 2] - q[:, 1]
+    t, *_ = np.linalg.lstsq(a, b, rcond=None)
+    if not (np.all(np.isfinite(t)) and t[2] > 0):
+        return None
+    return Transform3D(rotation, t)
+
+
+# --------------------------------------------------------------------------------------------
+# Edge-based corner refinement
+# --------------------------------------------------------------------------------------------
+
+def normalised_points(pixels: np.ndarray, camera: CameraModel) -> np.ndarray:
+    """Undistorted normalised image coordinates (N, 2) of pixel coordinates (N, 2)."""
+    src = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
+    if not np.any(camera.distortion):
+        k = camera.matrix
+        y = (src[:, 0, 1] - k[1, 2]) / k[1, 1]
+        x = (src[:, 0, 0] - k[0, 2] - k[0, 1] * y) / k[0, 0]
+        return np.column_stack([x, y])
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-10)
+    if hasattr(cv2, "undistortPointsIter"):      # OpenCV 4.x
+        out = cv2.undistortPointsIter(src, camera.matrix, camera.distortion, None, None, criteria)
+    else:                                         # OpenCV 5.x: criteria moved into undistortPoints
+        out = cv2.undistortPoints(src, camera.matrix, camera.distortion, None, None, criteria=criteria)
+    return out.reshape(-1, 2)
+
+
+def distorted_pixels(normalised: np.ndarray, camera: CameraModel) -> np.ndarray:
+    """Pixel coordinates (N, 2) of undistorted normalised coordinates (N, 2) (the lens applied)."""
+    n = np.asarray(normalised, dtype=np.float64).reshape(-1, 2)
+    pts = np.column_stack([n, np.ones(len(n))]).reshape(-1, 1, 3)
+    out, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), camera.matrix, camera.distortion)
+    return out.reshape(-1, 2)
+
+
+def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray):
+    """Bilinear samples (float) of ``gray`` at (x, y) px (pixel centres at integers), and a mask
+    of the samples whose 2x2 neighbourhood lies inside the image."""
+    h, w = gray.shape
+    xf, yf = np.floor(x), np.floor(y)
+    fx, fy = x - xf, y - yf
+    xi, yi = xf.astype(np.intp), yf.astype(np.intp)
+    inside = (xi >= 0) & (yi >= 0) & (xi < w - 1) & (yi < h - 1)
+    xi, yi = np.clip(xi, 0, w - 2), np.clip(yi, 0, h - 2)
+    a = gray[yi, xi].astype(np.float64)
+    b = gray[yi, xi + 1].astype(np.float64)
+    c = gray[yi + 1, xi].astype(np.float64)
+    d = gray[yi + 1, xi + 1].astype(np.float64)
+    return (a + (b - a) * fx) * (1.0 - fy) + (c + (d - c) * fx) * fy, inside
+
+
+def _fit_lines(points: np.ndarray, weights: np.ndarray):
+    """Total least-squares lines of point sets (L, N, 2) with 0/1 ``weights`` (L, N): unit
+    normals (L, 2), offsets (L,) (n . p = c) and residuals (L, N)."""
+    w = weights.astype(np.float64)
+    count = np.maximum(w.sum(axis=1), 1.0)
+    mean = (points * w[..., None]).sum(axis=1) / count[:, None]
+    q = (points - mean[:, None, :]) * w[..., None]
+    sxx = (q[..., 0] * q[..., 0]).sum(axis=1)
+    syy = (q[..., 1] * q[..., 1]).sum(axis=1)
+    sxy = (q[..., 0] * q[..., 1]).sum(axis=1)
+    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)          # the direction of largest spread
+    normal = np.column_stack([-np.sin(theta), np.cos(theta)])
+    offset = (normal * mean).sum(axis=1)
+    residual = (points * normal[:, None, :]).sum(axis=2) - offset[:, None]
+    return normal, offset, residual
+
+
+# The edge profiles: samples along each edge normal (over +-half, see refine_corners_edges), and
+# points along each edge; the least usable edge contrast (grey levels between a profile's ends).
+_PROFILE_SAMPLES = 13
+_EDGE_POINTS = 20
+_EDGE_MIN_CONTRAST = 20.0
+
+
+def refine_corners_edges(gray: np.ndarray, corners: np.ndarray, camera: CameraModel,
+                         cells: int = 8, max_shift: float = 2.0, max_rms: float = 0.4) -> np.ndarray:
+    """Corners of markers' black squares from lines fitted to their four outer edges.
+
+    ``corners``: the detector's corners, (4, 2) or (M, 4, 2) px, ArUco order (clockwise in the
+    image), pixel centres at integers, in ``gray`` (the image ``camera`` describes: a crop needs
+    its principal point shifted); ``cells``: a marker's side in cells (bits + 2 border bits).
+    Returns the same shape.
+
+    Each edge: 20 points spaced along it (its ends near the corners skipped), at each the
+    sub-pixel position of the edge on a profile along its normal (13 bilinear samples over
+    +-0.75 cell, 2-5 px, so that neither the data bits inside nor the far side of the quiet zone
+    is reached): where the profile crosses the grey level halfway between its dark inner and
+    bright outer end (linear interpolation; of several crossings the steepest). The level
+    crossing, unlike the peak of a gradient of bilinear samples, does not lock to the pixel grid.
+    The points are undistorted (normalised coordinates, where the edges are straight), a line
+    is fitted by total least squares and refitted once without the points beyond 2 sigma.
+    Adjacent lines are intersected and the corners distorted back to px. A corner keeps its
+    input position when either of its edges fits badly (fewer than half the points, RMS >
+    ``max_rms`` px) or it would move more than ``max_shift`` px.
+    """
+    c_in = np.asarray(corners, dtype=np.float64)
+    c = c_in.reshape(-1, 4, 2)
+    m = c.shape[0]
+    if m == 0:
+        return c_in.copy()
+    start = c.reshape(-1, 2)                                   # edge 4k+i: corner i -> i + 1
+    end = np.roll(c, -1, axis=1).reshape(-1, 2)
+    vec = end - start
+    length = np.maximum(np.linalg.norm(vec, axis=1), 1e-9)
+    along = vec / length[:, None]
+    normal = np.column_stack([along[:, 1], -along[:, 0]])     # outward (clockwise corners, y down)
+    side = np.repeat(length.reshape(m, 4).mean(axis=1), 4)     # px, per edge: its marker's mean side
+    half = np.clip(0.75 * side / cells, 2.0, 5.0)              # px, profile half-length
+    skip = np.maximum(half + 1.0, 0.1 * side)                  # px, ends of the edge left out
+    u = np.linspace(0.0, 1.0, _EDGE_POINTS)
+    t = np.linspace(-1.0, 1.0, _PROFILE_SAMPLES)
+    step = 2.0 * half / (_PROFILE_SAMPLES - 1)                 # px
+    pos = skip[:, None] + u[None, :] * (length - 2.0 * skip)[:, None]          # (E, N) along
+    base = start[:, None, :] + along[:, None, :] * pos[..., None]               # (E, N, 2)
+    off = half[:, None] * t[None, :]                                            # (E, K) normal
+    px = base[:, :, None, :] + normal[:, None, None, :] * off[:, None, :, None]  # (E, N, K, 2)
+    values, inside = _bilinear(gray, px[..., 0], px[..., 1])
+    dark = values[..., :2].mean(axis=2)
+    bright = values[..., -2:].mean(axis=2)
+    level = 0.5 * (dark + bright)
+    rise = values[..., 1:] - values[..., :-1]
+    crossing = (values[..., :-1] <= level[..., None]) & (values[..., 1:] > level[..., None])
+    k = np.argmax(np.where(crossing, rise, -1.0), axis=2)
+    hit = np.take_along_axis(crossing, k[..., None], 2)[..., 0]
+    r = np.take_along_axis(rise, k[..., None], 2)[..., 0]
+    v0 = np.take_along_axis(values, k[..., None], 2)[..., 0]
+    ok = hit & (bright - dark >= _EDGE_MIN_CONTRAST) & np.all(inside, axis=2) & (length[:, None] >= 8.0)
+    frac = np.where(ok, (level - v0) / np.where(ok, r, 1.0), 0.0)
+    s = np.take_along_axis(off, np.minimum(k, _PROFILE_SAMPLES - 1), 1) + frac * step[:, None]
+    points = base + normal[:, None, :] * s[..., None]                           # (E, N, 2) px
+    if not np.any(ok):
+        return c_in.copy()
+    flat = points.reshape(-1, 2)
+    norm = np.zeros_like(flat)
+    sel = ok.reshape(-1)
+    norm[sel] = normalised_points(flat[sel], camera)
+    norm = norm.reshape(points.shape)
+    f = 0.5 * (camera.matrix[0, 0] + camera.matrix[1, 1])       # px per normalised unit
+    need = _EDGE_POINTS // 2
+    n1, d1, res = _fit_lines(norm, ok)
+    sigma = np.sqrt((res * res * ok).sum(axis=1) / np.maximum(ok.sum(axis=1), 1))
+    keep = ok & (np.abs(res) <= np.maximum(2.0 * sigma, 0.02 / f)[:, None])
+    n1, d1, res = _fit_lines(norm, keep)
+    rms = np.sqrt((res * res * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1)) * f
+    good = (keep.sum(axis=1) >= need) & (rms <= max_rms)                        # (E,)
+    # Corner j of a marker: edges j - 1 and j.
+    n1, d1, good = n1.reshape(m, 4, 2), d1.reshape(m, 4), good.reshape(m, 4)
+    na, da, ga = np.roll(n1, 1, axis=1), np.roll(d1, 1, axis=1), np.roll(good, 1, axis=1)
+    det = na[..., 0] * n1[..., 1] - na[..., 1] * n1[..., 0]
+    use = ga & good & (np.abs(det) > 1e-6)
+    det = np.where(use, det, 1.0)
+    x = (da * n1[..., 1] - d1 * na[..., 1]) / det
+    y = (na[..., 0] * d1 - n1[..., 0] * da) / det
+    out = c.copy()
+    if np.any(use):
+        moved = distorted_pixels(np.column_stack([x[use], y[use]]), camera)
+        shift = np.linalg.norm(moved - c[use], axis=1)
+        fine = np.all(np.isfinite(moved), axis=1) & (shift <= max_shift)
+        idx = np.argwhere(use)[fine]
+        out[idx[:, 0], idx[:, 1]] = moved[fine]
+    return out.reshape(c_in.shape)
 
 
 # --------------------------------------------------------------------------------------------
@@ -449,6 +667,9 @@ class MarkerDetector:
         self._since_full = 0
         self._last_pose: Dict[str, Tuple[float, Transform3D]] = {}
         self._image_size: Optional[Tuple[int, int]] = None
+        self._camera: Optional[CameraModel] = None      # this frame's, for the edge refinement
+        d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
+        self._cells = int(d.markerSize) + 2              # marker side in cells (1 border bit each side)
 
     @staticmethod
     def _station_points(station: Station) -> Dict[int, np.ndarray]:
@@ -462,8 +683,10 @@ class MarkerDetector:
         self._last_pose.clear()
 
     # --- search ----------------------------------------------------------------------------
-    def _detect(self, gray: np.ndarray, x0: int = 0, y0: int = 0, detector=None):
-        """(ids, corners (N, 4, 2) full-image px) of the markers in ``gray`` (a crop at x0, y0)."""
+    def _detect(self, gray: np.ndarray, x0: int = 0, y0: int = 0, detector=None, refine: bool = True):
+        """(ids, corners (N, 4, 2) full-image px) of the markers in ``gray`` (a crop at x0, y0).
+        ``refine``: the edge refinement (corner_refinement "edges") of the station markers'
+        corners; False for a downscaled image."""
         corners, ids, _ = (detector or self.aruco).detectMarkers(gray)
         if ids is None or len(ids) == 0:
             return [], []
@@ -471,11 +694,22 @@ class MarkerDetector:
         # y) from OpenCV's convention (pixel centres at integers): measured, and undone here.
         shift = -0.5 if self.params.corner_refinement == "apriltag" else 0.0
         c = [np.asarray(k, dtype=np.float64).reshape(4, 2) + (x0 + shift, y0 + shift) for k in corners]
+        ids = [int(i) for i in np.asarray(ids).reshape(-1)]
+        if refine and self.params.corner_refinement == "edges" and self._camera is not None:
+            # On the crop (corners back in its px), undistorted with the full image's camera.
+            crop_camera = CameraModel(self._camera.matrix - np.array([[0, 0, x0], [0, 0, y0], [0, 0, 0]]),
+                                      self._camera.distortion)
+            ours = [j for j, i in enumerate(ids) if self.stations.by_marker_id(i) is not None]
+            if ours:
+                refined = refine_corners_edges(gray, np.array([c[j] for j in ours]) - (x0, y0),
+                                               crop_camera, self._cells) + (x0, y0)
+                for j, k in zip(ours, refined):
+                    c[j] = k
         if self.params.official_apriltag_images:
             # OpenCV's AprilTag bit patterns are the official images turned by 180 deg: for tags
             # printed from the official images, corner 0 is the official bottom-right.
             c = [np.roll(k, 2, axis=0) for k in c]
-        return [int(i) for i in np.asarray(ids).reshape(-1)], c
+        return ids, c
 
     def _search_roi(self, gray: np.ndarray, roi):
         x0, y0, x1, y1 = roi
@@ -493,7 +727,7 @@ class MarkerDetector:
         if f < 1.0:
             small = cv2.resize(gray, (max(1, int(round(width * f))), max(1, int(round(height * f)))),
                                interpolation=cv2.INTER_AREA)
-            ids, corners = self._detect(small)
+            ids, corners = self._detect(small, refine=False)
             ours = [c for i, c in zip(ids, corners) if self.stations.by_marker_id(i) is not None]
             if ours:
                 # Back to full-resolution px (pixel centres: x = (x_small + 0.5) / f - 0.5).
@@ -535,6 +769,7 @@ class MarkerDetector:
             self._roi = None
         rejected: Dict[str, int] = {}
         p = self.params
+        self._camera = camera
 
         found = None
         tried_roi = False
@@ -607,6 +842,7 @@ class MarkerDetector:
         p = self.params
         close = math.radians(p.ambiguity_max_angle_deg)
         within = math.radians(p.consistency_angle_deg)
+        upright = math.radians(p.upright_max_tilt_deg) if p.upright_prior else None
         objects = self._objects[station.name]
         square = marker_object_points(station.marker_size)
         previous = self._reference(station.name, stamp)
@@ -637,7 +873,11 @@ class MarkerDetector:
                     sure = [s[2].poses[0] for s in singles
                             if len(s[2].poses) == 1 or s[2].errors[0] < p.ambiguity_ratio * s[2].errors[1]]
                     reference = sure[0].rotation if sure else None
-                res = resolve_ambiguity(cand, p.joint_ambiguity_ratio, close, reference, within)
+                res = resolve_ambiguity(cand, p.joint_ambiguity_ratio, close, reference, within, upright)
+                if res.pose is None and upright is not None:
+                    level = levelled_solution(cand, obj, img, camera, upright, close)
+                    if level is not None:
+                        res = Resolution(level, res.ratio, "levelled")
                 if res.pose is not None:
                     pose = res.pose
                     err = reprojection_rms(obj, img, pose, camera)
@@ -662,7 +902,15 @@ class MarkerDetector:
         reference = previous.rotation if previous is not None else None
         chosen = []
         for marker_id, c, as_station, cand in singles:
-            res = resolve_ambiguity(as_station, p.ambiguity_ratio, close, reference, within)
+            res = resolve_ambiguity(as_station, p.ambiguity_ratio, close, reference, within, upright)
+            if res.pose is None and upright is not None:
+                level = levelled_solution(as_station, objects[marker_id], c, camera, upright, close)
+                err = reprojection_rms(objects[marker_id], c, level, camera) if level is not None else math.inf
+                if err <= p.max_reprojection_error:
+                    pose = level.compose(station.marker(marker_id).station_T_marker())
+                    markers.append(MarkerDetection(marker_id, station.name, c, pose, err, res.ratio, "single"))
+                    chosen.append((err, marker_id, level))
+                    continue
             if res.pose is None:
                 count("ambiguous")
                 continue

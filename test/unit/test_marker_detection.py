@@ -16,8 +16,9 @@ cv2 = pytest.importorskip("cv2")
 from leela_docking.geometry import Transform3D  # noqa: E402
 from leela_docking.marker_detection import (CameraInfoError, CameraModel, DetectorParams,  # noqa: E402
                                             ImageError, MarkerDetector, PoseCandidates,
-                                            image_to_gray, resolve_ambiguity,
-                                            rotation_angle)
+                                            image_to_gray, marker_object_points,
+                                            refine_corners_edges, resolve_ambiguity,
+                                            rotation_angle, upright_tilt)
 from leela_docking.station import StationDatabase  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
@@ -288,7 +289,7 @@ def test_ambiguous_single_marker_is_resolved_by_the_previous_frame():
     texture = face_texture(STATION, ids={0: 40, 1: 1, 2: 41})
     truth = view(2.0, 6.0)
     img = render(truth, texture, rng=np.random.default_rng(4))
-    det = fresh()
+    det = fresh(upright_prior=False)    # the prior settles it without the previous frame (below)
     first = det.process(img, CAMERA, stamp=0.0)
     assert first.markers == [] and first.rejected.get("ambiguous") == 1
     det._last_pose["room301"] = (0.0, truth)
@@ -299,6 +300,103 @@ def test_ambiguous_single_marker_is_resolved_by_the_previous_frame():
     # Too old a reference is no reference.
     det._last_pose["room301"] = (0.0, truth)
     assert det.process(img, CAMERA, stamp=5.0).markers == []
+
+
+def _station_pitched(pitch_deg, heading_deg=0.0):
+    """camera_T_station of a station 1 m ahead, turned by ``heading_deg`` about the camera's up
+    and tilted by ``pitch_deg`` about the camera's x axis (0, 0: upright and facing the camera)."""
+    facing = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])   # x_s toward the camera
+    h, p = math.radians(heading_deg), math.radians(pitch_deg)
+    yaw = np.array([[math.cos(h), 0, math.sin(h)], [0, 1, 0], [-math.sin(h), 0, math.cos(h)]])
+    pitch = np.array([[1, 0, 0], [0, math.cos(p), -math.sin(p)], [0, math.sin(p), math.cos(p)]])
+    return Transform3D(pitch @ yaw @ facing, np.array([0.0, 0.0, 1.0]))
+
+
+def test_upright_prior_picks_the_upright_solution_or_refuses():
+    close, limit = math.radians(3.0), math.radians(15.0)
+    assert math.degrees(upright_tilt(_station_pitched(0.0, 20.0).rotation)) == pytest.approx(0.0, abs=1e-9)
+    assert math.degrees(upright_tilt(_station_pitched(30.0).rotation)) == pytest.approx(30.0)
+
+    def cand(pitch1, pitch2):
+        return PoseCandidates((_station_pitched(pitch1, 10.0), _station_pitched(pitch2, 12.0)), (0.50, 0.52))
+    # One upright (the second, fitting slightly worse), one tilted 30 deg: the upright one.
+    r = resolve_ambiguity(cand(30.0, 2.0), 0.2, close, upright_limit=limit)
+    assert r.how == "upright" and r.pose is cand(30.0, 2.0).poses[1] or \
+        math.degrees(rotation_angle(r.pose.rotation, _station_pitched(2.0, 12.0).rotation)) < 1e-9
+    # Both within the limit, or neither: the prior refuses, today's gate drops them.
+    assert resolve_ambiguity(cand(5.0, -5.0), 0.2, close, upright_limit=limit).how == "ambiguous"
+    assert resolve_ambiguity(cand(30.0, -25.0), 0.2, close, upright_limit=limit).how == "ambiguous"
+    # Without the prior the first case is dropped too.
+    assert resolve_ambiguity(cand(30.0, 2.0), 0.2, close).pose is None
+
+
+def test_upright_prior_poses_a_far_frontal_station_without_a_previous_frame():
+    # Straight on from 2-2.5 m the joint solutions are the pitch mirror about the line of sight,
+    # both a little tilted, same heading: dropped without a previous frame; with the prior the
+    # levelled solution (upright, their heading) is output, close to the truth.
+    dropped = 0
+    for k, (distance, bearing) in enumerate([(2.0, 1.0), (2.25, -1.0), (2.5, 0.5), (2.0, -0.5), (2.25, 2.0),
+                                             (2.5, -1.5), (2.75, 0.0), (2.5, 1.0)]):
+        truth = view(distance, bearing)
+        img = render(truth, rng=np.random.default_rng(k), blur=1.0, noise=6.0)
+        before = fresh(upright_prior=False).process(img, CAMERA)
+        after = fresh().process(img, CAMERA)
+        if not after.stations:        # the prior may refuse too (tilted or heading-mirrored)
+            assert not before.stations
+            continue
+        s = after.stations[0]
+        if before.stations and before.stations[0].joint:     # today's gate decided: unchanged
+            np.testing.assert_allclose(s.camera_T_station.rotation, before.stations[0].camera_T_station.rotation)
+            continue
+        dropped += 1
+        assert s.joint and math.degrees(upright_tilt(s.camera_T_station.rotation)) < 1e-6
+        assert abs(math.degrees(station_yaw_error(s.camera_T_station, truth))) < 2.0
+        assert np.linalg.norm(s.camera_T_station.translation - truth.translation) < 0.03
+    # A constructed pitch-mirror pair around an upright truth: the levelled solution is the truth.
+    from leela_docking.marker_detection import levelled_solution
+    truth = _station_pitched(0.0, 7.0)
+    obj = np.concatenate([np.array([STATION.marker(i).station_T_marker().apply(c)
+                                    for c in marker_object_points(STATION.marker_size)]) for i in (0, 1, 2)])
+    img, _ = cv2.projectPoints(obj.reshape(-1, 1, 3), cv2.Rodrigues(truth.rotation)[0], truth.translation,
+                               CAMERA.matrix, CAMERA.distortion)
+    pair = PoseCandidates((_station_pitched(8.0, 7.0), _station_pitched(-8.0, 7.0)), (0.3, 0.31))
+    level = levelled_solution(pair, obj, img.reshape(-1, 2), CAMERA, math.radians(15.0), math.radians(3.0))
+    assert math.degrees(rotation_angle(level.rotation, truth.rotation)) < 0.2
+    assert math.degrees(upright_tilt(level.rotation)) < 1e-6
+    np.testing.assert_allclose(level.translation, truth.translation, atol=1e-3)
+    assert levelled_solution(pair, obj, img.reshape(-1, 2), CAMERA, math.radians(5.0), math.radians(3.0)) is None
+    # One square marker: its two solutions differ in heading (a yaw mirror), which no up axis
+    # settles: still dropped.
+    texture = face_texture(STATION, ids={0: 40, 1: 1, 2: 41})
+    img = render(view(2.0, 6.0), texture, rng=np.random.default_rng(4))
+    assert fresh().process(img, CAMERA).markers == []
+
+
+# --------------------------------------------------------------------------------------------
+# Corner refinement
+# --------------------------------------------------------------------------------------------
+
+def _true_corners(camera_T_station, marker_id):
+    pts = [marker_truth(camera_T_station, marker_id).apply(c) for c in marker_object_points(STATION.marker_size)]
+    return np.array([[CAMERA.matrix[0, 0] * p[0] / p[2] + CAMERA.matrix[0, 2],
+                      CAMERA.matrix[1, 1] * p[1] / p[2] + CAMERA.matrix[1, 2]] for p in pts])
+
+
+def test_edge_refinement_reduces_the_corner_error():
+    errors = {"subpix": [], "edges": []}
+    for k, (distance, bearing, yaw) in enumerate([(0.4, 10.0, 3.0), (0.7, -20.0, -5.0), (1.0, 25.0, 0.0)]):
+        truth = view(distance, bearing, yaw)
+        img = render(truth, rng=np.random.default_rng(k), blur=0.8, noise=3.0)
+        for how in errors:
+            for m in fresh(corner_refinement=how).process(img, CAMERA).markers:
+                errors[how].append(np.linalg.norm(m.corners - _true_corners(truth, m.marker_id), axis=1))
+    sub, edge = (np.concatenate(errors[h]) for h in ("subpix", "edges"))
+    assert len(sub) == len(edge) == 36
+    assert np.sqrt(np.mean(edge ** 2)) < 0.7 * np.sqrt(np.mean(sub ** 2))
+    # A blank patch has no edges: the corners stay where they were.
+    flat = np.full((100, 100), 128, np.uint8)
+    square = np.array([[30.0, 30.0], [70.0, 30.0], [70.0, 70.0], [30.0, 70.0]])
+    np.testing.assert_array_equal(refine_corners_edges(flat, square, CAMERA), square)
 
 
 # --------------------------------------------------------------------------------------------
