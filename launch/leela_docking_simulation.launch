@@ -6,6 +6,9 @@
 <launch>
   <arg name="headless" default="false"/>
   <arg name="rviz" default="$(eval not headless)"/>
+  <!-- The test loop (leela_docking_testing). testing:=false leaves the robot to you: e.g.
+       roslaunch leela_docking leela_Dock.launch, leela_Undock.launch, or rviz's 2D Nav Goal. -->
+  <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
   <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
@@ -38,7 +41,7 @@
   </include>
 
   <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
-        required="true">
+        required="true" if="$(arg testing)">
     <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
     <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
     <param name="cycles" value="$(arg cycles)"/>

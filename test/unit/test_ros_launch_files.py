@@ -92,3 +92,8 @@ def test_dock_client_parameters():
     assert param(config, "/leela_dock/attempts") == 5
     _, nodes = load("leela_Undock.launch")
     assert set(nodes) == {"leela_undock"}
+
+
+def test_simulation_without_the_test_loop():
+    _, nodes = load("leela_docking_simulation.launch", "headless:=true", "testing:=false")
+    assert "leela_docking_testing" not in nodes and "leela_docking_core" in nodes
