@@ -12,23 +12,47 @@
 # centre on top (z 0.21 m, above the 0.19 m body: the body itself is out of the scan plane; any
 # mast or cable nearer than the lidar's range_min, 0.15 m, reads as invalid and is ignored).
 #
-# Front (aD = aU = 0.17 m, 1 cm short of the body's front at 0.18 m): while docking, the station
-# face comes straight at the robot and at contact touches the contact plates at 0.18 m
-# (robot_connector_x). A rectangle cannot leave the station out, so any a beyond the face would
-# stop the robot in the last centimetres (and end the goal in OBSTACLE_TIMEOUT) - the thesis'
-# own reason for two zones. The 1 cm keeps the face out with the A1's ~1 % range noise and the
-# quantisation over-reach (<= range * 1 deg, 3 mm here). The front is watched by the camera,
-# which has the station in view all the way in. If your station's face stays below the scan
-# plane (lower than 0.21 m), raise aD (e.g. 0.35) to watch ahead too.
-aD: 0.17          # m, dock zone front
+# Station mask: the charging station is a known obstacle right in front of the docked robot (at
+# contact its face touches the plates at 0.18 m, robot_connector_x). Before the zone test, every
+# return within station_mask_margin of a station's body (config/stations.yaml: face_width x depth
+# behind the face) is taken as no return, placed by tf map -> lidar and the station's pose. This
+# is what lets the front be watched while docking, and the face's edges stay out of the sides
+# when the robot docks turned (up to contact_yaw_tolerance, 8 deg). Without localisation (no
+# map -> lidar transform) nothing is masked: the station counts as an obstacle (fail safe), so
+# docking stops when the face comes within aD, undocking when it is within aU or bU.
+#
+# Stopping distance at 0.10 m/s (cruise_speed, undock_speed; config/docking.yaml): ~0.3 s from
+# the reading to the stop (a scan at 5.5-10 Hz, the core's 10 Hz loop) = 3 cm, plus braking
+# v^2 / 2 / 0.4 m/s^2 (max_linear_accel) = 1.3 cm: ~4.5 cm beyond the body in the direction of
+# travel.
+aD: 0.35          # m, dock zone front: the robot drives forward while approaching and mating;
+                  #    17 cm ahead of the body's front = the 4.5 cm stopping distance plus ~12 cm
+                  #    for something moving towards the robot (a foot at 0.4 m/s over those 0.3 s).
+                  #    Needs the mask (the face is nearer at contact). Anything beside the station
+                  #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also stops the
+                  #    mating: a wall behind a 0.20 m deep station is 0.38 m away, outside.
 bD: 0.25          # m, dock zone sides: turning in place (search, guidance 2a), the body's corners
-                  #    sweep a 0.228 m circle; 0.25 holds it beside and behind
+                  #    sweep a 0.228 m circle; 0.25 holds it beside, behind and (aD) ahead
 cD: 0.25          # m, dock zone back: the turning circle again; the robot never backs up while
                   #    docking (the back-off after a failed mating uses the undock zone)
-aU: 0.17          # m, undock zone front: the station face is in front at contact when undocking
+aU: 0.17          # m, undock zone front, 1 cm short of the body's front (0.18 m): the robot backs
+                  #    away from what is in front (the station); only something over the body
+                  #    (a hand) is flagged. It also lets an aligned robot undock without the mask.
 bU: 0.20          # m, undock zone sides: 6 cm beside the body, the robot backs out straight
-cU: 0.45          # m, undock zone back: 27 cm behind the body while backing out at 0.10 m/s
-                  #    (~5 cm reaction and braking: 0.3 s at 0.10 m/s + v^2 / 2 / 0.4 m/s^2)
+cU: 0.45          # m, undock zone back: 27 cm behind the body while backing out at 0.10 m/s,
+                  #    the 4.5 cm stopping distance plus room for someone walking up behind
+
+mask_stations: true       # mask the known stations' returns out of both zones
+stations_file: ""         # stations to mask; "" = this package's config/stations.yaml (give it
+                          #   the file leela_docking_core reads, if another)
+station_mask_margin: 0.06 # m, each station body inflated by this much: amcl's few-cm localisation
+                          #   error (3-4 cm near the station), the A1's range noise (~1 %: 4 mm at
+                          #   0.4 m) and the mask's tf lag (<= 2 cm, mask_tf_max_age); obstacles
+                          #   within it of a station are not seen
+map_frame: map            # frame of the stations' poses (amcl's global frame)
+mask_tf_max_age: 0.2      # s, without map -> lidar at the scan's stamp the latest transform is
+                          #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm at
+                          #   0.10 m/s; older (localisation stalled) -> no mask, fail safe
 
 scan_timeout: 0.5   # s without a usable scan (none, or only rejected ones) -> 3, both zones
                     #   (fail safe); the RPLidar A1 scans at 5.5-10 Hz, so ~3 scans missed

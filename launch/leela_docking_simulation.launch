@@ -35,8 +35,8 @@
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
-    <!-- The simulator publishes dock_endstop itself; it has no lidar yet. -->
-    <arg name="lidar" value="false"/>
+    <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
+    <arg name="lidar" value="true"/>
     <arg name="connector" value="false"/>
   </include>
 

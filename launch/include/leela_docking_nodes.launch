@@ -31,6 +31,8 @@
 
   <node pkg="leela_docking" type="lidarSubscriber" name="lidarSafety" output="screen" if="$(arg lidar)">
     <rosparam command="load" file="$(arg lidar_params)"/>
+    <!-- The stations are masked out of the scans (they stand in the zones at contact). -->
+    <param name="stations_file" value="$(arg stations_file)"/>
   </node>
 
   <node pkg="leela_docking" type="dock_connector" name="dock_connector" output="screen" if="$(arg connector)">

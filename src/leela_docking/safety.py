@@ -14,6 +14,13 @@ rectangle, so every reading inside a zone is flagged whatever its direction with
 safe); a reading outside is flagged only when it lies within ``range * BIN_WIDTH`` of the
 rectangle (the over-reach of the quantisation, a few millimetres at Leela's zones).
 
+Station mask: the charging station's own body is right in front of a docked robot. Before the
+zone test, every return (a finite reading in [range_min, range_max]) whose end point lies within
+``margin`` (Euclidean distance) of a known station's body box is taken as no return (+inf, free):
+``mask_stations``, with each box's pose in the lidar frame (from tf, map -> lidar, and the
+station's pose in the map). Masking only ever turns returns into free readings, so it can hide an
+obstacle near a station but never create one; without the boxes' poses nothing is masked.
+
 Frames and units: metres, radians; beam angles in the lidar frame as in sensor_msgs/LaserScan,
 turned into base_link directions by the lidar's mounting (``LidarMount``). No rospy here.
 """
@@ -27,7 +34,7 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .config import dataclass_from_params, positive
-from .geometry import TWO_PI, rotation_from_quaternion, wrap_angle
+from .geometry import TWO_PI, Transform3D, rotation_from_quaternion, wrap_angle
 
 N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
 BIN_WIDTH = TWO_PI / N_BINS       # rad
@@ -218,6 +225,77 @@ class ZoneClassifier:
         return self.classify(resampled.nearest), resampled
 
 
+class StationBox(NamedTuple):
+    """A station's body in the station frame (m): x in [x_min, x_max], y in [y_min, y_max], any
+    height (Station.body(): x from -depth to the face, y across the face)."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    def distance(self, x, y) -> np.ndarray:
+        """Euclidean distance (m) of the point(s) (x, y), station frame, from the box; 0 inside."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        dx = np.maximum(np.maximum(self.x_min - x, x - self.x_max), 0.0)
+        dy = np.maximum(np.maximum(self.y_min - y, y - self.y_max), 0.0)
+        return np.hypot(dx, dy)
+
+
+class MaskResult(NamedTuple):
+    """``ranges`` the scan's readings with the masked returns set to +inf; ``masked`` how many."""
+
+    ranges: np.ndarray
+    masked: int
+
+
+def beam_points(ranges: Sequence[float], angle_min: float, angle_increment: float) -> np.ndarray:
+    """End points (n, 3) of the beams in the lidar frame (m; its scan plane z = 0)."""
+    r = np.asarray(ranges, dtype=float)
+    theta = angle_min + angle_increment * np.arange(r.size)
+    with np.errstate(invalid="ignore"):
+        return np.column_stack([r * np.cos(theta), r * np.sin(theta), np.zeros(r.size)])
+
+
+def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
+                margin: float) -> np.ndarray:
+    """Which of the ``points`` (n, 3), lidar frame, lie within ``margin`` (m, >= 0) of a station
+    body: ``stations`` pairs each box with its pose in the lidar frame (lidar_T_station; any
+    rigid 3D pose: a lidar mounted upside down or tilted is handled by the rotation). Heights are
+    ignored (the box is a prism). Non-finite points are never inside."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    inside = np.zeros(len(points), dtype=bool)
+    finite = np.all(np.isfinite(points), axis=1)
+    for box, lidar_T_station in stations:
+        station_T_lidar = lidar_T_station.inverse()
+        local = points[finite] @ station_T_lidar.rotation.T + station_T_lidar.translation
+        inside[finite] |= box.distance(local[:, 0], local[:, 1]) <= margin
+    return inside
+
+
+def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: float,
+                  range_min: float, range_max: float,
+                  stations: Sequence[Tuple[StationBox, Transform3D]], margin: float) -> MaskResult:
+    """The scan's readings with every return inside a station body inflated by ``margin`` set
+    to +inf (no return, free). Only returns (finite, in [range_min, range_max]) are masked: NaN,
+    +-inf and out-of-range readings keep their meaning (-inf still flags both zones)."""
+    r = np.array(ranges, dtype=float)
+    if not stations or r.size == 0:
+        return MaskResult(r, 0)
+    with np.errstate(invalid="ignore"):
+        returns = (r >= range_min) & (r <= range_max)
+    hide = returns & in_stations(beam_points(r, angle_min, angle_increment), stations, margin)
+    r[hide] = np.inf
+    return MaskResult(r, int(np.count_nonzero(hide)))
+
+
+def station_pose_3d(x: float, y: float, yaw: float) -> Transform3D:
+    """map_T_station as a 3D transform (a Pose2D on the floor)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return Transform3D(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+                       np.array([x, y, 0.0]))
+
+
 class ScanMonitor:
     """Scan bookkeeping of the node, with time passed in (s): accepted and rejected counts, the
     accepted-scan rate, and silence (no accepted scan for more than ``timeout``, counted from
@@ -266,7 +344,7 @@ class LidarSafetyParams:
     """Parameters of the lidarSafety node (m, s, Hz, rad). Defaults and reasons:
     config/lidar_safety.yaml."""
 
-    aD: float = 0.17              # dock zone: front side ahead of the lidar
+    aD: float = 0.35              # dock zone: front side ahead of the lidar
     bD: float = 0.25              # dock zone: left and right sides
     cD: float = 0.25              # dock zone: back side behind the lidar
     aU: float = 0.17              # undock zone: front side
@@ -277,12 +355,19 @@ class LidarSafetyParams:
     base_frame: str = "base_link"
     max_tilt: float = 0.1         # rad, a lidar tilted more than this from level is warned about
     publish_zones: bool = True    # visualization_msgs/Marker of both rectangles on ~zones
+    mask_stations: bool = True    # leave the known stations' returns out of the zones
+    stations_file: str = ""       # stations to mask ("" = the package's config/stations.yaml)
+    station_mask_margin: float = 0.06  # m, each station body inflated by this much
+    map_frame: str = "map"        # frame of the stations' poses
+    mask_tf_max_age: float = 0.2  # s, the latest map -> lidar transform used when none at the
+                                  #   scan's stamp, if at most this far from it; else no mask
 
     @staticmethod
     def from_params(source, prefix: str = "") -> "LidarSafetyParams":
         checks = {name: positive for name in ("aD", "bD", "cD", "aU", "bU", "cU", "scan_timeout",
-                                              "silence_rate")}
+                                              "silence_rate", "mask_tf_max_age")}
         checks["max_tilt"] = lambda v: None if 0.0 <= v < math.pi / 2 else "must be in [0, pi/2)"
+        checks["station_mask_margin"] = lambda v: None if 0.0 <= v <= 0.5 else "must be in [0, 0.5]"
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
     def dock_zone(self) -> Zone:

@@ -39,7 +39,12 @@ class StationMarker:
 
 @dataclass(frozen=True)
 class Station:
-    """A charging station: where it is, what markers it carries, and where a robot stops."""
+    """A charging station: where it is, what markers it carries, and where a robot stops.
+
+    ``face_width`` and ``depth`` (m, > 0) give the station's body in its own frame, the box
+    x in [-depth, max(0, connector_offset)], y in [-face_width / 2, face_width / 2] (``body``):
+    lidarSafety masks the lidar returns of that box (inflated by its margin) out of its zones.
+    """
 
     name: str
     pose: Pose2D                          # map_T_station
@@ -52,6 +57,8 @@ class Station:
     contact_lateral_tolerance: float = 0.025  # |lateral offset| that still closes the endstop, m
     contact_yaw_tolerance: float = 0.14   # |heading error| that still closes the endstop, rad
     dictionary: str = "DICT_APRILTAG_36h11"  # cv2.aruco dictionary the markers are printed from
+    face_width: float = 0.40              # width of the station's front across its face (y), m
+    depth: float = 0.20                   # how far the station's body reaches behind its face, m
 
     def marker(self, marker_id: int) -> Optional[StationMarker]:
         for m in self.markers:
@@ -76,11 +83,17 @@ class Station:
         ``robot_connector_x`` (m, ahead of base_link)."""
         return Pose2D(self.connector_offset + robot_connector_x, 0.0, math.pi)
 
+    def body(self) -> Tuple[float, float, float, float]:
+        """The station's body in the station frame: (x_min, x_max, y_min, y_max), m. From the
+        back (``-depth``) to the face, or to the contact plates where they stand out of it."""
+        half = self.face_width / 2.0
+        return (-self.depth, max(0.0, self.connector_offset), -half, half)
+
     @staticmethod
     def from_dict(data: Mapping[str, Any], prefix: str = "stations[?].") -> "Station":
         known = ("name", "pose", "markers", "centre_marker_id", "marker_size", "approach_distance",
                  "target_distance", "connector_offset", "contact_lateral_tolerance",
-                 "contact_yaw_tolerance", "dictionary")
+                 "contact_yaw_tolerance", "dictionary", "face_width", "depth")
         if not isinstance(data, Mapping):
             raise ConfigError(prefix.rstrip("."), f"must be a mapping, got {data!r}")
         reject_unknown(data, known, prefix)
@@ -120,6 +133,9 @@ class Station:
             contact_yaw_tolerance=read_number(data, "contact_yaw_tolerance", 0.14, prefix=prefix,
                                               minimum=0.0, strict_minimum=True),
             dictionary=read_string(data, "dictionary", "DICT_APRILTAG_36h11", prefix=prefix),
+            face_width=read_number(data, "face_width", 0.40, prefix=prefix, minimum=0.0,
+                                   strict_minimum=True),
+            depth=read_number(data, "depth", 0.20, prefix=prefix, minimum=0.0, strict_minimum=True),
         )
         if not station.dictionary.startswith("DICT_"):
             raise ConfigError(prefix + "dictionary", "must name a cv2.aruco predefined dictionary "

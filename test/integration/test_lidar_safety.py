@@ -2,11 +2,15 @@
 """rostest node: lidarSafety end to end.
 
 The lidar is mounted turned round (tf base_link -> laser, yaw pi, from this node's
-StaticTransformBroadcaster); scans are RPLidar-A1-like (angle_min -pi .. angle_max pi, 355..362
+StaticTransformBroadcaster); this node also stands in for localisation, broadcasting map ->
+base_link at 20 Hz for the robot's pose of the scene (config/stations.yaml's room301 station is in
+the world at its pose in the map). Scans are RPLidar-A1-like (angle_min -pi .. angle_max pi, 355..362
 beams so they never fall on whole degrees, range_min 0.15, range_max 12, every 13th beam NaN and
 every 29th +inf) of a room with small round obstacles placed in base_link. Checked on
-/obstacle_detected: dock zone only -> 1, undock zone only -> 2, both -> 3, none (with the station
-face pressed against the contact plates) -> 0; NaN/inf-heavy, -inf and below-range_min scans; a
+/obstacle_detected: dock zone only -> 1, undock zone only -> 2, both -> 3, a box 0.25 m ahead
+-> 1 (the front is watched), none -> 0, also docked (the station face against the contact plates,
+aligned or turned by 5 deg: masked); without the map transform the station is not masked
+(docked turned 5 deg -> 3) and /diagnostics say so; NaN/inf-heavy, -inf and below-range_min scans; a
 720-beam scan with a negative increment; zero-beam and wrong-length scans leave the output
 unchanged and are warned about and counted in /diagnostics; silence and scans without a
 transform give 3 after scan_timeout, and scans coming back give their code again. A wrong
@@ -29,21 +33,45 @@ from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt8
 
+from leela_docking.geometry import Pose2D, quaternion_from_yaw, wrap_angle
+from leela_docking.ros.params import default_stations_file
+from leela_docking.station import StationDatabase
+
 INF = float("inf")
 NAN = float("nan")
 MOUNT_YAW = math.pi                 # lidar turned round on the robot
 SCAN_RATE = 7.0                     # Hz, the RPLidar A1 scans at 5.5-10 Hz
 ROOM = (1.6, -1.2, 1.0, -0.9)       # m, walls ahead, behind, left, right of the lidar (base_link)
-STATION_FACE = 0.18                 # m, the face at contact, against the contact plates
+CONNECTOR_X = 0.18                  # m, the robot's contact plates ahead of base_link
+STATION = StationDatabase.from_yaml_file(default_stations_file()).get("room301")
+AWAY = Pose2D(1.5, 0.5, 0.3)        # map: the robot far from the station
+
+
+def docked(turned=0.0):
+    """base_link in the map with the plates on the face's centre, heading turned by ``turned``."""
+    yaw = math.pi + turned
+    return STATION.pose.compose(Pose2D(STATION.connector_offset - CONNECTOR_X * math.cos(yaw),
+                                       -CONNECTOR_X * math.sin(yaw), wrap_angle(yaw)))
+
+
+def station_sides(robot):
+    """The station body's four sides as base_link segments ((x1, y1), (x2, y2)), robot in map."""
+    x0, x1, y0, y1 = STATION.body()
+    corners = [(x1, y1), (x0, y1), (x0, y0), (x1, y0)]
+    base_T_station = STATION.pose.relative_to(robot)
+    pts = [base_T_station.transform_point(x, y) for x, y in corners]
+    return [(pts[i], pts[(i + 1) % 4]) for i in range(4)]
+
 
 # Obstacles: (x, y, radius) in base_link, metres (lidar at the origin).
 DOCK_ONLY = [(0.0, 0.225, 0.015)]        # beside: in bD 0.25, not in bU 0.20
 UNDOCK_ONLY = [(-0.35, 0.0, 0.02)]       # behind: in cU 0.45, not in cD 0.25
 BOTH = DOCK_ONLY + UNDOCK_ONLY
+AHEAD = [(0.25, 0.0, 0.02)]              # 7 cm ahead of the body: in aD 0.35, not in aU 0.17
 
 
-def ray_distance(direction, obstacles, station_face):
-    """Distance along a base_link direction to the nearest wall, obstacle or station face."""
+def ray_distance(direction, obstacles, segments=()):
+    """Distance along a base_link direction to the nearest wall, obstacle or segment."""
     c, s = math.cos(direction), math.sin(direction)
     hits = []
     front, back, left, right = ROOM
@@ -55,10 +83,14 @@ def ray_distance(direction, obstacles, station_face):
         hits.append(left / s)
     if s < 0:
         hits.append(right / s)
-    if station_face and c > 0:
-        d = STATION_FACE / c
-        if abs(d * s) <= 0.20:               # a 40 cm wide face
-            hits.append(d)
+    for (ax, ay), (bx, by) in segments:
+        ex, ey = bx - ax, by - ay
+        den = ex * s - ey * c
+        if abs(den) > 1e-12:
+            t = (ex * ay - ey * ax) / den         # along the ray
+            u = (c * ay - s * ax) / den           # along the segment
+            if t > 0 and 0.0 <= u <= 1.0:
+                hits.append(t)
     for x, y, radius in obstacles:
         along = x * c + y * s
         off = x * s - y * c
@@ -67,10 +99,13 @@ def ray_distance(direction, obstacles, station_face):
     return min(hits)
 
 
-def rplidar_scan(obstacles=(), station_face=False, n=357, every_nan=13, every_inf=29,
-                 override=None):
+def rplidar_scan(obstacles=(), robot=None, n=357, every_nan=13, every_inf=29, override=None):
+    """A scan of the room and the ``obstacles`` (base_link) and, with the robot's map pose
+    ``robot``, of the station; ``robot`` is also broadcast as map -> base_link (``localise``)."""
+    segments = station_sides(robot) if robot is not None else ()
     scan = LaserScan()
-    scan.header.stamp = rospy.Time.now()
+    # Stamped at the start of the turn, as rplidar_ros does: tf has map -> base_link there.
+    scan.header.stamp = rospy.Time.now() - rospy.Duration(1.0 / SCAN_RATE)
     scan.header.frame_id = "laser"
     scan.angle_min, scan.angle_max = -math.pi, math.pi
     scan.angle_increment = 2 * math.pi / (n - 1)
@@ -80,7 +115,7 @@ def rplidar_scan(obstacles=(), station_face=False, n=357, every_nan=13, every_in
     ranges = []
     for j in range(n):
         theta = scan.angle_min + j * scan.angle_increment
-        r = ray_distance(theta + MOUNT_YAW, obstacles, station_face)
+        r = ray_distance(theta + MOUNT_YAW, obstacles, segments)
         if override is not None:
             r = override(j, r)
         elif every_nan and j % every_nan == 0:
@@ -101,7 +136,7 @@ def reversed_720_scan(obstacles=()):
     scan.angle_min = math.pi
     scan.angle_max = math.pi + 719 * scan.angle_increment
     scan.range_min, scan.range_max = 0.1, 30.0
-    scan.ranges = [ray_distance(scan.angle_min + j * scan.angle_increment + MOUNT_YAW, obstacles, False)
+    scan.ranges = [ray_distance(scan.angle_min + j * scan.angle_increment + MOUNT_YAW, obstacles)
                    for j in range(720)]
     return scan
 
@@ -125,9 +160,27 @@ class LidarSafetyTest(unittest.TestCase):
         t.transform.translation.z = 0.21
         t.transform.rotation.z, t.transform.rotation.w = math.sin(MOUNT_YAW / 2), math.cos(MOUNT_YAW / 2)
         cls.tf.sendTransform(t)
+        cls.robot = AWAY                     # map -> base_link broadcast, None: no localisation
+        cls.map_tf = tf2_ros.TransformBroadcaster()
         cls.make_scan = None                 # () -> LaserScan, or None for a silent lidar
         cls.sent = 0
         threading.Thread(target=cls.publish_scans, daemon=True).start()
+        threading.Thread(target=cls.publish_localisation, daemon=True).start()
+
+    @classmethod
+    def publish_localisation(cls):
+        rate = rospy.Rate(20.0)
+        while not rospy.is_shutdown():
+            robot = cls.robot
+            if robot is not None:
+                t = TransformStamped()
+                t.header.stamp = rospy.Time.now()
+                t.header.frame_id, t.child_frame_id = "map", "base_link"
+                t.transform.translation.x, t.transform.translation.y = robot.x, robot.y
+                r = t.transform.rotation
+                r.x, r.y, r.z, r.w = quaternion_from_yaw(robot.yaw)
+                cls.map_tf.sendTransform(t)
+            rate.sleep()
 
     @classmethod
     def on_code(cls, msg):
@@ -160,7 +213,9 @@ class LidarSafetyTest(unittest.TestCase):
             rate.sleep()
 
     # -- helpers ---------------------------------------------------------------------------
-    def send(self, make):
+    def send(self, make, robot=AWAY):
+        """Scans from ``make(n)``; the robot localised at ``robot`` (map), or not (None)."""
+        type(self).robot = robot
         type(self).make_scan = make
 
     def wait_for_code(self, code, timeout=20.0, stable=3):
@@ -203,10 +258,52 @@ class LidarSafetyTest(unittest.TestCase):
 
     # -- the cases -------------------------------------------------------------------------
     def test_1_zones(self):
-        for obstacles, face, code in ((DOCK_ONLY, False, 1), (UNDOCK_ONLY, False, 2), (BOTH, False, 3),
-                                      ((), True, 0), (BOTH, True, 3), ((), False, 0)):
-            self.send(lambda n, o=obstacles, f=face: rplidar_scan(o, f, n))
+        # (obstacles, robot pose in the map if the station is in the scan, code)
+        for obstacles, robot, code in ((DOCK_ONLY, None, 1), (UNDOCK_ONLY, None, 2), (BOTH, None, 3),
+                                       (AHEAD, None, 1), ((), docked(), 0), (BOTH, docked(), 3),
+                                       ((), docked(math.radians(5.0)), 0),
+                                       ((), docked(math.radians(-5.0)), 0),
+                                       (UNDOCK_ONLY, docked(math.radians(5.0)), 2),
+                                       ((), None, 0)):
+            self.send(lambda n, o=obstacles, r=robot: rplidar_scan(o, r, n),
+                      robot if robot is not None else AWAY)
             self.wait_for_code(code)
+
+    def test_1b_front_is_watched_away_from_the_station(self):
+        # Approaching the station, 0.6 m from its face, a box 0.25 m ahead of the lidar: 1.
+        robot = STATION.pose.compose(Pose2D(0.6, 0.0, math.pi))
+        self.send(lambda n: rplidar_scan((), robot, n), robot)
+        self.wait_for_code(0)
+        self.send(lambda n: rplidar_scan(AHEAD, robot, n), robot)
+        self.wait_for_code(1)
+        # Far from the station, the same.
+        self.send(lambda n: rplidar_scan(AHEAD, n=n))
+        self.wait_for_code(1)
+
+    def test_8_no_localisation_no_mask(self):
+        robot = docked(math.radians(5.0))
+        self.send(lambda n: rplidar_scan((), robot, n), robot)
+        self.wait_for_code(0)
+        values = self.wait_for_diagnostics(
+            lambda s, v: v.get("station mask active") == "True"
+            and int(v.get("returns masked in the last scan", "0")) > 0)
+        self.assertIn("at the scan's stamp", values["station mask"])
+        # Localisation stops: after mask_tf_max_age the face's edge is in both zones.
+        self.send(lambda n: rplidar_scan((), robot, n), None)
+        self.wait_for_code(3)
+        self.wait_for_log("station mask off")
+        values = self.wait_for_diagnostics(
+            lambda s, v: s.level == DiagnosticStatus.WARN and v.get("station mask active") == "False")
+        self.assertEqual(values["returns masked in the last scan"], "0")
+        # Aligned, without the mask, the face is in the dock zone (aD 0.35) only.
+        robot = docked()
+        self.send(lambda n: rplidar_scan((), robot, n), None)
+        self.wait_for_code(1)
+        # Localised again: masked.
+        self.send(lambda n: rplidar_scan((), robot, n), robot)
+        self.wait_for_code(0)
+        self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.OK
+                                  and v.get("station mask active") == "True")
 
     def test_2_invalid_readings(self):
         # Almost every beam NaN, the rest +inf, the obstacle still seen: NaN ignored, inf free.

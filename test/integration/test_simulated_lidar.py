@@ -2,9 +2,11 @@
 """rostest node (simulated_lidar.test): the simulator's lidar on /scan read by lidarSafety.
 
 The simulated world (use_sim_time) with lidarSafety and config/lidar_safety.yaml (dock zone
-a 0.17, b 0.25, c 0.25 m; undock zone a 0.17, b 0.20, c 0.45 m around the lidar), no docking core.
+a 0.35, b 0.25, c 0.25 m; undock zone a 0.17, b 0.20, c 0.45 m around the lidar; the stations of
+config/stations.yaml masked, placed by the simulator's map -> odom -> base_link), no docking core.
 Each test teleports the robot, clears the run-time obstacles and checks /obstacle_detected:
-0 at the approach point and docked (the station face against the plates), 2 for a box or a
+0 at the approach point and docked (the station face against the plates, aligned or turned by
+4 deg: masked), 1 for a box 0.25 m ahead of the robot at the approach point, 2 for a box or a
 person's legs just behind the robot, 1 for a box beside it, 3 for both, 0 once removed; and the
 scan itself (frame, beam counts, angles, the range to the face and the rate in sim time).
 """
@@ -31,7 +33,7 @@ from leela_docking.station import StationDatabase
 CONNECTOR_X = 0.18       # m, the robot's plates ahead of base_link
 SETTLE = 1.0             # sim s after a change: a few scans (10 Hz) pass through lidarSafety
 HOLD = 2.0               # sim s over which the expected code must hold in every message
-BOX_IDS = {"behind": 1, "beside": 2}
+BOX_IDS = {"behind": 1, "beside": 2, "ahead": 3}
 
 
 class SimulatedLidar(unittest.TestCase):
@@ -159,6 +161,15 @@ class SimulatedLidar(unittest.TestCase):
         self.remove(box)
         self.assert_code(0, "box behind removed")
 
+    def test_box_ahead_is_in_the_dock_zone_then_removed(self):
+        # 0.25 m ahead of the lidar (7 cm ahead of the body) at the approach point, 0.55 m from
+        # the station's face: inside aD 0.35 (the front is watched), beyond aU 0.17.
+        self.start_at(self.station.approach_pose())
+        box = self.box("ahead", 0.25, 0.0, 0.04, 0.06)
+        self.assert_code(1, "box ahead")
+        self.remove(box)
+        self.assert_code(0, "box ahead removed")
+
     def test_box_beside_is_in_the_dock_zone_then_removed(self):
         # 0.225 m to the left of the lidar: inside bD 0.25, beyond bU 0.20.
         self.start_at(self.station.approach_pose())
@@ -186,19 +197,24 @@ class SimulatedLidar(unittest.TestCase):
         self.assert_code(2, "legs behind the docked robot")
 
     def test_mating_pose_is_clear(self):
-        # Plates on the face, aligned: the face is 0.18 m ahead of the lidar, aD = aU = 0.17 m.
+        # Plates on the face, aligned: the face is 0.18 m ahead of the lidar, inside aD 0.35 m:
+        # masked (just outside aU 0.17 m).
         pose = self.mating_pose()
         self.assertAlmostEqual(pose.relative_to(self.station.pose).x, CONNECTOR_X)
         self.start_at(pose)
         self.assert_code(0, "docked, aligned")
 
-    def test_mating_turned_4_deg_puts_the_face_in_both_zones(self):
-        # A known limit of lidar_safety.yaml with the 0.4 m face (test_sim_lidar.py): turned by
-        # more than ~2.3 deg at contact (the endstop closes up to 8 deg), the face's edge, 0.2 m to
-        # the side, comes within a = 0.17 m of the lidar, inside both zones' sides (with the
-        # range noise, single scans flag it from ~0.5 deg on, most of them from ~2 deg).
+    def test_mating_turned_4_deg_is_clear(self):
+        # Without the station mask, turned by more than ~2.3 deg at contact (the endstop closes up
+        # to 8 deg) the face's edge, 0.2 m to the side, came within 0.17 m of the lidar, inside
+        # both zones' sides (test_sim_lidar.py): 3. The mask (station body + 6 cm) removes it.
         self.start_at(self.mating_pose(math.radians(4.0)))
-        self.assert_code(3, "docked, 4 deg off")
+        self.assert_code(0, "docked, 4 deg off")
+
+    def test_mating_turned_8_deg_is_clear(self):
+        # contact_yaw_tolerance, the most the endstop still closes at.
+        self.start_at(self.mating_pose(-math.radians(8.0)))
+        self.assert_code(0, "docked, 8 deg off")
 
     def test_scan_messages(self):
         self.start_at(self.station.approach_pose())

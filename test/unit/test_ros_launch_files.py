@@ -80,8 +80,9 @@ def test_shared_include_options():
 def test_simulation_runs_the_real_core_with_either_camera(camera, detector_nodes):
     config, nodes = load("leela_docking_simulation.launch", "headless:=true", f"camera:={camera}")
     assert param(config, "/use_sim_time") is True
-    assert {"leela_simulator", "fake_move_base", "leela_docking_core", "mux_cmdvel",
+    assert {"leela_simulator", "fake_move_base", "leela_docking_core", "mux_cmdvel", "lidarSafety",
             "leela_docking_testing"} | detector_nodes <= set(nodes)
+    assert "dock_connector" not in nodes   # the simulator publishes dock_endstop itself
     assert not ({"fake_marker", "camera_renderer", "marker_detector"} - detector_nodes) & set(nodes)
     assert "rviz" not in nodes and nodes["leela_docking_testing"].required
 

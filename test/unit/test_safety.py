@@ -8,11 +8,12 @@ import yaml
 from hypothesis import assume, given, settings, strategies as st
 
 from leela_docking.errors import ConfigError
-from leela_docking.geometry import quaternion_from_yaw
+from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
 from leela_docking.safety import (BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
-                                  UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor, Zone,
-                                  ZoneClassifier, bin_centre, bin_limits, bin_of, ray_limit,
-                                  resample, scan_problem)
+                                  UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor,
+                                  StationBox, Zone, ZoneClassifier, beam_points, bin_centre,
+                                  bin_limits, bin_of, in_stations, mask_stations, ray_limit,
+                                  resample, scan_problem, station_pose_3d)
 
 DEG = math.pi / 180.0
 INF = float("inf")
@@ -329,12 +330,12 @@ def test_leela_default_zones(point, code, mount):
 
 
 @pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
-def test_station_face_at_contact_flags_no_zone(mount):
-    # A 40 cm wide station face pressed against the contact plates (x = 0.18 m, robot_connector_x)
-    # seen by every beam that hits it: neither zone may stop the final centimetres of mating.
+def test_station_face_at_contact_is_an_obstacle_without_the_mask(mount):
+    # The front is watched now (aD 0.35): the face at contact (x = 0.18 m, robot_connector_x) is
+    # in the dock zone unless masked; just outside the undock zone's front (aU 0.17).
     face = [(BODY_FRONT, y) for y in np.linspace(-0.2, 0.2, 161)]
-    assert code_of(rplidar_scan(face, mount), mount=mount) == NO_OBSTACLE
-    # 1.5 cm nearer it would be something on the robot's front: flagged.
+    assert code_of(rplidar_scan(face, mount), mount=mount) == DOCK_ZONE
+    # 1.5 cm nearer it is something on the robot's front: both zones.
     face = [(BODY_FRONT - 0.015, y) for y in np.linspace(-0.2, 0.2, 161)]
     assert code_of(rplidar_scan(face, mount), mount=mount) == BOTH_ZONES
 
@@ -346,11 +347,246 @@ def test_default_zones_cover_the_footprint_turning_circle_behind_and_beside():
     zone = DEFAULTS.dock_zone()
     for angle in np.radians(np.arange(0, 360, 1.0)):
         x, y = radius * math.cos(angle), radius * math.sin(angle)
-        if x < DEFAULTS.aD:
-            assert zone.contains(x, y), (x, y)
+        assert zone.contains(x, y), (x, y)      # ahead too, now that the station is masked
+    # Driving forward at 0.10 m/s: ~4.5 cm stopping distance (0.3 s + v^2 / 2 / 0.4) and more.
+    assert DEFAULTS.aD - BODY_FRONT > 0.3 * 0.10 + 0.10 ** 2 / 2 / 0.4 + 0.10
+    # The undock zone's front stays just inside the body: the face at contact is outside it.
+    assert DEFAULTS.aU < BODY_FRONT
     # Backing out at the undock zone: 27 cm clear behind the body.
     assert DEFAULTS.cU - BODY_FRONT == pytest.approx(0.27)
     assert DEFAULTS.bU > BODY_SIDE
+
+
+# -- the station mask ---------------------------------------------------------------------------
+BODY = StationBox(-0.20, 0.0, -0.20, 0.20)     # config/stations.yaml: face 0.40 wide, 0.20 deep
+MARGIN = DEFAULTS.station_mask_margin
+
+
+def pose3(x, y, yaw, mirrored=False, z=0.0):
+    """A rigid 3D pose on the floor (turned by ``yaw``); ``mirrored``: seen from a frame upside
+    down (turned by pi about its x axis), as an inverted lidar sees the world."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if mirrored:
+        rotation = np.diag([1.0, -1.0, -1.0]) @ rotation
+    return Transform3D(rotation, np.array([x, y, z]))
+
+
+def docked(turned=0.0, connector_x=BODY_FRONT):
+    """lidar_T_station for a lidar at base_link's origin, the robot's plates on the face's
+    centre, heading turned by ``turned`` (rad) from facing the station."""
+    robot = Pose2D(-connector_x * math.cos(math.pi + turned), -connector_x * math.sin(math.pi + turned),
+                   math.pi + turned)                       # base_link in the station frame
+    return station_pose_3d(*robot).inverse()
+
+
+def cast_box(box, lidar_T_station, n=357, wall=5.0):
+    """An RPLidar-like scan (lidar frame) of the box's four sides and a round wall at ``wall``."""
+    inc = 2 * math.pi / (n - 1)
+    theta = -math.pi + inc * np.arange(n)
+    station_T_lidar = lidar_T_station.inverse()
+    origin = station_T_lidar.translation[:2]
+    dirs = (station_T_lidar.rotation[:2, :2] @ np.vstack([np.cos(theta), np.sin(theta)])).T
+    corners = [(box.x_max, box.y_max), (box.x_min, box.y_max), (box.x_min, box.y_min),
+               (box.x_max, box.y_min)]
+    ranges = np.full(n, wall)
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1]):
+        e = np.array([bx - ax, by - ay])
+        for j, d in enumerate(dirs):
+            den = d[0] * -e[1] + e[0] * d[1]
+            if abs(den) < 1e-12:
+                continue
+            w = np.array([ax, ay]) - origin
+            t = (w[0] * -e[1] + e[0] * w[1]) / den
+            u = (d[0] * w[1] - d[1] * w[0]) / den
+            if t > 0 and 0 <= u <= 1:
+                ranges[j] = min(ranges[j], t)
+    return dict(ranges=list(ranges), angle_min=-math.pi, angle_increment=inc, range_min=0.15,
+                range_max=12.0)
+
+
+def masked(scan, stations, margin=MARGIN):
+    return dict(scan, ranges=list(mask_stations(stations=stations, margin=margin, **scan).ranges))
+
+
+@pytest.mark.parametrize("x, y, distance", [
+    (-0.1, 0.0, 0.0), (0.0, 0.2, 0.0), (-0.2, -0.2, 0.0),        # inside, on the face, a corner
+    (0.05, 0.0, 0.05), (-0.1, 0.26, 0.06), (-0.3, 0.0, 0.1),     # ahead, beside, behind
+    (0.03, 0.24, 0.05), (-0.23, -0.24, 0.05),                    # beyond corners: Euclidean
+])
+def test_station_box_distance_by_hand(x, y, distance):
+    assert float(BODY.distance(x, y)) == pytest.approx(distance)
+
+
+def test_in_stations_by_hand():
+    pose = docked()                 # face 0.18 m ahead of the lidar, its normal towards it
+    points = np.array([
+        [0.18, 0.10, 0.0],          # on the face
+        [0.25, 0.0, 0.0],           # inside the body
+        [0.13, 0.0, 0.0],           # 5 cm in front of the face: within the 6 cm margin
+        [0.11, 0.0, 0.0],           # 7 cm in front: seen
+        [0.13, 0.25, 0.0],          # 5 cm off the face and 5 cm beside: 7.1 cm from the corner
+        [0.18, -0.255, 0.0],        # 5.5 cm beside the face's edge
+        [0.45, 0.0, 0.0],           # 7 cm behind the station's back
+        [np.nan, 0.0, 0.0], [np.inf, 0.0, 0.0],
+    ])
+    expected = [True, True, True, False, False, True, False, False, False]
+    assert list(in_stations(points, [(BODY, pose)], MARGIN)) == expected
+    assert not in_stations(points, [], MARGIN).any()
+    # Two stations: either masks. Heights do not matter (a prism).
+    other = pose3(-1.0, 0.0, 0.0)
+    points2 = np.vstack([points, [[-1.1, 0.0, 0.5]]])
+    assert list(in_stations(points2, [(BODY, pose), (BODY, other)], MARGIN)) == expected + [True]
+
+
+def test_in_stations_with_a_lidar_upside_down():
+    # The same world seen by an upside-down lidar: y (and z) of every point flip, so do the poses.
+    flip = pose3(0.0, 0.0, 0.0, mirrored=True)
+    station = docked(math.radians(6.0))
+    points = np.column_stack([np.random.default_rng(1).uniform(-0.5, 0.6, (400, 2)), np.zeros(400)])
+    upright = in_stations(points, [(BODY, station)], MARGIN)
+    flipped = in_stations(points @ flip.rotation.T, [(BODY, flip.compose(station))], MARGIN)
+    assert upright.any() and (~upright).any()
+    assert list(upright) == list(flipped)
+
+
+def test_mask_only_touches_returns():
+    pose = docked()
+    # Beams straight ahead (angle 0): on the face; NaN, -inf, +inf, below range_min, over max.
+    scan = dict(ranges=[0.18, np.nan, -np.inf, np.inf, 0.10, 20.0, 0.18], angle_min=0.0,
+                angle_increment=0.0, range_min=0.15, range_max=12.0)
+    out = mask_stations(stations=[(BODY, pose)], margin=MARGIN, **scan)
+    assert out.masked == 2
+    assert out.ranges[0] == INF and out.ranges[6] == INF
+    assert math.isnan(out.ranges[1]) and out.ranges[2] == -INF and out.ranges[3] == INF
+    assert out.ranges[4] == 0.10 and out.ranges[5] == 20.0
+    nothing = mask_stations(stations=[], margin=MARGIN, **scan)
+    assert nothing.masked == 0 and nothing.ranges[0] == 0.18
+
+
+def test_beam_points():
+    pts = beam_points([1.0, 2.0, np.inf], -math.pi / 2, math.pi / 2)
+    assert pts[0] == pytest.approx([0.0, -1.0, 0.0], abs=1e-12)
+    assert pts[1] == pytest.approx([2.0, 0.0, 0.0])
+    assert pts.shape == (3, 3)
+
+
+@pytest.mark.parametrize("degrees", [0.0, 2.0, 4.0, 5.0, -5.0, 8.0, -8.0])
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
+def test_docked_turned_the_station_is_masked(degrees, mount):
+    # Docked, turned by up to contact_yaw_tolerance (8 deg): without the mask the face is in the
+    # dock zone (and, from ~2.3 deg on, its edge in both zones' sides); with it, no obstacle.
+    base_T_station = docked(math.radians(degrees))
+    # A lidar turned round on its mount sees the same base_link world in its own frame.
+    lidar_T_base = pose3(0.0, 0.0, -mount.yaw)
+    pose = lidar_T_base.compose(base_T_station)
+    scan = cast_box(BODY, pose)
+    raw = code_of(scan, mount=mount)
+    assert raw & DOCK_ZONE
+    if abs(degrees) >= 4.0:
+        assert raw == BOTH_ZONES
+    assert code_of(masked(scan, [(BODY, pose)]), mount=mount) == NO_OBSTACLE
+
+
+def test_docked_the_mask_does_not_hide_obstacles_away_from_the_station():
+    pose = docked(math.radians(5.0))
+    scan = cast_box(BODY, pose)
+    for point, code in (((-0.35, 0.0), UNDOCK_ZONE),          # behind
+                        ((0.0, 0.22), DOCK_ZONE),             # beside
+                        ((0.16, 0.0), BOTH_ZONES)):           # over the body's front: 2 cm from the face
+        j = int(round((math.atan2(point[1], point[0]) + math.pi) / scan["angle_increment"]))
+        with_obstacle = dict(scan, ranges=list(scan["ranges"]))
+        with_obstacle["ranges"][j] = math.hypot(*point)
+        if point[0] == 0.16:
+            # Within the margin of the face: masked like the face (the price of the margin).
+            assert code_of(masked(with_obstacle, [(BODY, pose)])) == NO_OBSTACLE
+        else:
+            assert code_of(masked(with_obstacle, [(BODY, pose)])) == code
+
+
+def test_approaching_an_obstacle_ahead_is_seen():
+    # 0.5 m from the face, a box 0.25 m ahead of the lidar (25 cm from the face): dock zone.
+    pose = station_pose_3d(*Pose2D(0.5, 0.0, math.pi)).inverse()
+    scan = cast_box(BODY, pose)
+    assert code_of(masked(scan, [(BODY, pose)])) == NO_OBSTACLE      # face at 0.5 > aD
+    obstacle = cast_box(StationBox(0.24, 0.26, -0.02, 0.02), pose3(0.0, 0.0, 0.0))
+    both = dict(scan, ranges=list(np.minimum(scan["ranges"], obstacle["ranges"])))
+    assert code_of(both) == DOCK_ZONE
+    assert code_of(masked(both, [(BODY, pose)])) == DOCK_ZONE
+
+
+# Random poses of a station box in the lidar frame, upright or upside down.
+box_poses = st.builds(pose3, st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-math.pi, math.pi),
+                      st.booleans())
+boxes = st.builds(lambda x0, dx, y0, dy: StationBox(x0, x0 + dx, y0, y0 + dy),
+                  st.floats(-0.5, 0.0), st.floats(0.01, 0.6), st.floats(-0.5, 0.0), st.floats(0.01, 0.6))
+
+
+def one_beam(point, k=5, n=12, inc=0.4 * DEG):
+    """A scan whose beam ``k`` ends exactly at the lidar-frame ``point``; the rest +inf."""
+    theta = math.atan2(point[1], point[0])
+    ranges = [INF] * n
+    ranges[k] = math.hypot(point[0], point[1])
+    return dict(ranges=ranges, angle_min=theta - k * inc, angle_increment=inc, range_min=0.01,
+                range_max=20.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(boxes, box_poses, st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(-math.pi, math.pi),
+       st.floats(0.005, 0.15))
+def test_a_point_on_the_face_within_the_margin_is_always_masked(box, pose, along, reach, direction,
+                                                               margin):
+    y = box.y_min + along * (box.y_max - box.y_min)
+    r = reach * margin * (1.0 - 1e-6)
+    local = np.array([box.x_max + r * math.cos(direction), y + r * math.sin(direction), 0.0])
+    point = pose.apply(local)
+    assume(0.02 < math.hypot(point[0], point[1]) < 19.0)
+    out = mask_stations(stations=[(box, pose)], margin=margin, **one_beam(point))
+    assert out.masked == 1 and out.ranges[5] == INF
+
+
+def near_corner(box, corner, angle, beyond):
+    """A point off ``corner`` (0..3) of ``box``, in its outward quadrant (``angle`` in [0, 1]),
+    ``beyond`` (m) from it: there, distances to the box are Euclidean, not per axis."""
+    sx, sy = ((1, 1), (-1, 1), (-1, -1), (1, -1))[corner]
+    cx = box.x_max if sx > 0 else box.x_min
+    cy = box.y_max if sy > 0 else box.y_min
+    a = angle * math.pi / 2
+    return cx + sx * beyond * math.cos(a), cy + sy * beyond * math.sin(a)
+
+
+anywhere = st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5))
+
+
+@settings(max_examples=400, deadline=None)
+@given(boxes, box_poses, st.one_of(anywhere, st.tuples(st.integers(0, 3), st.floats(0.0, 1.0),
+                                                      st.floats(0.0, 0.25))),
+       st.floats(0.0, 0.15))
+def test_a_point_beyond_the_margin_is_never_masked(box, pose, where, margin):
+    x, y = where if len(where) == 2 else near_corner(box, *where)
+    nearest = (min(max(x, box.x_min), box.x_max), min(max(y, box.y_min), box.y_max))
+    assume(math.hypot(x - nearest[0], y - nearest[1]) > margin + 1e-6)   # not box.distance
+    point = pose.apply([x, y, 0.0])
+    assume(0.02 < math.hypot(point[0], point[1]) < 19.0)
+    out = mask_stations(stations=[(box, pose)], margin=margin, **one_beam(point))
+    assert out.masked == 0 and out.ranges[5] == pytest.approx(math.hypot(point[0], point[1]))
+
+
+reading = st.one_of(st.floats(0.0, 3.0), st.sampled_from([INF, -INF, NAN, 0.05, 20.0]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(reading, min_size=1, max_size=400), st.floats(-math.pi, math.pi),
+       st.floats(0.2 * DEG, 2.0 * DEG), st.lists(st.tuples(boxes, box_poses), max_size=3),
+       st.floats(0.0, 0.15), st.sampled_from([LidarMount(), YAW_PI, LidarMount(0.3, True)]))
+def test_masking_never_adds_an_obstacle(ranges, angle_min, inc, stations, margin, mount):
+    scan = dict(ranges=ranges, angle_min=angle_min, angle_increment=inc, range_min=0.15,
+                range_max=12.0)
+    before, raw = LEELA.classify_scan(mount=mount, **scan)
+    after, out = LEELA.classify_scan(mount=mount, **masked(scan, stations, margin))
+    assert after & ~before == 0                       # never a bit that was not set
+    assert np.all(out.nearest >= raw.nearest)        # every bin as far or farther
+    assert out.usable_beams == raw.usable_beams      # masked returns are free, still usable
 
 
 # -- every scan shape gives the same answer ----------------------------------------------------
@@ -457,6 +693,10 @@ def test_config_file_holds_every_parameter_with_the_code_defaults():
     ({"scan_timeout": 0}, "/lidarSafety/scan_timeout"), ({"bD": "wide"}, "/lidarSafety/bD"),
     ({"a_D": 0.3}, "/lidarSafety/a_D"), ({"max_tilt": 2.0}, "/lidarSafety/max_tilt"),
     ({"publish_zones": 1}, "/lidarSafety/publish_zones"),
+    ({"station_mask_margin": -0.01}, "/lidarSafety/station_mask_margin"),
+    ({"station_mask_margin": 1.0}, "/lidarSafety/station_mask_margin"),
+    ({"mask_tf_max_age": 0.0}, "/lidarSafety/mask_tf_max_age"),
+    ({"mask_stations": "yes"}, "/lidarSafety/mask_stations"),
 ])
 def test_wrong_parameters_are_named(values, name):
     with pytest.raises(ConfigError) as error:

@@ -9,7 +9,8 @@ import pytest
 from leela_docking.config import dataclass_from_params
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D
-from leela_docking.safety import LidarMount, LidarSafetyParams, ZoneClassifier
+from leela_docking.safety import (LidarMount, LidarSafetyParams, StationBox, ZoneClassifier,
+                                  mask_stations, station_pose_3d)
 from leela_docking.sim.lidar import (LIDAR_CHECKS, LaserMount, LidarParams, LidarWorld,
                                      SimulatedLidar, box_segments, cast, check_lidar_params,
                                      circle_segments, mount_from_urdf, room_segments,
@@ -226,12 +227,25 @@ def test_a_scan_of_the_default_world_takes_well_under_a_millisecond():
 
 
 # -- against the lidarSafety zones (config/lidar_safety.yaml's defaults) --------------------------
-def zones_code(robot, yaw_error=0.0, p=EXACT):
-    world = LidarWorld.from_params(p, [Pose2D(-0.14, -0.69, 0.0)])
-    safety = LidarSafetyParams()
+STATION = Pose2D(-0.14, -0.69, 0.0)        # room301
+OLD_ZONES = dict(aD=0.17, aU=0.17)         # before the station mask: the front not watched
+
+
+def zones_code(robot, p=EXACT, mask=True, margin=None, **zones):
+    """lidarSafety's code for a scan of the default world from ``robot`` (map), the station
+    masked as the node does it (the robot perfectly localised) unless ``mask`` is false."""
+    world = LidarWorld.from_params(p, [STATION])
+    safety = LidarSafetyParams(**zones)
     classifier = ZoneClassifier(safety.dock_zone(), safety.undock_zone())
     scan = SimulatedLidar(p, rng()).scan(world, robot, LaserMount.planar())
-    code, _ = classifier.classify_scan(scan.ranges, scan.angle_min, scan.angle_increment,
+    ranges = scan.ranges
+    if mask:
+        box = StationBox(-p.station_depth, 0.0, -p.station_width / 2, p.station_width / 2)
+        lidar_T_station = station_pose_3d(*robot).inverse().compose(station_pose_3d(*STATION))
+        ranges = mask_stations(ranges, scan.angle_min, scan.angle_increment, scan.range_min,
+                               scan.range_max, [(box, lidar_T_station)],
+                               safety.station_mask_margin if margin is None else margin).ranges
+    code, _ = classifier.classify_scan(ranges, scan.angle_min, scan.angle_increment,
                                        scan.range_min, scan.range_max, LidarMount())
     return code
 
@@ -242,25 +256,27 @@ def mating(yaw_error=0.0):
     return Pose2D(-0.14 - 0.18 * math.cos(yaw), -0.69 - 0.18 * math.sin(yaw), yaw)
 
 
-def test_the_station_face_at_contact_is_outside_the_zones_when_aligned():
-    assert zones_code(Pose2D(0.66, -0.69, math.pi)) == 0
-    assert zones_code(mating()) == 0
-    assert zones_code(mating(), p=LidarParams()) == 0
-
-
-def test_the_face_enters_both_zones_at_contact_beyond_about_2_3_degrees_of_yaw_error():
-    # Documents a limit of config/lidar_safety.yaml (aD = aU = 0.17 m, bD 0.25, bU 0.20) with a
-    # 0.4 m wide face: the plates touch at 0.18 m, but with a heading error err the face's edge,
-    # 0.2 m to the side, comes 0.2 * tan(err) nearer, inside a = 0.17 m (less the 1-degree bins'
-    # over-reach) from err ~2.3 deg on, and it lies within both zones' sides. The endstop
-    # closes up to 8 deg (contact_yaw_tolerance), so such a contact reads as code 3.
-    for deg in (0.0, 1.0, 2.0, -2.0):
+def test_the_station_face_at_contact_is_masked_out_of_the_zones():
+    assert zones_code(Pose2D(0.66, -0.69, math.pi), mask=False) == 0
+    for deg in (0.0, 2.0, -2.6, 4.0, 8.0, -8.0):
         assert zones_code(mating(math.radians(deg))) == 0, deg
+        assert zones_code(mating(math.radians(deg)), p=LidarParams()) == 0, deg
+    # Unmasked, the face at 0.18 m is inside the dock zone's front (aD 0.35 m).
+    assert zones_code(mating(), mask=False) == 1
+
+
+def test_without_the_mask_the_face_enters_both_zones_beyond_about_2_3_degrees_of_yaw_error():
+    # The limit that made the station mask necessary, with the zones of before (aD = aU = 0.17 m,
+    # bD 0.25, bU 0.20) and the 0.4 m wide face: the plates touch at 0.18 m, but with a heading
+    # error err the face's edge, 0.2 m to the side, comes 0.2 * tan(err) nearer, inside
+    # a = 0.17 m (less the 1-degree bins' over-reach) from err ~2.3 deg on, and it lies within
+    # both zones' sides. The endstop closes up to 8 deg (contact_yaw_tolerance).
+    for deg in (0.0, 1.0, 2.0, -2.0):
+        assert zones_code(mating(math.radians(deg)), mask=False, **OLD_ZONES) == 0, deg
     for deg in (2.6, -2.6, 4.0, 8.0):
-        assert zones_code(mating(math.radians(deg))) == 3, deg
+        assert zones_code(mating(math.radians(deg)), mask=False, **OLD_ZONES) == 3, deg
 
 
-# -- parameters ----------------------------------------------------------------------------------
 def test_parameter_checks():
     ok = dataclass_from_params(LidarParams, {"obstacles": [[1, 2, 0, 0.1, 0.1]]}, "l/", LIDAR_CHECKS)
     assert ok.obstacles == [[1, 2, 0, 0.1, 0.1]]

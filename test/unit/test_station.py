@@ -45,6 +45,11 @@ def test_mating_pose_faces_the_station():
     (lambda s: s["markers"].append({"id": 1, "y": 0.3, "z": 0.1}), "markers"),
     (lambda s: s["markers"][0].update(y=float("nan")), "markers[0].y"),
     (lambda s: s["pose"].pop("yaw"), "pose.yaw"),
+    (lambda s: s.update(face_width=0.0), "face_width"),
+    (lambda s: s.update(face_width=-0.4), "face_width"),
+    (lambda s: s.update(depth=0), "depth"),
+    (lambda s: s.update(depth="deep"), "depth"),
+    (lambda s: s.update(depth=float("inf")), "depth"),
 ])
 def test_bad_station_names_the_parameter(edit, name):
     data = load()
@@ -76,3 +81,22 @@ def test_marker_frame_faces_out_of_the_station():
     assert np.allclose(t.rotation[:, 1], [0, 0, 1])          # y up
     assert np.isclose(np.linalg.det(t.rotation), 1.0)        # right-handed
     assert np.allclose(t.translation, [0.0, marker.y, marker.z])
+
+
+def test_face_width_and_depth_from_the_file_and_their_defaults():
+    station = StationDatabase.from_yaml_file(CONFIG).get("room301")
+    assert (station.face_width, station.depth) == (0.40, 0.20)
+    assert station.body() == pytest.approx((-0.20, 0.0, -0.20, 0.20))
+    data = load()
+    for key in ("face_width", "depth"):
+        data["stations"][0].pop(key)
+    station = StationDatabase.from_dict(data).get("room301")
+    assert (station.face_width, station.depth) == (0.40, 0.20)      # optional, same defaults
+
+
+def test_body_reaches_the_contact_plates_where_they_stand_out():
+    data = load()
+    data["stations"][0].update(face_width=0.5, depth=0.1, connector_offset=0.03)
+    assert StationDatabase.from_dict(data).get("room301").body() == pytest.approx((-0.1, 0.03, -0.25, 0.25))
+    data["stations"][0].update(connector_offset=-0.01)                # recessed plates: the face
+    assert StationDatabase.from_dict(data).get("room301").body()[1] == 0.0
