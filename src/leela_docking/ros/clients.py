@@ -25,9 +25,35 @@ class Outcome(NamedTuple):
     docking_result: Optional[int] = None   # leela_docking result code for docking goals
 
 
+class SimpleActionClient(actionlib.SimpleActionClient):
+    """actionlib's SimpleActionClient without the race in its send_goal.
+
+    A status update that arrives while send_goal has sent the goal but not yet stored its handle
+    is dropped there with "Got a transition callback on a goal handle that we're not tracking";
+    here it is kept and replayed once the handle is stored, so no transition is lost.
+    """
+
+    def send_goal(self, goal, done_cb=None, active_cb=None, feedback_cb=None):
+        self._early_transitions = []
+        self._sending = True
+        try:
+            super().send_goal(goal, done_cb, active_cb, feedback_cb)
+        finally:
+            self._sending = False
+        for gh in self._early_transitions:
+            if gh == self.gh:
+                super()._handle_transition(gh)
+
+    def _handle_transition(self, gh):
+        if getattr(self, "_sending", False) and gh != self.gh:
+            self._early_transitions.append(gh)
+            return
+        super()._handle_transition(gh)
+
+
 def connect(name: str, action, timeout: float) -> actionlib.SimpleActionClient:
     """A client of the action server ``name``; raises RuntimeError if it does not appear in time."""
-    client = actionlib.SimpleActionClient(name, action)
+    client = SimpleActionClient(name, action)
     rospy.loginfo("waiting for the %s action server", name)
     if not client.wait_for_server(rospy.Duration(timeout)):
         raise RuntimeError(f"action server '{name}' not available after {timeout:g} s")
