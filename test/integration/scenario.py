@@ -27,7 +27,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool, Int32, String, UInt8
 
-from leela_docking.errors import DockingResult, DockingState
+from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, wrap_angle
 from leela_docking.msg import leela_dockingAction, leela_dockingGoal
 from leela_docking.ros.conversions import pose2d_from_pose
@@ -279,6 +279,15 @@ class Scenario(unittest.TestCase):
                         f"feedback never reached state {DockingState(state).name}"
                         f"{'' if math.isinf(min_distance) else f' within {min_distance} m'}; states "
                         f"{sorted(set(w.feedback_states()))}, goal active: {w.goal_active()}")
+
+    def start_approach(self) -> None:
+        """Dock from the approach point; return once the robot drives toward the station."""
+        w = self.world
+        self.start_at(w.approach_pose())
+        w.send_goal(DockingCommand.DOCK)
+        self.wait_for_state(DockingState.DOCKING_STATION, 60.0, min_distance=0.45)
+        self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and w.cmd_docking.latest[0] > 0.02, 5.0),
+                        "the robot is not driving toward the station")
 
 
 def yaw_travel(poses: List[Pose2D]) -> float:

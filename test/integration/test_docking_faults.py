@@ -51,15 +51,6 @@ class DockingFaults(Scenario):
         super().tearDown()
         self.relay.markers = self.relay.endstop = True
 
-    def start_approach(self):
-        """Dock from the approach point and return once the robot drives toward the station."""
-        w = self.world
-        self.start_at(w.approach_pose())
-        w.send_goal(DockingCommand.DOCK)
-        self.wait_for_state(DockingState.DOCKING_STATION, 60.0, min_distance=0.45)
-        self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and w.cmd_docking.latest[0] > 0.02, 5.0),
-                        "the robot is not driving toward the station")
-
     def test_markers_lost_mid_approach(self):
         w = self.world
         self.start_approach()

@@ -100,11 +100,7 @@ class DockingScenarios(Scenario):
 
     def test_cancel_mid_approach(self):
         w = self.world
-        self.start_at(w.approach_pose())
-        w.send_goal(DockingCommand.DOCK)
-        self.wait_for_state(DockingState.DOCKING_STATION, 60.0, min_distance=0.45)
-        self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and w.cmd_docking.latest[0] > 0.02, 5.0),
-                        "the robot is not driving toward the station")
+        self.start_approach()
         t_cancel = rospy.get_time()
         w.client.cancel_goal()
         self.assert_result(5.0, GoalStatus.PREEMPTED, DockingResult.PREEMPTED)
