@@ -45,6 +45,11 @@ if [ ! -s "$RESULTS" ]; then
   exit 1
 fi
 echo "simulate: per-cycle results in $RESULTS"
+# A top-down picture of the docking paths next to it (informative: a plotting problem is said,
+# not fatal).
+PYTHONPATH="$REPO/src${PYTHONPATH:+:$PYTHONPATH}" MPLBACKEND=Agg "$REPO/.venv/bin/python3" \
+  -m leela_docking.analysis.trajectories "$RESULTS" --out "${RESULTS%.json}.png" \
+  | sed 's/^/simulate: /' || echo "simulate: could not plot the trajectories"
 # The summary is the very last line.
 /usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["summary"])' "$RESULTS"
 exit "$rc"
