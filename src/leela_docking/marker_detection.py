@@ -39,7 +39,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .geometry import Transform3D
-from .station import Station, StationDatabase, StationMarker
+from .station import Station, StationDatabase
 
 DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_4X4_250", "DICT_4X4_1000",
                 "DICT_5X5_50", "DICT_5X5_100", "DICT_5X5_250", "DICT_5X5_1000",

@@ -13,7 +13,6 @@ Every test method must be independent (unittest runs them in alphabetical order)
 from __future__ import annotations
 
 import math
-import os
 import threading
 import time
 import unittest

@@ -7,7 +7,6 @@
   station has, are dropped: the running core stays alive, a dock goal finds no station
   (STATION_NOT_FOUND after the shortened search) and the mux is handed back.
 """
-import math
 import subprocess
 import sys
 import threading

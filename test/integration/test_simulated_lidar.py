@@ -18,7 +18,6 @@ import unittest
 
 import rospy
 import rostest
-from geometry_msgs.msg import Point
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan

@@ -128,7 +128,7 @@ def test_commands_respect_speed_and_acceleration_limits():
 
 def test_station_out_of_view_is_found_by_rotation():
     w = World(robot=Pose2D(0.8, 0.0, math.pi + 2.0))
-    out = w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
     assert all(0 < o.command.angular <= 0.15 and o.command.linear == 0 for o in w.commands[1:-1])
     assert w.faces_station()
     assert w.run(0).result == DockingResult.SUCCESS
@@ -137,7 +137,6 @@ def test_station_out_of_view_is_found_by_rotation():
 def test_no_station_fails_after_two_turns():
     w = World()
     w.visible = False
-    start_yaw, turned = w.robot.yaw, 0.0
     out = w.run(0)
     turned = sum(abs(o.command.angular) * DT for o in w.commands)
     assert out.result == DockingResult.STATION_NOT_FOUND

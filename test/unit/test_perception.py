@@ -4,7 +4,7 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D, Transform3D, rotation_from_quaternion, wrap_angle
+from leela_docking.geometry import Pose2D, Transform3D, wrap_angle
 from leela_docking.perception import (MarkerObservation, PoseHistory, StationEstimate, StationTracker,
                                       TrackerParams, estimate_station_in_base, observation_from_camera)
 from leela_docking.station import StationDatabase

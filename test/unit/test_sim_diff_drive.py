@@ -1,7 +1,6 @@
 """Motors, kinematics, odometry and teleport of the simulator (leela_docking.sim)."""
 import math
 
-import numpy as np
 import pytest
 
 from leela_docking.geometry import Pose2D, wrap_angle
