@@ -244,19 +244,46 @@ def _rate_panel(ax, points, keys=(("single_posed", SINGLE_STYLE), ("fusion_posed
     ax.set_xlabel("reference distance d [m]")
 
 
+# The two methods of every error figure: the centre marker alone and the three-marker fusion.
+METHODS = ((lambda p: p.single, SINGLE_STYLE), (lambda p: p.fusion, FUSION_STYLE))
+
+
+def _error_figure():
+    """(plt, fig, error axes, pose-output-rate axes) of Figs 6.7 / 6.8."""
+    plt = _pyplot()
+    fig, (ax, ar) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    return plt, fig, ax, ar
+
+
+def _summaries(points, errs_of, field: str):
+    """Distances and stats.summary of ``field`` of one method's errors, where it has any."""
+    xs, sms = [], []
+    for p in points:
+        sm = stats.summary(getattr(e, field) for e in errs_of(p))
+        if sm["n"]:
+            xs.append(p.distance)
+            sms.append(sm)
+    return xs, sms
+
+
+def _finish_error_figure(plt, fig, ar, points, path: str, note: str) -> None:
+    _rate_panel(ar, points)
+    ar.set_xlim(0, max(p.distance for p in points) * 1.03)
+    if note:
+        _note(fig, note)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def plot_distance_error(points, path: str, title: str = "Fig 6.7: distance error (straight on)", note: str = "") -> None:
     """Mean signed distance error (± 1 sd band) of both methods against distance; pose output
     rate below."""
-    plt = _pyplot()
-    fig, (ax, ar) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    for errs_of, style in ((lambda p: p.single, SINGLE_STYLE), (lambda p: p.fusion, FUSION_STYLE)):
-        xs, m, s = [], [], []
-        for p in points:
-            sm = stats.summary(e.distance_error for e in errs_of(p))
-            if sm["n"]:
-                xs.append(p.distance)
-                m.append(1e3 * sm["mean"])
-                s.append(1e3 * sm["std"])
+    plt, fig, ax, ar = _error_figure()
+    for errs_of, style in METHODS:
+        xs, sms = _summaries(points, errs_of, "distance_error")
+        m = [1e3 * sm["mean"] for sm in sms]
+        s = [1e3 * sm["std"] for sm in sms]
         ax.plot(xs, m, ms=4, **style)
         ax.fill_between(xs, [a - b for a, b in zip(m, s)], [a + b for a, b in zip(m, s)], color=style["color"], alpha=0.18)
     lim = 1e3 * thesis.FIG_6_7_MAX_ERROR_BELOW_1M
@@ -266,27 +293,16 @@ def plot_distance_error(points, path: str, title: str = "Fig 6.7: distance error
     ax.set_ylabel("distance error, mean ± sd [mm]")
     ax.set_title(title)
     ax.legend(fontsize=8, loc="upper left")
-    _rate_panel(ar, points)
-    ar.set_xlim(0, max(p.distance for p in points) * 1.03)
-    if note:
-        _note(fig, note)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
-    fig.savefig(path)
-    plt.close(fig)
+    _finish_error_figure(plt, fig, ar, points, path, note)
 
 
 def plot_angle_error(points, path: str, title: str = "Fig 6.8: angle (yaw) error (straight on)", note: str = "") -> None:
     """Mean |yaw error| (solid) and its 95th percentile (dashed) against distance, log scale."""
-    plt = _pyplot()
-    fig, (ax, ar) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    for errs_of, style in ((lambda p: p.single, SINGLE_STYLE), (lambda p: p.fusion, FUSION_STYLE)):
-        xs, m, q = [], [], []
-        for p in points:
-            sm = stats.summary(e.yaw_error_deg for e in errs_of(p))
-            if sm["n"]:
-                xs.append(p.distance)
-                m.append(max(sm["mean_abs"], 1e-3))
-                q.append(max(sm["p95_abs"], 1e-3))
+    plt, fig, ax, ar = _error_figure()
+    for errs_of, style in METHODS:
+        xs, sms = _summaries(points, errs_of, "yaw_error_deg")
+        m = [max(sm["mean_abs"], 1e-3) for sm in sms]
+        q = [max(sm["p95_abs"], 1e-3) for sm in sms]
         ax.plot(xs, m, ms=4, **dict(style, label=style["label"] + ": mean |error|"))
         ax.plot(xs, q, color=style["color"], ls="--", lw=1, label="... 95th percentile")
     ax.plot([0.2, 1.0], [thesis.FIG_6_8_NEAR_ERROR_DEG] * 2, color=THESIS_COLOUR, lw=2.5, alpha=0.6,
@@ -296,13 +312,7 @@ def plot_angle_error(points, path: str, title: str = "Fig 6.8: angle (yaw) error
     ax.set_ylabel("|yaw error| [deg] (log)")
     ax.set_title(title)
     ax.legend(fontsize=7.5, loc="lower right", ncol=2)
-    _rate_panel(ar, points)
-    ar.set_xlim(0, max(p.distance for p in points) * 1.03)
-    if note:
-        _note(fig, note)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
-    fig.savefig(path)
-    plt.close(fig)
+    _finish_error_figure(plt, fig, ar, points, path, note)
 
 
 def plot_speed(points, path: str, exposure: float, focal: float, note: str = "") -> None:
