@@ -8,9 +8,20 @@ mux_timeout: 5.0               # s to wait for the mux at a goal's start -> MUX_
 mux_fallback_input: cmd_vel_nav  # handed back if the mux's previous input was already ours
 base_frame: base_link
 camera_tf_timeout: 1.0         # s to wait for the camera mount transform
+diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
+
+# Inputs are fresh or unsafe (ages on the ROS clock, from the message's arrival).
+obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
+endstop_max_age: 3.0           # s, older dock_endstop -> unknown (3 slow polls of dock_connector at 1 Hz)
+battery_max_age: 3.0           # s, older battery_state -> no charging current known
+mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives -> MUX_UNAVAILABLE
+odometry_history: 3.0          # s of odometry kept to place camera frames in time
+marker_stamp_tolerance: 0.5    # s a detection's stamp may lie outside the odometry history (else dropped)
+marker_range_per_size: 80.0    # detections farther than this x marker side are dropped (50 mm: 4.0 m)
+rate_window: 5.0               # s over which diagnostics count detections per second
 
 # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
 # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
@@ -41,3 +52,14 @@ max_angular_speed: 0.5         # rad/s
 turn_in_place_error: 0.35      # rad, turn without driving above this heading error
 max_linear_accel: 0.4          # m/s^2
 max_angular_accel: 1.5         # rad/s^2
+
+# No false success: contact must be plausible, and charging confirmed.
+contact_tolerance: 0.06        # m, plates this near the station's (by the estimate) for contact to count
+contact_heading_tolerance: 0.5 # rad, heading this near facing the station for contact to count
+contact_debounce: 2.0          # s closed without a break for contact to count with no recent estimate
+endstop_wait_timeout: 2.0      # s of a stale endstop while mating (robot stopped) -> CONNECTOR_UNAVAILABLE
+require_charging: true         # docked = contact + charging current (false: contact alone)
+charging_current_threshold: 0.1  # A into the battery that counts as charging (dock_connector's too)
+charge_timeout: 10.0           # s from contact to charging current -> NOT_CHARGING (robot stays)
+undock_when_not_docked: false  # true: UNDOCK drives back even with no contact, away from a station
+undock_docked_distance: 0.15   # m, with the endstop open: plates this near the station's count as docked

@@ -17,9 +17,10 @@ from typing import NamedTuple, Optional, Tuple
 
 from .config import dataclass_from_params, non_negative, positive, reject_unknown
 from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
-from .errors import (DockingCommand, DockingError, DockingResult, DockingState, InvalidCommandError,
-                     MarkersLostError, MatingTimeoutError, ObstacleTimeoutError, OdometryLostError,
-                     StationNotFoundError, UndockTimeoutError, DockingTimeoutError)
+from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, DockingResult, DockingState,
+                     DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
+                     NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
+                     StationNotFoundError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, distance_to_mating, make_guidance
 from .station import Station
@@ -60,6 +61,16 @@ class DockingParams:
     turn_in_place_error: float = 0.35     # rad
     max_linear_accel: float = 0.4         # m/s^2
     max_angular_accel: float = 1.5        # rad/s^2
+    # Contact and charging (no false success: issue 7).
+    contact_tolerance: float = 0.06       # m, connector this near the station's plates for a contact to count
+    contact_heading_tolerance: float = 0.5  # rad, heading this near facing the station for a contact to count
+    contact_debounce: float = 2.0         # s an endstop must stay closed to count with no station estimate
+    endstop_wait_timeout: float = 2.0     # s of an unknown (stale) endstop while mating -> CONNECTOR_UNAVAILABLE
+    require_charging: bool = True         # contact counts as docked only once charging current flows
+    charging_current_threshold: float = 0.1  # A into the battery that counts as charging
+    charge_timeout: float = 10.0          # s from contact to charging current -> NOT_CHARGING
+    undock_when_not_docked: bool = False  # true: UNDOCK drives back even with no contact, far from a station
+    undock_docked_distance: float = 0.15  # m, without contact: connector this near the plates counts as docked
 
     @staticmethod
     def from_params(source, prefix: str = "") -> "DockingParams":
@@ -68,10 +79,13 @@ class DockingParams:
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
                            "heading_gain", "max_angular_speed", "turn_in_place_error",
-                           "max_linear_accel", "max_angular_accel")
+                           "max_linear_accel", "max_angular_accel", "contact_tolerance",
+                           "contact_heading_tolerance", "endstop_wait_timeout", "charge_timeout",
+                           "undock_docked_distance")
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
+                       "contact_debounce": non_negative, "charging_current_threshold": non_negative,
                        "guidance": lambda v: None if v in VARIANTS else f"must be one of {list(VARIANTS)}",
                        "search_angular_speed": lambda v: None if 0 < v <= 0.15 else
                        "must be in (0, 0.15] rad/s: detection degrades above 0.15 rad/s (SPEC 3)"})
@@ -84,37 +98,13 @@ class DockingParams:
                                        self.heading_gain, self.max_angular_speed, self.turn_in_place_error)
 
 
-@dataclass
-class CoreNodeParams:
-    """leela_docking_core's own parameters; the state machine's (DockingParams) share its namespace."""
-
-    stations_file: str = ""               # default: config/stations.yaml of this package
-    station: str = "room301"              # name of the station to dock to
-    base_frame: str = "base_link"
-    control_rate: float = 10.0            # Hz (thesis 7.3.4: 10 Hz)
-    use_mux: bool = True                  # select our input on the mux while driving
-    mux_service: str = "mux_cmdvel/select"
-    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start
-    mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was ours
-    camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
-    tracker_smoothing: float = 0.4
-    tracker_reset_distance: float = 0.25  # m
-    tracker_reset_angle: float = 0.35     # rad
-
-    @staticmethod
-    def split(source, prefix: str = "") -> "Tuple[CoreNodeParams, DockingParams]":
-        """Read one parameter namespace holding both the node's and the state machine's keys."""
-        own = set(CoreNodeParams.__dataclass_fields__)
-        reject_unknown(source, own | set(DockingParams.__dataclass_fields__), prefix)
-        node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in own}, prefix,
-                                     {"control_rate": positive, "mux_timeout": positive,
-                                      "camera_tf_timeout": positive, "tracker_smoothing": positive})
-        machine = DockingParams.from_params({k: v for k, v in source.items() if k not in own}, prefix)
-        return node, machine
-
-
 class DockingInputs(NamedTuple):
-    """What the state machine knows at one control period. Times in s on one clock."""
+    """What the state machine knows at one control period. Times in s on one clock.
+
+    The caller (``session.DockingSession``) has already applied the freshness rules: a stale
+    obstacle code arrives here as 3 (both zones), a stale endstop as None (unknown) and a stale
+    battery as a NaN current.
+    """
 
     now: float
     odom_pose: Optional[Pose2D]           # odom_T_base, None before the first odometry
@@ -123,8 +113,11 @@ class DockingInputs(NamedTuple):
     last_marker_seen: float               # time of the last detection of any station marker
     last_centre_marker_seen: float        # time of the last detection of the centre marker
     markers_visible: int                  # station markers in the latest camera frame
-    obstacle: int                         # /obstacle_detected code 0..3
-    endstop: bool                         # connector contact
+    obstacle: int                         # /obstacle_detected code 0..3 (3 when stale)
+    endstop: Optional[bool]               # connector contact; None = unknown (stale or never read)
+    endstop_closed_for: float = 0.0       # s the endstop has been closed without a break
+    charging_current: float = math.nan    # A into the battery, NaN = unknown (stale or never read)
+    obstacle_note: str = ""               # why the obstacle code is what it is, when not measured
 
 
 class DockingOutput(NamedTuple):
@@ -134,10 +127,18 @@ class DockingOutput(NamedTuple):
     message: str
     waiting_for_obstacle: bool
     distance_to_mating_point: float       # m, NaN while unknown
+    notice: str = ""                      # something the operator should know (an ignored contact)
 
 
 class DockingStateMachine:
-    """One goal at a time: ``start`` it, call ``step`` each period until ``result`` is set."""
+    """One goal at a time: ``start`` it, call ``step`` each period until ``result`` is set.
+
+    Contact counts only when it is plausible (``contact_plausible``): the endstop closed while a
+    recent station estimate puts the robot's plates at the station's, or, with no recent estimate,
+    closed without a break for ``contact_debounce``. A closure that is not plausible is ignored and
+    reported in ``DockingOutput.notice``. After contact the robot stands still in MATING until the
+    battery current shows charging (``require_charging``): only then is the dock a SUCCESS.
+    """
 
     def __init__(self, params: DockingParams, station: Station):
         self.params = params
@@ -152,7 +153,9 @@ class DockingStateMachine:
         self.state = DockingState.IDLE
         self.result: Optional[DockingResult] = None
         self.message = ""
+        self.ignored_contacts = 0          # endstop closures ignored as implausible, since start-up
         self._pending_failure: Optional[DockingError] = None
+        self._notice = ""
 
     # -- goal life cycle -------------------------------------------------------------------
     def start(self, command: int, now: float) -> None:
@@ -162,6 +165,7 @@ class DockingStateMachine:
         self.result = None
         self.message = ""
         self._pending_failure = None
+        self._undock_checked = False
         self.limiter.stop()
         self.guidance.reset()
         self._last_now = now
@@ -177,6 +181,11 @@ class DockingStateMachine:
     def active(self) -> bool:
         return self.state != DockingState.IDLE
 
+    @property
+    def confirming_charge(self) -> bool:
+        """In contact, standing still, waiting for the charging current."""
+        return self.active and self._contact_at is not None
+
     def _enter(self, state: DockingState) -> None:
         self.state = state
         self._active_time = 0.0          # time spent moving in this state
@@ -184,11 +193,63 @@ class DockingStateMachine:
         self._turned = 0.0               # searching: |yaw| turned, rad
         self._last_yaw: Optional[float] = None
         self._undock_start: Optional[Pose2D] = None
+        self._contact_at: Optional[float] = None        # time contact counted (charge check runs)
+        self._contact_kind = "docked"
+        self._debouncing = False                         # endstop closed, not yet counted
+        self._endstop_unknown_since: Optional[float] = None
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
         self.message = message or self.result.name
         self.state = DockingState.IDLE
+
+    # -- contact ---------------------------------------------------------------------------
+    def contact_offset(self, station_pose: Pose2D) -> Tuple[float, float]:
+        """(m, rad): distance of the robot's plates from the station's, and the heading error
+        from facing the station, for the robot at ``station_pose`` (station_T_base)."""
+        x = self.params.robot_connector_x
+        cx = station_pose.x + x * math.cos(station_pose.yaw)
+        cy = station_pose.y + x * math.sin(station_pose.yaw)
+        return (math.hypot(cx - self.station.connector_offset, cy),
+                abs(wrap_angle(station_pose.yaw - math.pi)))
+
+    def contact_plausible(self, inputs: DockingInputs) -> Tuple[bool, str]:
+        """Does a closed endstop count as contact now? (answer, why not)."""
+        p = self.params
+        if inputs.endstop is not True:
+            return False, "endstop open or unknown"
+        recent = inputs.now - inputs.last_marker_seen <= max(p.markers_lost_timeout, p.contact_debounce)
+        if inputs.station_pose is not None and recent:
+            distance, heading = self.contact_offset(inputs.station_pose)
+            if distance <= p.contact_tolerance and heading <= p.contact_heading_tolerance:
+                return True, ""
+            return False, (f"endstop closed {distance:.2f} m from the station's plates, heading "
+                           f"{math.degrees(heading):.0f} deg off (tolerance {p.contact_tolerance:g} m, "
+                           f"{math.degrees(p.contact_heading_tolerance):.0f} deg): ignored as a false contact")
+        if inputs.endstop_closed_for >= p.contact_debounce:
+            return True, ""
+        return False, (f"endstop closed for {inputs.endstop_closed_for:.1f} s with no recent station "
+                       f"estimate: counts as contact after {p.contact_debounce:g} s")
+
+    def _check_contact(self, inputs: DockingInputs) -> bool:
+        """True (and the charge check started) when the endstop counts as contact now."""
+        self._debouncing = False
+        if inputs.endstop is not True:
+            return False
+        plausible, why = self.contact_plausible(inputs)
+        if plausible:
+            kind = "already docked" if self.state == DockingState.SEARCHING_STATION else "docked"
+            if self.state != DockingState.MATING:
+                self._enter(DockingState.MATING)
+            self._contact_kind = kind
+            self._contact_at = inputs.now
+            return True
+        if "false contact" in why:
+            self.ignored_contacts += 1
+        else:
+            self._debouncing = True
+        self._notice = why
+        return False
 
     # -- one control period --------------------------------------------------------------
     def step(self, inputs: DockingInputs) -> DockingOutput:
@@ -197,12 +258,17 @@ class DockingStateMachine:
             return self._output(self.limiter.stop(), False, inputs.station_pose)
         dt = max(0.0, inputs.now - self._last_now)
         self._last_now = inputs.now
+        self._notice = ""
         try:
-            if self.state == DockingState.SEARCHING_STATION and inputs.endstop:
-                self._finish(DockingResult.SUCCESS, "already docked: endstop closed")
+            if self._contact_at is not None or (
+                    self.state in (DockingState.SEARCHING_STATION, DockingState.DOCKING_STATION,
+                                   DockingState.MATING) and self._check_contact(inputs)):
+                self._confirm_charge(inputs)  # in contact the robot stands still
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
             if inputs.odom_pose is None or inputs.now - inputs.odom_stamp > self.params.odometry_timeout:
                 raise OdometryLostError(f"no odometry for more than {self.params.odometry_timeout} s")
+            if self.state == DockingState.UNDOCKING and not self._undock_checked:
+                self._check_docked_for_undock(inputs)
             if self._blocked_by_obstacle(inputs):
                 return self._output(self.limiter.stop(), True, inputs.station_pose)
             self._active_time += dt
@@ -215,6 +281,7 @@ class DockingStateMachine:
             if self.state == DockingState.MATING and isinstance(error, MatingTimeoutError):
                 # Back off: move_base cannot plan out of the tight spot in front of the station.
                 self._pending_failure = error
+                self._undock_checked = True
                 self._enter(DockingState.UNDOCKING)
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
             message = str(error)
@@ -226,6 +293,43 @@ class DockingStateMachine:
             return self._output(self.limiter.stop(), False, inputs.station_pose)
         return self._output(self.limiter.limit(command, dt), False, inputs.station_pose)
 
+    def _confirm_charge(self, inputs: DockingInputs) -> None:
+        """In contact, standing still: succeed once the battery current shows charging."""
+        p = self.params
+        if inputs.endstop is False:
+            # The plates parted (a bounce, or the robot slid back): push on within the mating limit.
+            self._contact_at = None
+            self._notice = "contact lost while waiting for the charging current: mating again"
+            return
+        if not p.require_charging:
+            self._finish(DockingResult.SUCCESS, f"{self._contact_kind}: endstop closed (charging not checked)")
+            return
+        current = inputs.charging_current
+        if current >= p.charging_current_threshold:  # False for NaN (no fresh battery reading)
+            self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: {current:.2f} A")
+            return
+        if inputs.now - self._contact_at > p.charge_timeout:
+            reading = "no battery reading" if math.isnan(current) else f"{current:.2f} A"
+            raise NotChargingError(f"contact, but no charging current above {p.charging_current_threshold:g} A "
+                                   f"within {p.charge_timeout:g} s ({reading}); the robot stays in the station")
+
+    def _check_docked_for_undock(self, inputs: DockingInputs) -> None:
+        """UNDOCK only from the station: contact, or the plates near the station's by the estimate."""
+        p = self.params
+        self._undock_checked = True
+        if p.undock_when_not_docked or inputs.endstop is True:
+            return
+        if inputs.station_pose is not None:
+            distance, heading = self.contact_offset(inputs.station_pose)
+            if distance <= p.undock_docked_distance and heading <= p.contact_heading_tolerance:
+                return
+            where = f"the plates are {distance:.2f} m from the station's"
+        else:
+            where = "no station estimate"
+        endstop = "unknown" if inputs.endstop is None else "open"
+        raise NotDockedError(f"not docked (endstop {endstop}, {where}): undock refused; set "
+                             f"undock_when_not_docked to drive back anyway")
+
     def _blocked_by_obstacle(self, inputs: DockingInputs) -> bool:
         zone = UNDOCK_ZONE if self.state == DockingState.UNDOCKING else DOCK_ZONE
         if not inputs.obstacle & zone:
@@ -234,12 +338,15 @@ class DockingStateMachine:
         if self._obstacle_since is None:
             self._obstacle_since = inputs.now
         if inputs.now - self._obstacle_since > self.params.obstacle_timeout:
+            note = f" ({inputs.obstacle_note})" if inputs.obstacle_note else ""
             raise ObstacleTimeoutError(f"obstacle in the {'undock' if zone == UNDOCK_ZONE else 'dock'} "
-                                       f"zone for more than {self.params.obstacle_timeout} s")
+                                       f"zone for more than {self.params.obstacle_timeout} s{note}")
         return True
 
     def _searching(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
+        if self._debouncing:
+            return STOP  # a closure that may still count as contact: never turn in the station
         if inputs.now - inputs.last_centre_marker_seen <= p.centre_marker_max_age:
             self._enter(DockingState.DOCKING_STATION)
             return STOP
@@ -269,12 +376,21 @@ class DockingStateMachine:
 
     def _mating(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
-        if inputs.endstop:
-            self._finish(DockingResult.SUCCESS, "docked: endstop closed")
-            return None
+        if inputs.endstop is None:
+            # Contact could not be seen: pushing on blind would end against the station.
+            if self._endstop_unknown_since is None:
+                self._endstop_unknown_since = inputs.now
+            if inputs.now - self._endstop_unknown_since > p.endstop_wait_timeout:
+                raise ConnectorUnavailableError(f"endstop reading stale for more than {p.endstop_wait_timeout:g} s "
+                                                f"while mating: contact cannot be seen (is dock_connector running?)")
+            self._notice = "endstop reading stale: mating paused"
+            return STOP
+        self._endstop_unknown_since = None
         if self._active_time > p.mating_timeout:
             raise MatingTimeoutError(f"no endstop contact within {p.mating_timeout:g} s of mating")
         robot = inputs.station_pose
+        if robot is None:  # contact was counted on the endstop alone, then the plates parted
+            raise MarkersLostError("mating without a station estimate: contact lost and no marker seen")
         aim = self.guidance.aim(robot, self.mating_pose)
         # Keep the heading but never turn in place here: the plates are centimetres from the face.
         command = heading_control(aim.heading_error, math.inf, self.heading_params, speed=p.mating_speed)
@@ -307,4 +423,4 @@ class DockingStateMachine:
     def _output(self, command: Twist2D, waiting: bool, station_pose: Optional[Pose2D]) -> DockingOutput:
         distance = (distance_to_mating(station_pose, self.mating_pose) if station_pose is not None
                     else math.nan)
-        return DockingOutput(command, self.state, self.result, self.message, waiting, distance)
+        return DockingOutput(command, self.state, self.result, self.message, waiting, distance, self._notice)

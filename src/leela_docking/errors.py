@@ -38,7 +38,10 @@ class DockingResult(IntEnum):
     UNDOCK_TIMEOUT = 7       # the undock distance was not covered within its limit
     PREEMPTED = 8            # the goal was cancelled or replaced by a new one
     ODOMETRY_LOST = 9        # no odometry for longer than allowed while driving
-    MUX_UNAVAILABLE = 10     # the cmd_vel mux could not be switched to the docking input
+    MUX_UNAVAILABLE = 10     # the cmd_vel mux could not be switched to, or was lost from, the docking input
+    NOT_CHARGING = 11        # contact, but no charging current within the charge timeout (robot stays)
+    CONNECTOR_UNAVAILABLE = 12  # the endstop reading went stale while it decided the outcome
+    NOT_DOCKED = 13          # UNDOCK refused: no contact and not in front of the station
 
 
 class DockingError(Exception):
@@ -65,6 +68,9 @@ UndockTimeoutError = _error_class(DockingResult.UNDOCK_TIMEOUT)
 PreemptedError = _error_class(DockingResult.PREEMPTED)
 OdometryLostError = _error_class(DockingResult.ODOMETRY_LOST)
 MuxUnavailableError = _error_class(DockingResult.MUX_UNAVAILABLE)
+NotChargingError = _error_class(DockingResult.NOT_CHARGING)
+ConnectorUnavailableError = _error_class(DockingResult.CONNECTOR_UNAVAILABLE)
+NotDockedError = _error_class(DockingResult.NOT_DOCKED)
 
 ERROR_FOR_RESULT = {cls.result: cls for cls in DockingError.__subclasses__()}
 

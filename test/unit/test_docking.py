@@ -30,6 +30,9 @@ class World:
         self.endstop = False
         self.contact_x = STATION.mating_pose(self.params.robot_connector_x).x
         self.stuck = False
+        self.charger_current = 1.5   # A into the battery while in contact (0: a dead charger)
+        self.endstop_known = True    # False: the endstop reading is stale
+        self.closed_since = None
         self.last_seen = self.last_centre = -math.inf
         self.commands = []
 
@@ -42,9 +45,16 @@ class World:
             self.last_seen = self.last_centre = self.now
         station_pose = self.robot if self.last_seen > -math.inf else None
         odom = ODOM_T_STATION.compose(self.robot) if self.odom_ok else None
+        if self.endstop and self.closed_since is None:
+            self.closed_since = self.now
+        elif not self.endstop:
+            self.closed_since = None
+        endstop = self.endstop if self.endstop_known else None
+        current = self.charger_current if self.endstop else 0.0
         return DockingInputs(self.now, odom, self.now if self.odom_ok else -math.inf, station_pose,
                              self.last_seen, self.last_centre, 3 if self.last_seen == self.now else 0,
-                             self.obstacle, self.endstop)
+                             self.obstacle, endstop,
+                             self.now - self.closed_since if endstop else 0.0, current)
 
     def step(self):
         out = self.sm.step(self.inputs())
@@ -233,18 +243,115 @@ def test_undock_drives_back_the_set_distance():
     assert abs(w.robot.y) < 1e-6
 
 
+DOCKED = STATION.mating_pose(DockingParams().robot_connector_x)
+
+
 def test_undock_time_limit():
-    w = World(undock_timeout=4.0)
+    w = World(undock_timeout=4.0, robot=DOCKED)
+    w.endstop = True
     w.stuck = True
     out = w.run(2)
     assert out.result == DockingResult.UNDOCK_TIMEOUT and 4.0 <= w.now <= 4.0 + 2 * DT
 
 
 def test_already_docked_succeeds_without_moving():
-    w = World()
+    w = World(robot=DOCKED)
     w.endstop = True
     out = w.run(0)
-    assert out.result == DockingResult.SUCCESS and len(w.commands) == 1 and "already docked" in out.message
+    assert out.result == DockingResult.SUCCESS and len(w.commands) == 1
+    assert "already docked and charging" in out.message
+
+
+def test_already_docked_with_no_estimate_counts_after_the_debounce_and_never_turns():
+    w = World(robot=DOCKED)
+    w.visible = False            # no station estimate: the closure must last contact_debounce
+    w.endstop = True
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS and "already docked" in out.message
+    assert w.now >= w.params.contact_debounce
+    assert all(o.command == Twist2D() for o in w.commands)
+
+
+def test_endstop_pulse_while_searching_is_not_success():
+    """1 s of endstop far from the station, no estimate yet: the robot pauses, then searches on."""
+    w = World(robot=Pose2D(0.98, 0.0, 0.0))   # facing away from the station
+    w.visible = False
+    w.endstop = True
+    w.sm.start(0, w.now)
+    for _ in range(10):
+        out = w.step()
+        assert out.result is None and out.command == Twist2D()
+    w.endstop = False
+    out = w.step()
+    out = w.step()
+    assert out.result is None and out.state == DockingState.SEARCHING_STATION and out.command.angular > 0
+
+
+def test_contact_far_from_the_estimated_station_is_ignored():
+    """The endstop closing 0.6 m from the station (by a fresh estimate) is a false contact."""
+    w = World()
+    w.endstop = True
+    w.sm.start(0, w.now)
+    out = w.step()
+    assert out.result is None and "false contact" in out.notice
+    assert w.sm.ignored_contacts == 1
+
+
+def test_contact_without_charging_current_is_a_named_failure_and_the_robot_stays():
+    w = World(charge_timeout=3.0)
+    w.charger_current = 0.0
+    out = w.run(0)
+    assert out.result == DockingResult.NOT_CHARGING and "no charging current" in out.message
+    assert w.endstop and out.command == Twist2D()
+
+
+def test_charging_not_required_succeeds_on_contact():
+    w = World(require_charging=False)
+    w.charger_current = 0.0
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS and "charging not checked" in out.message
+
+
+def test_unknown_endstop_while_mating_stops_and_fails_named():
+    w = World(endstop_wait_timeout=1.0)
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.state == DockingState.MATING)
+    w.endstop_known = False
+    out = w.step()
+    assert out.command == Twist2D() or out.command.linear < w.params.mating_speed
+    out = drive_until(w, lambda o: o.result is not None, limit=100)
+    assert out.result == DockingResult.CONNECTOR_UNAVAILABLE
+    assert all(o.command.linear <= 0.0 + 1e-9 for o in w.commands[-5:])
+
+
+def test_unknown_endstop_never_counts_as_docked():
+    w = World(robot=DOCKED)
+    w.endstop = True
+    w.endstop_known = False
+    w.visible = False
+    w.sm.start(0, w.now)
+    for _ in range(50):
+        out = w.step()
+        assert out.result != DockingResult.SUCCESS
+
+
+def test_undock_when_not_docked_is_refused():
+    w = World()                    # at the approach point, endstop open
+    out = w.run(2)
+    assert out.result == DockingResult.NOT_DOCKED and len(w.commands) == 1
+    assert out.command == Twist2D()
+
+
+def test_undock_when_not_docked_allowed_by_parameter():
+    w = World(undock_when_not_docked=True)
+    out = w.run(2)
+    assert out.result == DockingResult.SUCCESS
+
+
+def test_undock_from_the_station_by_estimate_without_contact():
+    w = World(robot=DOCKED)
+    out = w.run(2)
+    assert out.result == DockingResult.SUCCESS
 
 
 def test_odometry_lost_stops_with_its_code():
@@ -282,14 +389,16 @@ def test_numeric_guidance_from_yaml():
 
 def test_shipped_docking_yaml_is_complete_and_valid():
     import yaml
-    from leela_docking.docking import CoreNodeParams
+    from leela_docking.session import CoreNodeParams, SessionParams, read_core_params
     with open(os.path.join(os.path.dirname(__file__), "..", "..", "config", "docking.yaml")) as f:
         source = yaml.safe_load(f)
-    node, machine = CoreNodeParams.split(source, "~")
+    node, session, machine = read_core_params(source, "~")
     assert machine == DockingParams()   # the YAML states the defaults, so both agree
     assert node == CoreNodeParams()
+    assert session == SessionParams()
     # stations_file is set by the launch files (a package path), everything else lives here.
     assert set(source) | {"stations_file"} == (set(CoreNodeParams.__dataclass_fields__)
+                                               | set(SessionParams.__dataclass_fields__)
                                                | set(DockingParams.__dataclass_fields__))
 
 

@@ -85,17 +85,29 @@ def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: fl
         client.cancel_goal()
         client.wait_for_result(rospy.Duration(2.0))
         return Outcome(False, f"no docking result in {timeout:g} s (cancelled)", int(DockingResult.PREEMPTED))
-    result = client.get_result()
+    return judge_docking_result(command, client.get_state(), client.get_result())
+
+
+def judge_docking_result(command: int, status: int, result) -> Outcome:
+    """A docking goal succeeded only if its status is SUCCEEDED *and* its code is SUCCESS.
+
+    A goal cancelled before it ran ends RECALLED; a result without a code, or a SUCCESS code
+    under any other status, is a failure (PREEMPTED when there is no code).
+    """
+    status_name = STATUS_NAMES.get(status, str(status))
     if result is None:
-        return Outcome(False, f"docking goal ended {STATUS_NAMES.get(client.get_state())} without a result",
-                       int(DockingResult.PREEMPTED))
+        return Outcome(False, f"docking goal ended {status_name} without a result", int(DockingResult.PREEMPTED))
     code = result.docking_result
     try:
         name = DockingResult(code).name
     except ValueError:
         name = f"unknown code {code}"
     verb = "dock" if command == DockingCommand.DOCK else "undock" if command == DockingCommand.UNDOCK else str(command)
-    return Outcome(code == DockingResult.SUCCESS, f"{verb}: {name} ({code}) {result.message}", code)
+    ok = status == GoalStatus.SUCCEEDED and code == DockingResult.SUCCESS
+    if code == DockingResult.SUCCESS and not ok:
+        return Outcome(False, f"{verb}: goal ended {status_name} with code SUCCESS: not a success "
+                       f"({result.message})", int(DockingResult.PREEMPTED))
+    return Outcome(ok, f"{verb}: {name} ({code}) {result.message}", code)
 
 
 def dock_attempt(move_base: actionlib.SimpleActionClient, docking: actionlib.SimpleActionClient,

@@ -1,0 +1,347 @@
+"""Everything leela_docking_core does between ROS messages, as one pure object.
+
+``DockingSession`` owns the station tracker, the odometry history, the latest endstop, obstacle
+code and battery reading with the times they arrived, the mux hand-over watch and the docking
+state machine. The node only feeds it (``on_*`` with the ROS clock's time) and reads it
+(``step``, ``health``); a verifier or a unit test drives the very same object with its own
+clock. Freshness is decided here, once:
+
+- ``obstacle_detected`` older than ``obstacle_max_age`` (or never received) counts as an
+  obstacle in both zones (code 3);
+- ``dock_endstop`` older than ``endstop_max_age`` is unknown: never "already docked", never
+  "docked";
+- a battery reading older than ``battery_max_age`` gives no charging current;
+- a marker detection is dropped, counted by reason, when its id is unknown, its pose is not
+  finite, it lies behind the camera, beyond the detection range of the station's marker size, its
+  face is not upright, or its stamp lies outside the odometry history.
+"""
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .config import dataclass_from_params, positive, reject_unknown
+from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
+from .errors import DockingResult, DockingState
+from .geometry import Pose2D, Transform3D
+from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
+                         observation_from_camera)
+from .station import Station, StationDatabase
+
+
+@dataclass
+class CoreNodeParams:
+    """leela_docking_core's ROS-side parameters (topics, services, rates). Defaults: config/docking.yaml."""
+
+    stations_file: str = ""               # default: config/stations.yaml of this package
+    station: str = "room301"              # name of the station to dock to
+    base_frame: str = "base_link"
+    control_rate: float = 10.0            # Hz (thesis 7.3.4: 10 Hz)
+    use_mux: bool = True                  # select our input on the mux while driving
+    mux_service: str = "mux_cmdvel/select"
+    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start
+    mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was ours
+    camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
+    diagnostic_period: float = 1.0        # s between diagnostics messages
+
+
+@dataclass
+class SessionParams:
+    """Input freshness, plausibility and the station filter. Units: s, m. Defaults: config/docking.yaml."""
+
+    tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
+    tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
+    tracker_reset_angle: float = 0.35     # rad, likewise for its heading
+    odometry_history: float = 3.0         # s of odometry kept to place camera frames in time
+    marker_stamp_tolerance: float = 0.5   # s a detection may lie outside the odometry history
+    marker_range_per_size: float = 80.0   # detection range / marker side (50 mm -> 4.0 m; Table 6.3: 2.5 m)
+    obstacle_max_age: float = 0.5         # s: older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
+    endstop_max_age: float = 3.0          # s: older dock_endstop -> unknown (3 slow polls at 1 Hz)
+    battery_max_age: float = 3.0          # s: older battery_state -> no charging current known
+    mux_lost_timeout: float = 0.5         # s the mux may be unreachable while we hold it -> MUX_UNAVAILABLE
+    rate_window: float = 5.0              # s over which detections per second are counted
+
+
+def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, SessionParams, DockingParams]":
+    """Read leela_docking_core's one parameter namespace: node, session and state machine keys."""
+    node_keys = set(CoreNodeParams.__dataclass_fields__)
+    session_keys = set(SessionParams.__dataclass_fields__)
+    reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
+    node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in node_keys}, prefix,
+                                 {"control_rate": positive, "mux_timeout": positive,
+                                  "camera_tf_timeout": positive, "diagnostic_period": positive})
+    session = dataclass_from_params(
+        SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
+        {name: positive for name in SessionParams.__dataclass_fields__})
+    if session.tracker_smoothing > 1.0:
+        from .errors import ConfigError
+        raise ConfigError(prefix + "tracker_smoothing", f"must be in (0, 1], got {session.tracker_smoothing!r}")
+    machine = DockingParams.from_params(
+        {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix)
+    return node, session, machine
+
+
+class MarkerDetection(NamedTuple):
+    """One marker of a camera frame: its id, base_link <- camera and camera <- marker."""
+
+    marker_id: int
+    base_T_camera: Transform3D
+    camera_T_marker: Transform3D
+
+
+# Reasons a marker detection is dropped (keys of ``SessionHealth.dropped``).
+DROP_REASONS = ("unknown_id", "bad_pose", "not_finite", "behind_camera", "out_of_range", "not_upright",
+                "stamp_in_future", "outside_odometry", "bad_odometry", "bad_obstacle_code")
+
+
+class SessionHealth(NamedTuple):
+    """What diagnostics report. Ages in s (inf = never received)."""
+
+    level: int                            # 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs/DiagnosticStatus)
+    message: str
+    state: DockingState
+    ages: Dict[str, float]                # input -> age
+    detections_per_second: float          # camera frames with a station marker, over rate_window
+    dropped: Dict[str, int]               # reason -> count since start-up
+    ignored_contacts: int
+    mux_selected: str                     # the mux's input as last announced ("" = unknown)
+    mux_held: bool
+
+
+class _Reading:
+    """The latest value of one input and when it arrived (the session's clock)."""
+
+    def __init__(self, value=None):
+        self.value = value
+        self.time = -math.inf
+
+    def set(self, now: float, value) -> None:
+        self.value, self.time = value, now
+
+    def age(self, now: float) -> float:
+        return now - self.time
+
+    def fresh(self, now: float, max_age: float) -> bool:
+        return self.age(now) <= max_age
+
+
+class DockingSession:
+    """One robot's docking: inputs in (with their arrival time), commands and health out."""
+
+    def __init__(self, machine_params: DockingParams, params: SessionParams, station: Station,
+                 stations: Optional[StationDatabase] = None):
+        self.params = params
+        self.station = station
+        self.stations = stations or StationDatabase([station])
+        self.machine = DockingStateMachine(machine_params, station)
+        self.tracker = StationTracker(TrackerParams(params.tracker_smoothing, params.tracker_reset_distance,
+                                                    params.tracker_reset_angle))
+        self.odometry = PoseHistory(horizon=params.odometry_history)
+        self.max_marker_range = station.marker_size * params.marker_range_per_size
+        self.obstacle = _Reading(0)
+        self.endstop = _Reading(False)
+        self.battery = _Reading(math.nan)      # A into the battery; NaN when not present
+        self._closed_since: Optional[float] = None
+        self.dropped: Dict[str, int] = collections.Counter()
+        self._detections = collections.deque()
+        # The mux hand-over: which input the mux announced last, whether we hold it.
+        self.mux_selected = ""
+        self._mux_own = ""
+        self._mux_held = False
+        self._mux_confirmed = False
+        self._mux_switched_to = ""
+        self._mux_unreachable_since: Optional[float] = None
+
+    # -- inputs ------------------------------------------------------------------------------
+    def on_odometry(self, stamp: float, pose: Pose2D) -> None:
+        self.odometry.add(stamp, pose)
+
+    def on_endstop(self, now: float, closed: bool) -> None:
+        closed = bool(closed)
+        if closed and (self._closed_since is None or not self.endstop.fresh(now, self.params.endstop_max_age)):
+            self._closed_since = now
+        elif not closed:
+            self._closed_since = None
+        self.endstop.set(now, closed)
+
+    def on_obstacle(self, now: float, code: int) -> Optional[str]:
+        """Store an obstacle code; a code outside 0..3 counts as 3 (both zones). Returns a warning."""
+        warning = None
+        if not 0 <= code <= 3:
+            self.drop("bad_obstacle_code")
+            warning = f"obstacle_detected {code} is not 0..3: treated as 3 (both zones)"
+            code = 3
+        self.obstacle.set(now, int(code))
+        return warning
+
+    def on_battery(self, now: float, current: float, present: bool = True) -> None:
+        """A battery reading: ``current`` A into the battery (NaN or not ``present``: unknown)."""
+        self.battery.set(now, float(current) if present and math.isfinite(current) else math.nan)
+
+    def drop(self, reason: str, count: int = 1) -> int:
+        """Count a dropped input; returns the count so far for that reason."""
+        self.dropped[reason] += count
+        return self.dropped[reason]
+
+    def on_markers(self, now: float, stamp: float,
+                   detections: Sequence[MarkerDetection]) -> List[Tuple[str, str]]:
+        """One camera frame's detections. Returns (reason, text) for each one dropped."""
+        problems: List[Tuple[str, str]] = []
+
+        def reject(reason: str, marker_id: int, text: str) -> None:
+            n = self.drop(reason)
+            problems.append((reason, f"marker {marker_id}: {text} ({n} dropped so far for this reason)"))
+
+        observations = []
+        for d in detections:
+            if self.station.marker(d.marker_id) is None:
+                if self.stations.by_marker_id(d.marker_id) is None:
+                    reject("unknown_id", d.marker_id, "no station has this id")
+                continue  # another station's marker: not ours to use
+            t = d.camera_T_marker.translation
+            if not (np.all(np.isfinite(d.camera_T_marker.rotation)) and np.all(np.isfinite(t))):
+                reject("not_finite", d.marker_id, "pose not finite")
+                continue
+            if t[2] <= 0.0:
+                reject("behind_camera", d.marker_id, f"behind the camera (z = {t[2]:.3g} m)")
+                continue
+            distance = float(np.linalg.norm(t))
+            if distance > self.max_marker_range:
+                reject("out_of_range", d.marker_id, f"{distance:.3g} m away, beyond the {self.max_marker_range:.2f} m "
+                       f"detection range of {self.station.marker_size * 1e3:.0f} mm markers")
+                continue
+            observation = observation_from_camera(d.marker_id, d.base_T_camera, d.camera_T_marker)
+            if observation is None:
+                reject("not_upright", d.marker_id, "marker face not upright")
+                continue
+            observations.append(observation)
+        estimate = estimate_station_in_base(self.station, observations)
+        if estimate is None:
+            self.tracker.no_detection()
+            return problems
+        if stamp > now + self.params.marker_stamp_tolerance:
+            for o in observations:
+                reject("stamp_in_future", o.marker_id, f"stamped {stamp - now:.2f} s in the future")
+            return problems
+        odom_pose = self.odometry.at(stamp, self.params.marker_stamp_tolerance)
+        if odom_pose is None:
+            for o in observations:
+                reject("outside_odometry", o.marker_id, "stamped outside the odometry history")
+            return problems
+        self.tracker.update(stamp, odom_pose, estimate)
+        self._detections.append(now)
+        return problems
+
+    # -- the mux hand-over -------------------------------------------------------------------
+    def on_mux_selected(self, topic: str) -> None:
+        """The mux announced its input (its latched ``selected`` topic)."""
+        self.mux_selected = topic
+        if not self._mux_held:
+            return
+        if topic == self._mux_own:
+            self._mux_confirmed = True
+        elif self._mux_confirmed:
+            self._mux_switched_to = topic  # restarted (it comes back on its first input) or taken
+
+    def mux_taken(self, own_input: str) -> None:
+        """We selected ``own_input`` on the mux for this goal."""
+        self._mux_own, self._mux_held = own_input, True
+        self._mux_confirmed = self.mux_selected == own_input
+        self._mux_switched_to = ""
+        self._mux_unreachable_since = None
+
+    def mux_released(self) -> None:
+        self._mux_held = self._mux_confirmed = False
+
+    def mux_reachable(self, now: float, reachable: bool) -> None:
+        """Whether the mux is connected to us now (its selected topic has a publisher)."""
+        if reachable:
+            self._mux_unreachable_since = None
+        elif self._mux_unreachable_since is None:
+            self._mux_unreachable_since = now
+
+    def mux_problem(self, now: float) -> str:
+        """Why our commands no longer reach the robot through the mux ("" when they do)."""
+        if not self._mux_held:
+            return ""
+        if self._mux_switched_to:
+            return (f"mux_cmdvel switched to {self._mux_switched_to} while the docking core held it "
+                    f"(did it restart?): our commands no longer reach the robot")
+        if (self._mux_unreachable_since is not None
+                and now - self._mux_unreachable_since > self.params.mux_lost_timeout):
+            return f"mux_cmdvel unreachable for more than {self.params.mux_lost_timeout:g} s"
+        return ""
+
+    # -- goals -------------------------------------------------------------------------------
+    def start(self, command: int, now: float) -> None:
+        self.machine.start(command, now)
+
+    def cancel(self, result: DockingResult = DockingResult.PREEMPTED, message: str = "goal cancelled") -> DockingOutput:
+        return self.machine.cancel(result, message)
+
+    @property
+    def active(self) -> bool:
+        return self.machine.active
+
+    def inputs(self, now: float) -> DockingInputs:
+        """What the state machine sees now, with the freshness rules applied."""
+        p = self.params
+        latest = self.odometry.latest
+        odom_stamp, odom_pose = latest if latest else (-math.inf, None)
+        station_pose = self.tracker.station_T_base(odom_pose) if odom_pose is not None else None
+        if self.obstacle.fresh(now, p.obstacle_max_age):
+            obstacle, note = self.obstacle.value, ""
+        else:
+            obstacle = 3
+            note = ("no obstacle_detected received yet" if math.isinf(self.obstacle.time) else
+                    f"obstacle_detected {self.obstacle.age(now):.1f} s old: both zones treated as blocked")
+        endstop = self.endstop.value if self.endstop.fresh(now, p.endstop_max_age) else None
+        closed_for = now - self._closed_since if endstop is True and self._closed_since is not None else 0.0
+        current = self.battery.value if self.battery.fresh(now, p.battery_max_age) else math.nan
+        return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
+                             self.tracker.last_centre_seen, self.tracker.markers_visible,
+                             obstacle, endstop, closed_for, current, note)
+
+    def step(self, now: float) -> DockingOutput:
+        """One control period: the state machine's output (zero and a result on a lost mux)."""
+        problem = self.mux_problem(now) if self.machine.active else ""
+        if problem:
+            return self.machine.cancel(DockingResult.MUX_UNAVAILABLE, problem)
+        return self.machine.step(self.inputs(now))
+
+    # -- health ------------------------------------------------------------------------------
+    def detections_per_second(self, now: float) -> float:
+        window = self.params.rate_window
+        while self._detections and self._detections[0] < now - window:
+            self._detections.popleft()
+        return len(self._detections) / window
+
+    def health(self, now: float) -> SessionHealth:
+        p = self.params
+        latest = self.odometry.latest
+        ages = {"odom": now - latest[0] if latest else math.inf,
+                "markers": now - self.tracker.last_seen,
+                "obstacle_detected": self.obstacle.age(now),
+                "dock_endstop": self.endstop.age(now),
+                "battery_state": self.battery.age(now)}
+        stale = [name for name, limit in (("odom", self.machine.params.odometry_timeout),
+                                          ("obstacle_detected", p.obstacle_max_age),
+                                          ("dock_endstop", p.endstop_max_age),
+                                          ("battery_state", p.battery_max_age))
+                 if not ages[name] <= limit
+                 and (name != "battery_state" or self.machine.params.require_charging)]
+        problem = self.mux_problem(now)
+        if problem:
+            level, message = 2, problem
+        elif stale:
+            level = 2 if self.machine.active else 1
+            message = "stale or missing: " + ", ".join(stale)
+        else:
+            level, message = 0, "inputs fresh"
+        return SessionHealth(level, message, self.machine.state, ages, self.detections_per_second(now),
+                             dict(self.dropped), self.machine.ignored_contacts, self.mux_selected,
+                             self._mux_held)

@@ -1,0 +1,203 @@
+"""DockingSession: input freshness, marker plausibility gates, the mux watch and health, with
+time as an input (the node only feeds it)."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+from leela_docking.docking import DockingParams
+from leela_docking.errors import ConfigError, DockingCommand, DockingResult, DockingState
+from leela_docking.geometry import Pose2D, Transform3D
+from leela_docking.session import DockingSession, MarkerDetection, SessionParams, read_core_params
+from leela_docking.station import StationDatabase
+
+STATIONS = StationDatabase.from_yaml_file(
+    os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml"))
+STATION = STATIONS.get("room301")
+# Camera optical frame (z forward, x right, y down) 0.1 m ahead of base_link, 0.2 m up.
+BASE_T_CAMERA = Transform3D(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]),
+                            np.array([0.1, 0.0, 0.2]))
+APPROACH = Pose2D(0.80, 0.0, math.pi)      # station_T_base at the approach point
+
+
+def pose3d(p: Pose2D) -> Transform3D:
+    c, s = math.cos(p.yaw), math.sin(p.yaw)
+    return Transform3D(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([p.x, p.y, 0.0]))
+
+
+def detections(station_T_base: Pose2D, ids=(0, 1, 2), scale=1.0):
+    """Exact detections of the station's markers from the robot at ``station_T_base``."""
+    base_T_station = pose3d(station_T_base.inverse())
+    out = []
+    for marker_id in ids:
+        camera_T_marker = BASE_T_CAMERA.inverse().compose(base_T_station).compose(
+            STATION.marker(marker_id).station_T_marker())
+        out.append(MarkerDetection(marker_id, BASE_T_CAMERA,
+                                   Transform3D(camera_T_marker.rotation, camera_T_marker.translation * scale)))
+    return out
+
+
+def session(**params):
+    return DockingSession(DockingParams(), SessionParams(**params), STATION, STATIONS)
+
+
+def fed(now=10.0, **params):
+    """A session with fresh odometry (odom = station frame), obstacle 0 and an open endstop."""
+    s = session(**params)
+    for k in range(int(now * 50) - 100, int(now * 50) + 1):
+        s.on_odometry(k / 50.0, APPROACH)
+    s.on_obstacle(now, 0)
+    s.on_endstop(now, False)
+    s.on_battery(now, -0.3)
+    return s
+
+
+def test_fresh_inputs_pass_through():
+    s = fed()
+    i = s.inputs(10.0)
+    assert (i.obstacle, i.endstop, i.charging_current, i.obstacle_note) == (0, False, -0.3, "")
+
+
+def test_stale_obstacle_code_means_both_zones_blocked():
+    s = fed()
+    assert s.inputs(10.0 + s.params.obstacle_max_age).obstacle == 0
+    i = s.inputs(10.0 + s.params.obstacle_max_age + 0.01)
+    assert i.obstacle == 3 and "old" in i.obstacle_note
+
+
+def test_never_received_obstacle_code_means_both_zones_blocked():
+    s = session()
+    i = s.inputs(1.0)
+    assert i.obstacle == 3 and "no obstacle_detected" in i.obstacle_note
+
+
+def test_stale_endstop_is_unknown_never_closed():
+    s = fed()
+    s.on_endstop(10.0, True)
+    assert s.inputs(12.0).endstop is True
+    assert s.inputs(10.0 + s.params.endstop_max_age + 0.01).endstop is None
+
+
+def test_endstop_closed_time_restarts_after_a_break_or_a_gap():
+    s = fed()
+    s.on_endstop(10.0, True)
+    s.on_endstop(11.0, True)
+    assert s.inputs(11.5).endstop_closed_for == pytest.approx(1.5)
+    s.on_endstop(11.6, False)
+    s.on_endstop(11.7, True)
+    assert s.inputs(12.0).endstop_closed_for == pytest.approx(0.3)
+    s.on_endstop(20.0, True)        # after a gap longer than endstop_max_age
+    assert s.inputs(20.5).endstop_closed_for == pytest.approx(0.5)
+
+
+def test_stale_or_absent_battery_gives_no_current():
+    s = fed()
+    s.on_battery(10.0, 1.2)
+    assert s.inputs(11.0).charging_current == 1.2
+    assert math.isnan(s.inputs(10.0 + s.params.battery_max_age + 0.1).charging_current)
+    s.on_battery(11.0, 1.2, present=False)
+    assert math.isnan(s.inputs(11.0).charging_current)
+
+
+def test_bad_obstacle_code_counts_as_both_zones_and_is_counted():
+    s = fed()
+    assert "not 0..3" in s.on_obstacle(10.0, 255)
+    assert s.inputs(10.0).obstacle == 3 and s.dropped["bad_obstacle_code"] == 1
+
+
+def test_exact_detections_update_the_tracker():
+    s = fed()
+    assert s.on_markers(10.0, 10.0, detections(APPROACH)) == []
+    pose = s.inputs(10.0).station_pose
+    assert pose.x == pytest.approx(0.80, abs=1e-6) and pose.y == pytest.approx(0.0, abs=1e-6)
+    assert s.tracker.markers_visible == 3
+
+
+@pytest.mark.parametrize("scale, reason", [(1e9, "out_of_range"), (-1.0, "behind_camera")])
+def test_implausible_marker_poses_are_dropped_and_counted(scale, reason):
+    s = fed()
+    problems = s.on_markers(10.0, 10.0, detections(APPROACH, ids=(1,), scale=scale))
+    assert [r for r, _ in problems] == [reason]
+    assert s.tracker.odom_T_station is None and s.dropped[reason] == 1
+
+
+def test_a_marker_at_1e9_m_does_not_move_an_existing_estimate():
+    s = fed()
+    s.on_markers(10.0, 10.0, detections(APPROACH))
+    before = s.tracker.odom_T_station
+    s.on_markers(10.0, 10.0, detections(APPROACH, ids=(1,), scale=1e9))
+    assert s.tracker.odom_T_station == before
+
+
+def test_non_finite_and_unknown_id_detections_are_dropped():
+    s = fed()
+    nan = Transform3D(np.eye(3), np.array([np.nan, 0.0, 1.0]))
+    problems = s.on_markers(10.0, 10.0, [MarkerDetection(1, BASE_T_CAMERA, nan),
+                                         MarkerDetection(999, BASE_T_CAMERA, Transform3D.identity())])
+    assert sorted(r for r, _ in problems) == ["not_finite", "unknown_id"]
+    assert s.tracker.odom_T_station is None
+
+
+@pytest.mark.parametrize("stamp, reason", [(11.0, "stamp_in_future"), (5.0, "outside_odometry")])
+def test_detections_stamped_outside_the_odometry_history_are_dropped(stamp, reason):
+    s = fed()
+    problems = s.on_markers(10.0, stamp, detections(APPROACH))
+    assert {r for r, _ in problems} == {reason} and s.tracker.odom_T_station is None
+
+
+def test_mux_switched_away_while_held_ends_the_goal_with_mux_unavailable():
+    s = fed()
+    s.on_mux_selected("/cmd_vel_nav")
+    s.start(DockingCommand.DOCK, 10.0)
+    s.mux_taken("/cmd_vel_docking")
+    s.on_mux_selected("/cmd_vel_docking")
+    assert s.step(10.0).result is None
+    s.on_mux_selected("/cmd_vel_nav")       # the mux restarted on its first input
+    out = s.step(10.1)
+    assert out.result == DockingResult.MUX_UNAVAILABLE and "switched to /cmd_vel_nav" in out.message
+    assert out.command == (0.0, 0.0)
+
+
+def test_stale_selected_message_before_the_confirmation_is_not_a_loss():
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0)
+    s.mux_taken("/cmd_vel_docking")
+    s.on_mux_selected("/cmd_vel_nav")       # the latched old value, arriving late
+    assert s.step(10.0).result is None
+
+
+def test_unreachable_mux_ends_the_goal_after_its_timeout():
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0)
+    s.mux_taken("/cmd_vel_docking")
+    s.mux_reachable(10.0, False)
+    assert s.step(10.0 + s.params.mux_lost_timeout).result is None
+    assert s.step(10.0 + s.params.mux_lost_timeout + 0.01).result == DockingResult.MUX_UNAVAILABLE
+
+
+def test_health_reports_ages_drops_and_stale_inputs():
+    s = fed()
+    s.on_markers(10.0, 10.0, detections(APPROACH, ids=(1,), scale=1e9))
+    h = s.health(10.2)
+    assert h.level == 0 and h.ages["odom"] == pytest.approx(0.2) and h.dropped == {"out_of_range": 1}
+    h = s.health(14.0)
+    assert h.level == 1 and "obstacle_detected" in h.message and "dock_endstop" in h.message
+    s.start(DockingCommand.DOCK, 14.0)
+    assert s.health(14.0).level == 2 and s.health(14.0).state == DockingState.SEARCHING_STATION
+
+
+def test_detections_per_second_over_the_window():
+    s = fed()
+    for k in range(14):
+        s.on_markers(10.0 - 1.0 + k / 14.0, 10.0 - 1.0 + k / 14.0, detections(APPROACH))
+    assert s.health(10.0).detections_per_second == pytest.approx(14 / s.params.rate_window)
+
+
+def test_core_params_are_checked_by_name():
+    with pytest.raises(ConfigError, match="'~obstacle_max_age'"):
+        read_core_params({"obstacle_max_age": 0.0}, "~")
+    with pytest.raises(ConfigError, match="'~tracker_smoothing'"):
+        read_core_params({"tracker_smoothing": 1.5}, "~")
+    with pytest.raises(ConfigError, match="'~obstacle_max_aeg'"):
+        read_core_params({"obstacle_max_aeg": 1.0}, "~")
