@@ -16,6 +16,7 @@ tracker_reset_angle: 0.35      # rad, likewise for its heading
 # Inputs are fresh or unsafe (ages on the ROS clock, from the message's arrival).
 obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
 endstop_max_age: 3.0           # s, older dock_endstop -> unknown (3 slow polls of dock_connector at 1 Hz)
+endstop_max_age_mating: 0.5    # s, the same while MATING (10 fast polls at 20 Hz)
 battery_max_age: 3.0           # s, older battery_state -> no charging current known
 mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives -> MUX_UNAVAILABLE
 odometry_history: 3.0          # s of odometry kept to place camera frames in time

@@ -8,8 +8,10 @@ clock. Freshness is decided here, once:
 
 - ``obstacle_detected`` older than ``obstacle_max_age`` (or never received) counts as an
   obstacle in both zones (code 3);
-- ``dock_endstop`` older than ``endstop_max_age`` is unknown: never "already docked", never
-  "docked";
+- ``dock_endstop`` older than ``endstop_max_age`` (``endstop_max_age_mating`` while mating) is
+  unknown: never "already docked", never "docked"; so is the endstop while the connector's
+  battery_state says ``present`` False (dock_connector has no fresh frame: its endstop False is a
+  "don't know", not an open contact);
 - a battery reading older than ``battery_max_age`` gives no charging current;
 - a marker detection is dropped, counted by reason, when its id is unknown, its pose is not
   finite, it lies behind the camera, beyond the detection range of the station's marker size, its
@@ -61,6 +63,7 @@ class SessionParams:
     marker_range_per_size: float = 80.0   # detection range / marker side (50 mm -> 4.0 m; Table 6.3: 2.5 m)
     obstacle_max_age: float = 0.5         # s: older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
     endstop_max_age: float = 3.0          # s: older dock_endstop -> unknown (3 slow polls at 1 Hz)
+    endstop_max_age_mating: float = 0.5   # s, the same while MATING (dock_connector polls at 20 Hz)
     battery_max_age: float = 3.0          # s: older battery_state -> no charging current known
     mux_lost_timeout: float = 0.5         # s the mux may be unreachable while we hold it -> MUX_UNAVAILABLE
     rate_window: float = 5.0              # s over which detections per second are counted
@@ -145,6 +148,7 @@ class DockingSession:
         self.obstacle = _Reading(0)
         self.endstop = _Reading(False)
         self.battery = _Reading(math.nan)      # A into the battery; NaN when not present
+        self.connector_present = True          # the last battery reading's ``present``
         self._closed_since: Optional[float] = None
         self.dropped: Dict[str, int] = collections.Counter()
         self._detections = collections.deque()
@@ -181,6 +185,7 @@ class DockingSession:
     def on_battery(self, now: float, current: float, present: bool = True) -> None:
         """A battery reading: ``current`` A into the battery (NaN or not ``present``: unknown)."""
         self.battery.set(now, float(current) if present and math.isfinite(current) else math.nan)
+        self.connector_present = bool(present)
 
     def drop(self, reason: str, count: int = 1) -> int:
         """Count a dropped input; returns the count so far for that reason."""
@@ -299,7 +304,10 @@ class DockingSession:
             obstacle = 3
             note = ("no obstacle_detected received yet" if math.isinf(self.obstacle.time) else
                     f"obstacle_detected {self.obstacle.age(now):.1f} s old: both zones treated as blocked")
-        endstop = self.endstop.value if self.endstop.fresh(now, p.endstop_max_age) else None
+        max_age = p.endstop_max_age_mating if self.machine.state == DockingState.MATING else p.endstop_max_age
+        connector_in_doubt = not self.connector_present and self.battery.fresh(now, p.battery_max_age)
+        endstop = (self.endstop.value if self.endstop.fresh(now, max_age) and not connector_in_doubt
+                   else None)
         closed_for = now - self._closed_since if endstop is True and self._closed_since is not None else 0.0
         current = self.battery.value if self.battery.fresh(now, p.battery_max_age) else math.nan
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,

@@ -3,8 +3,8 @@
 
 - A wrong parameter (out of range, misspelt, unknown station) stops a second core instance at
   start with exit code 1 and a message naming the parameter.
-- NaN, infinite and zero-quaternion marker poses of the station's own ids, and markers of ids no
-  station has, are dropped: the running core stays alive, a dock goal finds no station
+- NaN, infinite and zero-quaternion marker poses of the station's own ids, poses 1e9 m away or
+  behind the camera, and markers of ids no station has, are dropped: the running core stays alive, a dock goal finds no station
   (STATION_NOT_FOUND after the shortened search) and the mux is handed back.
 """
 import subprocess
@@ -17,7 +17,7 @@ import roslib.packages
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import String
+from std_msgs.msg import String, UInt8
 
 from leela_docking.errors import DockingResult
 from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
@@ -53,6 +53,10 @@ class BadInputTest(unittest.TestCase):
 
     def test_bad_markers_are_dropped_and_the_core_keeps_running(self):
         pub = rospy.Publisher("ar_pose_marker", ArMarkers, queue_size=5)
+        # No lidar here: a free dock zone, kept fresh (a silent flag would read as an obstacle).
+        obstacle_pub = rospy.Publisher("obstacle_detected", UInt8, queue_size=5)
+        obstacle_timer = rospy.Timer(rospy.Duration(0.1), lambda _e: obstacle_pub.publish(UInt8(0)))
+        self.addCleanup(obstacle_timer.shutdown)
         selected = []
         rospy.Subscriber("mux_cmdvel/selected", String, lambda m: selected.append(m.data))
         stop = threading.Event()
@@ -65,6 +69,8 @@ class BadInputTest(unittest.TestCase):
                 msg.header.frame_id = "camera_optical_frame"
                 msg.markers = [marker(1, float("nan"), 0.0, 0.5), marker(0, 0.0, float("inf"), 0.5),
                                marker(2, 0.0, 0.0, 0.5, qw=0.0),       # zero quaternion
+                               marker(1, 0.0, 0.0, 1e9),               # beyond any detection range
+                               marker(1, 0.0, 0.0, -0.5),              # behind the camera
                                marker(77, 0.0, 0.0, 0.6)]             # an id of no station
                 pub.publish(msg)
                 rate.sleep()

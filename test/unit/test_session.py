@@ -201,3 +201,20 @@ def test_core_params_are_checked_by_name():
         read_core_params({"tracker_smoothing": 1.5}, "~")
     with pytest.raises(ConfigError, match="'~obstacle_max_aeg'"):
         read_core_params({"obstacle_max_aeg": 1.0}, "~")
+
+
+def test_endstop_must_be_fresher_while_mating():
+    s = fed()
+    s.machine.state = DockingState.MATING
+    s.on_endstop(10.0, False)
+    assert s.inputs(10.0 + s.params.endstop_max_age_mating).endstop is False
+    assert s.inputs(10.0 + s.params.endstop_max_age_mating + 0.01).endstop is None
+
+
+def test_connector_not_present_makes_the_endstop_unknown():
+    s = fed()
+    s.on_endstop(10.0, False)
+    s.on_battery(10.0, math.nan, present=False)   # dock_connector: no fresh frame from the connector
+    assert s.inputs(10.1).endstop is None
+    s.on_battery(10.2, 0.0, present=True)
+    assert s.inputs(10.3).endstop is False
