@@ -77,14 +77,39 @@ def move_base_to(client: actionlib.SimpleActionClient, pose: Pose2D, timeout: fl
     return Outcome(True, f"move_base reached ({pose.x:.2f}, {pose.y:.2f})")
 
 
-def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: float) -> Outcome:
-    """Send one leela_docking goal and wait for its result code."""
+def wait_while_server_alive(client: actionlib.SimpleActionClient, timeout: float,
+                            silence_timeout: float) -> str:
+    """Wait for the current goal's result: "" when it came, "timeout" after ``timeout`` s, or
+    "silent" when the server's status (published at 5 Hz by actionlib) stopped for
+    ``silence_timeout`` s: the server died or hung and no result will ever come."""
+    start = rospy.get_time()
+    last_msg, last_heard = None, start
+    while not rospy.is_shutdown():
+        if client.wait_for_result(rospy.Duration(0.2)):
+            return ""
+        now = rospy.get_time()
+        status = client.action_client.last_status_msg
+        if status is not last_msg:
+            last_msg, last_heard = status, now
+        if now - last_heard > silence_timeout:
+            return "silent"
+        if now - start > timeout:
+            return "timeout"
+    return "timeout"
+
+
+def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: float,
+                 silence_timeout: float = 3.0) -> Outcome:
+    """Send one leela_docking goal and wait for its result code (or the server's death)."""
     from leela_docking.msg import leela_dockingGoal  # generated at build time
     client.send_goal(leela_dockingGoal(docking_command=command))
-    if not client.wait_for_result(rospy.Duration(timeout)):
+    ended = wait_while_server_alive(client, timeout, silence_timeout)
+    if ended:
         client.cancel_goal()
         client.wait_for_result(rospy.Duration(2.0))
-        return Outcome(False, f"no docking result in {timeout:g} s (cancelled)", int(DockingResult.PREEMPTED))
+        why = (f"no docking result in {timeout:g} s (cancelled)" if ended == "timeout" else
+               f"the leela_docking server went silent for {silence_timeout:g} s (died or hung): no result")
+        return Outcome(False, why, int(DockingResult.PREEMPTED))
     return judge_docking_result(command, client.get_state(), client.get_result())
 
 
