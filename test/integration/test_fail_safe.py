@@ -13,10 +13,11 @@ import rosgraph
 import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Bool
 
-from scenario import Scenario, run_scenarios
+from scenario import Recorder, Scenario, run_scenarios
 from test_docking_faults import Relay
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
@@ -57,16 +58,27 @@ class InjectingRelay(Relay):
 
 class FailSafe(Scenario):
     relay: InjectingRelay = None
+    diagnostics: Recorder = None
 
     def setUp(self):
         super().setUp()
         self.relay.markers = self.relay.endstop = True
         self.relay.force_closed = False
         self.tf_buffer = getattr(FailSafe, "tf_buffer", None)
+        if FailSafe.diagnostics is None:
+            FailSafe.diagnostics = Recorder("/diagnostics", DiagnosticArray)
 
     def tearDown(self):
         self.relay.force_closed = False
         super().tearDown()
+
+    def core_diagnostics(self) -> dict:
+        """The key/values of leela_docking_core's latest diagnostic status."""
+        latest = self.diagnostics.latest
+        for status in (latest.status if latest else []):
+            if "Docking core" in status.name:
+                return {kv.key: kv.value for kv in status.values}
+        return {}
 
     def pulse_endstop(self, duration: float) -> float:
         """Close the endstop for ``duration`` sim s; returns the pulse's start time."""
@@ -123,6 +135,14 @@ class FailSafe(Scenario):
         self.assertLess(math.hypot(a.x - b.x, a.y - b.y), 0.05, "the station estimate jumped")
         turns = [abs(c[1]) for _, c in w.cmd_docking.since(rospy.get_time() - 0.5)]
         self.assertLess(max(turns, default=0.0), 0.2, "the robot turned hard after the bad marker")
+        # The core's diagnostics count the drops and report its inputs.
+        self.assertTrue(w.wait(lambda: int(self.core_diagnostics().get("dropped: out_of_range", 0)) >= 5, 5.0),
+                        f"diagnostics: {self.core_diagnostics()}")
+        values = self.core_diagnostics()
+        for key in ("state", "odom age (s)", "obstacle_detected age (s)", "dock_endstop age (s)",
+                    "detections per second", "mux selected", "mux held by the core"):
+            self.assertIn(key, values)
+        self.assertEqual(values["mux selected"], "/cmd_vel_docking")
         self.assert_result(DOCK_TIMEOUT, GoalStatus.SUCCEEDED, DockingResult.SUCCESS)
         self.assert_docked()
 
