@@ -46,10 +46,13 @@ def pose_error(estimate: Transform3D, truth: Transform3D,
     reference point of the distance: the centre marker's centre)."""
     e, t = estimate.apply(station_point), truth.apply(station_point)
     r = np.asarray(estimate.rotation).T @ np.asarray(truth.rotation)
-    c = max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0))
+    # The angle from both its cosine (trace) and its sine (skew part): acos of the cosine alone
+    # loses precision near 0 (one rounding step of the trace reads as ~1e-6 deg).
+    cos_angle = (float(np.trace(r)) - 1.0) / 2.0
+    sin_angle = float(np.linalg.norm((r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]))) / 2.0
     return PoseError(float(np.linalg.norm(e) - np.linalg.norm(t)),
                      math.degrees(wrap_angle(station_heading(estimate) - station_heading(truth))),
-                     float(np.linalg.norm(e - t)), math.degrees(math.acos(c)))
+                     float(np.linalg.norm(e - t)), math.degrees(math.atan2(sin_angle, cos_angle)))
 
 
 def summary(values: Iterable[float]) -> Dict[str, float]:
