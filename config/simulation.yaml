@@ -19,6 +19,10 @@ leela_simulator:
   scan_rate: 10.0            # Hz (sim), /scan of the simulated RPLidar A1 (0 = no lidar)
   laser_frame: laser         # frame_id of /scan; its mounting in base_frame is read once from
                              #   /robot_description (config/leela.urdf: laser_joint)
+  battery_rate: 5.0          # Hz (sim), /battery_state (sensor_msgs/BatteryState; 0 = none)
+  battery_frame: base_link   # frame_id of /battery_state (as dock_connector's battery_frame)
+  charger_enabled: true      # the station's charger delivers at contact (at start; the topic
+                             #   simulator/charger_enabled, std_msgs/Bool, changes it at run time)
   motor:
     time_constant: 0.15            # s, first-order lag of the executed v and w (0 = none)
     max_linear_speed: 0.6          # m/s
@@ -30,6 +34,26 @@ leela_simulator:
     linear_noise: 0.02             # 1, sigma of v as a fraction of |v|
     angular_noise: 0.02            # 1, sigma of w as a fraction of |w|
     angular_noise_per_speed: 0.02  # rad/s per m/s, extra sigma of w while driving
+  # The 12 V 7.2 Ah lead-acid battery (thesis 5.1) and the station's CC-CV charger
+  # (leela_docking/sim/battery.py): open-circuit voltage linear in the state of charge (soc),
+  # V = E(soc) + I * R while discharging, + I * polarization / (1 - soc + 0.01) more while
+  # charging; the charger feeds the robot's load and the battery, at most charge_current, until
+  # the voltage reaches charge_voltage, then tapers; at end_current it floats at float_voltage.
+  # It charges only while the endstop is closed (and the charger is enabled). Current + = into
+  # the battery. The same model answers for the connector emulator (nodes/dock_connector_emulator).
+  battery:
+    capacity: 7.2                  # Ah, rated capacity (thesis 5.1: 12 V 7.2 Ah lead battery)
+    initial_soc: 0.8               # 1, state of charge at start, 0..1 (12.6 V at rest)
+    empty_voltage: 11.8            # V, open-circuit voltage at 0 % (12 V SLA rest-voltage tables)
+    full_voltage: 12.8             # V, open-circuit voltage at 100 %
+    internal_resistance: 0.025     # ohm, ohmic resistance (7 Ah SLA blocks: ~20-30 mOhm)
+    polarization: 0.5              # ohm, charge overpotential I * this / (1 - soc + 0.01)
+    load_current: 0.5              # A, the robot's electronics at rest (Jetson TK1, lidar, router)
+    charge_current: 2.0            # A, charger output limit (7.2 Ah SLA: initial current <= 0.3 C)
+    charge_voltage: 14.4           # V, constant-voltage limit (SLA cycle use: 14.4-15.0 V)
+    end_current: 0.15              # A, battery current that completes the charge (~0.02 C)
+    float_voltage: 13.6            # V, held after completion (SLA standby use: 13.5-13.8 V)
+    max_step: 1.0                  # s, longest integration step of the state of charge
   world:
     robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
     face_width: 0.4                # m, width of the station face that blocks the robot

@@ -68,3 +68,11 @@ def test_the_lidar_section_passes_the_checks_across_its_fields(config):
     check_lidar_params(params, "leela_simulator/lidar/")
     # The station box is the face that blocks the robot (world/face_width).
     assert params.station_width == config["leela_simulator"]["world"]["face_width"]
+
+
+def test_the_battery_section_passes_the_checks_across_its_fields(config):
+    from leela_docking.sim.battery import BATTERY_CHECKS, BatteryParams, check_battery_params
+    section = config["leela_simulator"]["battery"]
+    params = dataclass_from_params(BatteryParams, section, prefix="leela_simulator/battery/",
+                                   checks=BATTERY_CHECKS)
+    assert check_battery_params(params) is None

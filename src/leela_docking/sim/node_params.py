@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
 from .lidar import LIDAR_CHECKS, LidarParams
@@ -32,6 +33,10 @@ class SimulatorNodeParams:
     base_frame: str = "base_link"
     scan_rate: float = 10.0          # Hz (sim time), /scan of the simulated lidar; 0 = no lidar
     laser_frame: str = "laser"       # frame_id of /scan; its mounting from robot_description
+    battery_rate: float = 5.0        # Hz (sim time), battery_state; 0 = not published
+    battery_frame: str = "base_link" # frame_id of battery_state (as dock_connector's)
+    charger_enabled: bool = True     # the station's charger delivers at contact (at start;
+                                     #   the topic simulator/charger_enabled changes it)
 
 
 SIMULATOR_CHECKS = {
@@ -40,6 +45,7 @@ SIMULATOR_CHECKS = {
     "odom_rate": lambda v: None if v > 0 else "must be > 0",
     "endstop_rate": lambda v: None if v > 0 else "must be > 0",
     "scan_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no scans)",
+    "battery_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no battery_state)",
 }
 
 
@@ -76,7 +82,8 @@ FAKE_MOVE_BASE_CHECKS = {
 NODES = {
     "leela_simulator": (SimulatorNodeParams, SIMULATOR_CHECKS,
                         {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS),
-                         "lidar": (LidarParams, LIDAR_CHECKS)},
+                         "lidar": (LidarParams, LIDAR_CHECKS),
+                         "battery": (BatteryParams, BATTERY_CHECKS)},
                         ("stations_file", "initial_station")),
     "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
                     {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),

@@ -9,6 +9,10 @@ stands in for a perfect amcl, which keeps map->base_link equal to the ground tru
 The lidar (``scan``) is cast from the ground truth into the room, the station boxes and the
 obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
 change the motor noise of a seed.
+
+The battery (``battery.py``) charges while the endstop is closed and the station's charger is
+enabled (``set_charger_enabled``: a test's "contact without charge"), and feeds the robot's
+load otherwise; it is stepped with the physics, on the simulated clock.
 """
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ import numpy as np
 
 from ..geometry import Pose2D
 from ..station import Station
+from .battery import Battery, BatteryParams, BatteryReading
 from .diff_drive import DiffDrive, MotorParams, integrate
 from .lidar import LaserMount, LidarParams, LidarScan, LidarWorld, SimulatedLidar
 from .world import WorldParams, block_at_faces, touching_station
@@ -28,7 +33,8 @@ class Simulator:
 
     def __init__(self, stations: Iterable[Station], initial_pose: Pose2D,
                  motor: Optional[MotorParams] = None, world: Optional[WorldParams] = None,
-                 seed: int = 0, lidar: Optional[LidarParams] = None):
+                 seed: int = 0, lidar: Optional[LidarParams] = None,
+                 battery: Optional[BatteryParams] = None, charger_enabled: bool = True):
         self.stations = tuple(stations)
         self.world = world or WorldParams()
         self.drive = DiffDrive(motor or MotorParams(), np.random.default_rng(seed))
@@ -39,10 +45,19 @@ class Simulator:
         lidar = lidar or LidarParams()
         self.lidar_world = LidarWorld.from_params(lidar, (s.pose for s in self.stations))
         self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
+        self.battery = Battery(battery, self.time)
+        self.charger_enabled = bool(charger_enabled)
+        self.battery_reading: BatteryReading = self.battery.update(self.time, self.endstop,
+                                                                   self.charger_enabled)
 
     def set_command(self, v: float, w: float) -> None:
         """The motor board's input: kept until the next call. ValueError if not finite."""
         self.drive.set_command(v, w)
+
+    def set_charger_enabled(self, enabled: bool) -> None:
+        """Whether the station's charger delivers while the endstop is closed (from now on)."""
+        self.charger_enabled = bool(enabled)
+        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
 
     def teleport(self, pose: Pose2D) -> None:
         """Put the robot at ``pose`` (map), standing still, with the last command forgotten.
@@ -51,6 +66,7 @@ class Simulator:
         self.truth = pose
         self.odom = pose
         self.blocked = False
+        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
 
     def step(self, dt: float) -> None:
         """Advance the physics by ``dt`` (s)."""
@@ -66,6 +82,7 @@ class Simulator:
             self.odom = integrate(self.odom, v, w, dt)
         self.truth = allowed
         self.time += dt
+        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
 
     def scan(self, mount: LaserMount) -> LidarScan:
         """One lidar scan from the ground truth, the lidar mounted at ``mount`` (base_T_laser)."""
