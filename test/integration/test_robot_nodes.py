@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """rostest node: the robot-side nodes of the shared include working together.
 
-- Connector chain: emulator contact -> pty -> dock_connector -> /dock_endstop -> the docking
-  core: a dock goal with the robot already in contact succeeds at once ("already docked").
+- Connector chain: emulator contact and charging current -> pty -> dock_connector ->
+  /dock_endstop and battery_state -> the docking core: a dock goal with the robot already in
+  contact succeeds ("already docked and charging") once the current flows; with the station's
+  supply off it ends NOT_CHARGING.
 - Lidar chain: a scan with something behind the robot -> lidarSafety -> obstacle_detected 2 ->
   an undock goal waits for it (feedback waiting_for_obstacle, zero commands) until cancelled.
 - The mux is back on cmd_vel_nav after each goal.
@@ -106,18 +108,33 @@ class RobotNodesTest(unittest.TestCase):
     def assert_mux_released(self):
         wait_for(lambda: self.value("mux_cmdvel/selected") == "/cmd_vel_nav", "the mux back on /cmd_vel_nav")
 
-    def test_connector_contact_reaches_the_docking_core(self):
+    def dock_in_contact(self, charger: bool):
+        """Contact set on the emulator (its charger on or off), then a dock goal; its result."""
+        self.assertTrue(control(self.control_path, {"cmd": "model", "charger": charger})["ok"])
         self.assertTrue(control(self.control_path, {"cmd": "set", "contact": False})["ok"])
         wait_for(lambda: self.value("dock_endstop") is False, "endstop false from the emulator")
         self.assertTrue(control(self.control_path, {"cmd": "set", "contact": True})["ok"])
         wait_for(lambda: self.value("dock_endstop") is True, "endstop true from the emulator")
         self.client.send_goal(leela_dockingGoal(docking_command=leela_dockingGoal.DOCK))
         self.assertTrue(self.client.wait_for_result(rospy.Duration(WAIT)))
-        result = self.client.get_result()
+        self.addCleanup(control, self.control_path, {"cmd": "set", "contact": False})
+        return self.client.get_result()
+
+    def test_connector_contact_reaches_the_docking_core(self):
+        """Contact with the charger on: no station estimate here, so the closure counts after
+        contact_debounce; the emulator's charging current then confirms "already docked and
+        charging"."""
+        result = self.dock_in_contact(charger=True)
         self.assertEqual(result.docking_result, DockingResult.SUCCESS, result.message)
-        self.assertIn("already docked", result.message)
+        self.assertIn("already docked and charging", result.message)
         self.assert_mux_released()
-        control(self.control_path, {"cmd": "set", "contact": False})
+
+    def test_contact_without_charging_current_is_not_charging(self):
+        """Contact, but the station's supply delivers nothing: NOT_CHARGING after charge_timeout,
+        never SUCCESS."""
+        result = self.dock_in_contact(charger=False)
+        self.assertEqual(result.docking_result, DockingResult.NOT_CHARGING, result.message)
+        self.assert_mux_released()
 
     def test_lidar_obstacle_holds_the_undock(self):
         type(self).behind = False
