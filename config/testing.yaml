@@ -1,8 +1,16 @@
-# Parameters of leela_docking_testing (private namespace). Units: m, rad, s.
+# Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
 far_points:                    # [x, y, yaw] in the map; several: one at random per cycle (triple)
   - [1.6, 0.4, 0.0]
+# The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);
+# "full" waits for a full battery on battery_state, at most charge_timeout s: status FULL, or the
+# charge current tapered to full_current or less at full_voltage or more (a CC-CV charger at the
+# end of its constant-voltage phase). An unfinished charge is recorded; the robot undocks anyway.
+charge_until: time             # time | full
 charge_time: 5.0               # s standing in the station (thesis verification: 90 s)
+charge_timeout: 28800.0        # s, longest wait for a full battery (from 20 %: ~6.5 h in simulation)
+full_voltage: 13.4             # V, battery voltage at or above which ...
+full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
 robot_connector_x: 0.18        # m, robot contact plates ahead of base_link

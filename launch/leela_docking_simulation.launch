@@ -12,6 +12,9 @@
   <arg name="cycles" default="3"/>
   <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
+  <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->
+  <arg name="charge_until" default="time"/>
+  <arg name="initial_soc" default=""/>          <!-- battery at start, 0..1; empty: simulation.yaml's -->
   <arg name="guidance" default="2a"/>
   <arg name="camera" default="fake"/>           <!-- fake: fake_marker; rendered: images + marker_detector -->
   <!-- Rendering 1280x720 images at 14 Hz takes most of a core: the rendered camera runs slower. -->
@@ -26,6 +29,7 @@
   <include file="$(find leela_docking)/launch/include/simulation_world.launch">
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="initial_soc" value="$(arg initial_soc)"/>
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="initial_station" value="$(arg station)"/>
     <arg name="camera" value="$(arg camera)"/>
@@ -46,6 +50,7 @@
     <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
     <param name="cycles" value="$(arg cycles)"/>
     <param name="charge_time" value="$(arg charge_time)"/>
+    <param name="charge_until" value="$(arg charge_until)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="results_file" value="$(arg results_file)"/>
     <param name="stations_file" value="$(arg stations_file)"/>

@@ -10,6 +10,8 @@
   <arg name="initial_station" default=""/>
   <arg name="real_time_factor" default="4.0"/>
   <arg name="seed" default="0"/>
+  <!-- State of charge of the battery at start (0..1); empty = config/simulation.yaml's. -->
+  <arg name="initial_soc" default=""/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="params_file" default="$(find leela_docking)/config/simulation.yaml"/>
   <!-- The camera: "fake" = fake_marker reports what a detector would (thesis 7.3.1); "rendered"
@@ -31,6 +33,7 @@
     <param name="initial_x" value="$(arg x)" if="$(eval arg('x') != '')"/>
     <param name="initial_y" value="$(arg y)" if="$(eval arg('y') != '')"/>
     <param name="initial_yaw" value="$(arg yaw)" if="$(eval arg('yaw') != '')"/>
+    <param name="battery/initial_soc" value="$(arg initial_soc)" if="$(eval arg('initial_soc') != '')"/>
   </node>
 
   <node pkg="leela_docking" type="fake_marker" name="fake_marker" output="screen"
