@@ -61,6 +61,7 @@ contact_debounce: 2.0          # s closed without a break for contact to count w
 endstop_wait_timeout: 2.0      # s of a stale endstop while mating (robot stopped) -> CONNECTOR_UNAVAILABLE
 require_charging: true         # docked = contact + charging current (false: contact alone)
 charging_current_threshold: 0.1  # A into the battery that counts as charging (dock_connector's too)
+charging_voltage_threshold: 13.2  # V only a charger gives the 12 V battery (a full one draws little current); 0 = off
 charge_timeout: 10.0           # s from contact to charging current -> NOT_CHARGING (robot stays)
 undock_when_not_docked: false  # true: UNDOCK drives back even with no contact, away from a station
 undock_docked_distance: 0.15   # m, with the endstop open: plates this near the station's count as docked

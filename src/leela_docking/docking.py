@@ -68,6 +68,8 @@ class DockingParams:
     endstop_wait_timeout: float = 2.0     # s of an unknown (stale) endstop while mating -> CONNECTOR_UNAVAILABLE
     require_charging: bool = True         # contact counts as docked only once charging current flows
     charging_current_threshold: float = 0.1  # A into the battery that counts as charging
+    charging_voltage_threshold: float = 13.2  # V at the battery that only a charger gives (a full
+                                          # battery draws little current); 0 = current only
     charge_timeout: float = 10.0          # s from contact to charging current -> NOT_CHARGING
     undock_when_not_docked: bool = False  # true: UNDOCK drives back even with no contact, far from a station
     undock_docked_distance: float = 0.15  # m, without contact: connector this near the plates counts as docked
@@ -86,6 +88,7 @@ class DockingParams:
         checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
                        "contact_debounce": non_negative, "charging_current_threshold": non_negative,
+                       "charging_voltage_threshold": non_negative,
                        "guidance": lambda v: None if v in VARIANTS else f"must be one of {list(VARIANTS)}",
                        "search_angular_speed": lambda v: None if 0 < v <= 0.15 else
                        "must be in (0, 0.15] rad/s: detection degrades above 0.15 rad/s (SPEC 3)"})
@@ -117,6 +120,7 @@ class DockingInputs(NamedTuple):
     endstop: Optional[bool]               # connector contact; None = unknown (stale or never read)
     endstop_closed_for: float = 0.0       # s the endstop has been closed without a break
     charging_current: float = math.nan    # A into the battery, NaN = unknown (stale or never read)
+    battery_voltage: float = math.nan     # V, NaN = unknown
     obstacle_note: str = ""               # why the obstacle code is what it is, when not measured
 
 
@@ -304,13 +308,19 @@ class DockingStateMachine:
         if not p.require_charging:
             self._finish(DockingResult.SUCCESS, f"{self._contact_kind}: endstop closed (charging not checked)")
             return
-        current = inputs.charging_current
+        current, voltage = inputs.charging_current, inputs.battery_voltage
         if current >= p.charging_current_threshold:  # False for NaN (no fresh battery reading)
             self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: {current:.2f} A")
             return
+        if p.charging_voltage_threshold > 0 and voltage >= p.charging_voltage_threshold:
+            self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: charger voltage "
+                         f"{voltage:.2f} V at {current:.2f} A (battery nearly full)")
+            return
         if inputs.now - self._contact_at > p.charge_timeout:
-            reading = "no battery reading" if math.isnan(current) else f"{current:.2f} A"
+            reading = ("no battery reading" if math.isnan(current) else
+                       f"{current:.2f} A, {voltage:.2f} V")
             raise NotChargingError(f"contact, but no charging current above {p.charging_current_threshold:g} A "
+                                   f"nor charger voltage above {p.charging_voltage_threshold:g} V "
                                    f"within {p.charge_timeout:g} s ({reading}); the robot stays in the station")
 
     def _check_docked_for_undock(self, inputs: DockingInputs) -> None:

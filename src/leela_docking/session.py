@@ -147,7 +147,7 @@ class DockingSession:
         self.max_marker_range = station.marker_size * params.marker_range_per_size
         self.obstacle = _Reading(0)
         self.endstop = _Reading(False)
-        self.battery = _Reading(math.nan)      # A into the battery; NaN when not present
+        self.battery = _Reading((math.nan, math.nan))  # (A into the battery, V); NaN when not present
         self.connector_present = True          # the last battery reading's ``present``
         self._closed_since: Optional[float] = None
         self.dropped: Dict[str, int] = collections.Counter()
@@ -182,9 +182,11 @@ class DockingSession:
         self.obstacle.set(now, int(code))
         return warning
 
-    def on_battery(self, now: float, current: float, present: bool = True) -> None:
-        """A battery reading: ``current`` A into the battery (NaN or not ``present``: unknown)."""
-        self.battery.set(now, float(current) if present and math.isfinite(current) else math.nan)
+    def on_battery(self, now: float, current: float, present: bool = True, voltage: float = math.nan) -> None:
+        """A battery reading: ``current`` A into the battery, ``voltage`` V (NaN or not
+        ``present``: unknown)."""
+        known = lambda v: float(v) if present and math.isfinite(v) else math.nan  # noqa: E731
+        self.battery.set(now, (known(current), known(voltage)))
         self.connector_present = bool(present)
 
     def drop(self, reason: str, count: int = 1) -> int:
@@ -309,10 +311,11 @@ class DockingSession:
         endstop = (self.endstop.value if self.endstop.fresh(now, max_age) and not connector_in_doubt
                    else None)
         closed_for = now - self._closed_since if endstop is True and self._closed_since is not None else 0.0
-        current = self.battery.value if self.battery.fresh(now, p.battery_max_age) else math.nan
+        current, voltage = (self.battery.value if self.battery.fresh(now, p.battery_max_age)
+                            else (math.nan, math.nan))
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
                              self.tracker.last_centre_seen, self.tracker.markers_visible,
-                             obstacle, endstop, closed_for, current, note)
+                             obstacle, endstop, closed_for, current, voltage, note)
 
     def step(self, now: float) -> DockingOutput:
         """One control period: the state machine's output (zero and a result on a lost mux)."""

@@ -16,7 +16,6 @@ from .errors import DockingResult
 from .sim.battery import SupplyStatus
 
 # actionlib_msgs/GoalStatus values (test_ros_testing_loop.py checks them against the message).
-GOAL_SUCCEEDED = 3
 GOAL_STATUS_NAMES = {0: "PENDING", 1: "ACTIVE", 2: "PREEMPTED", 3: "SUCCEEDED", 4: "ABORTED",
                      5: "REJECTED", 6: "PREEMPTING", 7: "RECALLING", 8: "RECALLED", 9: "LOST"}
 
@@ -73,12 +72,6 @@ TESTING_CHECKS = {
 
 
 # -- goals ------------------------------------------------------------------------------------
-
-def goal_succeeded(status: int, result_code: Optional[int]) -> bool:
-    """A docking goal succeeded only when it ended SUCCEEDED with docking_result SUCCESS: a goal
-    the server RECALLED (or that ended otherwise) carries a default result of 0 too."""
-    return status == GOAL_SUCCEEDED and result_code == DockingResult.SUCCESS
-
 
 def status_name(status: Optional[int]) -> str:
     return GOAL_STATUS_NAMES.get(status, str(status))

@@ -31,6 +31,7 @@ class World:
         self.contact_x = STATION.mating_pose(self.params.robot_connector_x).x
         self.stuck = False
         self.charger_current = 1.5   # A into the battery while in contact (0: a dead charger)
+        self.charger_voltage = math.nan  # V at the battery while in contact (NaN: not measured)
         self.endstop_known = True    # False: the endstop reading is stale
         self.closed_since = None
         self.last_seen = self.last_centre = -math.inf
@@ -51,10 +52,11 @@ class World:
             self.closed_since = None
         endstop = self.endstop if self.endstop_known else None
         current = self.charger_current if self.endstop else 0.0
+        voltage = self.charger_voltage if self.endstop else 12.5
         return DockingInputs(self.now, odom, self.now if self.odom_ok else -math.inf, station_pose,
                              self.last_seen, self.last_centre, 3 if self.last_seen == self.now else 0,
                              self.obstacle, endstop,
-                             self.now - self.closed_since if endstop else 0.0, current)
+                             self.now - self.closed_since if endstop else 0.0, current, voltage)
 
     def step(self):
         out = self.sm.step(self.inputs())
@@ -303,6 +305,19 @@ def test_contact_without_charging_current_is_a_named_failure_and_the_robot_stays
     out = w.run(0)
     assert out.result == DockingResult.NOT_CHARGING and "no charging current" in out.message
     assert w.endstop and out.command == Twist2D()
+
+
+def test_a_full_battery_counts_as_charging_by_the_charger_voltage():
+    w = World()
+    w.charger_current = 0.03
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.NOT_CHARGING     # World reports no voltage: current alone
+    w = World()
+    w.charger_current = 0.03
+    w.charger_voltage = 13.8
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS and "charger voltage 13.80 V" in out.message
 
 
 def test_charging_not_required_succeeds_on_contact():

@@ -3,10 +3,9 @@ import pytest
 
 GoalStatus = pytest.importorskip("actionlib_msgs.msg").GoalStatus
 
-from leela_docking.testing_loop import GOAL_STATUS_NAMES, GOAL_SUCCEEDED  # noqa: E402
+from leela_docking.testing_loop import GOAL_STATUS_NAMES  # noqa: E402
 
 
 def test_goal_status_numbers():
-    assert GOAL_SUCCEEDED == GoalStatus.SUCCEEDED
     for number, name in GOAL_STATUS_NAMES.items():
         assert getattr(GoalStatus, name) == number

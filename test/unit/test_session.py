@@ -93,8 +93,8 @@ def test_endstop_closed_time_restarts_after_a_break_or_a_gap():
 
 def test_stale_or_absent_battery_gives_no_current():
     s = fed()
-    s.on_battery(10.0, 1.2)
-    assert s.inputs(11.0).charging_current == 1.2
+    s.on_battery(10.0, 1.2, voltage=13.9)
+    assert s.inputs(11.0).charging_current == 1.2 and s.inputs(11.0).battery_voltage == 13.9
     assert math.isnan(s.inputs(10.0 + s.params.battery_max_age + 0.1).charging_current)
     s.on_battery(11.0, 1.2, present=False)
     assert math.isnan(s.inputs(11.0).charging_current)

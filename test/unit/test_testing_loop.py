@@ -11,8 +11,8 @@ import yaml
 from leela_docking.config import dataclass_from_params
 from leela_docking.errors import ConfigError
 from leela_docking.sim.battery import SupplyStatus
-from leela_docking.testing_loop import (GOAL_SUCCEEDED, TESTING_CHECKS, BatterySample, ChargeStep,
-                                        TestingParams, battery_full, cycle_line, goal_succeeded,
+from leela_docking.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep,
+                                        TestingParams, battery_full, cycle_line,
                                         summary)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
@@ -39,17 +39,6 @@ def test_testing_yaml_is_valid_and_equals_the_code_defaults():
 def test_a_bad_parameter_is_named(name, value):
     with pytest.raises(ConfigError, match=f"parameter 't/{name}'"):
         dataclass_from_params(TestingParams, {name: value}, prefix="t/", checks=TESTING_CHECKS)
-
-
-# -- goals ----------------------------------------------------------------------------------
-
-def test_success_needs_the_succeeded_status_and_the_success_code():
-    assert goal_succeeded(GOAL_SUCCEEDED, 0)
-    assert not goal_succeeded(8, 0)          # RECALLED with the default result 0
-    assert not goal_succeeded(2, 0)          # PREEMPTED
-    assert not goal_succeeded(4, 0)          # ABORTED
-    assert not goal_succeeded(GOAL_SUCCEEDED, 6)
-    assert not goal_succeeded(GOAL_SUCCEEDED, None)
 
 
 # -- full battery ---------------------------------------------------------------------------
