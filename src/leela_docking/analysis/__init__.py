@@ -12,5 +12,8 @@ Modules, from pure to heavy:
 - ``report``:   CSV and Markdown tables (pure) and the plots (matplotlib, Agg, imported there).
 - ``accuracy``: the command line: ``python3 -m leela_docking.analysis.accuracy --help``.
 
+Also: ``trajectories`` (the docking paths of a simulation run) and ``soak`` (bench/soak's
+per-node memory and fd samples, growth, deaths and RESULT line; /proc read, no ROS).
+
 Nothing here imports rospy.
 """
