@@ -133,7 +133,7 @@ def test_growth_from_the_warm_up_to_the_end_sample():
 
 
 def test_warm_up_and_end_cycles():
-    assert [soak.default_warmup(n) for n in (1, 2, 5, 30, 200, 1000)] == [0, 1, 1, 3, 10, 10]
+    assert [soak.default_warmup(n) for n in (1, 2, 5, 12, 30, 200, 1000)] == [0, 1, 1, 4, 10, 10, 10]
     assert [soak.end_cycle_of(n) for n in (1, 2, 5, 1000)] == [1, 1, 4, 999]
     for n in range(2, 50):
         assert soak.default_warmup(n) < soak.end_cycle_of(n) or n == 2

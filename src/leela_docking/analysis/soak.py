@@ -289,10 +289,12 @@ def end_cycle_of(cycles: int) -> int:
 
 
 def default_warmup(cycles: int) -> int:
-    """Cycles before the baseline sample: a tenth of the run, 1 to 10 (imports, caches, the
-    allocator's arenas and the first connections settle in the first cycles), and before the end
-    sample (``end_cycle_of``)."""
-    return max(0, min(10, max(1, cycles // 10), cycles - 1))
+    """Cycles before the baseline sample: a third of the run, 1 to 10, and before the end sample
+    (``end_cycle_of``). Imports, caches, the allocator's arenas and the first connections settle
+    in the first cycles; and about a minute (wall) after the start every rospy node of the
+    simulation closes one or two sockets with their threads once, which a baseline before it
+    would count as a negative growth hiding a real one (10 cycles at 4x real time: ~100 s)."""
+    return max(0, min(10, max(1, cycles // 3), cycles - 1))
 
 
 def _window(h: NodeHistory, warmup_cycle: int, end_cycle: Optional[int]) -> List[Sample]:
