@@ -62,6 +62,30 @@ class AprilTagDetector(MarkerDetector):
         self.order = [1, 0, 3, 2]     # library corner k -> OpenCV corner order (checked in main)
         self.detect_s = 0.0
 
+    def close(self) -> None:
+        """Free the library's detector, then its tag family (idempotent).
+
+        pupil-apriltags' Detector.__del__ (1.0.4.post11) frees them the other way round: the
+        family first, then apriltag_detector_destroy, whose quick_decode_uninit reads and writes
+        (fam->impl = NULL) the freed family - a use-after-free (valgrind: invalid read/write of
+        size 8 inside the freed 72-byte apriltag_family) that corrupts the heap, so the process
+        died at exit with SIGSEGV or "malloc(): mismatching next->prev_size" after printing its
+        RESULT. Freed here in the library's own order, then marked freed for __del__."""
+        tags, self.tags = self.tags, None
+        if tags is None or tags.tag_detector_ptr is None:
+            return
+        tags.libc.apriltag_detector_destroy.restype = None
+        tags.libc.apriltag_detector_destroy(tags.tag_detector_ptr)
+        for family, pointer in tags.tag_families.items():
+            destroy = getattr(tags.libc, family + "_destroy")
+            destroy.restype = None
+            destroy(pointer)
+        tags.tag_families = {}
+        tags.tag_detector_ptr = None
+
+    def __del__(self):
+        self.close()
+
     def raw(self, gray):
         """(ids, corners (4, 2), OpenCV pixel convention, library order) of every tag."""
         found = self.tags.detect(gray)
@@ -119,6 +143,16 @@ def main(argv=None) -> int:
         "AprilTag 3, decimate 2": AprilTagDetector(stations, params, 2.0),
         "AprilTag 3, decimate 1": AprilTagDetector(stations, params, 1.0),
     }
+    try:
+        return measure(args, rng, station, camera, renderer, detectors)
+    finally:
+        for det in detectors.values():
+            if isinstance(det, AprilTagDetector):
+                det.close()
+
+
+def measure(args, rng, station, camera, renderer, detectors) -> int:
+    """Renders the drive-ins, runs every detector on them and prints the table and RESULT."""
     times: Dict[str, List[float]] = {k: [] for k in detectors}
     det_times: Dict[str, List[float]] = {k: [] for k in detectors}
     yaw: Dict[str, List[float]] = {k: [] for k in detectors}
