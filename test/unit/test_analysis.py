@@ -14,6 +14,7 @@ import pytest
 from leela_docking.analysis import recorded, report, scene, stats, thesis
 from leela_docking.geometry import Transform3D
 from leela_docking.station import StationDatabase
+from tolerances import ACOS_ZERO_DEG
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATION = scene.at_origin(StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml")).stations[0])
@@ -74,7 +75,11 @@ def test_camera_view_looks_at_the_centre_marker_and_errors_are_measured_there():
         assert math.degrees(stats.station_heading(truth)) == pytest.approx(-bearing, abs=1e-9) or \
             math.degrees(stats.station_heading(truth)) == pytest.approx(bearing, abs=1e-9)
         e = stats.pose_error(truth, truth, CENTRE)
-        assert e == pytest.approx((0.0, 0.0, 0.0, 0.0), abs=1e-6)
+        # A pose against itself: the distances and the heading are differences of the same
+        # computation on metre-sized values (rounding ~1e-15); the rotation angle is an acos at 1,
+        # where a rounding of eps in its cosine is an angle of sqrt(2 eps) (tolerances.py).
+        assert (e.distance_error, e.yaw_error_deg, e.position_error) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+        assert e.rotation_error_deg == pytest.approx(0.0, abs=ACOS_ZERO_DEG)
     truth = scene.camera_view(STATION, 1.0).inverse()
     # The camera turned by 2 deg: the yaw seen changes by 2 deg, the distance not at all.
     turned = scene.turned(scene.camera_view(STATION, 1.0), math.radians(2.0)).inverse()

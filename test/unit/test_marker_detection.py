@@ -20,6 +20,7 @@ from leela_docking.marker_detection import (CameraInfoError, CameraModel, Detect
                                             refine_corners_edges, resolve_ambiguity,
                                             rotation_angle, upright_tilt)
 from leela_docking.station import StationDatabase  # noqa: E402
+from tolerances import ACOS_ZERO_DEG  # noqa: E402  (angles that are an acos at 1: see there)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
@@ -275,7 +276,7 @@ def test_ambiguity_gate():
     assert resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close).pose is None
     # ... with a reference, the nearer solution, even when it fits slightly worse.
     r = resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close, reference=_rot_y(-15.0), reference_angle=within)
-    assert r.how == "reference" and math.degrees(rotation_angle(r.pose.rotation, _rot_y(-20.0))) < 1e-6
+    assert r.how == "reference" and math.degrees(rotation_angle(r.pose.rotation, _rot_y(-20.0))) < ACOS_ZERO_DEG
     # ... but not a reference far from both.
     assert resolve_ambiguity(_candidates(0.5, 0.6), 0.2, close, reference=_rot_y(90.0),
                              reference_angle=within).pose is None
@@ -314,7 +315,7 @@ def _station_pitched(pitch_deg, heading_deg=0.0):
 
 def test_upright_prior_picks_the_upright_solution_or_refuses():
     close, limit = math.radians(3.0), math.radians(15.0)
-    assert math.degrees(upright_tilt(_station_pitched(0.0, 20.0).rotation)) == pytest.approx(0.0, abs=1e-9)
+    assert math.degrees(upright_tilt(_station_pitched(0.0, 20.0).rotation)) == pytest.approx(0.0, abs=ACOS_ZERO_DEG)
     assert math.degrees(upright_tilt(_station_pitched(30.0).rotation)) == pytest.approx(30.0)
 
     def cand(pitch1, pitch2):
@@ -322,7 +323,7 @@ def test_upright_prior_picks_the_upright_solution_or_refuses():
     # One upright (the second, fitting slightly worse), one tilted 30 deg: the upright one.
     r = resolve_ambiguity(cand(30.0, 2.0), 0.2, close, upright_limit=limit)
     assert r.how == "upright" and r.pose is cand(30.0, 2.0).poses[1] or \
-        math.degrees(rotation_angle(r.pose.rotation, _station_pitched(2.0, 12.0).rotation)) < 1e-9
+        math.degrees(rotation_angle(r.pose.rotation, _station_pitched(2.0, 12.0).rotation)) < ACOS_ZERO_DEG
     # Both within the limit, or neither: the prior refuses, today's gate drops them.
     assert resolve_ambiguity(cand(5.0, -5.0), 0.2, close, upright_limit=limit).how == "ambiguous"
     assert resolve_ambiguity(cand(30.0, -25.0), 0.2, close, upright_limit=limit).how == "ambiguous"
@@ -349,7 +350,7 @@ def test_upright_prior_poses_a_far_frontal_station_without_a_previous_frame():
             np.testing.assert_allclose(s.camera_T_station.rotation, before.stations[0].camera_T_station.rotation)
             continue
         dropped += 1
-        assert s.joint and math.degrees(upright_tilt(s.camera_T_station.rotation)) < 1e-6
+        assert s.joint and math.degrees(upright_tilt(s.camera_T_station.rotation)) < ACOS_ZERO_DEG
         assert abs(math.degrees(station_yaw_error(s.camera_T_station, truth))) < 2.0
         assert np.linalg.norm(s.camera_T_station.translation - truth.translation) < 0.03
     # A constructed pitch-mirror pair around an upright truth: the levelled solution is the truth.
@@ -362,7 +363,7 @@ def test_upright_prior_poses_a_far_frontal_station_without_a_previous_frame():
     pair = PoseCandidates((_station_pitched(8.0, 7.0), _station_pitched(-8.0, 7.0)), (0.3, 0.31))
     level = levelled_solution(pair, obj, img.reshape(-1, 2), CAMERA, math.radians(15.0), math.radians(3.0))
     assert math.degrees(rotation_angle(level.rotation, truth.rotation)) < 0.2
-    assert math.degrees(upright_tilt(level.rotation)) < 1e-6
+    assert math.degrees(upright_tilt(level.rotation)) < ACOS_ZERO_DEG
     np.testing.assert_allclose(level.translation, truth.translation, atol=1e-3)
     assert levelled_solution(pair, obj, img.reshape(-1, 2), CAMERA, math.radians(5.0), math.radians(3.0)) is None
     # One square marker: its two solutions differ in heading (a yaw mirror), which no up axis
