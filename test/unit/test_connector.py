@@ -250,45 +250,65 @@ def feed_in_chunks(parser: c.FrameParser, stream: bytes, rng: random.Random):
 
 STREAMS_PER_EXAMPLE = 1000
 FUZZ_EXAMPLES = 110          # x 1000 streams = 110 000 random byte streams
-FUZZ_STATS = {"streams": 0, "seconds": 0.0, "contact_from_garbage": 0}
+
+
+def fuzz_streams(rng: random.Random, streams: int):
+    """``streams`` random streams mixing valid contact=0 frames, corrupted contact=1 frames and
+    garbage, fed in random chunks (one parser per stream, and one across all of them). Asserts
+    that the parser never raises, accepts only byte-exact valid frames present in the stream,
+    finds exactly what the independent reference scan finds, and reports contact only from a
+    valid contact frame that really is in the stream (garbage may form one by chance). Returns
+    the per-stream parsers' counts, summed, and the number of contact frames accepted."""
+    total = c.ParserCounts()
+    contacts = 0
+    shared = c.FrameParser()
+    tail = b""  # a frame may span two consecutive streams in the shared parser
+    for _ in range(streams):
+        stream = random_stream(rng)
+        parser = c.FrameParser()
+        frames = feed_in_chunks(parser, stream, rng)
+        assert_accepted_frames_are_real(stream, frames)
+        assert [r.frame for r in frames] == reference_frames(stream)
+        assert parser.counts.good == len(frames)
+        contacts += sum(r.contact for r in frames)
+        assert_accepted_frames_are_real(tail + stream, shared.feed(stream))
+        tail = (tail + stream)[-7:]
+        for name in vars(total):
+            setattr(total, name, getattr(total, name) + getattr(parser.counts, name))
+    return total, contacts
 
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2 ** 32 - 1))
 def test_fuzz_many_streams_per_example(seed):
-    """Each example: 1000 streams mixing valid contact=0 frames, corrupted contact=1 frames and
-    garbage, fed in random chunks (one parser per stream, and one across all of them). The
-    parser never raises, accepts only byte-exact valid frames present in the stream, finds
-    exactly what the independent reference scan finds, and reports contact only from a valid
-    contact frame that really is in the stream (garbage may form one by chance)."""
-    rng = random.Random(seed)
+    """Each example: 1000 streams of ``fuzz_streams`` from its own seed."""
+    fuzz_streams(random.Random(seed), STREAMS_PER_EXAMPLE)
+
+
+def test_fuzz_streams_hold_every_case_the_parser_must_handle():
+    """The fuzz above only proves something if its streams contain what the parser must cope
+    with: measured on a seeded run of its own (not on whatever the fuzz test ran before), every
+    kind of bad frame is rejected and counted, valid frames are found again after garbage, and
+    the corrupted contact frames never come out as contact. A generator that lost a case (say,
+    corrupted frames that are valid after all, or no garbage) fails here; the counts and the
+    time are printed."""
+    streams = 2000
     started = time.perf_counter()
-    shared = c.FrameParser()
-    tail = b""  # a frame may span two consecutive streams in the shared parser
-    for _ in range(STREAMS_PER_EXAMPLE):
-        stream = random_stream(rng)
-        parser = c.FrameParser()
-        frames = feed_in_chunks(parser, stream, rng)
-        assert_accepted_frames_are_real(stream, frames)
-        assert [r.frame for r in frames] == reference_frames(stream)
-        for r in frames:
-            if r.contact:  # garbage happened to contain a valid contact frame: it is in the stream
-                FUZZ_STATS["contact_from_garbage"] += 1
-        assert parser.counts.good == len(frames)
-        assert_accepted_frames_are_real(tail + stream, shared.feed(stream))
-        tail = (tail + stream)[-7:]
-    FUZZ_STATS["streams"] += STREAMS_PER_EXAMPLE
-    FUZZ_STATS["seconds"] += time.perf_counter() - started
-
-
-def test_fuzz_report():
-    """Runs after the fuzz test (same module, file order): prints the real count and time."""
-    if FUZZ_STATS["streams"] == 0:
-        pytest.skip("fuzz test not run")
-    print(f"\nfuzz: {FUZZ_STATS['streams']} streams in {FUZZ_STATS['seconds']:.1f} s, "
-          f"{FUZZ_STATS['contact_from_garbage']} contact frames formed by garbage")
-    assert FUZZ_STATS["streams"] >= 100_000
+    counts, contacts = fuzz_streams(random.Random(20190607), streams)
+    seconds = time.perf_counter() - started
+    print(f"\nfuzz: {streams} streams in {seconds:.2f} s, {contacts} contact frames formed by "
+          f"garbage: {counts}")
+    # Per stream on average: 4.5 segments, 1.1 valid frames, 1.1 corrupted contact frames (a
+    # third each with a flipped byte, cut short, a wrong Len), 2.2 garbage runs. Each kind is
+    # required at a tenth of the stream count, far below its expected frequency.
+    assert counts.good >= streams // 2
+    for kind in ("bad_checksum", "bad_length", "resyncs"):
+        assert getattr(counts, kind) >= streams // 10, (kind, counts)
+    assert counts.discarded_bytes >= 8 * streams, counts
+    # ~2200 corrupted contact=1 frames went in; only garbage may form a valid one (a start byte,
+    # Len 6, bit 2 set, ADC values <= 1023 and a checksum right by chance: ~1e-4 per stream).
+    assert contacts <= streams // 100, contacts
 
 
 _segment = st.one_of(
