@@ -235,14 +235,24 @@ class LidarSafetyTest(unittest.TestCase):
         with self.lock:
             return [c for _, c in self.codes[index:]]
 
-    def wait_for_log(self, words, timeout=10.0):
+    def log_mark(self):
+        """The position in the lidarSafety log now: pass it to ``wait_for_log``."""
+        with self.lock:
+            return len(self.logs)
+
+    def wait_for_log(self, words, since, timeout=10.0):
+        """Wait for a lidarSafety log message with ``words`` that arrived after ``since``
+        (``log_mark()`` taken before the step under test): messages of earlier steps and tests do
+        not count."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             with self.lock:
-                if any(words in text for _, text in self.logs):
+                if any(words in text for _, text in self.logs[since:]):
                     return
             time.sleep(0.05)
-        self.fail(f"no lidarSafety log message with {words!r}: {[t for _, t in self.logs][-5:]}")
+        with self.lock:
+            recent = [t for _, t in self.logs[since:]][-5:]
+        self.fail(f"no lidarSafety log message with {words!r} since the step began: {recent}")
 
     def wait_for_diagnostics(self, check, timeout=10.0):
         deadline = time.monotonic() + timeout
@@ -289,9 +299,10 @@ class LidarSafetyTest(unittest.TestCase):
             and int(v.get("returns masked in the last scan", "0")) > 0)
         self.assertIn("at the scan's stamp", values["station mask"])
         # Localisation stops: after mask_tf_max_age the face's edge is in both zones.
+        mark = self.log_mark()
         self.send(lambda n: rplidar_scan((), robot, n), None)
         self.wait_for_code(3)
-        self.wait_for_log("station mask off")
+        self.wait_for_log("station mask off", mark)
         values = self.wait_for_diagnostics(
             lambda s, v: s.level == DiagnosticStatus.WARN and v.get("station mask active") == "False")
         self.assertEqual(values["returns masked in the last scan"], "0")
@@ -346,10 +357,12 @@ class LidarSafetyTest(unittest.TestCase):
             scan = rplidar_scan(n=n)
             scan.ranges = scan.ranges[:300]
             return scan
+        mark = self.log_mark()
         self.send(zero_beams)
-        self.wait_for_log("zero beams")
+        self.wait_for_log("zero beams", mark)
+        mark = self.log_mark()
         self.send(wrong_length)
-        self.wait_for_log("imply")
+        self.wait_for_log("imply", mark)
         self.send(lambda n: rplidar_scan(DOCK_ONLY, n=n))
         self.wait_for_code(1)
         # Whatever came between (the timeout is 1.5 s, the bad scans ~1 s), it was the old code.
@@ -365,9 +378,10 @@ class LidarSafetyTest(unittest.TestCase):
     def test_5_silence(self):
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
+        mark = self.log_mark()     # test_4 logged "no usable scan" too: only this silence's counts
         self.send(None)
         self.wait_for_code(3)
-        self.wait_for_log("no usable scan")
+        self.wait_for_log("no usable scan", mark)
         values = self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.ERROR)
         self.assertEqual(values["silent"], "True")
         self.send(lambda n: rplidar_scan(UNDOCK_ONLY, n=n))
@@ -384,9 +398,10 @@ class LidarSafetyTest(unittest.TestCase):
             scan = rplidar_scan(n=n)
             scan.header.frame_id = "laser_nowhere"
             return scan
+        mark = self.log_mark()
         self.send(unknown_frame)
         self.wait_for_code(3)
-        self.wait_for_log("no transform base_link -> laser_nowhere")
+        self.wait_for_log("no transform base_link -> laser_nowhere", mark)
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
 
