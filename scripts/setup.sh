@@ -4,10 +4,21 @@
 #   2. .venv   - PyPI packages on the system Python 3 (system site packages, so rospy is visible),
 #   3. .venv38 - Python 3.8 from pyenv for the ROS-free core (as on ROS Noetic), if present,
 #   4. .ws     - a catkin workspace whose src/leela_docking links to this repository, built with
-#                catkin_make (devel space only).
+#                catkin_make (devel space only),
+#   5. (only with --bench, as bench/* call it) the bench's peers into .venv.
+# Every PyPI package is installed at the exact version of its lock file (requirements*.lock,
+# written by scripts/lock.sh from the ranges in requirements*.txt) and checked against it.
 # Each stage prints one line; its full log is in .ws/logs/setup-<stage>.log. A re-run with nothing
 # changed only compares hash stamps and takes about a second.
 set -euo pipefail
+
+WITH_BENCH=0
+for arg in "$@"; do
+  case "$arg" in
+    --bench) WITH_BENCH=1 ;;
+    *) echo "usage: bash scripts/setup.sh [--bench]" >&2; exit 2 ;;
+  esac
+done
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 WS="$REPO/.ws"
@@ -93,34 +104,49 @@ fi
 
 # --- 2. main venv ------------------------------------------------------------------------------
 # Made from the system Python with its site packages: rospy, actionlib and tf2_ros come from
-# Debian, the rest from PyPI. Reinstalled only when requirements.txt changes.
-venv_stage() {  # NAME DIR PYTHON REQUIREMENTS [venv options...]
-  local name="$1" dir="$2" py="$3" req="$4"; shift 4
-  local stamp="$dir/.requirements.sha256" want
-  want="$(hash_of "$REPO/$req"; "$py" -c 'import sys; print(sys.version)')"
+# Debian, the rest from PyPI. Reinstalled only when a requirements or lock file changes.
+#
+# pip_stage NAME DIR PYTHON STAMP "REQUIREMENTS..." "LOCKS..." [venv options...]: make the venv
+# DIR if missing, then pip install -r each requirements file -c each lock file, and check that
+# every package they need is installed at its pin (scripts/pins.py; it fails, naming them, when a
+# requirement was added without running scripts/lock.sh).
+pip_stage() {
+  local name="$1" dir="$2" py="$3" stamp="$2/$4" reqs=() locks=() args=() f want; shift 4
+  read -r -a reqs <<<"$1"; read -r -a locks <<<"$2"; shift 2
+  for f in "${reqs[@]}" "${locks[@]}"; do
+    if [ ! -f "$REPO/$f" ]; then stage "$name" "FAILED: $f missing (bash scripts/lock.sh writes the locks)"; exit 1; fi
+  done
+  want="$(hash_of "${reqs[@]/#/$REPO/}" "${locks[@]/#/$REPO/}" "$REPO/scripts/pins.py"
+          "$py" -c 'import sys; print(sys.version)')"
   want="$(printf '%s' "$want" | sha256sum | cut -d' ' -f1)"
   if [ -x "$dir/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
     stage "$name" "ok ($dir up to date)"
     return
   fi
   : >"$LOGS/setup-$name.log"
-  stage "$name" "installing $req into $dir"
+  stage "$name" "installing ${reqs[*]} (pinned by ${locks[*]}) into $dir"
   if [ ! -x "$dir/bin/python" ]; then
     run_logged "$name" "$py" -m venv "$@" "$dir"
   fi
-  run_logged "$name" "$dir/bin/python" -m pip install --disable-pip-version-check \
-    -r "$REPO/$req"
+  for f in "${reqs[@]}"; do args+=(-r "$REPO/$f"); done
+  for f in "${locks[@]}"; do args+=(-c "$REPO/$f"); done
+  rm -f "$stamp"
+  run_logged "$name" "$dir/bin/python" -m pip install --disable-pip-version-check "${args[@]}"
+  args=()
+  for f in "${locks[@]}"; do args+=(--lock "$REPO/$f"); done
+  run_logged "$name" "$dir/bin/python" "$REPO/scripts/pins.py" check "${args[@]}" "${reqs[@]/#/$REPO/}"
   echo "$want" >"$stamp"
-  stage "$name" "ok ($("$dir/bin/python" -c 'import sys; print("Python %d.%d.%d" % sys.version_info[:3])'))"
+  stage "$name" "ok ($("$dir/bin/python" -c 'import sys; print("Python %d.%d.%d" % sys.version_info[:3])'), as pinned)"
 }
 
-venv_stage venv "$VENV" "$SYS_PY" requirements.txt --system-site-packages
+pip_stage venv "$VENV" "$SYS_PY" .requirements.sha256 requirements.txt requirements.lock \
+  --system-site-packages
 
 # --- 3. Python 3.8 venv (the robots run ROS Noetic on Python 3.8) -----------------------------
 PYENV_ROOT_DIR="$(pyenv root 2>/dev/null || echo "${PYENV_ROOT:-$HOME/.pyenv}")"
 PY38="$PYENV_ROOT_DIR/versions/3.8.18/bin/python"
 if [ -x "$PY38" ]; then
-  venv_stage venv38 "$VENV38" "$PY38" requirements-py38.txt
+  pip_stage venv38 "$VENV38" "$PY38" .requirements.sha256 requirements-py38.txt requirements-py38.lock
 else
   stage venv38 "SKIPPED: no Python 3.8.18 at $PY38 - the core is NOT tested under Python 3.8 here"
 fi
@@ -154,4 +180,10 @@ else
     -DPYTHON_EXECUTABLE="$VENV/bin/python3" -DCATKIN_ENABLE_TESTING=ON
   echo "$want" >"$stamp"
   stage catkin "ok (built $WS/devel)"
+fi
+
+# --- 5. the bench's peers (bench/*: bash scripts/setup.sh --bench) -----------------------------
+if [ "$WITH_BENCH" = 1 ]; then
+  pip_stage bench "$VENV" "$SYS_PY" .bench-requirements.sha256 requirements-bench.txt \
+    "requirements.lock requirements-bench.lock"
 fi
