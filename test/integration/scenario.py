@@ -4,8 +4,14 @@
 cmd_vel_docking, the mux's selected input, the endstop, the core's state, the docking action and
 the simulator's teleport topic. ``Scenario`` is a unittest.TestCase base class whose helpers
 teleport the robot, wait for conditions on the simulated clock, send goals and assert the
-robot's final state. Every wait is measured in sim time (rospy time follows /clock); a wall-time
-guard fails the test instead of hanging when the clock stops.
+robot's final state. Waits that bound how long the robot or the core may take are measured in sim
+time (rospy time follows /clock), with a wall-time guard that fails the test instead of hanging
+when the clock stops; waits for messages about something that has already happened (the mux
+handed back before the result, the endstop at contact) have only a wall-time limit, long enough
+for any delivery on a loaded machine, because at real_time_factor 4 a fixed number of sim
+seconds is a quarter as much wall time for the messages to arrive. Durations the tests assert
+are taken from the stamps of the messages (the core's control steps from its action feedback,
+one per control period) or counted in control periods, not from when this node got to read them.
 
 Every test method must be independent (unittest runs them in alphabetical order): start it with
 ``self.start_at(pose)``, which cancels whatever is left, teleports and waits for the core to idle.
@@ -16,7 +22,7 @@ import math
 import threading
 import time
 import unittest
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, List, NamedTuple, Optional, Tuple
 
 import actionlib
 import rospy
@@ -28,7 +34,7 @@ from std_msgs.msg import Bool, Int32, String, UInt8
 
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.msg import leela_dockingAction, leela_dockingGoal
+from leela_docking.msg import ArMarkers, leela_dockingAction, leela_dockingActionFeedback, leela_dockingGoal
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
 from leela_docking.sim.world import ConnectorAlignment, connector_alignment
@@ -36,21 +42,28 @@ from leela_docking.station import StationDatabase
 
 NAV_INPUT = "/cmd_vel_nav"
 STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
+# Wall seconds a message about something that already happened may take to arrive: a limit for
+# never-arriving messages, not a measurement (they take milliseconds on an idle machine).
+DELIVERY_TIMEOUT = 20.0
+FRESH_FRAMES = 3        # camera frames after a teleport before a test starts (14 Hz: 0.2 s sim)
 
 
 class Recorder:
-    """Time-stamped (rospy time, message) list of one topic, plus its latest message."""
+    """(time, message) list of one topic, plus its latest message. The time is the message's
+    header stamp (sim time of the measurement) with ``stamped``, else rospy time on arrival."""
 
-    def __init__(self, topic: str, msg_type, transform: Callable = lambda m: m):
+    def __init__(self, topic: str, msg_type, transform: Callable = lambda m: m, stamped: bool = False,
+                 queue_size: int = 50):
         self.lock = threading.Lock()
         self.items: List[Tuple[float, object]] = []
         self.latest = None
         self.latest_time = -math.inf
         self.transform = transform
-        self.sub = rospy.Subscriber(topic, msg_type, self._on_msg, queue_size=50)
+        self.stamped = stamped
+        self.sub = rospy.Subscriber(topic, msg_type, self._on_msg, queue_size=queue_size)
 
     def _on_msg(self, msg) -> None:
-        now = rospy.get_time()
+        now = msg.header.stamp.to_sec() if self.stamped else rospy.get_time()
         value = self.transform(msg)
         with self.lock:
             self.latest = value
@@ -72,6 +85,22 @@ def _twist(msg: Twist) -> Tuple[float, float]:
     return (msg.linear.x, msg.angular.z)
 
 
+class Step(NamedTuple):
+    """One control step of the core, from its action feedback (one per control period, stamped
+    with the core's sim time when it was published): the goal's status at that step (ACTIVE, or
+    PREEMPTING once the cancel has reached the core) and the feedback fields."""
+
+    status: int
+    docking_state: int
+    waiting_for_obstacle: bool
+    markers_visible: int
+
+
+def _step(msg) -> Step:
+    f = msg.feedback
+    return Step(msg.status.status, f.docking_state, f.waiting_for_obstacle, f.markers_visible)
+
+
 class World:
     """One connection to the simulation, shared by all test methods of a test node."""
 
@@ -82,7 +111,13 @@ class World:
         self.connector_x = float(rospy.get_param("/leela_docking_core/robot_connector_x", 0.18))
         self.undock_distance = float(rospy.get_param("/leela_docking_core/undock_distance", 0.5))
         self.rtf = float(rospy.get_param("/leela_simulator/real_time_factor", 1.0))
-        self.truth = Recorder("/base_pose_ground_truth", Odometry, lambda m: pose2d_from_pose(m.pose.pose))
+        self.truth = Recorder("/base_pose_ground_truth", Odometry, lambda m: pose2d_from_pose(m.pose.pose),
+                              stamped=True)
+        self.odom = Recorder("/odom", Odometry, lambda m: pose2d_from_pose(m.pose.pose), stamped=True)
+        self.markers = Recorder("/ar_pose_marker", ArMarkers, lambda m: len(m.markers), stamped=True)
+        # Every control step of the current goal (cleared by send_goal); large queue: counted.
+        self.steps = Recorder("/leela_docking/feedback", leela_dockingActionFeedback, _step, stamped=True,
+                              queue_size=1000)
         self.cmd_vel = Recorder("/cmd_vel", Twist, _twist)
         self.cmd_docking = Recorder("/cmd_vel_docking", Twist, _twist)
         self.selected = Recorder("/mux_cmdvel/selected", String, lambda m: m.data)
@@ -125,6 +160,18 @@ class World:
         """Sleep ``duration`` sim seconds."""
         self.wait(lambda: False, duration)
 
+    def delivered(self, predicate: Callable[[], bool], timeout: float = DELIVERY_TIMEOUT) -> bool:
+        """Poll ``predicate`` until true; False after ``timeout`` wall seconds. For messages about
+        something that has already happened, whose arrival is not part of what is tested."""
+        wall_end = time.monotonic() + timeout
+        while not rospy.is_shutdown():
+            if predicate():
+                return True
+            if time.monotonic() > wall_end:
+                return False
+            time.sleep(0.01)
+        return False
+
     # -- robot --------------------------------------------------------------------------
     def pose(self) -> Pose2D:
         return self.truth.latest
@@ -164,6 +211,7 @@ class World:
 
     def send_goal(self, command: int) -> None:
         self.feedback = []
+        self.steps.clear()
         self.client.send_goal(leela_dockingGoal(docking_command=command), feedback_cb=self._on_feedback)
 
     def goal_active(self) -> bool:
@@ -175,6 +223,13 @@ class World:
             return None, None
         result = self.client.get_result()
         return self.client.get_state(), (result.docking_result if result is not None else None)
+
+    def goal_steps(self) -> List[Tuple[float, Step]]:
+        """(stamp, Step) of every control step of the goal that has just ended, once the last
+        one (it reports IDLE: the goal ended in it) has arrived; [] if it never does."""
+        if not self.delivered(lambda: any(step.docking_state == DockingState.IDLE for _, step in self.steps.since())):
+            return []
+        return self.steps.since()
 
     def feedback_states(self) -> List[int]:
         return [f.docking_state for _, f in self.feedback]
@@ -205,14 +260,20 @@ class Scenario(unittest.TestCase):
     # -- set-up -------------------------------------------------------------------------
     def start_at(self, pose: Pose2D) -> None:
         """Cancel any goal, teleport to ``pose``, wait for the core to idle and the mux to be
-        back on the navigation input, and for fresh sensor data."""
+        back on the navigation input, and for sensor data of the new pose."""
         w = self.world
         if w.goal_active():
             w.client.cancel_all_goals()
         self.assertTrue(w.wait(lambda: not w.goal_active() and w.state.latest == DockingState.IDLE, 10.0),
                         "the core did not become idle before the test")
         self.assertTrue(w.teleport(pose), f"teleport to {pose} did not happen")
-        w.sleep(1.0)  # odometry, markers and the core's tracker catch up with the jump
+        # Odometry and camera frames measured after the jump (stamped after the first ground
+        # truth at the new pose): the core, subscribed to the same topics, gets them as well, and
+        # FRESH_FRAMES camera frames are enough for its tracker to drop the old station estimate.
+        jumped = w.truth.latest_time
+        self.assertTrue(w.delivered(lambda: len(w.odom.since(jumped)) >= 1
+                                    and len(w.markers.since(jumped)) >= FRESH_FRAMES),
+                        f"no odometry or fewer than {FRESH_FRAMES} camera frames after the teleport")
         self.assert_mux_released()
         for recorder in (w.truth, w.cmd_vel, w.cmd_docking, w.endstop, w.state, w.selected):
             recorder.clear()
@@ -252,15 +313,17 @@ class Scenario(unittest.TestCase):
     def assert_docked(self) -> None:
         """Endstop closed and the plates aligned with the station's within its contact tolerances."""
         w = self.world
-        self.assertTrue(w.wait(lambda: w.endstop.latest is True, 1.0), "/dock_endstop is not true")
+        self.assertTrue(w.delivered(lambda: w.endstop.latest is True), "/dock_endstop is not true")
         a = w.alignment()
         self.assertLess(abs(a.distance_m), 0.01, f"plates not at the face: {a}")
         self.assertLess(abs(a.lateral_m), w.station.contact_lateral_tolerance, f"lateral offset: {a}")
         self.assertLess(abs(a.yaw_error_rad), w.station.contact_yaw_tolerance, f"yaw error: {a}")
 
     def assert_mux_released(self) -> None:
+        """The mux is back on the navigation input (the core hands it back before it sends the
+        goal's result: only the message has to arrive)."""
         w = self.world
-        self.assertTrue(w.wait(lambda: w.selected.latest == NAV_INPUT, 2.0),
+        self.assertTrue(w.delivered(lambda: w.selected.latest == NAV_INPUT),
                         f"mux_cmdvel selects {w.selected.latest!r}, not {NAV_INPUT}")
 
     # -- during the goal ----------------------------------------------------------------

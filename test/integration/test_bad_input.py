@@ -10,6 +10,7 @@
 import subprocess
 import sys
 import threading
+import time
 import unittest
 
 import actionlib
@@ -29,6 +30,17 @@ def run_core(name, *args, timeout=60.0):
     cmd = [executable, f"__name:={name}"] + list(args)
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=timeout)
     return proc.returncode, proc.stdout.decode(errors="replace")
+
+
+def wait_for(predicate, timeout=20.0):
+    """Poll ``predicate`` until true; False after ``timeout`` wall seconds (a limit for messages
+    that never come, not a measurement: the world runs at real_time_factor 4)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not rospy.is_shutdown():
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return False
 
 
 def marker(marker_id, x, y, z, qw=1.0):
@@ -56,6 +68,7 @@ class BadInputTest(unittest.TestCase):
         selected = []
         rospy.Subscriber("mux_cmdvel/selected", String, lambda m: selected.append(m.data))
         stop = threading.Event()
+        sent = []       # stamps of the frames published while the core was connected
 
         def flood():
             rate = rospy.Rate(14.0)
@@ -66,7 +79,10 @@ class BadInputTest(unittest.TestCase):
                 msg.markers = [marker(1, float("nan"), 0.0, 0.5), marker(0, 0.0, float("inf"), 0.5),
                                marker(2, 0.0, 0.0, 0.5, qw=0.0),       # zero quaternion
                                marker(77, 0.0, 0.0, 0.6)]             # an id of no station
+                connected = pub.get_num_connections() > 0
                 pub.publish(msg)
+                if connected:
+                    sent.append(msg.header.stamp)
                 rate.sleep()
 
         client = actionlib.SimpleActionClient("leela_docking", leela_dockingAction)
@@ -74,7 +90,9 @@ class BadInputTest(unittest.TestCase):
         thread = threading.Thread(target=flood, daemon=True)
         thread.start()
         try:
-            rospy.sleep(1.0)
+            # The core gets bad frames before the goal starts, and through it: wait until it is
+            # connected to this publisher and a few frames went out to it.
+            self.assertTrue(wait_for(lambda: len(sent) >= 5), "leela_docking_core never subscribed to ar_pose_marker")
             client.send_goal(leela_dockingGoal(docking_command=leela_dockingGoal.DOCK))
             self.assertTrue(client.wait_for_result(rospy.Duration(60.0)), "no result")
         finally:
@@ -85,8 +103,8 @@ class BadInputTest(unittest.TestCase):
         client.send_goal(leela_dockingGoal(docking_command=7))
         self.assertTrue(client.wait_for_result(rospy.Duration(20.0)))
         self.assertEqual(client.get_result().docking_result, DockingResult.INVALID_COMMAND)
-        rospy.sleep(0.5)
-        self.assertTrue(selected and selected[-1] == "/cmd_vel_nav", f"mux selected: {selected[-3:]}")
+        # The core hands the mux back before it answers: only the message has to arrive.
+        self.assertTrue(wait_for(lambda: selected and selected[-1] == "/cmd_vel_nav"), f"mux selected: {selected[-3:]}")
 
 
 if __name__ == "__main__":

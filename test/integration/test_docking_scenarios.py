@@ -82,7 +82,7 @@ class DockingScenarios(Scenario):
     def test_undock_from_station(self):
         w = self.world
         self.start_at(w.mating_pose())
-        self.assertTrue(w.wait(lambda: w.endstop.latest is True, 2.0), "not docked after the teleport")
+        self.assertTrue(w.delivered(lambda: w.endstop.latest is True), "not docked after the teleport")
         self.run_goal(DockingCommand.UNDOCK, 40.0, GoalStatus.SUCCEEDED, DockingResult.SUCCESS)
         self.assertIn(DockingState.UNDOCKING, w.feedback_states())
         self.assert_still()
@@ -104,14 +104,32 @@ class DockingScenarios(Scenario):
         t_cancel = rospy.get_time()
         w.client.cancel_goal()
         self.assert_result(5.0, GoalStatus.PREEMPTED, DockingResult.PREEMPTED)
-        w.sleep(0.5)
-        after = w.cmd_docking.since(t_cancel)
-        zeros = [t for t, c in after if c == (0.0, 0.0)]
-        self.assertTrue(zeros, "no zero command on cmd_vel_docking after the cancel")
-        # One control period (0.1 s sim) plus the message latency at this real_time_factor.
-        self.assertLessEqual(zeros[0] - t_cancel, 0.15, "the zero command came later than one control period")
-        self.assertEqual([c for t, c in after if t > t_cancel + 0.25 and c != (0.0, 0.0)], [],
-                         "non-zero commands after the cancel")
+        # Measured in control periods, from the core's own messages, not in seconds: how long the
+        # cancel takes to reach the core depends on the machine's load (at real_time_factor 4 a
+        # control period is 25 ms of wall time). Each control step publishes one command on
+        # cmd_vel_docking and one feedback, whose goal status is ACTIVE until the cancel has reached
+        # the core and PREEMPTING after; the core also commands zero the moment the cancel arrives.
+        # Wait for the end of both streams: a PREEMPTING step, and the zeros the core sends when it
+        # stops and when it hands the mux back.
+        def ended():
+            commands = [c for _, c in w.cmd_docking.since(t_cancel)]
+            return (any(step.status == GoalStatus.PREEMPTING for _, step in w.steps.since())
+                    and len(commands) >= 2 and commands[-2:] == [(0.0, 0.0)] * 2)
+        self.assertTrue(w.delivered(ended), "no PREEMPTING control step, or cmd_vel_docking does not end in zeros")
+        statuses = [step.status for _, step in w.steps.since()]
+        self.assertIn(GoalStatus.ACTIVE, statuses, "the goal was not active before the cancel")
+        self.assertLessEqual(statuses.count(GoalStatus.PREEMPTING), 2,
+                             f"{statuses.count(GoalStatus.PREEMPTING)} control steps after the cancel reached the "
+                             "core: it must end the goal in the step after (or the one under way when it came)")
+        after = [c for _, c in w.cmd_docking.since(t_cancel)]
+        first_zero = after.index((0.0, 0.0))
+        driving = [c for c in after[first_zero:] if c != (0.0, 0.0)]
+        rospy.loginfo("cancel: %d commands drove before the first zero (sent before the cancel reached "
+                      "the core), %d after it", first_zero, len(driving))
+        # Once the core has the cancel it commands zero; only the step that was already under way
+        # when the cancel came may still send its (non-zero) command after that zero: at most one
+        # control period of driving, then zeros to the end.
+        self.assertLessEqual(len(driving), 1, f"non-zero commands after the core stopped for the cancel: {after}")
         self.assert_still()
         self.assertFalse(w.endstop.latest)
         self.assert_mux_released()

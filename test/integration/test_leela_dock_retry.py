@@ -35,7 +35,11 @@ class LeelaDockRetry(Scenario):
                                  timeout=150.0)
         print(process.stdout)
         self.assertEqual(process.returncode, 0, "leela_dock did not dock:\n" + process.stdout[-3000:])
-        w.sleep(0.5)
+        # leela_dock has exited, seconds after it sent its last goal: wait for the messages to
+        # be here (not for time to pass), then check that there were no more than these.
+        self.assertTrue(w.delivered(lambda: len(move_base_goals.since()) >= 2 and len(move_base_results.since()) >= 2
+                                    and len(docking_goals.since()) >= 1),
+                        "leela_dock's goals or move_base's results did not arrive")
         self.assertEqual(len(move_base_goals.since()), 2, "move_base did not receive exactly 2 goals")
         self.assertEqual([s for _, s in move_base_results.since()], [GoalStatus.ABORTED, GoalStatus.SUCCEEDED])
         self.assertEqual([c for _, c in docking_goals.since()], [0], "expected exactly one dock goal")
