@@ -5,9 +5,11 @@ The emulator is driven through its JSON-lines control socket (~control). The nod
 slow_rate 2 Hz, fast_rate 20 Hz, silence_timeout 1 s and reconnect_interval 0.5 s.
 """
 import json
+import math
 import os
 import signal
 import socket
+import statistics
 import subprocess
 import sys
 import threading
@@ -55,6 +57,8 @@ class DockConnectorTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.control_path = rospy.get_param("~control")
+        cls.slow_rate = rospy.get_param("/dock_connector/slow_rate")     # Hz
+        cls.fast_rate = rospy.get_param("/dock_connector/fast_rate")
         cls.endstop = Latest("dock_endstop", Bool)
         cls.voltage = Latest("battery_voltage", Float32)
         cls.current = Latest("battery_current", Float32)
@@ -132,13 +136,26 @@ class DockConnectorTest(unittest.TestCase):
         status = found[-1]
         return status.level, status.message, {kv.key: kv.value for kv in status.values}
 
-    def request_rate(self, seconds):
-        """Requests per second the emulator receives over about ``seconds``."""
+    def polling_period(self, state, switched, count):
+        """Set ``docking_state`` to ``state``; once an interval between two requests the emulator
+        receives satisfies ``switched`` (the node polls at the rate for the new state), the median
+        of the ``count`` intervals after it (s, the emulator's monotonic clock)."""
+        self.set_docking_state(state)
         self.control({"cmd": "reset_stats"})
-        time.sleep(seconds)
-        times = self.control({"cmd": "stats"})["request_times"]
-        self.assertGreaterEqual(len(times), 2, "the emulator got almost no requests")
-        return (len(times) - 1) / (times[-1] - times[0])
+        window = []
+
+        def collected():
+            times = self.control({"cmd": "stats"})["request_times"]
+            intervals = [b - a for a, b in zip(times, times[1:])]
+            k = next((i for i, dt in enumerate(intervals) if switched(dt)), None)
+            if k is None or len(intervals) - k - 1 < count:
+                return False
+            window[:] = intervals[k + 1:k + 1 + count]
+            return True
+
+        self.wait_for(collected, f"{count} request intervals after the switch to docking_state {state}",
+                      timeout=WAIT + 2 * count / self.slow_rate)
+        return statistics.median(window)
 
     # -- the tests -------------------------------------------------------------------------
     def test_endstop_round_trip(self):
@@ -198,23 +215,25 @@ class DockConnectorTest(unittest.TestCase):
                       == BatteryState.POWER_SUPPLY_HEALTH_UNSPEC_FAILURE, "battery health failure")
 
     def test_polling_rate_follows_docking_state(self):
-        self.set_docking_state(0)   # IDLE: slow (2 Hz)
-        time.sleep(1.0)
-        slow = self.request_rate(4.0)
-        self.set_docking_state(1)   # SEARCHING_STATION: still slow
-        time.sleep(0.5)
-        searching = self.request_rate(3.0)
-        self.set_docking_state(3)   # MATING: fast (20 Hz)
-        time.sleep(0.5)
-        fast = self.request_rate(2.0)
-        self.set_docking_state(2)   # DOCKING_STATION: fast
-        time.sleep(0.5)
-        docking = self.request_rate(2.0)
-        rospy.loginfo("requests/s: idle %.1f, searching %.1f, mating %.1f, docking %.1f",
-                      slow, searching, fast, docking)
-        self.assertGreater(fast, 4 * slow)
-        self.assertGreater(docking, 4 * slow)
-        self.assertGreater(fast, 4 * searching)
+        # The configured periods are 1/slow_rate = 0.5 s and 1/fast_rate = 0.05 s. A mode is told
+        # by the median interval between requests (one late request on a loaded machine shortens
+        # the next interval, as the node keeps its phase, and lengthens its own: the median
+        # moves by neither) against the geometric mean of the two periods, 0.16 s: a factor
+        # sqrt(10) from each, so a loaded node polling at a third of its rate still counts as fast.
+        # Each window starts after the first interval that shows the switch, so how soon the
+        # node reads the new state does not matter; windows of 6 slow or 40 fast intervals.
+        split = math.sqrt(1.0 / (self.slow_rate * self.fast_rate))
+        slow_first, fast_first = (lambda dt: dt > split), (lambda dt: dt < split)
+        idle = self.polling_period(0, slow_first, 6)          # IDLE: slow (setUp left it fast)
+        searching = self.polling_period(1, slow_first, 6)     # SEARCHING_STATION: still slow
+        mating = self.polling_period(3, fast_first, 40)       # MATING: fast
+        docking = self.polling_period(2, fast_first, 40)      # DOCKING_STATION: fast
+        rospy.loginfo("median request intervals (s): idle %.3f, searching %.3f, mating %.3f, docking %.3f "
+                      "(split %.3f)", idle, searching, mating, docking, split)
+        self.assertGreater(idle, split, "IDLE is not polled slowly")
+        self.assertGreater(searching, split, "SEARCHING_STATION is not polled slowly")
+        self.assertLess(mating, split, "MATING is not polled fast")
+        self.assertLess(docking, split, "DOCKING_STATION is not polled fast")
 
     def test_recovery_after_noise_and_corrupt_frames(self):
         self.control({"cmd": "set", "contact": True})
