@@ -268,8 +268,9 @@ class Scenario(unittest.TestCase):
                         "the core did not become idle before the test")
         self.assertTrue(w.teleport(pose), f"teleport to {pose} did not happen")
         # Odometry and camera frames measured after the jump (stamped after the first ground
-        # truth at the new pose): the core, subscribed to the same topics, gets them as well, and
-        # FRESH_FRAMES camera frames are enough for its tracker to drop the old station estimate.
+        # truth at the new pose). The core subscribes to the same topics: by the time the third
+        # frame is here it has had the first, whose station markers (if in view) reset its
+        # tracker's estimate from before the jump (tracker_reset_distance).
         jumped = w.truth.latest_time
         self.assertTrue(w.delivered(lambda: len(w.odom.since(jumped)) >= 1
                                     and len(w.markers.since(jumped)) >= FRESH_FRAMES),

@@ -221,7 +221,10 @@ class SimulatedLidar(unittest.TestCase):
         self.sleep(3.0)
         with self.lock:
             scans = [(t, s) for t, s in self.scans if t >= t0]
-        rate = (len(scans) - 1) / (scans[-1][0] - scans[0][0])
+        # From the scans' stamps (sim time of the measurement), not from when they arrived here:
+        # on a loaded machine the arrival of the first and last scan may lag by different amounts.
+        stamps = [s.header.stamp.to_sec() for _, s in scans]
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
         self.assertAlmostEqual(rate, 10.0, delta=1.0)
         counts = set()
         ahead = []
