@@ -46,10 +46,13 @@ def pose_error(estimate: Transform3D, truth: Transform3D,
     reference point of the distance: the centre marker's centre)."""
     e, t = estimate.apply(station_point), truth.apply(station_point)
     r = np.asarray(estimate.rotation).T @ np.asarray(truth.rotation)
-    c = max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0))
+    # The rotation angle from both its cosine and its sine: acos of the cosine alone loses
+    # precision near zero (one rounding step of the trace is 1e-6 deg).
+    c = (float(np.trace(r)) - 1.0) / 2.0
+    s = 0.5 * float(np.linalg.norm((r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1])))
     return PoseError(float(np.linalg.norm(e) - np.linalg.norm(t)),
                      math.degrees(wrap_angle(station_heading(estimate) - station_heading(truth))),
-                     float(np.linalg.norm(e - t)), math.degrees(math.acos(c)))
+                     float(np.linalg.norm(e - t)), math.degrees(math.atan2(s, c)))
 
 
 def summary(values: Iterable[float]) -> Dict[str, float]:
