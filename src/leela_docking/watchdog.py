@@ -1,0 +1,188 @@
+"""The command watchdog between the cmd_vel mux and the motor driver (issue 7).
+
+Leela's motor board, like the simulator's motor model, repeats the last command it got forever,
+and nothing downstream of the mux stops on its own: when the docking core, the mux or a client
+(move_base, teleop) dies or hangs, the robot would keep its last speed. The watchdog is the last
+node before the motors:
+
+- every finite command is forwarded at once and unchanged;
+- once the last one is older than ``timeout``, zero is commanded, and repeated at every check
+  (``check_rate``) for as long as no fresh command arrives, so a dropped message or a motor
+  driver that restarts meanwhile still gets it; a watchdog that has had no command yet (just
+  started or respawned) commands zero too. Going stale after a non-zero command is a timeout
+  (a sender died or hung mid-motion: counted, the node warns); after a zero command it is the
+  normal end of a motion (counted as idle);
+- a command with a NaN or infinite component is rejected (``NonFiniteCommandError``, counted)
+  and treated as "stop": zero at once and at every check until a finite command arrives;
+- time going backwards (a simulation restarting its /clock) forgets the last command, so its
+  old time stamp cannot keep it fresh for the length of the jump: zero at once.
+
+A zero therefore reaches the motors at most ``timeout`` + 1/``check_rate`` after the last fresh
+command (plus the message latency); ``check_watchdog_params`` keeps that within
+``STOP_DEADLINE``. Time is an input (s, ROS time: the simulated clock in simulation); a command
+is the six components of a geometry_msgs/Twist, ``COMPONENTS`` in order.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+from .config import positive
+
+Command = Tuple[float, float, float, float, float, float]
+COMPONENTS = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
+ZERO: Command = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+# s, from the last command to the zero at the motors: diff_drive_controller's cmd_vel_timeout
+# and twist_mux's input timeouts default to 0.5 s.
+STOP_DEADLINE = 0.5
+
+# Output events (``Output.event``): what a call changed, for the node's log.
+TIMED_OUT = "timed out"          # the input became stale after a non-zero command: zero from now on
+WENT_IDLE = "went idle"          # the input became stale after a zero command (a sender that
+                                 #   stopped cleanly, e.g. move_base at its goal): zero, no alarm
+REJECTED = "rejected"            # a non-finite command: zero
+CLOCK_JUMPED = "clock jumped"    # time went backwards: last command forgotten, zero
+
+
+class NonFiniteCommandError(ValueError):
+    """A command with a NaN or infinite component; the message names the first one."""
+
+    def __init__(self, command: Sequence[float]):
+        bad = [(name, value) for name, value in zip(COMPONENTS, command) if not math.isfinite(value)]
+        super().__init__("non-finite command " + ", ".join(f"{n}={v!r}" for n, v in bad)
+                         + ": commanding zero")
+        self.component = bad[0][0] if bad else ""
+
+
+@dataclass(frozen=True)
+class WatchdogParams:
+    """Parameters of the cmd_vel_watchdog node (config/cmd_vel_watchdog.yaml)."""
+
+    timeout: float = 0.3        # s, a command older than this is stale -> zero
+    check_rate: float = 20.0    # Hz, staleness checks; the zero is repeated at this rate
+    warn_throttle: float = 5.0  # s, at most one warning of a kind per this period
+
+
+WATCHDOG_CHECKS = {
+    "timeout": positive,
+    "check_rate": lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz",
+    "warn_throttle": lambda v: None if v >= 0 else "must be >= 0",
+}
+
+
+def check_watchdog_params(p: WatchdogParams) -> Optional[Tuple[str, str]]:
+    """Checks across parameters: (name, problem) or None."""
+    worst = p.timeout + 1.0 / p.check_rate
+    if worst > STOP_DEADLINE + 1e-9:
+        return ("timeout", f"timeout + 1/check_rate must be <= {STOP_DEADLINE:g} s (the latest "
+                f"zero after the last command), got {p.timeout:g} + {1.0 / p.check_rate:g} = "
+                f"{worst:g} s")
+    return None
+
+
+@dataclass
+class WatchdogCounts:
+    forwarded: int = 0      # finite commands forwarded
+    timeouts: int = 0       # times the input went stale after a non-zero command
+    idle: int = 0           # times the input went stale after a zero command
+    rejected: int = 0       # non-finite commands (NonFiniteCommandError)
+    zeros: int = 0          # zero commands the watchdog itself sent
+    clock_jumps: int = 0    # time went backwards
+
+
+@dataclass(frozen=True)
+class Output:
+    """The result of one call: ``command`` to publish now (None: nothing), and what changed."""
+
+    command: Optional[Command] = None
+    event: Optional[str] = None
+    message: str = ""
+
+
+class CommandWatchdog:
+    """Forwards fresh commands, commands zero for stale, missing or non-finite ones.
+
+    Call ``command(now, values)`` for every input message and ``tick(now)`` at ``check_rate``;
+    publish every ``Output.command`` that is not None, in call order.
+    """
+
+    def __init__(self, params: WatchdogParams = WatchdogParams()):
+        self.p = params
+        self.last_input: Optional[float] = None   # time of the last fresh command; None: none
+        self.moving = False                        # the last fresh command was not zero
+        self.latest_time = -math.inf              # latest time seen, to catch it going back
+        self.stopped = True                        # commanding zero (stale, rejected, none yet)
+        self.counts = WatchdogCounts()
+        self.last_rejection: Optional[NonFiniteCommandError] = None
+        self.last_rejection_time = -math.inf
+        self.last_timeout_time = -math.inf
+
+    # -- state -------------------------------------------------------------------------
+    def age(self, now: float) -> float:
+        """Seconds since the last fresh command (inf: none since start, a rejection or a jump)."""
+        return math.inf if self.last_input is None else max(0.0, now - self.last_input)
+
+    def fresh(self, now: float) -> bool:
+        return self.last_input is not None and now - self.last_input <= self.p.timeout
+
+    # -- inputs ------------------------------------------------------------------------
+    def command(self, now: float, values: Sequence[float]) -> Output:
+        """An input command (the six ``COMPONENTS``) received at ``now`` (s)."""
+        jump = self._clock(now)
+        values = tuple(float(v) for v in values)
+        if len(values) != len(COMPONENTS):
+            raise ValueError(f"a command has {len(COMPONENTS)} components, got {len(values)}")
+        if not all(math.isfinite(v) for v in values):
+            error = NonFiniteCommandError(values)
+            self.counts.rejected += 1
+            self.last_rejection, self.last_rejection_time = error, now
+            self.last_input = None
+            self.stopped = True
+            return self._zero(REJECTED, f"{error} ({self.counts.rejected} rejected so far)")
+        self.last_input = now
+        self.moving = values != ZERO
+        self.stopped = False
+        self.counts.forwarded += 1
+        return Output(values, jump.event, jump.message)
+
+    def tick(self, now: float) -> Output:
+        """A periodic check at ``now`` (s): zero while stale, else nothing."""
+        jump = self._clock(now)
+        if jump.event:
+            return self._zero(jump.event, jump.message)
+        if self.fresh(now):
+            return Output()
+        if not self.stopped:
+            self.stopped = True
+            age = now - self.last_input
+            if not self.moving:
+                self.counts.idle += 1
+                return self._zero(WENT_IDLE, f"no command for {age:.2f} s after a zero command")
+            self.counts.timeouts += 1
+            self.last_timeout_time = now
+            return self._zero(TIMED_OUT, f"no command for {age:.2f} s after a non-zero one (timeout "
+                                         f"{self.p.timeout:g} s): commanding zero "
+                                         f"({self.counts.timeouts} timeouts so far)")
+        return self._zero()
+
+    # -- helpers -----------------------------------------------------------------------
+    def _zero(self, event: Optional[str] = None, message: str = "") -> Output:
+        self.counts.zeros += 1
+        return Output(ZERO, event, message)
+
+    def _clock(self, now: float) -> Output:
+        """Note ``now``; when time went backwards, forget the last command (stale from now on)."""
+        if not math.isfinite(now):
+            raise ValueError(f"time must be finite, got {now!r}")
+        if now < self.latest_time:
+            back = self.latest_time - now
+            self.counts.clock_jumps += 1
+            self.latest_time = now
+            self.last_input = None
+            self.stopped = True
+            return Output(None, CLOCK_JUMPED, f"time went back {back:.3f} s (from "
+                          f"{now + back:.3f} to {now:.3f} s): last command forgotten, commanding zero")
+        self.latest_time = now
+        return Output()

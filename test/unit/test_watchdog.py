@@ -1,0 +1,303 @@
+"""The command watchdog core: forwarding, the stale zero and its repetition, non-finite commands,
+time going backwards, its parameters and config/cmd_vel_watchdog.yaml. Time is an input (s)."""
+import math
+import os
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from leela_docking.config import dataclass_from_params
+from leela_docking.errors import ConfigError
+from leela_docking.watchdog import (CLOCK_JUMPED, COMPONENTS, REJECTED, STOP_DEADLINE, TIMED_OUT,
+                                    WATCHDOG_CHECKS, WENT_IDLE, ZERO, CommandWatchdog, NonFiniteCommandError,
+                                    WatchdogParams, check_watchdog_params)
+
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "cmd_vel_watchdog.yaml")
+P = WatchdogParams(timeout=0.3, check_rate=20.0)
+PERIOD = 1.0 / P.check_rate
+DRIVE = (0.1, 0.0, 0.0, 0.0, 0.0, 0.2)
+
+
+def ticks(wd, t0, t1, period=PERIOD):
+    """Outputs of ticks at t0, t0 + period, ... up to t1 (inclusive), with their times."""
+    out = []
+    n = 0
+    while t0 + n * period <= t1 + 1e-9:
+        t = t0 + n * period
+        out.append((t, wd.tick(t)))
+        n += 1
+    return out
+
+
+# -- forwarding and the stale zero --------------------------------------------------------------
+def test_a_fresh_command_is_forwarded_at_once_and_unchanged():
+    wd = CommandWatchdog(P)
+    out = wd.command(10.0, DRIVE)
+    assert out.command == DRIVE and out.event is None
+    assert wd.counts.forwarded == 1 and wd.counts.zeros == 0
+
+
+def test_no_command_yet_means_zero_at_every_check():
+    """A watchdog just started (or respawned) stops a motor board that kept an old command."""
+    wd = CommandWatchdog(P)
+    outs = ticks(wd, 0.0, 1.0)
+    assert all(o.command == ZERO for _, o in outs)
+    assert wd.counts.timeouts == 0 and wd.counts.zeros == len(outs)
+    assert wd.age(1.0) == math.inf
+
+
+def test_ticks_publish_nothing_while_the_command_is_fresh():
+    wd = CommandWatchdog(P)
+    wd.command(10.0, DRIVE)
+    assert [o.command for _, o in ticks(wd, 10.0, 10.29)] == [None] * 6
+    assert wd.age(10.25) == pytest.approx(0.25)
+
+
+def test_stale_command_gives_zero_after_timeout_repeated_at_every_check():
+    wd = CommandWatchdog(P)
+    wd.command(10.0, DRIVE)
+    outs = ticks(wd, 10.0, 11.0)
+    first = next(t for t, o in outs if o.command is not None)
+    assert 10.0 + P.timeout - 1e-9 <= first <= 10.0 + P.timeout + PERIOD + 1e-9
+    after = [o for t, o in outs if t >= first]
+    assert all(o.command == ZERO for o in after), "the zero must be repeated while stale"
+    assert after[0].event == TIMED_OUT and "no command for" in after[0].message
+    assert all(o.event is None for o in after[1:])
+    assert wd.counts.timeouts == 1 and wd.counts.zeros == len(after)
+
+
+def test_a_command_after_the_timeout_is_forwarded_and_ends_the_zeros():
+    wd = CommandWatchdog(P)
+    wd.command(10.0, DRIVE)
+    ticks(wd, 10.0, 11.0)
+    assert wd.command(11.02, DRIVE).command == DRIVE
+    assert wd.tick(11.05).command is None
+    assert wd.tick(11.4).command == ZERO
+    assert wd.counts.timeouts == 2
+
+
+def test_zero_commands_are_forwarded_like_any_other():
+    wd = CommandWatchdog(P)
+    assert wd.command(1.0, ZERO).command == ZERO
+    assert wd.tick(1.1).command is None and wd.counts.zeros == 0
+
+
+def test_going_stale_after_a_zero_command_is_idle_not_a_timeout():
+    """move_base ends a goal with a zero and stops publishing: zero as usual, but no alarm."""
+    wd = CommandWatchdog(P)
+    wd.command(1.0, DRIVE)
+    wd.command(1.1, (-0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    out = wd.tick(1.45)
+    assert out.command == ZERO and out.event == WENT_IDLE
+    assert (wd.counts.idle, wd.counts.timeouts) == (1, 0)
+    wd.command(2.0, DRIVE)
+    assert wd.tick(2.35).event == TIMED_OUT
+    assert (wd.counts.idle, wd.counts.timeouts) == (1, 1) and wd.last_timeout_time == 2.35
+
+
+def test_a_ten_hz_sender_never_trips_it():
+    """The docking core and move_base (controller_frequency) send at 10 Hz: 3 periods of margin."""
+    wd = CommandWatchdog(P)
+    published = []
+    t_cmd = [1.0 + 0.1 * i for i in range(100)]
+    t_tick = [1.0 + PERIOD * i + 0.013 for i in range(200)]
+    for t, kind in sorted([(t, "c") for t in t_cmd] + [(t, "t") for t in t_tick]):
+        out = wd.command(t, DRIVE) if kind == "c" else wd.tick(t)
+        if out.command is not None:
+            published.append((t, out.command))
+        if t > t_cmd[-1]:
+            break
+    assert [c for _, c in published] == [DRIVE] * len(t_cmd)
+    assert wd.counts.timeouts == 0
+
+
+def test_a_sender_two_messages_late_does_not_trip_but_three_do():
+    wd = CommandWatchdog(P)
+    wd.command(0.0, DRIVE)
+    assert wd.tick(0.3).command is None           # two 10 Hz messages missing
+    wd.command(0.3, DRIVE)
+    assert wd.tick(0.6 + 1e-6).command == ZERO    # a little later than three periods
+
+
+# -- non-finite commands ---------------------------------------------------------------------------
+@pytest.mark.parametrize("index, value", [(0, math.nan), (5, math.inf), (1, -math.inf), (3, math.nan)])
+def test_a_non_finite_command_is_rejected_by_name_and_stops(index, value):
+    wd = CommandWatchdog(P)
+    wd.command(1.0, DRIVE)
+    bad = list(DRIVE)
+    bad[index] = value
+    out = wd.command(1.05, bad)
+    assert out.command == ZERO and out.event == REJECTED
+    assert COMPONENTS[index] in out.message and "1 rejected so far" in out.message
+    assert isinstance(wd.last_rejection, NonFiniteCommandError)
+    assert wd.last_rejection.component == COMPONENTS[index]
+    assert wd.counts.rejected == 1 and wd.counts.forwarded == 1
+    # Treated as "stop", not as a late command: zero at every check, at once.
+    assert all(o.command == ZERO for _, o in ticks(wd, 1.1, 1.5))
+    assert wd.counts.timeouts == 0
+    assert wd.command(1.6, DRIVE).command == DRIVE
+
+
+def test_the_error_names_every_bad_component():
+    error = NonFiniteCommandError((math.nan, 0.0, 0.0, 0.0, 0.0, math.inf))
+    assert "linear.x=nan" in str(error) and "angular.z=inf" in str(error)
+    assert error.component == "linear.x"
+
+
+def test_a_command_of_the_wrong_length_is_a_bug():
+    with pytest.raises(ValueError):
+        CommandWatchdog(P).command(0.0, (0.1, 0.2))
+
+
+# -- time going backwards --------------------------------------------------------------------------
+def test_time_going_backwards_forgets_the_last_command():
+    """A simulation restarting its clock at 0: the command of t=100 must not count as fresh for
+    100 s."""
+    wd = CommandWatchdog(P)
+    wd.command(100.0, DRIVE)
+    out = wd.tick(0.5)
+    assert out.command == ZERO and out.event == CLOCK_JUMPED and "went back" in out.message
+    assert wd.counts.clock_jumps == 1
+    assert wd.tick(0.55).command == ZERO and wd.age(0.55) == math.inf
+    assert wd.command(0.6, DRIVE).command == DRIVE
+    assert wd.tick(0.65).command is None
+
+
+def test_a_command_after_a_jump_back_is_forwarded():
+    wd = CommandWatchdog(P)
+    wd.command(100.0, DRIVE)
+    out = wd.command(1.0, DRIVE)
+    assert out.command == DRIVE and out.event == CLOCK_JUMPED
+    assert wd.tick(1.05).command is None
+    assert wd.tick(1.4).command == ZERO
+
+
+def test_a_jump_forward_is_a_timeout():
+    wd = CommandWatchdog(P)
+    wd.command(1.0, DRIVE)
+    out = wd.tick(50.0)
+    assert out.command == ZERO and out.event == TIMED_OUT and wd.counts.clock_jumps == 0
+
+
+def test_time_must_be_finite():
+    with pytest.raises(ValueError):
+        CommandWatchdog(P).tick(math.nan)
+
+
+# -- properties ------------------------------------------------------------------------------------
+components = st.floats(allow_nan=True, allow_infinity=True, width=64)
+finite = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
+events = st.lists(
+    st.tuples(st.floats(min_value=0.0, max_value=0.6),       # s since the previous event
+              st.one_of(st.none(),                            # a tick
+                        st.tuples(*[finite] * 6),             # a finite command
+                        st.tuples(*[components] * 6))),       # anything
+    min_size=1, max_size=60)
+
+
+def run(wd, sequence, period):
+    """Feed a sequence of (delay, command or None for a command-free stretch) with ticks every
+    ``period``; (time, input or None, output) for every call in time order."""
+    log = []
+    t = 0.0
+    next_tick = 0.0
+    for delay, cmd in sequence:
+        t += delay
+        while next_tick <= t:
+            log.append((next_tick, None, wd.tick(next_tick)))
+            next_tick += period
+        if cmd is not None:
+            log.append((t, cmd, wd.command(t, cmd)))
+    end = t + wd.p.timeout + 2 * period
+    while next_tick <= end:
+        log.append((next_tick, None, wd.tick(next_tick)))
+        next_tick += period
+    return log
+
+
+@settings(max_examples=300, deadline=None)
+@given(events, st.sampled_from([0.3, 0.25, 0.4]), st.sampled_from([20.0, 50.0, 10.0]))
+def test_property_the_motors_get_zero_by_timeout_plus_one_check(sequence, timeout, rate):
+    """Whatever arrives: at every moment later than timeout + one check period after the last
+    fresh (finite) command, the last command published (what the motor board repeats) is zero;
+    every fresh finite command is forwarded at once, unchanged."""
+    wd = CommandWatchdog(WatchdogParams(timeout=timeout, check_rate=rate))
+    period = 1.0 / rate
+    log = run(wd, sequence, period)
+    last_fresh = None      # time of the last finite command
+    last_out = None        # the last command published: what the motor board executes
+    for t, cmd, out in log:
+        if cmd is not None and all(math.isfinite(v) for v in cmd):
+            assert out.command == tuple(cmd), "a fresh finite command not forwarded unchanged"
+            last_fresh = t
+        elif cmd is not None:
+            assert out.command == ZERO, "a non-finite command not turned into zero"
+            last_fresh = None
+        if out.command is not None:
+            last_out = out.command
+        if last_fresh is None or t > last_fresh + timeout + period + 1e-9:
+            assert last_out == ZERO, f"{last_out} still commanded at {t}, last fresh {last_fresh}"
+            if cmd is None:
+                assert out.command == ZERO, f"stale at {t} but the check published nothing"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(min_value=0.001, max_value=0.3), min_size=1, max_size=80),
+       st.floats(min_value=0.0, max_value=0.05))
+def test_property_no_zero_between_commands_closer_than_the_timeout(gaps, phase):
+    """A live sender (gaps <= timeout) is never interrupted by a zero."""
+    wd = CommandWatchdog(P)
+    t = 1.0
+    wd.command(t, DRIVE)
+    next_tick = 1.0 + phase
+    for gap in gaps:
+        while next_tick < t + gap:
+            assert wd.tick(next_tick).command is None
+            next_tick += PERIOD
+        t += gap
+        assert wd.command(t, DRIVE).command == DRIVE
+    assert wd.counts.timeouts == 0 and wd.counts.zeros == 0
+
+
+@given(st.lists(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False), min_size=1, max_size=40))
+def test_property_time_in_any_order_never_keeps_an_old_command_alive(times):
+    """However time jumps, a tick more than the timeout after the last command, or earlier than
+    it, publishes zero."""
+    wd = CommandWatchdog(P)
+    wd.command(times[0], DRIVE)
+    for t in times[1:]:
+        out = wd.tick(t)
+        if t < times[0] or t > times[0] + P.timeout:
+            assert out.command == ZERO
+            break
+
+
+# -- parameters ------------------------------------------------------------------------------------
+def test_defaults_keep_the_stop_deadline_and_three_ten_hz_periods():
+    p = WatchdogParams()
+    assert check_watchdog_params(p) is None
+    assert p.timeout + 1.0 / p.check_rate <= STOP_DEADLINE
+    assert p.timeout >= 3 * 0.1 - 1e-9      # the docking core and move_base send at 10 Hz
+
+
+def test_cross_check_names_the_timeout():
+    problem = check_watchdog_params(WatchdogParams(timeout=0.5, check_rate=10.0))
+    assert problem[0] == "timeout" and "0.6" in problem[1]
+
+
+@pytest.mark.parametrize("params, name", [({"timeout": -0.1}, "timeout"), ({"timeout": 0}, "timeout"),
+                                          ({"check_rate": 0.0}, "check_rate"),
+                                          ({"check_rate": "fast"}, "check_rate"),
+                                          ({"timout": 0.3}, "timout")])
+def test_wrong_parameters_are_named(params, name):
+    with pytest.raises(ConfigError, match=f"'~/{name}'"):
+        dataclass_from_params(WatchdogParams, params, prefix="~/", checks=WATCHDOG_CHECKS)
+
+
+def test_the_config_file_matches_the_dataclass():
+    yaml = pytest.importorskip("yaml")
+    with open(CONFIG) as f:
+        values = yaml.safe_load(f)
+    p = dataclass_from_params(WatchdogParams, values, checks=WATCHDOG_CHECKS)
+    assert check_watchdog_params(p) is None
+    assert p == WatchdogParams(), "config/cmd_vel_watchdog.yaml and the defaults disagree"
