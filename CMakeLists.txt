@@ -49,6 +49,7 @@ catkin_install_python(
     nodes/dock_connector
     nodes/dock_connector_emulator
     nodes/lidarSubscriber
+    nodes/cmd_vel_watchdog
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

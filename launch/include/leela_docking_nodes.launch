@@ -1,14 +1,18 @@
 <?xml version="1.0"?>
 <!-- This package's own robot-side nodes, shared by the robot bring-up (leela_docking_301.launch)
-     and the simulation: the cmd_vel mux, the docking core, the lidar safety zones (lidarSafety)
-     and the dock connector (dock_connector). The mux forwards one input to /cmd_vel: cmd_vel_nav
-     (move_base, teleop; selected at start) or cmd_vel_docking (the core selects it while it
-     drives and hands the previous input back afterwards). -->
+     and the simulation: the cmd_vel mux, the command watchdog, the docking core, the lidar
+     safety zones (lidarSafety) and the dock connector (dock_connector). The mux forwards one
+     input to cmd_vel_mux: cmd_vel_nav (move_base, teleop; selected at start) or cmd_vel_docking
+     (the core selects it while it drives and hands the previous input back afterwards). The
+     watchdog forwards cmd_vel_mux to cmd_vel, the motor driver's input, and commands zero there
+     0.3 s after the last command (repeated at 20 Hz): the motor board repeats its last command
+     forever, so a docking core, mux or client that dies or hangs must not leave it driving. -->
 <launch>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
   <arg name="guidance" default="2a"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
+  <arg name="watchdog_params" default="$(find leela_docking)/config/cmd_vel_watchdog.yaml"/>
   <!-- lidarSafety reads `scan`; without a lidar it reports an obstacle (fail safe), so a setup
        without one (or a test that publishes obstacle_detected itself) sets lidar:=false. -->
   <arg name="lidar" default="true"/>
@@ -20,7 +24,12 @@
   <arg name="connector_params" default="$(find leela_docking)/config/dock_connector.yaml"/>
 
   <node pkg="topic_tools" type="mux" name="mux_cmdvel" respawn="true"
-        args="cmd_vel cmd_vel_nav cmd_vel_docking mux:=mux_cmdvel"/>
+        args="cmd_vel_mux cmd_vel_nav cmd_vel_docking mux:=mux_cmdvel"/>
+
+  <!-- cmd_vel_mux -> cmd_vel; the only publisher on cmd_vel. -->
+  <node pkg="leela_docking" type="cmd_vel_watchdog" name="cmd_vel_watchdog" respawn="true" output="screen">
+    <rosparam command="load" file="$(arg watchdog_params)"/>
+  </node>
 
   <node pkg="leela_docking" type="leela_docking_core" name="leela_docking_core" output="screen">
     <rosparam command="load" file="$(arg docking_params)"/>

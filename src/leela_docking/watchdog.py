@@ -111,6 +111,7 @@ class CommandWatchdog:
     def __init__(self, params: WatchdogParams = WatchdogParams()):
         self.p = params
         self.last_input: Optional[float] = None   # time of the last fresh command; None: none
+        self.last_message: Optional[float] = None  # time of the last input, finite or not
         self.moving = False                        # the last fresh command was not zero
         self.latest_time = -math.inf              # latest time seen, to catch it going back
         self.stopped = True                        # commanding zero (stale, rejected, none yet)
@@ -124,6 +125,10 @@ class CommandWatchdog:
         """Seconds since the last fresh command (inf: none since start, a rejection or a jump)."""
         return math.inf if self.last_input is None else max(0.0, now - self.last_input)
 
+    def message_age(self, now: float) -> float:
+        """Seconds since the last input message of any kind (inf: none since start or a jump)."""
+        return math.inf if self.last_message is None else max(0.0, now - self.last_message)
+
     def fresh(self, now: float) -> bool:
         return self.last_input is not None and now - self.last_input <= self.p.timeout
 
@@ -134,6 +139,7 @@ class CommandWatchdog:
         values = tuple(float(v) for v in values)
         if len(values) != len(COMPONENTS):
             raise ValueError(f"a command has {len(COMPONENTS)} components, got {len(values)}")
+        self.last_message = now
         if not all(math.isfinite(v) for v in values):
             error = NonFiniteCommandError(values)
             self.counts.rejected += 1
@@ -180,7 +186,7 @@ class CommandWatchdog:
             back = self.latest_time - now
             self.counts.clock_jumps += 1
             self.latest_time = now
-            self.last_input = None
+            self.last_input = self.last_message = None
             self.stopped = True
             return Output(None, CLOCK_JUMPED, f"time went back {back:.3f} s (from "
                           f"{now + back:.3f} to {now:.3f} s): last command forgotten, commanding zero")

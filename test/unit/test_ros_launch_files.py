@@ -30,6 +30,7 @@ def test_robot_bringup_starts_every_node_of_thesis_7_3_2():
         "lidarSafety": ("leela_docking", "lidarSubscriber"),
         "dock_connector": ("leela_docking", "dock_connector"),
         "mux_cmdvel": ("topic_tools", "mux"),
+        "cmd_vel_watchdog": ("leela_docking", "cmd_vel_watchdog"),
         "joint_state_publisher": ("joint_state_publisher", "joint_state_publisher"),
         "robot_state_publisher": ("robot_state_publisher", "robot_state_publisher"),
         "leela_USB": ("leela_driver", "leela_USB"),
@@ -51,7 +52,7 @@ def test_robot_bringup_uses_the_udev_names_and_the_mux():
     assert param(config, "/leela_USB/port") == "/dev/usbLeela"
     assert param(config, "/dock_connector/port") == "/dev/usbDock"
     assert ["cmd_vel", "cmd_vel_nav"] in [list(r) for r in nodes["move_base"].remap_args]
-    assert nodes["mux_cmdvel"].args.split()[:3] == ["cmd_vel", "cmd_vel_nav", "cmd_vel_docking"]
+    assert nodes["mux_cmdvel"].args.split()[:3] == ["cmd_vel_mux", "cmd_vel_nav", "cmd_vel_docking"]
     assert param(config, "/cv_camera/image_width") == 1280 and param(config, "/cv_camera/image_height") == 720
     assert param(config, "/cv_camera/camera_info_url").endswith("config/camera_info.yaml")
     assert param(config, "/marker_detector/image_topic") == "/cv_camera/image_raw"
@@ -70,9 +71,32 @@ def test_robot_starts_docked_where_the_station_says():
 
 def test_shared_include_options():
     _, nodes = load("include/leela_docking_nodes.launch")
-    assert set(nodes) == {"mux_cmdvel", "leela_docking_core", "lidarSafety", "dock_connector"}
+    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "leela_docking_core", "lidarSafety",
+                          "dock_connector"}
     _, nodes = load("include/leela_docking_nodes.launch", "lidar:=false", "connector:=false")
-    assert set(nodes) == {"mux_cmdvel", "leela_docking_core"}
+    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "leela_docking_core"}
+
+
+def test_the_watchdog_is_the_only_way_from_the_mux_to_the_motors():
+    """mux_cmdvel -> cmd_vel_mux -> cmd_vel_watchdog -> cmd_vel (the motor driver); both respawn;
+    the mux keeps its name, inputs and services."""
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.watchdog import WATCHDOG_CHECKS, WatchdogParams, check_watchdog_params
+    config, nodes = load("include/leela_docking_nodes.launch")
+    mux, watchdog = nodes["mux_cmdvel"], nodes["cmd_vel_watchdog"]
+    assert mux.args.split() == ["cmd_vel_mux", "cmd_vel_nav", "cmd_vel_docking", "mux:=mux_cmdvel"]
+    assert not mux.remap_args and not watchdog.remap_args   # the node's own names: cmd_vel_mux -> cmd_vel
+    assert mux.respawn and watchdog.respawn
+    private = {k.split("/")[-1]: v.value for k, v in config.params.items()
+               if k.startswith("/cmd_vel_watchdog/")}
+    p = dataclass_from_params(WatchdogParams, private, checks=WATCHDOG_CHECKS)
+    assert check_watchdog_params(p) is None and p == WatchdogParams()
+    for launch in ("leela_docking_301.launch", "leela_docking_simulation.launch"):
+        args = ("headless:=true",) if "simulation" in launch else ()
+        _, nodes = load(launch, *args)
+        assert "cmd_vel_watchdog" in nodes, launch
+        onto_cmd_vel = [n.name for n in nodes.values() for _, to in n.remap_args if to in ("cmd_vel", "/cmd_vel")]
+        assert onto_cmd_vel == [], f"{launch}: remapped onto cmd_vel, past the watchdog"
 
 
 @pytest.mark.parametrize("camera, detector_nodes", [("fake", {"fake_marker"}),
@@ -80,8 +104,8 @@ def test_shared_include_options():
 def test_simulation_runs_the_real_core_with_either_camera(camera, detector_nodes):
     config, nodes = load("leela_docking_simulation.launch", "headless:=true", f"camera:={camera}")
     assert param(config, "/use_sim_time") is True
-    assert {"leela_simulator", "fake_move_base", "leela_docking_core", "mux_cmdvel", "lidarSafety",
-            "leela_docking_testing"} | detector_nodes <= set(nodes)
+    assert {"leela_simulator", "fake_move_base", "leela_docking_core", "mux_cmdvel", "cmd_vel_watchdog",
+            "lidarSafety", "leela_docking_testing"} | detector_nodes <= set(nodes)
     assert "dock_connector" not in nodes   # the simulator publishes dock_endstop itself
     assert not ({"fake_marker", "camera_renderer", "marker_detector"} - detector_nodes) & set(nodes)
     assert "rviz" not in nodes and nodes["leela_docking_testing"].required

@@ -132,6 +132,7 @@ def test_a_non_finite_command_is_rejected_by_name_and_stops(index, value):
     assert isinstance(wd.last_rejection, NonFiniteCommandError)
     assert wd.last_rejection.component == COMPONENTS[index]
     assert wd.counts.rejected == 1 and wd.counts.forwarded == 1
+    assert wd.age(1.1) == math.inf and wd.message_age(1.1) == pytest.approx(0.05)
     # Treated as "stop", not as a late command: zero at every check, at once.
     assert all(o.command == ZERO for _, o in ticks(wd, 1.1, 1.5))
     assert wd.counts.timeouts == 0
@@ -158,7 +159,7 @@ def test_time_going_backwards_forgets_the_last_command():
     out = wd.tick(0.5)
     assert out.command == ZERO and out.event == CLOCK_JUMPED and "went back" in out.message
     assert wd.counts.clock_jumps == 1
-    assert wd.tick(0.55).command == ZERO and wd.age(0.55) == math.inf
+    assert wd.tick(0.55).command == ZERO and wd.age(0.55) == math.inf == wd.message_age(0.55)
     assert wd.command(0.6, DRIVE).command == DRIVE
     assert wd.tick(0.65).command is None
 
