@@ -14,3 +14,10 @@ timeout: 0.3                   # s, a command older than this is stale: zero is 
 check_rate: 20.0               # Hz, staleness checks; while stale the zero is repeated at this rate
                                #   (a dropped message or a restarted motor driver still gets it)
 warn_throttle: 5.0             # s, at most one warning of a kind (timeouts, rejected commands) per period
+# A dead or hung docking core keeps the mux on its input and would mask teleop and move_base:
+# when the mux output has been silent this long while it selects release_input, the watchdog
+# selects fallback_input (the core, if it comes back, ends its goal MUX_UNAVAILABLE).
+release_after: 2.0             # s (the core publishes at 10 Hz while it holds the mux); 0 = never
+release_input: cmd_vel_docking
+fallback_input: cmd_vel_nav
+mux_service: mux_cmdvel/select

@@ -63,10 +63,17 @@ class WatchdogParams:
     timeout: float = 0.3        # s, a command older than this is stale -> zero
     check_rate: float = 20.0    # Hz, staleness checks; the zero is repeated at this rate
     warn_throttle: float = 5.0  # s, at most one warning of a kind per this period
+    # A dead or hung docking core must not keep the mux: teleop and move_base would be masked.
+    release_after: float = 2.0  # s of silence on the mux output while it selects release_input
+                                #   -> select fallback_input (0 = never)
+    release_input: str = "cmd_vel_docking"  # the mux input taken over by the docking core
+    fallback_input: str = "cmd_vel_nav"     # the mux input handed back to
+    mux_service: str = "mux_cmdvel/select"  # topic_tools mux's select service
 
 
 WATCHDOG_CHECKS = {
     "timeout": positive,
+    "release_after": lambda v: None if v >= 0 else "must be >= 0 (0 = never)",
     "check_rate": lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz",
     "warn_throttle": lambda v: None if v >= 0 else "must be >= 0",
 }
@@ -192,3 +199,42 @@ class CommandWatchdog:
                           f"{now + back:.3f} to {now:.3f} s): last command forgotten, commanding zero")
         self.latest_time = now
         return Output()
+
+
+class MuxSupervisor:
+    """Hands the mux back to ``fallback_input`` when the input it selects has gone silent.
+
+    The docking core publishes on its mux input at its control rate for as long as it holds the
+    mux (zeros when standing still), so a mux output silent for ``release_after`` while that
+    input is selected means the core died or hung: the watchdog has stopped the robot, and now
+    the mux is handed back so the live inputs (teleop, move_base) work again. A core that
+    resumes sees the switch and ends its goal MUX_UNAVAILABLE. Time is an input (s).
+    """
+
+    def __init__(self, release_input: str, fallback_input: str, release_after: float):
+        self.release_input, self.fallback_input = release_input, fallback_input
+        self.release_after = release_after
+        self.selected = ""                         # the mux's input as it last announced it
+        self.selected_at = -math.inf               # when it announced it
+        self.requested_at: Optional[float] = None   # when we last asked for the fallback
+        self.releases = 0                           # times we asked
+
+    def on_selected(self, now: float, topic: str) -> None:
+        if topic != self.selected:
+            self.requested_at = None
+            self.selected_at = now
+        self.selected = topic
+
+    def check(self, now: float, command_age: float) -> Optional[str]:
+        """The input to select now (the fallback), or None. ``command_age``: s since the last
+        command on the mux output (inf: none). Silence counts from the later of that command
+        and the selection: a core that has just taken the mux has not published yet."""
+        if self.release_after <= 0 or self.selected != self.release_input:
+            return None
+        if min(command_age, now - self.selected_at) <= self.release_after:
+            return None
+        if self.requested_at is not None and now - self.requested_at < self.release_after:
+            return None  # asked already; ask again only if the mux did not switch meanwhile
+        self.requested_at = now
+        self.releases += 1
+        return self.fallback_input

@@ -23,9 +23,11 @@ import xmlrpc.client
 import rosgraph
 import rosnode
 import rospy
+from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Twist
 
 from scenario import NAV_INPUT, Recorder, Scenario, run_scenarios
+from leela_docking.errors import DockingResult
 from leela_docking.geometry import wrap_angle
 
 STOP_DEADLINE = 0.5      # sim s, last command -> zero on /cmd_vel (issue 7)
@@ -202,6 +204,20 @@ class WatchdogScenario(Scenario):
         self.assertLess(moved, self.pose_tolerance_still, f"still moving: {moved:.4f} m")
         self.assertLess(turned, self.yaw_tolerance_still, f"still turning: {turned:.4f} rad")
 
+    def assert_mux_handed_back_and_teleop_drives(self, t_fault):
+        """Within release_after (+ a check) of the fault the watchdog hands the mux back to
+        cmd_vel_nav, and teleop there moves the robot: the dead input masks nothing."""
+        w = self.world
+        release_after = rospy.get_param("/cmd_vel_watchdog/release_after")
+        self.assertTrue(w.wait(lambda: w.selected.latest == NAV_INPUT, release_after + 3.0),
+                        f"the mux still selects {w.selected.latest!r}")
+        handed = next(t for t, v in w.selected.since(t_fault) if v == NAV_INPUT)
+        self.assertGreaterEqual(handed - t_fault, release_after - 0.1, "handed back too early")
+        start = w.pose()
+        self.teleop.start(0.0, 0.3, duration=1.5)
+        self.teleop.wait_done(w, 5.0)
+        self.assertGreater(abs(wrap_angle(w.pose().yaw - start.yaw)), 0.2, "teleop does not reach the robot")
+
     def signal_mid_approach(self, node, sig):
         """Dock from the approach point; once the robot drives, send ``sig`` to ``node``."""
         self.start_approach()
@@ -218,11 +234,22 @@ class CommandWatchdogFaults(WatchdogScenario):
 
     def test_b_core_hung_mid_approach(self):
         """SIGSTOP of leela_docking_core mid-approach: /cmd_vel zero within 0.5 sim s, repeated
-        while it hangs; the robot stops. After SIGCONT the core goes on and is cancelled."""
+        while it hangs; the robot stops. After release_after the watchdog hands the mux back
+        and teleop drives. After SIGCONT the core ends its goal on what it finds first - the
+        mux gone (MUX_UNAVAILABLE) or its odometry seconds old (ODOMETRY_LOST) - never a
+        success, and the robot stays stopped."""
+        w = self.world
         pid, t_fault = self.signal_mid_approach("/leela_docking_core", signal.SIGSTOP)
         t_zero = self.assert_zero_in_time("core SIGSTOP", t_fault)
         self.assert_stays_stopped(t_zero)
+        self.assert_mux_handed_back_and_teleop_drives(t_fault)
         os.kill(pid, signal.SIGCONT)
+        self.stopped_pids.remove(pid)
+        status, result = w.wait_result(10.0)
+        self.assertEqual(status, GoalStatus.ABORTED)
+        self.assertIn(result, (DockingResult.MUX_UNAVAILABLE, DockingResult.ODOMETRY_LOST),
+                      w.client.get_result().message if w.client.get_result() else "")
+        self.assert_still(settle=1.5)  # the teleop's turn dies away first (watchdog zero + motor lag)
 
     def test_c_mux_killed_mid_approach(self):
         """kill -9 of mux_cmdvel mid-approach: /cmd_vel zero within 0.5 sim s; the robot stops;
@@ -235,6 +262,9 @@ class CommandWatchdogFaults(WatchdogScenario):
                         "mux_cmdvel did not respawn")
         self.assertTrue(w.wait(lambda: w.selected.latest == NAV_INPUT, 10.0),
                         "the respawned mux does not select cmd_vel_nav")
+        # The core notices that its input is no longer selected: no false success later.
+        self.assert_result(10.0, GoalStatus.ABORTED, DockingResult.MUX_UNAVAILABLE)
+        self.assert_still()
 
     def test_d_client_stops_publishing(self):
         """A client on cmd_vel_nav driving at 10 Hz goes quiet: /cmd_vel zero within 0.5 sim s
@@ -317,12 +347,14 @@ class CoreKilled(WatchdogScenario):
 
     def test_a_core_killed_mid_approach(self):
         """kill -9 of leela_docking_core mid-approach (it does not respawn): /cmd_vel zero within
-        0.5 sim s, repeated; the robot stops although the mux stays on cmd_vel_docking."""
+        0.5 sim s, repeated; the robot stops; after release_after the watchdog hands the mux
+        back to cmd_vel_nav and teleop drives; the client sees the server go silent."""
         _, t_fault = self.signal_mid_approach("/leela_docking_core", signal.SIGKILL)
         t_zero = self.assert_zero_in_time("core kill -9", t_fault)
         self.assert_stays_stopped(t_zero, duration=2.0)
         self.assertTrue(self.world.wait(lambda: node_pid("/leela_docking_core") is None, 10.0),
                         "leela_docking_core still answers")
+        self.assert_mux_handed_back_and_teleop_drives(t_fault)
 
 
 # ~case -> (test case, test-name of its .test file)

@@ -302,3 +302,44 @@ def test_the_config_file_matches_the_dataclass():
     p = dataclass_from_params(WatchdogParams, values, checks=WATCHDOG_CHECKS)
     assert check_watchdog_params(p) is None
     assert p == WatchdogParams(), "config/cmd_vel_watchdog.yaml and the defaults disagree"
+
+
+# -- the mux supervisor ------------------------------------------------------------------------
+
+from leela_docking.watchdog import MuxSupervisor  # noqa: E402
+
+
+def supervisor(release_after=2.0):
+    m = MuxSupervisor("/cmd_vel_docking", "/cmd_vel_nav", release_after)
+    m.on_selected(0.0, "/cmd_vel_docking")
+    return m
+
+
+def test_silent_docking_input_is_handed_back_after_release_after():
+    m = supervisor()
+    assert m.check(10.0, 2.0) is None
+    assert m.check(10.0, 2.01) == "/cmd_vel_nav" and m.releases == 1
+
+
+def test_a_release_is_asked_again_only_after_release_after_without_a_switch():
+    m = supervisor()
+    assert m.check(10.0, 3.0) == "/cmd_vel_nav"
+    assert m.check(11.0, 4.0) is None          # asked already
+    assert m.check(12.0, 5.0) == "/cmd_vel_nav"  # the mux did not switch: ask again
+    m.on_selected(12.5, "/cmd_vel_nav")
+    assert m.check(20.0, 100.0) is None and m.releases == 2
+
+
+def test_other_inputs_and_a_disabled_supervisor_are_left_alone():
+    m = supervisor()
+    m.on_selected(1.0, "/cmd_vel_nav")         # teleop going quiet is not the core dying
+    assert m.check(10.0, 100.0) is None
+    assert supervisor(release_after=0.0).check(10.0, math.inf) is None
+
+
+def test_silence_counts_from_the_selection_too():
+    """The core has just taken the mux: the output was quiet for long, but not since then."""
+    m = MuxSupervisor("/cmd_vel_docking", "/cmd_vel_nav", 2.0)
+    m.on_selected(100.0, "/cmd_vel_docking")
+    assert m.check(101.0, math.inf) is None
+    assert m.check(102.1, math.inf) == "/cmd_vel_nav"
