@@ -54,6 +54,7 @@ LAG_TRAVEL = 0.015
 # one control period): the limiter's one-period ramp to zero and the delivery on a busy machine.
 STOP_SLACK = 0.5
 ZERO = (0.0, 0.0)
+SLOW_SPEED = 0.01          # m/s: a command this slow counts as the stop begun (for the log)
 
 
 class Emulator:
@@ -248,6 +249,9 @@ class ConnectorFaults(Scenario):
         w.sleep(1.0)   # the rest of the roll-out, and the commands after the result
         commands = self.cmd_docking.since(fault.sim)
         zero = next(((t, wt) for t, wt, c in commands if c == ZERO), None)
+        # The core's stop while mating goes through its acceleration limiter: at most one
+        # control period of ramp (0.04 -> <= 0.008 m/s -> 0) before the exact zero.
+        slowed = next(((t, wt) for t, wt, c in commands if abs(c[0]) <= SLOW_SPEED), None)
         self.assertIsNotNone(zero, f"no zero command on cmd_vel_docking after the {fault.name}")
         resumed = [(round(t - fault.sim, 2), c) for t, _, c in commands if t > zero[0] and c != ZERO]
         self.assertEqual(resumed, [], f"commanded to move again after the stop ({fault.name})")
@@ -265,7 +269,9 @@ class ConnectorFaults(Scenario):
             return math.hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y)
         after_stop = rolled(after_zero[0][2], rest[2])
         after_fault = rolled(truth[0][2], rest[2])
-        line = (f"LATENCY {fault.name}: zero command +{zero[0] - fault.sim:.3f} s sim / "
+        line = (f"LATENCY {fault.name}: stop command (<= {SLOW_SPEED * 1e3:.0f} mm/s) "
+                f"+{slowed[0] - fault.sim:.3f} s sim / +{slowed[1] - fault.wall:.3f} s wall, "
+                f"zero command +{zero[0] - fault.sim:.3f} s sim / "
                 f"+{zero[1] - fault.wall:.3f} s wall (cmd_vel_docking), "
                 f"+{motors[0] - fault.sim:.3f} / +{motors[1] - fault.wall:.3f} (/cmd_vel); "
                 f"ground truth at rest +{rest[0] - fault.sim:.3f} s sim / +{rest[1] - fault.wall:.3f} s wall; "
@@ -274,8 +280,9 @@ class ConnectorFaults(Scenario):
                 f"{self.plates_to_face() * 1e3:.1f} mm at rest; result: {result.message}")
         print(line, flush=True)
         rospy.loginfo(line)
+        first = [(round(t - fault.sim, 2), (round(c[0], 4), round(c[1], 4))) for t, _, c in commands[:10]]
         self.assertLessEqual(zero[0] - fault.sim, detection + STOP_SLACK,
-                             f"the zero command came late: {line}")
+                             f"the zero command came late: {line}; commands after the fault: {first}")
         self.assertLessEqual(after_stop, LAG_TRAVEL, f"rolled on after the zero command: {line}")
         self.assert_still()
         self.assert_mux_released()
