@@ -122,6 +122,7 @@ class DockingInputs(NamedTuple):
     charging_current: float = math.nan    # A into the battery, NaN = unknown (stale or never read)
     battery_voltage: float = math.nan     # V, NaN = unknown
     obstacle_note: str = ""               # why the obstacle code is what it is, when not measured
+    endstop_note: str = ""                # why the endstop is unknown, when it is
 
 
 class DockingOutput(NamedTuple):
@@ -388,12 +389,13 @@ class DockingStateMachine:
         p = self.params
         if inputs.endstop is None:
             # Contact could not be seen: pushing on blind would end against the station.
+            reason = inputs.endstop_note or "no fresh dock_endstop; is dock_connector running?"
             if self._endstop_unknown_since is None:
                 self._endstop_unknown_since = inputs.now
             if inputs.now - self._endstop_unknown_since > p.endstop_wait_timeout:
-                raise ConnectorUnavailableError(f"endstop reading stale for more than {p.endstop_wait_timeout:g} s "
-                                                f"while mating: contact cannot be seen (is dock_connector running?)")
-            self._notice = "endstop reading stale: mating paused"
+                raise ConnectorUnavailableError(f"endstop reading unknown for more than {p.endstop_wait_timeout:g} s "
+                                                f"while mating, contact cannot be seen: {reason}")
+            self._notice = f"endstop reading unknown, mating paused: {reason}"
             return STOP
         self._endstop_unknown_since = None
         if self._active_time > p.mating_timeout:

@@ -308,14 +308,22 @@ class DockingSession:
                     f"obstacle_detected {self.obstacle.age(now):.1f} s old: both zones treated as blocked")
         max_age = p.endstop_max_age_mating if self.machine.state == DockingState.MATING else p.endstop_max_age
         connector_in_doubt = not self.connector_present and self.battery.fresh(now, p.battery_max_age)
-        endstop = (self.endstop.value if self.endstop.fresh(now, max_age) and not connector_in_doubt
-                   else None)
+        if connector_in_doubt:
+            endstop, endstop_note = None, ("dock_connector has no fresh frame from the connector "
+                                           "(battery_state present=False); is its USB cable plugged in?")
+        elif self.endstop.fresh(now, max_age):
+            endstop, endstop_note = self.endstop.value, ""
+        else:
+            endstop = None
+            endstop_note = ("no dock_endstop received yet" if math.isinf(self.endstop.time) else
+                            f"dock_endstop {self.endstop.age(now):.1f} s old (limit {max_age:g} s); "
+                            f"is dock_connector running?")
         closed_for = now - self._closed_since if endstop is True and self._closed_since is not None else 0.0
         current, voltage = (self.battery.value if self.battery.fresh(now, p.battery_max_age)
                             else (math.nan, math.nan))
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
                              self.tracker.last_centre_seen, self.tracker.markers_visible,
-                             obstacle, endstop, closed_for, current, voltage, note)
+                             obstacle, endstop, closed_for, current, voltage, note, endstop_note)
 
     def step(self, now: float) -> DockingOutput:
         """One control period: the state machine's output (zero and a result on a lost mux)."""

@@ -237,15 +237,17 @@ class ConnectorFaults(Scenario):
                            f"from the face")
         return fault
 
-    def assert_blind_stop(self, fault: Fault, detection: float) -> None:
+    def assert_blind_stop(self, fault: Fault, detection: float, reason: str) -> None:
         """The expected outcome of a connector lost mid-mating: the core commands zero within
         ``detection`` (s, by design) + STOP_SLACK and never anything else until the goal ends
         ABORTED / CONNECTOR_UNAVAILABLE; the ground truth comes to rest within the motor lag and
-        stays there; the mux is handed back. Logs the stop latencies."""
+        stays there; the mux is handed back. The result's message names ``reason``, why the
+        endstop was unknown. Logs the stop latencies."""
         w = self.world
         self.assert_result(FAULT_RESULT_TIMEOUT, GoalStatus.ABORTED, DockingResult.CONNECTOR_UNAVAILABLE)
         result = w.client.get_result()
         self.assertIn("endstop", result.message)
+        self.assertIn(reason, result.message)
         w.sleep(1.0)   # the rest of the roll-out, and the commands after the result
         commands = self.cmd_docking.since(fault.sim)
         zero = next(((t, wt) for t, wt, c in commands if c == ZERO), None)
@@ -326,7 +328,7 @@ class ConnectorFaults(Scenario):
         try:
             self.assertTrue(w.wait(lambda: any(not b.present for _, _, b in self.battery.since(fault.sim)), 3.0),
                             "dock_connector never reported the connector absent (present=False)")
-            self.assert_blind_stop(fault, detection=period)
+            self.assert_blind_stop(fault, detection=period, reason="present=False")
         finally:
             # A second unplug with 0 s replugs at once (the emulator's replug time is replaced).
             self.emulator({"cmd": "unplug", "seconds": 0.0})
@@ -353,7 +355,7 @@ class ConnectorFaults(Scenario):
         max_age = float(rospy.get_param("/leela_docking_core/endstop_max_age_mating"))
         pid = node_pid("/dock_connector")
         fault = self.mate_then("kill -9", lambda: os.kill(pid, signal.SIGKILL))
-        self.assert_blind_stop(fault, detection=max_age + period)
+        self.assert_blind_stop(fault, detection=max_age + period, reason="is dock_connector running?")
         late = [t - fault.sim for t, _, _ in self.endstop.since(fault.sim + 0.5)]
         self.assertEqual(late, [], "dock_endstop still published after the kill")
 

@@ -33,6 +33,7 @@ class World:
         self.charger_current = 1.5   # A into the battery while in contact (0: a dead charger)
         self.charger_voltage = math.nan  # V at the battery while in contact (NaN: not measured)
         self.endstop_known = True    # False: the endstop reading is stale
+        self.endstop_note = ""       # why it is unknown, as the session says
         self.closed_since = None
         self.last_seen = self.last_centre = -math.inf
         self.commands = []
@@ -56,7 +57,8 @@ class World:
         return DockingInputs(self.now, odom, self.now if self.odom_ok else -math.inf, station_pose,
                              self.last_seen, self.last_centre, 3 if self.last_seen == self.now else 0,
                              self.obstacle, endstop,
-                             self.now - self.closed_since if endstop else 0.0, current, voltage)
+                             self.now - self.closed_since if endstop else 0.0, current, voltage,
+                             endstop_note="" if self.endstop_known else self.endstop_note)
 
     def step(self):
         out = self.sm.step(self.inputs())
@@ -337,6 +339,26 @@ def test_unknown_endstop_while_mating_stops_and_fails_named():
     out = drive_until(w, lambda o: o.result is not None, limit=100)
     assert out.result == DockingResult.CONNECTOR_UNAVAILABLE
     assert all(o.command.linear <= 0.0 + 1e-9 for o in w.commands[-5:])
+
+
+def test_connector_unavailable_says_why_the_endstop_is_unknown():
+    w = World(endstop_wait_timeout=1.0)
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.MATING)
+    w.endstop_known = False
+    w.endstop_note = "dock_connector has no fresh frame from the connector"
+    out = w.step()
+    assert "no fresh frame from the connector" in out.notice
+    out = drive_until(w, lambda o: o.result is not None, limit=100)
+    assert out.result == DockingResult.CONNECTOR_UNAVAILABLE
+    assert out.message.startswith("endstop reading unknown for more than 1 s while mating, contact cannot "
+                                  "be seen: dock_connector has no fresh frame")
+    w = World(endstop_wait_timeout=1.0)   # no reason given: the generic one
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.MATING)
+    w.endstop_known = False
+    out = drive_until(w, lambda o: o.result is not None, limit=100)
+    assert "is dock_connector running?" in out.message
 
 
 def test_unknown_endstop_never_counts_as_docked():

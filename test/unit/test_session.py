@@ -218,3 +218,17 @@ def test_connector_not_present_makes_the_endstop_unknown():
     assert s.inputs(10.1).endstop is None
     s.on_battery(10.2, 0.0, present=True)
     assert s.inputs(10.3).endstop is False
+
+
+def test_an_unknown_endstop_comes_with_its_reason():
+    assert "no dock_endstop received yet" in session().inputs(1.0).endstop_note
+    s = fed()
+    assert s.inputs(10.1).endstop_note == ""
+    i = s.inputs(10.0 + s.params.endstop_max_age + 0.2)
+    assert i.endstop is None and i.endstop_note.startswith("dock_endstop 3.2 s old (limit 3 s)")
+    s.machine.state = DockingState.MATING
+    assert "(limit 0.5 s)" in s.inputs(10.0 + s.params.endstop_max_age_mating + 0.1).endstop_note
+    s.on_endstop(11.0, False)
+    s.on_battery(11.0, math.nan, present=False)
+    i = s.inputs(11.1)
+    assert i.endstop is None and "present=False" in i.endstop_note
