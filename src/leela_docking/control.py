@@ -75,7 +75,8 @@ class VelocityLimiter:
         w = clamp(command.angular, self.max_angular_speed)
         v = self.last.linear + clamp(v - self.last.linear, self.max_linear_accel * dt)
         w = self.last.angular + clamp(w - self.last.angular, self.max_angular_accel * dt)
-        self.last = Twist2D(v, w)
+        # A ramp that ends at zero ends at exactly zero, not at float dust such as 5e-16.
+        self.last = Twist2D(0.0 if abs(v) < 1e-12 else v, 0.0 if abs(w) < 1e-12 else w)
         return self.last
 
     def stop(self) -> Twist2D:

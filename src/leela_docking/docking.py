@@ -201,6 +201,7 @@ class DockingStateMachine:
         self._contact_at: Optional[float] = None        # time contact counted (charge check runs)
         self._contact_kind = "docked"
         self._debouncing = False                         # endstop closed, not yet counted
+        self._halt = False                               # this period's stop is immediate
         self._endstop_unknown_since: Optional[float] = None
 
     def _finish(self, result: DockingResult, message: str) -> None:
@@ -281,6 +282,7 @@ class DockingStateMachine:
                        DockingState.DOCKING_STATION: self._docking,
                        DockingState.MATING: self._mating,
                        DockingState.UNDOCKING: self._undocking}[self.state]
+            self._halt = False
             command = handler(inputs)
         except DockingError as error:
             if self.state == DockingState.MATING and isinstance(error, MatingTimeoutError):
@@ -294,7 +296,7 @@ class DockingStateMachine:
                 message = f"{self._pending_failure}; then the back-off failed: {error}"
             self._finish(error.result, message)
             return self._output(self.limiter.stop(), False, inputs.station_pose)
-        if command is None:  # the goal ended in this period
+        if command is None or self._halt:  # the goal ended, or a stop that must not ramp
             return self._output(self.limiter.stop(), False, inputs.station_pose)
         return self._output(self.limiter.limit(command, dt), False, inputs.station_pose)
 
@@ -357,7 +359,8 @@ class DockingStateMachine:
     def _searching(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
         if self._debouncing:
-            return STOP  # a closure that may still count as contact: never turn in the station
+            self._halt = True  # a closure that may still count as contact: never turn in the station
+            return STOP
         if inputs.now - inputs.last_centre_marker_seen <= p.centre_marker_max_age:
             self._enter(DockingState.DOCKING_STATION)
             return STOP
@@ -396,6 +399,7 @@ class DockingStateMachine:
                 raise ConnectorUnavailableError(f"endstop reading unknown for more than {p.endstop_wait_timeout:g} s "
                                                 f"while mating, contact cannot be seen: {reason}")
             self._notice = f"endstop reading unknown, mating paused: {reason}"
+            self._halt = True  # at once, not ramped: pushing on blind would end against the station
             return STOP
         self._endstop_unknown_since = None
         if self._active_time > p.mating_timeout:

@@ -99,10 +99,18 @@ class FailSafe(Scenario):
         self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and w.cmd_docking.latest[1] > 0.05, 5.0),
                         "the robot is not turning to search")
         t0 = self.pulse_endstop(1.0)
+        t1 = rospy.get_time()
         self.assertTrue(w.goal_active(), f"the goal ended on a 1 s endstop pulse: {w.client.get_result()}")
-        during = [c for t, c in w.cmd_docking.since(t0 + 0.3, t0 + 1.0)]
-        self.assertTrue(during and all(c == (0.0, 0.0) for c in during),
-                        f"the robot was commanded to move with the endstop closed: {during[:5]}")
+        # Counted in control periods, not seconds: the closure reaches the core within a period
+        # or two of the relay, the turn ramps down within one more, then only zeros.
+        # (The relay forwards the closure with the simulator's next endstop message; under load a
+        # few periods pass before the core sees it. 1e-9: the limiter's ramp ends at float dust.)
+        during = [c for t, c in w.cmd_docking.since(t0, t1)]
+        still = [max(abs(v) for v in c) < 1e-9 for c in during]
+        first_zero = next((i for i, z in enumerate(still) if z), None)
+        self.assertIsNotNone(first_zero, f"never stopped during the pulse: {during}")
+        self.assertLessEqual(first_zero, 6, f"stopped only after {first_zero} commands: {during}")
+        self.assertTrue(all(still[first_zero:]), f"the robot was commanded to move with the endstop closed: {during}")
         self.assert_result(DOCK_TIMEOUT, GoalStatus.SUCCEEDED, DockingResult.SUCCESS)
         self.assertNotIn("already docked", w.client.get_result().message)
         self.assert_docked()
@@ -148,8 +156,8 @@ class FailSafe(Scenario):
 
     def test_rapid_goal_cancel_pairs_never_report_success(self):
         """50 goal/cancel pairs as fast as a client can send them: every goal ends in a terminal
-        state that is not SUCCEEDED, with docking_result PREEMPTED (never 0); the robot ends still
-        with a zero command and the mux handed back."""
+        state that is not SUCCEEDED, with docking_result PREEMPTED (never 0); none runs later; the
+        robot ends still with a zero command and the mux handed back."""
         w = self.world
         self.start_at(w.approach_pose())
         client = actionlib.ActionClient("leela_docking", leela_dockingAction)
@@ -169,6 +177,11 @@ class FailSafe(Scenario):
         self.assertEqual({c for s, c in codes if s != GoalStatus.LOST}, {DockingResult.PREEMPTED},
                          f"terminal (status, result) {codes}")
         self.assertEqual({c for s, c in codes if s == GoalStatus.LOST} - {None}, set(), f"{codes}")
+        # No goal runs after its client gave it up, however late it reaches the server.
+        t_done = rospy.get_time()
+        w.sleep(6.0)    # past actionlib's 5 s status_list_timeout, which once let a late goal run
+        running = [s for t, s in w.state.since(t_done) if s != DockingState.IDLE]
+        self.assertEqual(running, [], "a cancelled goal ran after its client was told it ended")
         self.assert_still()
         self.assert_mux_released()
 

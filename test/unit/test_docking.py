@@ -335,7 +335,7 @@ def test_unknown_endstop_while_mating_stops_and_fails_named():
     out = drive_until(w, lambda o: o.state == DockingState.MATING)
     w.endstop_known = False
     out = w.step()
-    assert out.command == Twist2D() or out.command.linear < w.params.mating_speed
+    assert out.command == Twist2D()          # at once, not ramped down
     out = drive_until(w, lambda o: o.result is not None, limit=100)
     assert out.result == DockingResult.CONNECTOR_UNAVAILABLE
     assert all(o.command.linear <= 0.0 + 1e-9 for o in w.commands[-5:])
@@ -447,3 +447,12 @@ def test_other_variants_dock_in_the_ideal_world(variant, start):
     out = w.run(0)
     assert out.result == DockingResult.SUCCESS, out.message
     assert abs(w.robot.y) < 0.02 and abs(wrap_angle(w.robot.yaw - math.pi)) < math.radians(8)
+
+
+def test_a_closed_endstop_stops_a_searching_turn_at_once():
+    w = World(robot=Pose2D(0.98, 0.0, 0.0))
+    w.visible = False
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.command.angular >= w.params.search_angular_speed)
+    w.endstop = True
+    assert w.step().command == Twist2D()
