@@ -6,8 +6,6 @@ test starts it at 50 % (constant current: 2.0 A out of the charger, 0.5 A to the
 into the battery) without contact. dock_connector polls at 20 Hz (docking_state MATING) with
 config/dock_connector.yaml (charging_current_threshold 0.1 A). Every wait is for a condition.
 """
-import json
-import socket
 import sys
 import threading
 import time
@@ -17,6 +15,8 @@ import rospy
 import rostest
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float32, Int32
+
+from leela_docking.emulator_control import emulator_request
 
 WAIT = 15.0                        # s, upper bound for anything to happen
 AMP_LSB = 5.0 / 1024 / 0.185       # A per count with the default scaling
@@ -62,19 +62,7 @@ class ConnectorCharging(unittest.TestCase):
 
     @classmethod
     def control(cls, msg):
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-            s.settimeout(5.0)
-            s.connect(cls.control_path)
-            s.sendall((json.dumps(msg) + "\n").encode())
-            reply = b""
-            while not reply.endswith(b"\n"):
-                chunk = s.recv(1 << 20)
-                if not chunk:
-                    break
-                reply += chunk
-        reply = json.loads(reply.decode())
-        assert reply["ok"], reply
-        return reply
+        return emulator_request(cls.control_path, msg)
 
     def wait_for(self, predicate, what):
         deadline = time.monotonic() + WAIT

@@ -15,12 +15,10 @@ ground truth; each fault logs one ``LATENCY`` line: sim / wall seconds from the 
 zero command on cmd_vel_docking (the core) and on /cmd_vel (the mux's output, what the motors
 get), and to the ground truth at rest, with the distances rolled.
 """
-import json
 import math
 import os
 import re
 import signal
-import socket
 import sys
 import threading
 import time
@@ -36,6 +34,7 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool
 
 from scenario import Scenario, run_scenarios
+from leela_docking.emulator_control import emulator_request
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.ros.conversions import pose2d_from_pose
 
@@ -64,20 +63,7 @@ class Emulator:
         self.path = path
 
     def __call__(self, msg: dict, timeout: float = 5.0) -> dict:
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-            s.settimeout(timeout)
-            s.connect(self.path)
-            s.sendall((json.dumps(msg) + "\n").encode())
-            reply = b""
-            while not reply.endswith(b"\n"):
-                chunk = s.recv(1 << 20)
-                if not chunk:
-                    break
-                reply += chunk
-        reply = json.loads(reply.decode())
-        if not reply.get("ok"):
-            raise RuntimeError(f"the emulator refused {msg}: {reply}")
-        return reply
+        return emulator_request(self.path, msg, timeout)
 
     def wait_ready(self, timeout: float) -> None:
         """Wait (wall s) for the control socket to answer."""

@@ -4,11 +4,9 @@
 The emulator is driven through its JSON-lines control socket (~control). The node runs with
 slow_rate 2 Hz, fast_rate 20 Hz, silence_timeout 1 s and reconnect_interval 0.5 s.
 """
-import json
 import math
 import os
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -22,6 +20,8 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool, Float32, Int32
+
+from leela_docking.emulator_control import emulator_request
 
 WAIT = 15.0        # s, upper bound for anything to happen (never a timing assertion)
 VOLT_LSB = 5.0 / 1024 * 4.0       # V per count with the default scaling
@@ -77,19 +77,7 @@ class DockConnectorTest(unittest.TestCase):
 
     @classmethod
     def control(cls, msg):
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-            s.settimeout(5.0)
-            s.connect(cls.control_path)
-            s.sendall((json.dumps(msg) + "\n").encode())
-            reply = b""
-            while not reply.endswith(b"\n"):
-                chunk = s.recv(1 << 20)
-                if not chunk:
-                    break
-                reply += chunk
-        reply = json.loads(reply.decode())
-        assert reply["ok"], reply
-        return reply
+        return emulator_request(cls.control_path, msg)
 
     def setUp(self):
         # A healthy device, polled fast (MATING) so that each test gets answers quickly.

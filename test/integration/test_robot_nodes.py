@@ -9,9 +9,7 @@
   an undock goal waits for it (feedback waiting_for_obstacle, zero commands) until cancelled.
 - The mux is back on cmd_vel_nav after each goal.
 """
-import json
 import math
-import socket
 import sys
 import threading
 import time
@@ -25,6 +23,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String, UInt8
 
+from leela_docking.emulator_control import emulator_request
 from leela_docking.errors import DockingResult
 from leela_docking.msg import leela_dockingAction, leela_dockingGoal
 
@@ -32,17 +31,7 @@ WAIT = 30.0
 
 
 def control(path, msg):
-    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        s.settimeout(5.0)
-        s.connect(path)
-        s.sendall((json.dumps(msg) + "\n").encode())
-        reply = b""
-        while not reply.endswith(b"\n"):
-            chunk = s.recv(65536)
-            if not chunk:
-                break
-            reply += chunk
-    return json.loads(reply.decode())
+    return emulator_request(path, msg, check=False)
 
 
 def wait_for(predicate, what, timeout=WAIT):
@@ -137,6 +126,14 @@ class RobotNodesTest(unittest.TestCase):
         self.assert_mux_released()
 
     def test_lidar_obstacle_holds_the_undock(self):
+        """Docked (contact on the emulator), something behind the robot: the undock waits for it
+        with a zero command until cancelled (PREEMPTED)."""
+        # Open first, then closed: a True left over from the previous test proves nothing.
+        self.assertTrue(control(self.control_path, {"cmd": "set", "contact": False})["ok"])
+        wait_for(lambda: self.value("dock_endstop") is False, "endstop false from the emulator")
+        self.assertTrue(control(self.control_path, {"cmd": "set", "contact": True})["ok"])
+        self.addCleanup(control, self.control_path, {"cmd": "set", "contact": False})
+        wait_for(lambda: self.value("dock_endstop") is True, "endstop true from the emulator")
         type(self).behind = False
         wait_for(lambda: self.value("obstacle_detected") == 0, "a free scan -> 0")
         type(self).behind = True

@@ -1,0 +1,36 @@
+"""Client of dock_connector_emulator's control socket (JSON lines over a UNIX stream socket).
+
+One request per connection: the command object, one line; the reply object, one line
+(``{"ok": true, ...}`` or ``{"ok": false, "error": ...}``). The commands are listed in
+nodes/dock_connector_emulator. Plain Python, no ROS: used by the integration tests and by hand.
+"""
+from __future__ import annotations
+
+import json
+import socket
+
+
+class EmulatorRefused(RuntimeError):
+    """The emulator answered ``{"ok": false}``."""
+
+
+def emulator_request(path: str, command: dict, timeout: float = 5.0, check: bool = True) -> dict:
+    """Send ``command`` to the emulator's control socket at ``path``; its reply.
+
+    Raises EmulatorRefused (naming the command and the reply) when ``check`` and the reply is
+    not ok, OSError when the socket cannot be reached within ``timeout`` s.
+    """
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(timeout)
+        s.connect(path)
+        s.sendall((json.dumps(command) + "\n").encode())
+        reply = b""
+        while not reply.endswith(b"\n"):
+            chunk = s.recv(1 << 20)
+            if not chunk:
+                break
+            reply += chunk
+    answer = json.loads(reply.decode())
+    if check and not answer.get("ok"):
+        raise EmulatorRefused(f"the emulator refused {command}: {answer}")
+    return answer
