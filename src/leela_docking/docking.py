@@ -8,6 +8,12 @@ therefore a unit test that runs in microseconds.
 
 Time limits count the time the robot is allowed to move: while it waits for an obstacle to
 clear, only the obstacle wait runs.
+
+No false success: an endstop closure counts as contact only where the station estimate puts the
+plates at the station's (or, with no recent estimate, after ``contact_debounce``); after contact
+the robot stands still until the battery shows charging (current or charger voltage), else
+NOT_CHARGING; an unknown endstop while mating stops the robot, then CONNECTOR_UNAVAILABLE; an
+UNDOCK goal away from the station is refused (NOT_DOCKED).
 """
 from __future__ import annotations
 
