@@ -266,6 +266,29 @@ class CommandWatchdogFaults(WatchdogScenario):
         self.assert_result(10.0, GoalStatus.ABORTED, DockingResult.MUX_UNAVAILABLE)
         self.assert_still()
 
+    def test_c2_mux_hung_briefly_mid_approach(self):
+        """SIGSTOP of mux_cmdvel mid-approach for ~1.4 sim s (shorter than the watchdog's
+        release_after): /cmd_vel zero within 0.5 sim s and only zeros while it hangs; after
+        SIGCONT the core, which still holds the mux, drives on and docks for real. (A longer hang
+        makes the watchdog hand the mux back, and the core ends MUX_UNAVAILABLE.)"""
+        w = self.world
+        pid, t_fault = self.signal_mid_approach("/mux_cmdvel", signal.SIGSTOP)
+        t_zero = self.assert_zero_in_time("mux SIGSTOP", t_fault)
+        self.assert_stays_stopped(t_zero, duration=1.0)
+        os.kill(pid, signal.SIGCONT)
+        hung = rospy.get_time() - t_fault
+        self.stopped_pids.remove(pid)
+        release_after = rospy.get_param("/cmd_vel_watchdog/release_after")
+        status, result = w.wait_result(150.0)
+        if hung < release_after - 0.2:
+            self.assertEqual((status, result), (GoalStatus.SUCCEEDED, DockingResult.SUCCESS),
+                             f"hung {hung:.2f} s: {w.client.get_result()}")
+            self.assert_docked()
+        else:   # the test itself was slow to resume the mux: the watchdog may have handed it back
+            self.assertIn(result, (DockingResult.SUCCESS, DockingResult.MUX_UNAVAILABLE), f"hung {hung:.2f} s")
+            if result == DockingResult.SUCCESS:
+                self.assert_docked()
+
     def test_d_client_stops_publishing(self):
         """A client on cmd_vel_nav driving at 10 Hz goes quiet: /cmd_vel zero within 0.5 sim s
         of its last command; the robot stops."""
