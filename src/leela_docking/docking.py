@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
-from .config import dataclass_from_params, non_negative, positive, reject_unknown
+from .config import dataclass_from_params, non_negative, positive
 from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
 from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, DockingResult, DockingState,
                      DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
@@ -191,11 +191,6 @@ class DockingStateMachine:
     @property
     def active(self) -> bool:
         return self.state != DockingState.IDLE
-
-    @property
-    def confirming_charge(self) -> bool:
-        """In contact, standing still, waiting for the charging current."""
-        return self.active and self._contact_at is not None
 
     def _enter(self, state: DockingState) -> None:
         self.state = state

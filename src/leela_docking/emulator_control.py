@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import socket
+import time
 
 
 class EmulatorRefused(RuntimeError):
@@ -34,3 +35,19 @@ def emulator_request(path: str, command: dict, timeout: float = 5.0, check: bool
     if check and not answer.get("ok"):
         raise EmulatorRefused(f"the emulator refused {command}: {answer}")
     return answer
+
+
+def wait_for_emulator(path: str, timeout: float, poll: float = 0.1) -> dict:
+    """Wait (wall s) until the emulator's control socket answers ``stats``; that reply.
+
+    The socket appears only once the emulator has started; the last error is raised after
+    ``timeout``.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return emulator_request(path, {"cmd": "stats"})
+        except (OSError, ValueError):   # not listening yet, or a half-written first reply
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(poll)

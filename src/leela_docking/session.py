@@ -28,7 +28,7 @@ import numpy as np
 
 from .config import dataclass_from_params, positive, reject_unknown
 from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
-from .errors import DockingResult, DockingState
+from .errors import ConfigError, DockingResult, DockingState
 from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
@@ -81,7 +81,6 @@ def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, Session
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
         {name: positive for name in SessionParams.__dataclass_fields__})
     if session.tracker_smoothing > 1.0:
-        from .errors import ConfigError
         raise ConfigError(prefix + "tracker_smoothing", f"must be in (0, 1], got {session.tracker_smoothing!r}")
     machine = DockingParams.from_params(
         {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix)
@@ -94,11 +93,6 @@ class MarkerDetection(NamedTuple):
     marker_id: int
     base_T_camera: Transform3D
     camera_T_marker: Transform3D
-
-
-# Reasons a marker detection is dropped (keys of ``SessionHealth.dropped``).
-DROP_REASONS = ("unknown_id", "bad_pose", "not_finite", "behind_camera", "out_of_range", "not_upright",
-                "stamp_in_future", "outside_odometry", "bad_odometry", "bad_obstacle_code")
 
 
 class SessionHealth(NamedTuple):

@@ -22,9 +22,12 @@ import math
 import threading
 import time
 import unittest
+import xmlrpc.client
 from typing import Callable, List, NamedTuple, Optional, Tuple
 
 import actionlib
+import rosgraph
+import rosnode
 import rospy
 from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Pose2D as Pose2DMsg
@@ -356,6 +359,32 @@ class Scenario(unittest.TestCase):
 def yaw_travel(poses: List[Pose2D]) -> float:
     """Total |yaw| turned along a sequence of poses (rad)."""
     return sum(abs(wrap_angle(b.yaw - a.yaw)) for a, b in zip(poses, poses[1:]))
+
+
+class _TimeoutTransport(xmlrpc.client.Transport):
+    """XML-RPC with a socket timeout: a stopped node must not hang the test."""
+
+    def make_connection(self, host):
+        connection = super().make_connection(host)
+        connection.timeout = 5.0
+        return connection
+
+
+def node_pid(name: str, required: bool = False) -> Optional[int]:
+    """pid of the node ``name``, from its own XML-RPC server (None when it is not registered or
+    does not answer; AssertionError then if ``required``)."""
+    caller = rospy.get_name()
+    pid = None
+    try:
+        uri = rosnode.get_api_uri(rosgraph.Master(caller), name, skip_cache=True)
+        if uri:
+            code, _, answer = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport()).getPid(caller)
+            pid = answer if code == 1 else None
+    except (OSError, xmlrpc.client.Error, rosgraph.MasterError):
+        pid = None
+    if required and pid is None:
+        raise AssertionError(f"no pid for {name}")
+    return pid
 
 
 def run_scenarios(node_name: str, test_name: str, case, argv) -> None:

@@ -18,46 +18,21 @@ import os
 import signal
 import sys
 import threading
-import xmlrpc.client
 
-import rosgraph
-import rosnode
 import rospy
 from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Twist
 
-from scenario import NAV_INPUT, Recorder, Scenario, run_scenarios
+from scenario import NAV_INPUT, Recorder, Scenario, node_pid, run_scenarios
 from leela_docking.errors import DockingResult
 from leela_docking.geometry import wrap_angle
 
 STOP_DEADLINE = 0.5      # sim s, last command -> zero on /cmd_vel (issue 7)
 TELEOP_RATE = 10.0       # Hz (sim), the teleop-like client
-CALLER = "/test_command_watchdog"
 
 
 def twist6(msg):
     return (msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y, msg.angular.z)
-
-
-class _TimeoutTransport(xmlrpc.client.Transport):
-    """XML-RPC with a socket timeout: a stopped node must not hang the test."""
-
-    def make_connection(self, host):
-        connection = super().make_connection(host)
-        connection.timeout = 5.0
-        return connection
-
-
-def node_pid(name):
-    """pid of the node ``name`` from its own XML-RPC server (None when it is not registered)."""
-    try:
-        uri = rosnode.get_api_uri(rosgraph.Master(CALLER), name, skip_cache=True)
-        if not uri:
-            return None
-        code, _, pid = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport()).getPid(CALLER)
-    except (OSError, xmlrpc.client.Error, rosgraph.MasterError):
-        return None
-    return pid if code == 1 else None
 
 
 class Teleop:

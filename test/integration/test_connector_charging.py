@@ -8,7 +8,6 @@ config/dock_connector.yaml (charging_current_threshold 0.1 A). Every wait is for
 """
 import sys
 import threading
-import time
 import unittest
 
 import rospy
@@ -16,7 +15,8 @@ import rostest
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float32, Int32
 
-from leela_docking.emulator_control import emulator_request
+from wall_wait import wait_until
+from leela_docking.emulator_control import emulator_request, wait_for_emulator
 
 WAIT = 15.0                        # s, upper bound for anything to happen
 AMP_LSB = 5.0 / 1024 / 0.185       # A per count with the default scaling
@@ -38,15 +38,7 @@ class ConnectorCharging(unittest.TestCase):
         rospy.Subscriber("battery_current", Float32, cls.on_current, queue_size=100)
         cls.state_pub = rospy.Publisher("docking_state", Int32, queue_size=1, latch=True)
         cls.state_pub.publish(Int32(3))    # MATING: fast polling
-        deadline = time.monotonic() + WAIT
-        while True:  # the emulator's socket appears when it has started
-            try:
-                cls.control({"cmd": "stats"})
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.1)
+        wait_for_emulator(cls.control_path, WAIT)
 
     @classmethod
     def on_battery(cls, msg):
@@ -65,12 +57,7 @@ class ConnectorCharging(unittest.TestCase):
         return emulator_request(cls.control_path, msg)
 
     def wait_for(self, predicate, what):
-        deadline = time.monotonic() + WAIT
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.02)
-        self.fail(f"timed out waiting for {what}")
+        wait_until(predicate, what, WAIT)
 
     def mark(self):
         with self.lock:

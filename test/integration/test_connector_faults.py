@@ -22,7 +22,6 @@ import signal
 import sys
 import threading
 import time
-import xmlrpc.client
 from typing import Callable, List, NamedTuple, Optional, Tuple
 
 import rosgraph
@@ -33,8 +32,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool
 
-from scenario import Scenario, run_scenarios
-from leela_docking.emulator_control import emulator_request
+from scenario import Scenario, _twist, node_pid, run_scenarios
+from leela_docking.emulator_control import emulator_request, wait_for_emulator
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.ros.conversions import pose2d_from_pose
 
@@ -67,15 +66,7 @@ class Emulator:
 
     def wait_ready(self, timeout: float) -> None:
         """Wait (wall s) for the control socket to answer."""
-        deadline = time.monotonic() + timeout
-        while True:
-            try:
-                self({"cmd": "stats"})
-                return
-            except (OSError, ValueError):
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.1)
+        wait_for_emulator(self.path, timeout)
 
 
 class ContactBridge:
@@ -155,19 +146,6 @@ class Fault(NamedTuple):
     sim: float            # rospy time right after the fault was made
     wall: float           # time.monotonic() at the same moment
     plates_to_face: float  # m, ground truth, at the fault
-
-
-def node_pid(name: str) -> int:
-    """The process id of the running node ``name`` (through its XML-RPC API)."""
-    caller = rospy.get_name()
-    uri = rosgraph.Master(caller).lookupNode(name)
-    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(caller)
-    assert code == 1, f"no pid for {name}"
-    return pid
-
-
-def _twist(msg: Twist) -> Tuple[float, float]:
-    return (msg.linear.x, msg.angular.z)
 
 
 class ConnectorFaults(Scenario):
@@ -336,10 +314,9 @@ class ConnectorFaults(Scenario):
         unknown and the core commands zero; the robot stands still within its motor lag and the
         goal ends ABORTED / CONNECTOR_UNAVAILABLE after endstop_wait_timeout, never SUCCESS; the
         mux is handed back. Runs last: dock_connector is not respawned."""
-        w = self.world
         period = 1.0 / float(rospy.get_param("/leela_docking_core/control_rate"))
         max_age = float(rospy.get_param("/leela_docking_core/endstop_max_age_mating"))
-        pid = node_pid("/dock_connector")
+        pid = node_pid("/dock_connector", required=True)
         fault = self.mate_then("kill -9", lambda: os.kill(pid, signal.SIGKILL))
         self.assert_blind_stop(fault, detection=max_age + period, reason="is dock_connector running?")
         late = [t - fault.sim for t, _, _ in self.endstop.since(fault.sim + 0.5)]

@@ -11,7 +11,6 @@ import statistics
 import subprocess
 import sys
 import threading
-import time
 import unittest
 
 import roslib.packages
@@ -21,7 +20,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool, Float32, Int32
 
-from leela_docking.emulator_control import emulator_request
+from wall_wait import wait_until
+from leela_docking.emulator_control import emulator_request, wait_for_emulator
 
 WAIT = 15.0        # s, upper bound for anything to happen (never a timing assertion)
 VOLT_LSB = 5.0 / 1024 * 4.0       # V per count with the default scaling
@@ -65,15 +65,7 @@ class DockConnectorTest(unittest.TestCase):
         cls.battery = Latest("battery_state", BatteryState)
         cls.diag = Latest("diagnostics", DiagnosticArray)
         cls.state_pub = rospy.Publisher("docking_state", Int32, queue_size=1, latch=True)
-        deadline = time.monotonic() + WAIT
-        while True:  # the emulator's socket appears when it has started
-            try:
-                cls.control({"cmd": "stats"})
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.1)
+        wait_for_emulator(cls.control_path, WAIT)
 
     @classmethod
     def control(cls, msg):
@@ -95,12 +87,7 @@ class DockConnectorTest(unittest.TestCase):
         self.state_pub.publish(Int32(state))
 
     def wait_for(self, predicate, what, timeout=WAIT):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.02)
-        self.fail(f"timed out waiting for {what}")
+        wait_until(predicate, what, timeout)
 
     def wait_endstop(self, value):
         self.endstop.clear()

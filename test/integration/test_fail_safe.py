@@ -6,10 +6,8 @@ import math
 import os
 import signal
 import sys
-import xmlrpc.client
 
 import actionlib
-import rosgraph
 import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
@@ -17,21 +15,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Bool
 
-from scenario import Recorder, Scenario, run_scenarios
+from scenario import Recorder, Scenario, node_pid, run_scenarios
 from test_docking_faults import Relay
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
 
 DOCK_TIMEOUT = 150.0   # sim s
 SHORT_TIMEOUT = 5.0    # sim s, obstacle_timeout in fail_safe.test
-
-
-def node_pid(name: str) -> int:
-    """The process id of the running node ``name`` (through its XML-RPC API)."""
-    uri = rosgraph.Master("/test_fail_safe").lookupNode(name)
-    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/test_fail_safe")
-    assert code == 1, f"no pid for {name}"
-    return pid
 
 
 class InjectingRelay(Relay):
@@ -225,7 +215,7 @@ class FailSafe(Scenario):
         camera source resumed, but its timing disturbed.)"""
         w = self.world
         self.start_approach()
-        pid = node_pid("/fake_marker")
+        pid = node_pid("/fake_marker", required=True)
         os.kill(pid, signal.SIGSTOP)
         try:
             self.assert_result(20.0, GoalStatus.ABORTED, DockingResult.MARKERS_LOST)

@@ -10,8 +10,7 @@ import sys
 import rospy
 from actionlib_msgs.msg import GoalStatus
 
-from scenario import Scenario, run_scenarios
-from test_fail_safe import node_pid
+from scenario import Scenario, node_pid, run_scenarios
 from leela_docking.errors import DockingResult
 
 DOCK_TIMEOUT = 150.0   # sim s
@@ -47,7 +46,7 @@ class LidarCameraFaults(Scenario):
         the approach resumes and docks."""
         w = self.world
         self.start_approach()
-        pid = node_pid("/lidarSafety")
+        pid = node_pid("/lidarSafety", required=True)
         os.kill(pid, signal.SIGSTOP)
         t_fault = rospy.get_time()
         try:
@@ -68,7 +67,7 @@ class LidarCameraFaults(Scenario):
         short of the station."""
         w = self.world
         self.start_approach()
-        os.kill(node_pid("/lidarSafety"), signal.SIGKILL)
+        os.kill(node_pid("/lidarSafety", required=True), signal.SIGKILL)
         t_fault = rospy.get_time()
         stop = self.stop_time(t_fault)
         rospy.loginfo("LATENCY lidarSafety kill -9 -> zero: %.2f sim s", stop)
@@ -87,7 +86,7 @@ class LidarCameraFaults(Scenario):
         w.obstacle = 0
         w.obstacle_timer = rospy.Timer(rospy.Duration(0.05), w._publish_obstacle)
         self.start_approach()
-        os.kill(node_pid("/fake_marker"), signal.SIGKILL)
+        os.kill(node_pid("/fake_marker", required=True), signal.SIGKILL)
         self.assert_result(20.0, GoalStatus.ABORTED, DockingResult.MARKERS_LOST)
         self.assert_still()
         self.assertGreater(w.alignment().distance_m, 0.05, "reached the station without markers")

@@ -23,7 +23,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String, UInt8
 
-from leela_docking.emulator_control import emulator_request
+from wall_wait import wait_until
+from leela_docking.emulator_control import emulator_request, wait_for_emulator
 from leela_docking.errors import DockingResult
 from leela_docking.msg import leela_dockingAction, leela_dockingGoal
 
@@ -35,12 +36,7 @@ def control(path, msg):
 
 
 def wait_for(predicate, what, timeout=WAIT):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not rospy.is_shutdown():
-        if predicate():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+    wait_until(predicate, what, timeout, period=0.05)
 
 
 class RobotNodesTest(unittest.TestCase):
@@ -48,7 +44,7 @@ class RobotNodesTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.control_path = rospy.get_param("~control")
-        wait_for(lambda: cls._alive(), "the connector emulator")
+        wait_for_emulator(cls.control_path, WAIT)
         cls.latest = {}
         for topic, kind in (("dock_endstop", Bool), ("obstacle_detected", UInt8),
                             ("mux_cmdvel/selected", String), ("cmd_vel_docking", Twist)):
@@ -59,13 +55,6 @@ class RobotNodesTest(unittest.TestCase):
         threading.Thread(target=cls._play_sensors, daemon=True).start()
         cls.client = actionlib.SimpleActionClient("leela_docking", leela_dockingAction)
         assert cls.client.wait_for_server(rospy.Duration(WAIT)), "no leela_docking server"
-
-    @classmethod
-    def _alive(cls):
-        try:
-            return control(cls.control_path, {"cmd": "stats"}).get("ok", False)
-        except OSError:
-            return False
 
     @classmethod
     def _play_sensors(cls):

@@ -20,7 +20,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool
 
-from leela_docking.geometry import Pose2D, wrap_angle
+from wall_wait import wait_until
+from leela_docking.geometry import wrap_angle
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
 from leela_docking.station import StationDatabase
@@ -67,12 +68,7 @@ class SimulatedBattery(unittest.TestCase):
 
     # -- helpers --------------------------------------------------------------------------
     def wait_for(self, predicate, what):
-        deadline = time.monotonic() + WAIT
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            if predicate():
-                return
-            time.sleep(0.02)
-        self.fail(f"timed out waiting for {what}")
+        wait_until(predicate, what, WAIT)
 
     def since(self, stamp):
         with self.lock:

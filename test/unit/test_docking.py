@@ -453,6 +453,6 @@ def test_a_closed_endstop_stops_a_searching_turn_at_once():
     w = World(robot=Pose2D(0.98, 0.0, 0.0))
     w.visible = False
     w.sm.start(0, w.now)
-    out = drive_until(w, lambda o: o.command.angular >= w.params.search_angular_speed)
+    drive_until(w, lambda o: o.command.angular >= w.params.search_angular_speed)
     w.endstop = True
     assert w.step().command == Twist2D()
