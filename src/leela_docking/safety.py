@@ -283,10 +283,15 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
     if not stations or r.size == 0:
         return MaskResult(r, 0)
     with np.errstate(invalid="ignore"):
-        returns = (r >= range_min) & (r <= range_max)
-    hide = returns & in_stations(beam_points(r, angle_min, angle_increment), stations, margin)
+        returns = np.flatnonzero((r >= range_min) & (r <= range_max))
+    if returns.size == 0:
+        return MaskResult(r, 0)
+    theta = angle_min + angle_increment * returns
+    values = r[returns]
+    points = np.column_stack([values * np.cos(theta), values * np.sin(theta), np.zeros(returns.size)])
+    hide = returns[in_stations(points, stations, margin)]
     r[hide] = np.inf
-    return MaskResult(r, int(np.count_nonzero(hide)))
+    return MaskResult(r, int(hide.size))
 
 
 def station_pose_3d(x: float, y: float, yaw: float) -> Transform3D:
@@ -375,3 +380,57 @@ class LidarSafetyParams:
 
     def undock_zone(self) -> Zone:
         return Zone(self.aU, self.bU, self.cU)
+
+
+class ScanVerdict(NamedTuple):
+    """What one scan did: its code (None: the scan was rejected, the output is unchanged), why it
+    was rejected, and how many returns the station mask removed (-1: the mask was off)."""
+
+    code: Optional[int]
+    problem: str
+    masked: int
+    resampled: Optional[Resampled]
+
+
+class LidarSafetyCore:
+    """lidarSafety between ROS messages: check, mask, classify one scan; silence over time.
+
+    Shared by the lidarSafety node and the verifier's lockstep world, so both judge scans alike.
+    ``stations`` are the known station bodies (``Station``s); time in s on the caller's clock.
+    """
+
+    def __init__(self, params: LidarSafetyParams, stations: Sequence = (), now: float = 0.0):
+        self.p = params
+        self.classifier = ZoneClassifier(params.dock_zone(), params.undock_zone())
+        self.monitor = ScanMonitor(params.scan_timeout, now)
+        self.stations = ([(StationBox(*s.body()), station_pose_3d(*s.pose)) for s in stations]
+                         if params.mask_stations else [])
+
+    def on_scan(self, now: float, ranges: Sequence[float], angle_min: float, angle_max: float,
+                angle_increment: float, range_min: float, range_max: float, mount: LidarMount,
+                map_T_lidar: Optional[Transform3D]) -> ScanVerdict:
+        """Judge one scan. ``map_T_lidar`` None: no localisation, nothing is masked."""
+        problem = scan_problem(len(ranges), angle_min, angle_max, angle_increment, range_min, range_max)
+        if problem:
+            self.monitor.reject(problem)
+            return ScanVerdict(None, problem, -1, None)
+        masked = -1
+        if self.stations and map_T_lidar is not None:
+            lidar_T_map = map_T_lidar.inverse()
+            boxes = [(box, lidar_T_map.compose(pose)) for box, pose in self.stations]
+            result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
+                                   self.p.station_mask_margin)
+            ranges, masked = result.ranges, result.masked
+        code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
+                                                        range_min, range_max, mount)
+        if resampled.usable_beams == 0:
+            problem = (f"none of the {len(ranges)} readings is usable (all NaN or below "
+                       f"range_min {range_min})")
+            self.monitor.reject(problem)
+            return ScanVerdict(None, problem, masked, resampled)
+        self.monitor.accept(now)
+        return ScanVerdict(code, "", masked, resampled)
+
+    def silent(self, now: float) -> bool:
+        """No usable scan for more than scan_timeout: the output must be BOTH_ZONES."""
+        return self.monitor.silent(now)

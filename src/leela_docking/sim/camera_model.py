@@ -126,42 +126,23 @@ def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
 
 
-def marker_visible(camera_T_marker: Transform3D, marker_size: float, params: CameraParams) -> bool:
-    """The geometric checks (range, view angle, field of view) for the true marker pose."""
-    centre = camera_T_marker.translation
-    distance = float(np.linalg.norm(centre))
-    if centre[2] <= 0.0 or distance <= 0.0:
-        return False
-    d_min, d_max = detection_range(marker_size)
-    if not d_min <= distance <= d_max * params.range_scale:
-        return False
-    normal = camera_T_marker.rotation[:, 2]
-    cos_view = float(np.dot(normal, -centre / distance))
-    if cos_view < math.cos(math.radians(params.max_view_angle_deg)):
-        return False
-    half = marker_size / 2.0
-    points = ([camera_T_marker.apply((sx * half, sy * half, 0.0)) for sx in (-1, 1) for sy in (-1, 1)]
-              if params.require_all_corners else [centre])
-    tan_h = math.tan(math.radians(params.horizontal_fov_deg) / 2.0)
-    tan_v = math.tan(math.radians(params.vertical_fov_deg) / 2.0)
-    for p in points:
-        if p[2] <= 0.0 or abs(p[0]) > tan_h * p[2] or abs(p[1]) > tan_v * p[2]:
-            return False
-    return True
-
-
 def add_noise(camera_T_marker: Transform3D, params: CameraParams,
               rng: np.random.Generator) -> Transform3D:
     """The true pose with gaussian position noise (growing with d^2, mostly along the view ray)
     and gaussian rotation noise about the marker's own axes (growing with d)."""
     t = camera_T_marker.translation
-    d = float(np.linalg.norm(t))
+    d = math.sqrt(float(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]))
     along = t / d
     # Two unit vectors across the view ray.
-    helper = np.array([0.0, 1.0, 0.0]) if abs(along[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    across1 = np.cross(along, helper)
-    across1 /= np.linalg.norm(across1)
-    across2 = np.cross(along, across1)
+    ax, ay, az = (float(v) for v in along)
+    if abs(ay) < 0.9:       # along x (0, 1, 0)
+        c1 = (-az, 0.0, ax)
+    else:                   # along x (1, 0, 0)
+        c1 = (0.0, az, -ay)
+    n1 = math.sqrt(c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2])
+    across1 = np.array(c1) / n1
+    b1, b2, b3 = (float(v) for v in across1)
+    across2 = np.array([ay * b3 - az * b2, az * b1 - ax * b3, ax * b2 - ay * b1])
     s_along = math.hypot(params.position_noise_along * d * d, params.position_noise_floor)
     s_lat = math.hypot(params.position_noise_lateral * d * d, params.position_noise_floor)
     noisy_t = (t + along * rng.normal(0.0, s_along) * (s_along > 0)
@@ -189,22 +170,78 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
                     camera_angular_speed: float = 0.0) -> List[MarkerObservation]:
     """Every marker of ``stations`` the detector reports from ``map_T_camera`` (optical frame),
     noisy; ``rng`` None means no noise and no dropout. ``camera_angular_speed`` (rad/s) raises
-    the dropout above ``params.blur_angular_speed``."""
+    the dropout above ``params.blur_angular_speed``.
+
+    A marker is visible when its centre is in front of the camera within Table 6.3's range for
+    its size (times ``range_scale``), its normal is within ``max_view_angle_deg`` of the ray to
+    the camera, and its corners (``require_all_corners``) or its centre lie inside the field of
+    view. The checks run on all markers of a station at once; the random draws (dropout, then
+    noise) follow the markers' order."""
     if isinstance(stations, Station):
         stations = (stations,)
     camera_T_map = map_T_camera.inverse()
+    R, t = camera_T_map.rotation, camera_T_map.translation
     dropout = params.dropout + params.blur_dropout_per_rad_s * max(
         0.0, abs(camera_angular_speed) - params.blur_angular_speed)
+    cos_view_min = math.cos(math.radians(params.max_view_angle_deg))
+    tan_h = math.tan(math.radians(params.horizontal_fov_deg) / 2.0)
+    tan_v = math.tan(math.radians(params.vertical_fov_deg) / 2.0)
     seen = []
     for station in stations:
-        for marker in station.markers:
-            true_pose = camera_T_map.compose(map_T_marker(station, marker))
-            if not marker_visible(true_pose, station.marker_size, params):
-                continue
+        g = _station_geometry(station)
+        centres = g.centres @ R.T + t                                   # (M, 3) camera frame
+        distance = np.sqrt((centres * centres).sum(axis=1))
+        visible = (centres[:, 2] > 0.0) & (distance >= g.d_min) & (distance <= g.d_max * params.range_scale)
+        if not visible.any():
+            continue
+        rotations = R @ g.rotations                                      # camera_R_marker (M, 3, 3)
+        normals = rotations[:, :, 2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos_view = -(normals * centres).sum(axis=1) / distance
+        visible &= cos_view >= cos_view_min
+        if params.require_all_corners:
+            points = centres[:, None, :] + g.corners @ rotations.transpose(0, 2, 1)  # (M, 4, 3)
+        else:
+            points = centres[:, None, :]
+        z = points[:, :, 2]
+        visible &= (np.all(z > 0.0, axis=1) & np.all(np.abs(points[:, :, 0]) <= tan_h * z, axis=1)
+                    & np.all(np.abs(points[:, :, 1]) <= tan_v * z, axis=1))
+        for i in np.flatnonzero(visible):
+            true_pose = Transform3D(rotations[i], centres[i])
             if rng is None:
-                seen.append(MarkerObservation(marker.id, true_pose))
+                seen.append(MarkerObservation(g.ids[i], true_pose))
                 continue
             if rng.random() < dropout:
                 continue
-            seen.append(MarkerObservation(marker.id, add_noise(true_pose, params, rng)))
+            seen.append(MarkerObservation(g.ids[i], add_noise(true_pose, params, rng)))
     return seen
+
+
+class _StationGeometry(NamedTuple):
+    ids: Tuple[int, ...]
+    centres: np.ndarray        # (M, 3) marker centres in the map
+    rotations: np.ndarray      # (M, 3, 3) map_R_marker
+    corners: np.ndarray        # (4, 3) corner offsets in the marker frame
+    d_min: float
+    d_max: float
+
+
+_GEOMETRY: dict = {}
+
+
+def _station_geometry(station: Station) -> _StationGeometry:
+    """The station's markers in the map, computed once per station (and pose)."""
+    key = (station.name, tuple(station.pose), station.marker_size,
+           tuple((m.id, m.y, m.z) for m in station.markers))
+    g = _GEOMETRY.get(key)
+    if g is None:
+        if len(_GEOMETRY) > 256:
+            _GEOMETRY.clear()
+        poses = [map_T_marker(station, m) for m in station.markers]
+        half = station.marker_size / 2.0
+        corners = np.array([[sx * half, sy * half, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
+        d_min, d_max = detection_range(station.marker_size)
+        g = _GEOMETRY[key] = _StationGeometry(
+            tuple(m.id for m in station.markers), np.array([p.translation for p in poses]).reshape(-1, 3),
+            np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
+    return g

@@ -193,6 +193,16 @@ class LidarWorld:
         return self._all
 
 
+def segment_distance(point: Sequence[float], segments: np.ndarray) -> np.ndarray:
+    """Distance (m) from ``point`` (x, y) to each segment (M, 4: x0, y0, x1, y1)."""
+    x0, y0 = segments[:, 0] - point[0], segments[:, 1] - point[1]
+    ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+    length2 = ex * ex + ey * ey
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.clip(np.where(length2 > 0.0, -(x0 * ex + y0 * ey) / length2, 0.0), 0.0, 1.0)
+    return np.hypot(x0 + u * ex, y0 + u * ey)
+
+
 def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
          ) -> Tuple[np.ndarray, np.ndarray]:
     """Rays from ``origin`` (x, y) in the directions ``angles`` (rad, map) against ``segments``.
@@ -318,7 +328,10 @@ class SimulatedLidar:
         self.rng = rng
 
     def scan(self, world: LidarWorld, map_T_base: Pose2D, mount: LaserMount,
-             beams: Optional[int] = None) -> LidarScan:
+             beams: Optional[int] = None, horizon: Optional[float] = None) -> LidarScan:
+        """One scan. ``horizon`` (m): surfaces farther than this from the lidar are left out of
+        the cast (their beams read +inf), for a consumer that looks only nearer (lidarSafety's
+        zones): the random draws, and every reading within ``horizon``, stay the same."""
         p = self.p
         n = int(beams if beams is not None else self.rng.integers(p.beams_min, p.beams_max + 1))
         increment = 2.0 * math.pi / (n - 1)
@@ -327,7 +340,10 @@ class SimulatedLidar:
             if p.angle_jitter_deg > 0 else nominal
         ox, oy = map_T_base.transform_point(mount.x, mount.y)
         directions = map_T_base.yaw + mount.base_directions(true_angles)
-        true_ranges, cos_incidence = cast((ox, oy), directions, world.segments)
+        segments = world.segments
+        if horizon is not None:
+            segments = segments[segment_distance((ox, oy), segments) <= horizon]
+        true_ranges, cos_incidence = cast((ox, oy), directions, segments)
         sigma = p.range_noise + p.range_noise_fraction * np.where(np.isfinite(true_ranges),
                                                                    true_ranges, 0.0)
         noise = self.rng.normal(0.0, 1.0, n) * sigma

@@ -61,6 +61,13 @@ def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: floa
             and abs(a.yaw_error_rad) <= station.contact_yaw_tolerance)
 
 
+def _far_from(station: Station, pose: Pose2D, params: WorldParams) -> bool:
+    """True when the robot's plates cannot reach the station's face from ``pose`` (a cheap
+    bound, so that the exact tests run only near a station)."""
+    reach = abs(params.robot_connector_x) + params.face_width + abs(station.connector_offset) + 0.1
+    return math.hypot(pose.x - station.pose.x, pose.y - station.pose.y) > reach
+
+
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
                   params: WorldParams) -> Tuple[Pose2D, bool]:
     """Stop the motion along the station normal where the plates would go behind the face.
@@ -69,6 +76,8 @@ def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
     pose and whether the face blocked the step. A robot whose plates already were behind the
     face (teleported there) or that passes beside the face is not blocked.
     """
+    if _far_from(station, proposed, params):
+        return proposed, False
     before = connector_alignment(station, previous, params.robot_connector_x)
     after = connector_alignment(station, proposed, params.robot_connector_x)
     if (after.distance_m >= 0.0 or before.distance_m < -1e-9
@@ -94,6 +103,8 @@ def touching_station(stations: Iterable[Station], map_T_base: Pose2D,
                      params: WorldParams) -> Optional[Station]:
     """The station whose endstop is closed by the robot at ``map_T_base``, or None."""
     for station in stations:
+        if _far_from(station, map_T_base, params):
+            continue
         if endstop_closed(station, map_T_base, params.robot_connector_x, params.contact_distance):
             return station
     return None

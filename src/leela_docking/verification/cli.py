@@ -1,0 +1,195 @@
+"""bench/verify's command line: draw a suite's runs, run them, report.
+
+    bash bench/verify [--suite thesis|wide|faults|all] [--runs N] [--camera fake|rendered]
+                      [--guidance V] [--workers N] [--scheduler ADDRESS] [--replay RUN_ID]
+                      [--out DIR]
+
+Progress (with an ETA) goes to stderr; the report folder gets runs.jsonl (one record per run),
+summary.md and the plots; the last line printed is the RESULT line (one per suite, the
+combined one last for ``--suite all``). Exit 0 after a correct evaluation (whatever the success
+rate: the figures are the verdict), 2 for bad arguments or an unusable suite file, 1 when the
+evaluation itself could not be done (e.g. an unreachable scheduler).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import sys
+import time
+from typing import Any, Dict, List, Optional, Sequence
+
+from ..guidance import VARIANTS as GUIDANCE_VARIANTS
+from . import report, runner, suites
+
+DEFAULT_SUITES = ("thesis", "wide", "faults")
+DEFAULT_OUT = os.path.normpath(os.path.join(runner.CONFIG_DIR, "..", "verify-results"))
+
+
+def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="bench/verify", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--suite", default="wide",
+                    help="a suite of config/verification/ (thesis, wide, faults), a suite file, or all")
+    ap.add_argument("--runs", type=int, default=None, help="runs per suite (default: the suite file's)")
+    ap.add_argument("--camera", default="fake", choices=suites.CAMERAS)
+    ap.add_argument("--guidance", default=None, help=f"guidance variant {list(GUIDANCE_VARIANTS)} "
+                                                    "(default: config/docking.yaml's)")
+    ap.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPUs)")
+    ap.add_argument("--scheduler", default=None, help="a Dask distributed scheduler, e.g. tcp://host:8786")
+    ap.add_argument("--replay", default=None, metavar="RUN_ID", help="run one run again, in-process")
+    ap.add_argument("--out", default=None, help=f"report folder (default: {DEFAULT_OUT}/<suite>-<time>)")
+    ap.add_argument("--wall-limit", type=float, default=runner.WALL_LIMIT,
+                    help="s of wall time a run may take before it is recorded as hung")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    args = ap.parse_args(argv)
+    if args.runs is not None and args.runs < 1:
+        ap.error(f"--runs must be >= 1, got {args.runs}")
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
+    if args.guidance is not None and args.guidance not in GUIDANCE_VARIANTS:
+        ap.error(f"--guidance must be one of {list(GUIDANCE_VARIANTS)}, got {args.guidance!r}")
+    return args
+
+
+class Progress:
+    """'done/total, success, rate, ETA' lines on stderr, at most every ``period`` s."""
+
+    def __init__(self, total: int, label: str, quiet: bool = False, period: float = 5.0):
+        self.total, self.label, self.quiet, self.period = total, label, quiet, period
+        self.started = time.monotonic()
+        self.last = -float("inf")
+        self.done = self.ok = 0
+
+    def update(self, record: Dict[str, Any]) -> None:
+        self.done += 1
+        self.ok += bool(record.get("success"))
+        now = time.monotonic()
+        if self.quiet or (now - self.last < self.period and self.done < self.total):
+            return
+        self.last = now
+        elapsed = now - self.started
+        eta = elapsed / self.done * (self.total - self.done)
+        print(f"verify {self.label}: {self.done}/{self.total} runs, {self.ok} succeeded, "
+              f"{elapsed:.0f} s elapsed, ETA {eta:.0f} s", file=sys.stderr, flush=True)
+
+
+def _stations():
+    return runner.package_files()["stations"]
+
+
+def evaluate(suite_name: str, args, executor, out: str) -> Dict[str, Any]:
+    suite = suites.load_suite(suite_name, _stations())
+    runs = args.runs or suite["runs"]
+    configs = suites.draw_runs(suite, runs, _stations(), args.camera, args.guidance)
+    progress = Progress(runs, suite["name"], args.quiet)
+    records: List[Dict[str, Any]] = []
+    for record in runner.run_many(configs, executor, args.wall_limit):
+        records.append(record)
+        progress.update(record)
+    records.sort(key=lambda r: r.get("config", {}).get("index", 0))
+    report.write_jsonl(os.path.join(out, f"{suite['name']}_runs.jsonl"), records)
+    summary = report.summarize(records)
+    try:
+        plots = report.write_plots(records, out, suite["name"])
+    except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
+        print(f"verify: could not plot {suite['name']}: {error}", file=sys.stderr)
+        plots = []
+    return {"name": suite["name"], "records": records, "summary": summary, "plots": plots}
+
+
+def replay(args) -> int:
+    """Run one run again from its record (the latest report having it) or from its suite."""
+    config, stored = find_run(args.replay, args)
+    record = runner.run_one(config, args.wall_limit)
+    print(f"replay {args.replay}: {'docked' if record['success'] else 'failed'} "
+          f"{record['result_name'] or record['failure']}: {record['message']}")
+    for key in ("phase", "lateral_mm", "longitudinal_mm", "yaw_deg", "dock_time_s", "sim_time_s"):
+        print(f"  {key}: {record[key]}")
+    if stored is not None:
+        same = comparable(stored) == comparable(record)
+        print(f"replay {args.replay}: {'identical to' if same else 'DIFFERENT from'} the stored record")
+        if not same:
+            return 1
+    return 0
+
+
+def comparable(record: Dict[str, Any]) -> Dict[str, Any]:
+    """A record without what legitimately differs between two executions (the wall time)."""
+    return {k: v for k, v in record.items() if k not in ("wall_time_s", "traceback")}
+
+
+def find_run(run_id: str, args):
+    """(config, stored record or None) of ``run_id``: from a report's runs.jsonl (``--out``, else
+    the newest report folder that has it), else drawn again from its suite."""
+    folders = [args.out] if args.out else sorted(
+        (os.path.join(DEFAULT_OUT, d) for d in os.listdir(DEFAULT_OUT)) if os.path.isdir(DEFAULT_OUT) else [],
+        key=os.path.getmtime, reverse=True)
+    suite_name, _, index = run_id.rpartition("-")
+    for folder in folders:
+        path = os.path.join(folder, f"{suite_name}_runs.jsonl")
+        if os.path.exists(path):
+            for record in report.read_jsonl(path):
+                if record["run_id"] == run_id:
+                    return record["config"], record
+    if not suite_name or not index.isdigit():
+        raise suites.SuiteError("--replay", f"{run_id!r} is not a run id (<suite>-<index>)")
+    suite = suites.load_suite(suite_name, _stations())
+    return suites.draw_runs(suite, 1, _stations(), args.camera, args.guidance, first=int(index))[0], None
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = parse_args(argv)
+    try:
+        if args.replay:
+            return replay(args)
+        names = list(DEFAULT_SUITES) if args.suite == "all" else [args.suite]
+        for name in names:                       # refuse a bad suite before any run
+            suites.load_suite(name, _stations())
+    except (suites.SuiteError, ValueError) as error:
+        print(f"verify: {error}", file=sys.stderr)
+        return 2
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = args.out or os.path.join(DEFAULT_OUT, f"{args.suite if args.suite != 'all' else 'all'}-{stamp}")
+    os.makedirs(out, exist_ok=True)
+    client = None
+    try:
+        if args.scheduler:
+            client, executor = runner.dask_executor(args.scheduler)
+            where = f"Dask scheduler {args.scheduler} ({len(client.scheduler_info().get('workers', {}))} workers)"
+        else:
+            workers = args.workers or os.cpu_count() or 1
+            executor = runner.local_executor(workers) if workers > 1 else None
+            where = f"{workers} local process(es)" if workers > 1 else "in-process"
+    except ConnectionError as error:
+        print(f"verify: {error}", file=sys.stderr)
+        return 1
+    print(f"verify: suites {', '.join(names)}, camera {args.camera}, on {where}; report in {out}",
+          file=sys.stderr, flush=True)
+    results = []
+    try:
+        for name in names:
+            results.append(evaluate(name, args, executor, out))
+    finally:
+        if executor is not None and client is None:
+            executor.shutdown()
+        if client is not None:
+            client.close()
+    summaries = {r["name"]: r["summary"] for r in results}
+    if len(results) > 1:
+        summaries["all"] = report.summarize([rec for r in results for rec in r["records"]])
+    meta = {"command": "bash bench/verify " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "camera": args.camera, "guidance": args.guidance or "config/docking.yaml's",
+            "executor": where, "date": stamp}
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write(report.markdown("bench/verify", summaries, meta, [p for r in results for p in r["plots"]]))
+    print(f"verify: report {os.path.join(out, 'summary.md')}", file=sys.stderr)
+    for name, s in summaries.items():
+        for c, ids in s["failures"].items():
+            print(f"failures {name} {c}: {len(ids)} (e.g. {', '.join(ids[:3])})")
+    for name, s in summaries.items():
+        print(report.result_line(name, s), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,257 @@
+"""One verification run from its configuration to its record; many runs on an executor.
+
+``run_one(config)`` builds a ``LockstepWorld`` from the package's own configuration files (the
+stations, config/docking.yaml for the core, config/simulation.yaml for the world's models,
+config/lidar_safety.yaml, the URDF's camera and lidar mounts) plus the run's overrides, and runs
+it: in ``dock`` mode one docking goal from the start pose; in ``cycle`` mode the cycle of
+leela_docking_testing from a far point (move_base to the approach point, dock, stand
+``charge_time`` s, undock). It never raises: a run that raises or exceeds its wall-clock budget
+is a failed record whose ``failure`` says so. Records are JSON-able dicts (one JSON line each in
+the report's runs.jsonl).
+
+``run_many`` maps ``run_one`` over an executor (a ``concurrent.futures`` process pool, or a Dask
+``Client.get_executor()``: the same code path) and yields the records as they complete.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import os
+import time
+import traceback
+from dataclasses import fields
+from typing import Any, Callable, Dict, Iterable, Iterator, Mapping, Optional, Tuple
+
+from ..config import dataclass_from_params
+from ..errors import ConfigError, DockingCommand, DockingResult
+from ..geometry import Pose2D
+from ..safety import LidarSafetyCore, LidarSafetyParams
+from ..session import DockingSession, read_core_params
+from ..sim.camera_model import CameraParams, mount_error
+from ..sim.lidar import check_lidar_params, mount_from_urdf
+from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
+from ..sim.node_params import NODES
+from ..sim.simulator import Simulator
+from ..station import StationDatabase
+
+CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "config"))
+WALL_LIMIT = 300.0             # s of wall time one run may take before it is stopped as hung
+RECORD_VERSION = 1
+
+
+class HarnessTimeout(RuntimeError):
+    """A run took longer than its wall-clock budget."""
+
+
+def _yaml(name: str) -> Dict[str, Any]:
+    import yaml
+    with open(os.path.join(CONFIG_DIR, name)) as f:
+        return yaml.safe_load(f) or {}
+
+
+_CACHE: Dict[str, Any] = {}
+
+
+def package_files() -> Dict[str, Any]:
+    """The package's configuration, read once per process."""
+    if not _CACHE:
+        _CACHE["stations"] = StationDatabase.from_yaml_file(os.path.join(CONFIG_DIR, "stations.yaml"))
+        _CACHE["docking"] = _yaml("docking.yaml")
+        _CACHE["simulation"] = _yaml("simulation.yaml")
+        _CACHE["lidar_safety"] = _yaml("lidar_safety.yaml")
+        with open(os.path.join(CONFIG_DIR, "leela.urdf")) as f:
+            _CACHE["urdf"] = f.read()
+    return _CACHE
+
+
+def _model(node: str, section: str, overrides: Mapping[str, Any]):
+    """A model's parameters: config/simulation.yaml's ``node/section`` updated by ``overrides``."""
+    cls, checks = NODES[node][2][section]
+    values = dict(package_files()["simulation"].get(node, {}).get(section, {}) or {})
+    values.update(overrides)
+    return dataclass_from_params(cls, values, f"{node}/{section}/", checks)
+
+
+def _dataclass(cls, values: Mapping[str, Any], prefix: str):
+    return dataclass_from_params(cls, dict(values), prefix)
+
+
+def build_world(config: Mapping[str, Any]) -> Tuple[LockstepWorld, Any, Any]:
+    """(world, station, core params) for a run configuration. ConfigError on a bad override."""
+    files = package_files()
+    stations: StationDatabase = files["stations"]
+    station = stations.get(config["station"])
+    core = dict(files["docking"])
+    core.update(config.get("docking", {}))
+    core["station"] = station.name
+    node_params, session_params, machine_params = read_core_params(core, "docking/")
+    noise = config.get("noise", {})
+    rng = seeds(int(config["seed"]), ("motor", "lidar", "camera", "mount", "world", "navigation"))
+    motor = _model("leela_simulator", "motor", noise.get("motor", {}))
+    world_params = _model("leela_simulator", "world", {})
+    lidar = _model("leela_simulator", "lidar", {})
+    check_lidar_params(lidar, "leela_simulator/lidar/")
+    battery = _model("leela_simulator", "battery", {})
+    camera_params = _model("fake_marker", "camera", noise.get("camera", {}))
+    navigation = _model("fake_move_base", "navigation", noise.get("navigation", {}))
+    timing = _dataclass(SensorTiming, dict(config.get("timing", {}),
+                                           control_rate=config.get("timing", {}).get(
+                                               "control_rate", node_params.control_rate),
+                                           physics_step=config.get("timing", {}).get(
+                                               "physics_step", files["simulation"]["leela_simulator"]["sim_step"])),
+                        "timing/")
+    faults = _dataclass(FaultParams, config.get("faults", {}), "faults/")
+    safety_params = LidarSafetyParams.from_params(
+        {k: v for k, v in files["lidar_safety"].items() if k != "diagnostic_period"}, "lidarSafety/")
+    start = Pose2D(*config["start"])
+    simulator = Simulator(stations, start, motor, world_params, seed=0, lidar=lidar, battery=battery)
+    # One stream per component, from the run's seed (the Simulator's own seeding is replaced).
+    simulator.drive.rng = rng["motor"]
+    simulator.lidar.rng = rng["lidar"]
+    session = DockingSession(machine_params, session_params, station, stations)
+    urdf = files["urdf"]
+    base_T_camera = mount_from_urdf(urdf, node_params.base_frame, "camera_optical_frame")
+    base_T_laser = mount_from_urdf(urdf, node_params.base_frame, "laser")
+    camera_kind = config.get("camera", "fake")
+    if camera_kind == "fake":
+        camera = FakeCamera(stations, camera_params, rng["camera"])
+    elif camera_kind == "rendered":
+        camera = rendered_camera(stations, rng["camera"])
+    else:
+        raise ConfigError("camera", f"must be fake or rendered, got {camera_kind!r}")
+    safety = LidarSafetyCore(safety_params, stations, 0.0)
+    world = LockstepWorld(simulator, session, camera, base_T_camera, mount_error(camera_params, rng["mount"]),
+                          base_T_laser, safety, navigation, timing, faults, rng["world"])
+    world.navigation_rng = rng["navigation"]
+    return world, station, machine_params
+
+
+def rendered_camera(stations, rng):
+    """The rendered image read by the real detector (sim.rendered_camera)."""
+    try:
+        from ..sim.rendered_camera import RenderedCamera
+    except ImportError as error:
+        raise ConfigError("camera", f"the rendered camera is not available here: {error}")
+    return RenderedCamera.from_package(stations, rng)
+
+
+def _station_frame(station, pose) -> list:
+    p = Pose2D(*pose).relative_to(station.pose)
+    return [round(p.x, 4), round(p.y, 4), round(p.yaw, 4)]
+
+
+def _blank_record(config: Mapping[str, Any]) -> Dict[str, Any]:
+    return {"version": RECORD_VERSION, "run_id": config.get("run_id", ""), "suite": config.get("suite", ""),
+            "group": config.get("group", ""), "seed": config.get("seed"), "source": "lockstep",
+            "config": dict(config), "success": False, "result": None, "result_name": "",
+            "failure": "", "phase": "", "message": "", "lateral_mm": None, "longitudinal_mm": None,
+            "yaw_deg": None, "alignment_source": "ground_truth", "dock_time_s": None,
+            "undock_result": None, "start_station_frame": None, "path": [], "faults": {},
+            "sim_time_s": 0.0, "wall_time_s": 0.0}
+
+
+def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT) -> Dict[str, Any]:
+    """Run one configuration; its record (never raises)."""
+    record = _blank_record(config)
+    started = time.perf_counter()
+    world = None
+    try:
+        world, station, machine = build_world(config)
+        record["start_station_frame"] = _station_frame(station, config["start"])
+        deadline = started + wall_limit
+
+        def watch() -> None:
+            if time.perf_counter() > deadline:
+                raise HarnessTimeout(f"the run took more than {wall_limit:g} s of wall time "
+                                     f"(at {world.now:.1f} s simulated)")
+        world.watch = watch
+        fault = config.get("harness_fault", "")
+        if fault == "raise":
+            raise RuntimeError("harness_fault: raise (a test of the harness)")
+        if fault == "hang":
+            while True:
+                watch()
+        _run(world, station, machine, config, record)
+    except Exception as error:  # noqa: BLE001 - a broken run is a record, never a stop
+        record["success"] = False
+        record["failure"] = "harness_timeout" if isinstance(error, HarnessTimeout) else "harness_error"
+        record["message"] = f"{type(error).__name__}: {error}"
+        record["traceback"] = traceback.format_exc(limit=8)
+    record["wall_time_s"] = round(time.perf_counter() - started, 4)
+    if world is not None:
+        record["sim_time_s"] = round(world.now, 3)
+        record["faults"] = world.fault_counts()
+    return record
+
+
+def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], record: Dict[str, Any]) -> None:
+    limits = config["time_limits"]
+    world.stand(0.5)    # sensors come up: odometry, a first scan, the endstop, the battery
+    if config["mode"] == "cycle":
+        outcome = world.navigate(station.approach_pose(), limits["navigation"], world.navigation_rng)
+        if not outcome.ok:
+            record.update(failure="move_base", phase="move_base", message=outcome.message)
+            return
+    dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
+    record["path"] = [_station_frame(station, p) for p in world.path]
+    record["result"] = dock.result
+    record["result_name"] = DockingResult(dock.result).name
+    record["message"] = dock.message
+    if not dock.ok:
+        record.update(failure=DockingResult(dock.result).name, phase=dock.phase)
+        return
+    record["dock_time_s"] = round(dock.duration, 3)
+    a = world.alignment(station, machine.robot_connector_x)
+    record["lateral_mm"] = round(a.lateral_m * 1000.0, 3)
+    record["longitudinal_mm"] = round(a.distance_m * 1000.0, 3)
+    record["yaw_deg"] = round(math.degrees(a.yaw_error_rad), 4)
+    if config["mode"] == "cycle":
+        world.stand(config["charge_time"])
+        undock = world.dock_goal(DockingCommand.UNDOCK, limits["undock"])
+        record["undock_result"] = undock.result
+        if not undock.ok:
+            record.update(failure="undock_" + DockingResult(undock.result).name, phase="UNDOCKING",
+                          message=undock.message)
+            return
+    record["success"] = True
+
+
+# -- many runs -------------------------------------------------------------------------------
+
+def local_executor(workers: int) -> concurrent.futures.Executor:
+    """A process pool (fork: the workers inherit the imported modules)."""
+    import multiprocessing
+    context = multiprocessing.get_context("fork") if hasattr(os, "fork") else None
+    return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+
+
+def dask_executor(address: str, connect_timeout: float = 10.0):
+    """(client, executor) of the Dask distributed scheduler at ``address``; ConnectionError
+    naming the address when it cannot be reached within ``connect_timeout`` s."""
+    from distributed import Client
+    try:
+        client = Client(address, timeout=f"{connect_timeout}s")
+    except (OSError, TimeoutError) as error:
+        raise ConnectionError(f"cannot reach the Dask scheduler at {address} within "
+                              f"{connect_timeout:g} s: {error}") from None
+    return client, client.get_executor(pure=False)
+
+
+def run_many(configs: Iterable[Mapping[str, Any]], executor: Optional[concurrent.futures.Executor],
+             wall_limit: float = WALL_LIMIT) -> Iterator[Dict[str, Any]]:
+    """Records of ``configs``, as they complete (in-process when ``executor`` is None). A run
+    whose worker died is a failed record too."""
+    configs = list(configs)
+    if executor is None:
+        for config in configs:
+            yield run_one(config, wall_limit)
+        return
+    futures = {executor.submit(run_one, config, wall_limit): config for config in configs}
+    for future in concurrent.futures.as_completed(futures):
+        try:
+            yield future.result()
+        except Exception as error:  # noqa: BLE001 - a dead worker loses only its run
+            record = _blank_record(futures[future])
+            record["failure"] = "harness_error"
+            record["message"] = f"the worker failed: {type(error).__name__}: {error}"
+            yield record

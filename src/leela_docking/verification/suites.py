@@ -1,0 +1,289 @@
+"""Verification suites: the YAML files of config/verification/ and the runs drawn from them.
+
+A suite file names its runs' distribution; ``draw_runs`` turns it into run configurations, one
+self-contained dict per run (JSON-able, so a run is replayed from its record alone). Run ``i``
+of a suite draws from ``SeedSequence([suite seed, i])``: the same suite file gives the same runs
+whatever the number of workers, and run ``i`` is the same whether 20 or 2000 are drawn.
+
+Suite file fields (every one checked; a missing or wrong one is named in a ``SuiteError``):
+
+``name``             the suite's name (the run ids' prefix)
+``description``      one line for the report
+``mode``             ``dock``: one docking goal from the start pose (no move_base leg);
+                     ``cycle``: the full cycle of leela_docking_testing from a far point
+                     (move_base to the approach point, dock, charge, undock)
+``runs``             default number of runs (``--runs`` overrides)
+``seed``             the suite's seed
+``charge_time``      s in the station between dock and undock (cycle mode)
+``time_limits``      s of simulated time: ``navigation`` (a move_base goal), ``dock``, ``undock``
+``groups``           list, each: ``name``, ``share`` (fraction of the runs), ``station`` and either
+                     ``far_points`` (cycle: [x, y, yaw] map poses, one drawn per run) or
+                     ``start`` (dock: a distribution in the station frame: ``distance`` m of
+                     base_link from the station origin, ``bearing_deg`` off the face normal,
+                     ``heading_deg`` off facing the station, ``facing_away`` the fraction of
+                     starts turned by 180 deg)
+``noise``            overrides of config/simulation.yaml: ``camera`` (fake_marker/camera),
+                     ``motor`` (leela_simulator/motor), ``navigation`` (fake_move_base/navigation)
+``faults``           ``sim.lockstep.FaultParams`` fields
+``timing``           ``sim.lockstep.SensorTiming`` fields
+``docking``          overrides of config/docking.yaml (the core's parameters)
+
+A distribution is a number (constant), ``{uniform: [low, high]}``, ``{normal: [mean, sigma]}``
+or ``{choice: [a, b, ...]}``.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import fields
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from ..geometry import Pose2D, wrap_angle
+from ..sim.lockstep import FaultParams, SensorTiming
+
+SUITE_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..",
+                                          "config", "verification"))
+MODES = ("dock", "cycle")
+CAMERAS = ("fake", "rendered")
+TOP_FIELDS = ("name", "description", "mode", "runs", "seed", "charge_time", "time_limits", "groups",
+              "noise", "faults", "timing", "docking")
+REQUIRED = ("name", "mode", "runs", "seed", "groups")
+NOISE_SECTIONS = ("camera", "motor", "navigation")
+TIME_LIMITS = {"navigation": 120.0, "dock": 240.0, "undock": 60.0}
+START_FIELDS = ("distance", "bearing_deg", "heading_deg", "facing_away")
+
+
+class SuiteError(ValueError):
+    """A suite file (or a field of it) that cannot be used; the message names the field."""
+
+    def __init__(self, where: str, problem: str):
+        super().__init__(f"{where}: {problem}")
+        self.where = where
+
+
+def suite_path(name_or_path: str) -> str:
+    """config/verification/<name>.yaml, or the path given."""
+    if os.sep in name_or_path or name_or_path.endswith(".yaml"):
+        return name_or_path
+    return os.path.join(SUITE_DIR, name_or_path + ".yaml")
+
+
+def available_suites() -> List[str]:
+    return sorted(f[:-5] for f in os.listdir(SUITE_DIR) if f.endswith(".yaml"))
+
+
+def _number(where: str, value, minimum: Optional[float] = None, integer: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SuiteError(where, f"must be a finite number, got {value!r}")
+    if integer and int(value) != value:
+        raise SuiteError(where, f"must be an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise SuiteError(where, f"must be >= {minimum:g}, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def check_distribution(where: str, spec) -> None:
+    """A number, {uniform: [lo, hi]}, {normal: [mean, sigma]} or {choice: [...]}."""
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        _number(where, spec)
+        return
+    if not isinstance(spec, Mapping) or len(spec) != 1:
+        raise SuiteError(where, f"must be a number or one of {{uniform: [lo, hi]}}, {{normal: [mean, sigma]}}, "
+                                f"{{choice: [...]}}; got {spec!r}")
+    (kind, args), = spec.items()
+    if kind in ("uniform", "normal"):
+        if not isinstance(args, list) or len(args) != 2:
+            raise SuiteError(f"{where}.{kind}", f"must be a list of two numbers, got {args!r}")
+        a, b = (_number(f"{where}.{kind}[{i}]", v) for i, v in enumerate(args))
+        if kind == "uniform" and b < a:
+            raise SuiteError(f"{where}.uniform", f"high {b:g} is below low {a:g}")
+        if kind == "normal" and b < 0:
+            raise SuiteError(f"{where}.normal", f"sigma must be >= 0, got {b:g}")
+    elif kind == "choice":
+        if not isinstance(args, list) or not args:
+            raise SuiteError(f"{where}.choice", f"must be a non-empty list, got {args!r}")
+        for i, v in enumerate(args):
+            _number(f"{where}.choice[{i}]", v)
+    else:
+        raise SuiteError(where, f"unknown distribution {kind!r} (uniform, normal, choice)")
+
+
+def draw(spec, rng: np.random.Generator) -> float:
+    """One value of a checked distribution."""
+    if not isinstance(spec, Mapping):
+        return float(spec)
+    (kind, args), = spec.items()
+    if kind == "uniform":
+        return float(rng.uniform(args[0], args[1]))
+    if kind == "normal":
+        return float(rng.normal(args[0], args[1]))
+    return float(args[int(rng.integers(len(args)))])
+
+
+def _check_overrides(where: str, section, allowed: Sequence[str]) -> Dict[str, Any]:
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise SuiteError(where, f"must be a mapping, got {section!r}")
+    unknown = sorted(set(section) - set(allowed))
+    if unknown:
+        raise SuiteError(f"{where}.{unknown[0]}", f"is not a known field (known: {sorted(allowed)})")
+    return dict(section)
+
+
+def _pose(where: str, value) -> List[float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise SuiteError(where, f"must be [x, y, yaw] (m, m, rad), got {value!r}")
+    return [_number(f"{where}[{i}]", v) for i, v in enumerate(value)]
+
+
+def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -> Dict[str, Any]:
+    """The suite ``data`` checked and completed with defaults; SuiteError names what is wrong.
+    ``stations`` (a StationDatabase) checks the station names too."""
+    if not isinstance(data, Mapping):
+        raise SuiteError(source, "must be a mapping of the suite's fields")
+    for name in REQUIRED:
+        if name not in data:
+            raise SuiteError(f"{source}: {name}", "is missing")
+    suite = dict(_check_overrides(source, data, TOP_FIELDS))
+    if not isinstance(suite["name"], str) or not suite["name"]:
+        raise SuiteError(f"{source}: name", f"must be a non-empty text, got {suite['name']!r}")
+    if suite["mode"] not in MODES:
+        raise SuiteError(f"{source}: mode", f"must be one of {list(MODES)}, got {suite['mode']!r}")
+    suite["runs"] = _number(f"{source}: runs", suite["runs"], 1, integer=True)
+    suite["seed"] = _number(f"{source}: seed", suite["seed"], 0, integer=True)
+    suite["charge_time"] = _number(f"{source}: charge_time", suite.get("charge_time", 5.0), 0)
+    suite.setdefault("description", "")
+    limits = dict(TIME_LIMITS)
+    limits.update(_check_overrides(f"{source}: time_limits", suite.get("time_limits"), TIME_LIMITS))
+    suite["time_limits"] = {k: _number(f"{source}: time_limits.{k}", v, 1e-3) for k, v in limits.items()}
+    noise = _check_overrides(f"{source}: noise", suite.get("noise"), NOISE_SECTIONS)
+    suite["noise"] = {k: dict(_check_overrides(f"{source}: noise.{k}", noise.get(k), _noise_fields(k)))
+                      for k in NOISE_SECTIONS}
+    suite["faults"] = _check_overrides(f"{source}: faults", suite.get("faults"),
+                                       [f.name for f in fields(FaultParams)])
+    for k, v in suite["faults"].items():
+        _number(f"{source}: faults.{k}", v, 0)
+    suite["timing"] = _check_overrides(f"{source}: timing", suite.get("timing"),
+                                       [f.name for f in fields(SensorTiming)])
+    for k, v in suite["timing"].items():
+        _number(f"{source}: timing.{k}", v, 0)
+    suite["docking"] = dict(suite.get("docking") or {})
+    groups = suite["groups"]
+    if not isinstance(groups, list) or not groups:
+        raise SuiteError(f"{source}: groups", "must be a non-empty list")
+    checked = []
+    for i, g in enumerate(groups):
+        where = f"{source}: groups[{i}]"
+        g = _check_overrides(where, g, ("name", "share", "station", "far_points", "start"))
+        for name in ("name", "station"):
+            if not isinstance(g.get(name), str) or not g.get(name):
+                raise SuiteError(f"{where}.{name}", f"must be a non-empty text, got {g.get(name)!r}")
+        if stations is not None:
+            try:
+                stations.get(g["station"])
+            except Exception as error:
+                raise SuiteError(f"{where}.station", str(error))
+        g["share"] = _number(f"{where}.share", g.get("share", 1.0), 0)
+        if suite["mode"] == "cycle":
+            points = g.get("far_points")
+            if not isinstance(points, list) or not points:
+                raise SuiteError(f"{where}.far_points", "must be a non-empty list of [x, y, yaw] (cycle mode)")
+            g["far_points"] = [_pose(f"{where}.far_points[{j}]", p) for j, p in enumerate(points)]
+        else:
+            start = _check_overrides(f"{where}.start", g.get("start"), START_FIELDS)
+            for name in ("distance", "bearing_deg", "heading_deg"):
+                if name not in start:
+                    raise SuiteError(f"{where}.start.{name}", "is missing (dock mode)")
+                check_distribution(f"{where}.start.{name}", start[name])
+            start["facing_away"] = _number(f"{where}.start.facing_away", start.get("facing_away", 0.0), 0)
+            if start["facing_away"] > 1:
+                raise SuiteError(f"{where}.start.facing_away", f"must be in [0, 1], got {start['facing_away']!r}")
+            g["start"] = start
+        checked.append(g)
+    if sum(g["share"] for g in checked) <= 0:
+        raise SuiteError(f"{source}: groups", "the shares add up to 0")
+    suite["groups"] = checked
+    return suite
+
+
+def _noise_fields(section: str) -> List[str]:
+    from ..sim.camera_model import CameraParams
+    from ..sim.diff_drive import MotorParams
+    from ..sim.navigation_standin import NavigationParams
+    cls = {"camera": CameraParams, "motor": MotorParams, "navigation": NavigationParams}[section]
+    return [f.name for f in fields(cls)]
+
+
+def load_suite(name_or_path: str, stations=None) -> Dict[str, Any]:
+    """Read and check a suite file (a name of config/verification/ or a path)."""
+    import yaml
+    path = suite_path(name_or_path)
+    if not os.path.exists(path):
+        raise SuiteError(name_or_path, f"no such suite file {path} (suites: {', '.join(available_suites())})")
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    return check_suite(data, os.path.basename(path), stations)
+
+
+def groups_of_runs(suite: Mapping[str, Any], count: int) -> List[Mapping[str, Any]]:
+    """The groups of runs 0 .. count - 1: runs are dealt to the groups in proportion to their
+    shares, each run to the group furthest behind its share so far (shares 1:1 alternate; 1:2
+    give A B B A B B ...). Run i's group does not depend on how many runs are drawn."""
+    groups = suite["groups"]
+    total = sum(g["share"] for g in groups)
+    counts = [0] * len(groups)
+    chosen = []
+    for i in range(count):
+        deficits = [g["share"] / total * (i + 1) - counts[k] for k, g in enumerate(groups)]
+        k = max(range(len(groups)), key=lambda j: (deficits[j], -j))
+        counts[k] += 1
+        chosen.append(groups[k])
+    return chosen
+
+
+def start_pose(station_pose: Pose2D, start: Mapping[str, Any], rng: np.random.Generator) -> Pose2D:
+    """A start in the map from the group's station-frame distribution."""
+    distance = draw(start["distance"], rng)
+    bearing = math.radians(draw(start["bearing_deg"], rng))
+    heading = math.radians(draw(start["heading_deg"], rng))
+    away = rng.random() < start["facing_away"]
+    x, y = distance * math.cos(bearing), distance * math.sin(bearing)
+    yaw = wrap_angle(bearing + math.pi + heading + (math.pi if away else 0.0))
+    return station_pose.compose(Pose2D(x, y, yaw))
+
+
+def run_id(suite_name: str, index: int) -> str:
+    return f"{suite_name}-{index:05d}"
+
+
+def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake",
+              guidance: Optional[str] = None, first: int = 0) -> List[Dict[str, Any]]:
+    """The configurations of runs ``first`` .. ``first + runs - 1`` of ``suite``."""
+    if camera not in CAMERAS:
+        raise SuiteError("camera", f"must be one of {list(CAMERAS)}, got {camera!r}")
+    configs = []
+    groups = groups_of_runs(suite, first + runs)
+    for index in range(first, first + runs):
+        rng = np.random.default_rng(np.random.SeedSequence([suite["seed"], index]))
+        group = groups[index]
+        station = stations.get(group["station"])
+        if suite["mode"] == "cycle":
+            points = group["far_points"]
+            start = Pose2D(*points[int(rng.integers(len(points)))])
+        else:
+            start = start_pose(station.pose, group["start"], rng)
+        docking = dict(suite["docking"])
+        if guidance is not None:
+            docking["guidance"] = str(guidance)
+        configs.append({
+            "run_id": run_id(suite["name"], index), "suite": suite["name"], "group": group["name"],
+            "index": index, "seed": int(rng.integers(2 ** 32)), "mode": suite["mode"],
+            "station": station.name, "start": [round(v, 6) for v in start], "camera": camera,
+            "charge_time": suite["charge_time"], "time_limits": dict(suite["time_limits"]),
+            "noise": {k: dict(v) for k, v in suite["noise"].items()}, "faults": dict(suite["faults"]),
+            "timing": dict(suite["timing"]), "docking": docking,
+        })
+    return configs

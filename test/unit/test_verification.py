@@ -1,0 +1,276 @@
+"""bench/verify's pieces: suite files, run drawing, one run in the lockstep world, the harness
+around it (failures recorded, never fatal), the executors and the report."""
+import concurrent.futures
+import json
+import math
+import os
+
+import pytest
+
+from leela_docking.geometry import Pose2D
+from leela_docking.verification import cli, report, runner, suites
+
+STATIONS = runner.package_files()["stations"]
+STATION = STATIONS.get("room301")
+
+
+def dock_suite(**start):
+    data = {"name": "t", "mode": "dock", "runs": 4, "seed": 3, "groups": [
+        {"name": "g", "station": "room301",
+         "start": dict({"distance": {"uniform": [0.7, 0.9]}, "bearing_deg": {"uniform": [-3, 3]},
+                        "heading_deg": {"uniform": [-3, 3]}}, **start)}]}
+    return suites.check_suite(data, "t", STATIONS)
+
+
+def comparable(record):
+    return {k: v for k, v in record.items() if k != "wall_time_s"}
+
+
+# -- suite files ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["thesis", "wide", "faults"])
+def test_the_shipped_suites_load(name):
+    suite = suites.load_suite(name, STATIONS)
+    assert suite["name"] == name and suite["runs"] >= 100
+
+
+def test_a_missing_field_is_named():
+    with pytest.raises(suites.SuiteError, match="seed.*missing"):
+        suites.check_suite({"name": "x", "mode": "dock", "runs": 1, "groups": []}, "x.yaml")
+
+
+@pytest.mark.parametrize("change, where", [
+    ({"mode": "drive"}, "mode"),
+    ({"runs": 0}, "runs"),
+    ({"colour": 1}, "colour"),
+    ({"faults": {"camera_frame_drop": -0.1}}, "faults.camera_frame_drop"),
+    ({"faults": {"lightning": 0.1}}, "faults.lightning"),
+    ({"noise": {"camera": {"dropout_rate": 0.1}}}, "noise.camera.dropout_rate"),
+])
+def test_a_wrong_field_is_named(change, where):
+    data = {"name": "x", "mode": "dock", "runs": 1, "seed": 1, "groups": [
+        {"name": "g", "station": "room301",
+         "start": {"distance": 1.0, "bearing_deg": 0.0, "heading_deg": 0.0}}]}
+    data.update(change)
+    with pytest.raises(suites.SuiteError) as error:
+        suites.check_suite(data, "x.yaml", STATIONS)
+    assert where in str(error.value)
+
+
+def test_an_unknown_station_and_a_bad_distribution_are_named():
+    base = {"name": "x", "mode": "dock", "runs": 1, "seed": 1}
+    with pytest.raises(suites.SuiteError, match=r"groups\[0\].station"):
+        suites.check_suite(dict(base, groups=[{"name": "g", "station": "nowhere", "start": {
+            "distance": 1.0, "bearing_deg": 0.0, "heading_deg": 0.0}}]), "x", STATIONS)
+    with pytest.raises(suites.SuiteError, match=r"start.distance.uniform"):
+        suites.check_suite(dict(base, groups=[{"name": "g", "station": "room301", "start": {
+            "distance": {"uniform": [2.0, 1.0]}, "bearing_deg": 0.0, "heading_deg": 0.0}}]), "x", STATIONS)
+    with pytest.raises(suites.SuiteError, match=r"far_points"):
+        suites.check_suite(dict(base, mode="cycle", groups=[{"name": "g", "station": "room301"}]), "x", STATIONS)
+
+
+# -- drawing runs ----------------------------------------------------------------------------------
+
+def test_run_i_does_not_depend_on_how_many_are_drawn():
+    suite = suites.load_suite("thesis", STATIONS)
+    few = suites.draw_runs(suite, 5, STATIONS)
+    many = suites.draw_runs(suite, 50, STATIONS)
+    assert few == many[:5]
+    assert suites.draw_runs(suite, 2, STATIONS, first=3) == many[3:5]
+
+
+def test_groups_get_their_share_in_turn():
+    suite = suites.load_suite("thesis", STATIONS)
+    groups = [c["group"] for c in suites.draw_runs(suite, 10, STATIONS)]
+    assert groups == ["station1_B", "station2_DEF"] * 5
+
+
+def test_wide_starts_lie_in_the_suite_distribution():
+    suite = suites.load_suite("wide", STATIONS)
+    configs = suites.draw_runs(suite, 300, STATIONS)
+    away = 0
+    for c in configs:
+        local = Pose2D(*c["start"]).relative_to(STATION.pose)
+        distance = math.hypot(local.x, local.y)
+        bearing = math.atan2(local.y, local.x)
+        assert 0.4 - 1e-9 <= distance <= 1.5 + 1e-9
+        assert abs(bearing) <= math.radians(60) + 1e-9
+        facing = math.atan2(-local.y, -local.x)          # direction from the start to the station
+        off = math.remainder(local.yaw - facing, 2 * math.pi)
+        if abs(off) > math.radians(30) + 1e-6:
+            away += 1
+            assert abs(abs(off) - math.pi) <= math.radians(30) + 1e-6
+    assert 0.04 < away / len(configs) < 0.17            # 10 % facing away (binomial, n = 300)
+
+
+# -- one run ---------------------------------------------------------------------------------------
+
+def test_a_dock_from_in_front_of_the_station_succeeds_aligned():
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    record = runner.run_one(config)
+    assert record["success"], record["message"]
+    assert record["result_name"] == "SUCCESS"
+    assert abs(record["lateral_mm"]) < 10.0 and abs(record["yaw_deg"]) < 2.0
+    assert abs(record["longitudinal_mm"]) < 10.0
+    assert 5.0 < record["dock_time_s"] < 60.0
+    assert record["path"] and record["path"][0][0] == pytest.approx(record["start_station_frame"][0], abs=0.05)
+    json.dumps(record)                                   # a JSON line as it is
+
+
+def test_a_replay_is_bit_for_bit():
+    config = suites.draw_runs(dock_suite(), 2, STATIONS)[1]
+    first, second = runner.run_one(config), runner.run_one(json.loads(json.dumps(config)))
+    assert comparable(first) == comparable(second)
+
+
+def test_the_full_cycle_docks_charges_and_undocks():
+    config = suites.draw_runs(suites.load_suite("thesis", STATIONS), 1, STATIONS)[0]
+    record = runner.run_one(config)
+    assert record["success"], record["message"]
+    assert record["undock_result"] == 0
+    assert record["sim_time_s"] > record["dock_time_s"] + config["charge_time"]
+
+
+def test_a_camera_that_sees_nothing_ends_station_not_found():
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    config["faults"] = {"camera_frame_drop": 1.0}
+    config["docking"] = {"search_timeout": 20.0}
+    record = runner.run_one(config)
+    assert not record["success"]
+    assert record["failure"] == "STATION_NOT_FOUND" and record["phase"] == "SEARCHING_STATION"
+    assert record["faults"]["frames_dropped"] == record["faults"]["camera_frames"] > 0
+
+
+def test_a_silent_lidar_stops_the_approach():
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    config["faults"] = {"lidar_silence_rate": 1000.0, "lidar_silence_duration": 1000.0}
+    config["docking"] = {"obstacle_timeout": 5.0}
+    record = runner.run_one(config)
+    assert record["failure"] == "OBSTACLE_TIMEOUT"
+    assert record["faults"]["scans"] == 0 and record["faults"]["lidar_silences"] == 1
+
+
+def test_a_broken_override_is_a_failed_record_not_a_crash():
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    config["docking"] = {"cruise_speed": -1.0}
+    record = runner.run_one(config)
+    assert record["failure"] == "harness_error" and "cruise_speed" in record["message"]
+
+
+def test_runs_that_raise_or_hang_are_recorded_and_the_others_still_run():
+    configs = suites.draw_runs(dock_suite(), 3, STATIONS)
+    configs[0]["harness_fault"] = "raise"
+    configs[1]["harness_fault"] = "hang"
+    records = {r["run_id"]: r for r in runner.run_many(configs, None, wall_limit=1.0)}
+    assert records["t-00000"]["failure"] == "harness_error" and "raise" in records["t-00000"]["message"]
+    assert records["t-00001"]["failure"] == "harness_timeout"
+    assert records["t-00002"]["success"]
+
+
+def test_local_processes_give_the_in_process_records():
+    configs = suites.draw_runs(dock_suite(), 2, STATIONS)
+    with runner.local_executor(2) as executor:
+        parallel = {r["run_id"]: comparable(r) for r in runner.run_many(configs, executor)}
+    serial = {r["run_id"]: comparable(r) for r in runner.run_many(configs, None)}
+    assert parallel == serial
+
+
+def test_a_dask_local_cluster_gives_the_same_records():
+    distributed = pytest.importorskip("distributed")
+    configs = suites.draw_runs(dock_suite(), 2, STATIONS)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        client, executor = runner.dask_executor(cluster.scheduler_address)
+        try:
+            assert isinstance(executor, concurrent.futures.Executor)
+            assert len(client.scheduler_info()["workers"]) == 2
+            remote = {r["run_id"]: comparable(r) for r in runner.run_many(configs, executor)}
+        finally:
+            client.close()
+    serial = {r["run_id"]: comparable(r) for r in runner.run_many(configs, None)}
+    assert remote == serial
+
+
+def test_an_unreachable_scheduler_fails_fast_naming_it():
+    pytest.importorskip("distributed")
+    import time
+    started = time.monotonic()
+    with pytest.raises(ConnectionError, match="tcp://127.0.0.1:9"):
+        runner.dask_executor("tcp://127.0.0.1:9", connect_timeout=2.0)
+    assert time.monotonic() - started < 15.0
+
+
+# -- the report -------------------------------------------------------------------------------------
+
+def test_wilson_interval():
+    low, high = report.wilson_interval(95, 100)
+    assert low == pytest.approx(0.8883, abs=1e-3) and high == pytest.approx(0.9785, abs=1e-3)
+    assert report.wilson_interval(0, 0) == (0.0, 1.0)
+    assert report.wilson_interval(10, 10)[1] == pytest.approx(1.0)
+
+
+def test_summary_and_result_line():
+    records = [{"run_id": f"s-{i}", "success": i < 3, "failure": "" if i < 3 else "MARKERS_LOST",
+                "lateral_mm": [1.0, -2.0, 3.0, None][i], "longitudinal_mm": 0.0, "yaw_deg": [0.1, -0.2, 0.3, None][i],
+                "dock_time_s": 10.0, "sim_time_s": 20.0, "wall_time_s": 0.1} for i in range(4)]
+    s = report.summarize(records)
+    assert (s["runs"], s["success"]) == (4, 3)
+    assert s["lateral_mm_p50"] == pytest.approx(2.0) and s["yaw_deg_p50"] == pytest.approx(0.2)
+    assert s["failures"] == {"MARKERS_LOST": ["s-3"]}
+    assert s["rtf"] == pytest.approx(200.0)
+    line = report.result_line("wide", s)
+    assert line.startswith("RESULT suite=wide runs=4 success=3/4 ci95_low=")
+    assert "lateral_mm_p50=2.00" in line and "rtf=200" in line
+
+
+def test_jsonl_round_trip_and_a_bad_line_named(tmp_path):
+    path = str(tmp_path / "runs.jsonl")
+    report.write_jsonl(path, [{"run_id": "a", "x": 1}, {"run_id": "b", "x": 2}])
+    assert [r["run_id"] for r in report.read_jsonl(path)] == ["a", "b"]
+    with open(path, "a") as f:
+        f.write("{not json\n")
+    with pytest.raises(ValueError, match=":3:"):
+        report.read_jsonl(path)
+
+
+# -- the command line -------------------------------------------------------------------------------
+
+def test_cli_refuses_bad_arguments(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--guidance", "9z"])
+    assert cli.main(["--suite", "nowhere", "--out", str(tmp_path)]) == 2
+    assert "nowhere" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nmode: dock\nruns: 2\ngroups: []\n")
+    assert cli.main(["--suite", str(bad), "--out", str(tmp_path)]) == 2
+    assert "seed" in capsys.readouterr().err
+
+
+def test_cli_unreachable_scheduler(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    assert cli.main(["--suite", "wide", "--runs", "1", "--scheduler", "tcp://127.0.0.1:9",
+                     "--out", str(tmp_path)]) == 1
+    assert "tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("suite", ["thesis", "wide", "faults"])
+def test_smoke_20_runs_of_each_suite(suite, tmp_path, capsys):
+    """The README's test command runs 20 runs of every suite: the report is complete and the
+    last line is the RESULT line; every failure is a named class, none the harness's."""
+    assert cli.main(["--suite", suite, "--runs", "20", "--workers", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1].startswith(f"RESULT suite={suite} runs=20 success=")
+    records = report.read_jsonl(str(tmp_path / f"{suite}_runs.jsonl"))
+    assert sorted(r["config"]["index"] for r in records) == list(range(20))
+    assert not [r for r in records if r["failure"].startswith("harness")]
+    for name in ("summary.md", f"{suite}_success_map.png", f"{suite}_errors.png", f"{suite}_failure_paths.png"):
+        assert os.path.getsize(str(tmp_path / name)) > 0
+    if suite == "thesis":   # the thesis' own protocol docks nearly always (95/100 on the robot)
+        assert sum(r["success"] for r in records) >= 17
+
+
+def test_cli_replay_reproduces_a_stored_run(tmp_path, capsys):
+    assert cli.main(["--suite", "wide", "--runs", "2", "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    capsys.readouterr()
+    assert cli.main(["--replay", "wide-00001", "--out", str(tmp_path)]) == 0
+    assert "identical to the stored record" in capsys.readouterr().out
