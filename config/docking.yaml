@@ -9,6 +9,8 @@ mux_fallback_input: cmd_vel_nav  # handed back if the mux's previous input was a
 base_frame: base_link
 camera_tf_timeout: 1.0         # s to wait for the camera mount transform
 diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
+session_log: ""                # file for every docking-session input and output, as JSON lines, to
+                               #   replay them into the pure core (leela_docking.session_log); "" = off
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading

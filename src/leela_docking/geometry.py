@@ -48,8 +48,11 @@ class Pose2D(NamedTuple):
         return self.x + c * x - s * y, self.y + s * x + c * y
 
     def relative_to(self, reference: "Pose2D") -> "Pose2D":
-        """This pose expressed in ``reference``'s frame (both given in the same parent)."""
-        return reference.inverse().compose(self)
+        """This pose expressed in ``reference``'s frame (both given in the same parent):
+        ``reference.inverse().compose(self)``, in one step."""
+        c, s = math.cos(reference.yaw), math.sin(reference.yaw)
+        dx, dy = self.x - reference.x, self.y - reference.y
+        return Pose2D(c * dx + s * dy, -s * dx + c * dy, wrap_angle(self.yaw - reference.yaw))
 
     def distance_to(self, x: float, y: float) -> float:
         return math.hypot(x - self.x, y - self.y)

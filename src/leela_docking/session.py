@@ -49,6 +49,7 @@ class CoreNodeParams:
     mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was ours
     camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
     diagnostic_period: float = 1.0        # s between diagnostics messages
+    session_log: str = ""                 # file to write every session input and output to ("" = none)
 
 
 @dataclass

@@ -274,3 +274,22 @@ def test_cli_replay_reproduces_a_stored_run(tmp_path, capsys):
     capsys.readouterr()
     assert cli.main(["--replay", "wide-00001", "--out", str(tmp_path)]) == 0
     assert "identical to the stored record" in capsys.readouterr().out
+
+
+def test_the_verifier_drives_the_pure_session_replayable_bit_for_bit():
+    """What the lockstep world fed its DockingSession, replayed into a fresh one, gives the same
+    commands (the rostest session_equivalence.test checks the same for the ROS node)."""
+    import io
+    from leela_docking.session import DockingSession, read_core_params
+    from leela_docking.session_log import read_log, replay
+    log = io.StringIO()
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    assert runner.run_one(config, session_log=log)["success"]
+    calls = read_log(log.getvalue().splitlines())
+    _node, session_params, machine_params = read_core_params(dict(runner.package_files()["docking"]))
+    compared, mismatches = replay(calls, DockingSession(machine_params, session_params, STATION, STATIONS))
+    assert compared > 50 and mismatches == []
+    # A different parameter makes a difference: the comparison can fail.
+    machine_params.cruise_speed *= 0.5
+    _compared, mismatches = replay(calls, DockingSession(machine_params, session_params, STATION, STATIONS))
+    assert mismatches

@@ -27,6 +27,7 @@ from ..errors import ConfigError, DockingCommand, DockingResult
 from ..geometry import Pose2D
 from ..safety import LidarSafetyCore, LidarSafetyParams
 from ..session import DockingSession, read_core_params
+from ..session_log import SessionRecorder
 from ..sim.camera_model import CameraParams, mount_error
 from ..sim.lidar import check_lidar_params, mount_from_urdf
 from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
@@ -76,8 +77,10 @@ def _dataclass(cls, values: Mapping[str, Any], prefix: str):
     return dataclass_from_params(cls, dict(values), prefix)
 
 
-def build_world(config: Mapping[str, Any]) -> Tuple[LockstepWorld, Any, Any]:
-    """(world, station, core params) for a run configuration. ConfigError on a bad override."""
+def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWorld, Any, Any]:
+    """(world, station, core params) for a run configuration. ConfigError on a bad override.
+    ``session_log`` (a text stream): every session input and output is written to it
+    (session_log.SessionRecorder), as leela_docking_core's ``~session_log`` does."""
     files = package_files()
     stations: StationDatabase = files["stations"]
     station = stations.get(config["station"])
@@ -109,6 +112,8 @@ def build_world(config: Mapping[str, Any]) -> Tuple[LockstepWorld, Any, Any]:
     simulator.drive.rng = rng["motor"]
     simulator.lidar.rng = rng["lidar"]
     session = DockingSession(machine_params, session_params, station, stations)
+    if session_log is not None:
+        session = SessionRecorder(session, session_log)
     urdf = files["urdf"]
     base_T_camera = mount_from_urdf(urdf, node_params.base_frame, "camera_optical_frame")
     base_T_laser = mount_from_urdf(urdf, node_params.base_frame, "laser")
@@ -150,13 +155,13 @@ def _blank_record(config: Mapping[str, Any]) -> Dict[str, Any]:
             "sim_time_s": 0.0, "wall_time_s": 0.0}
 
 
-def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT) -> Dict[str, Any]:
-    """Run one configuration; its record (never raises)."""
+def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT, session_log=None) -> Dict[str, Any]:
+    """Run one configuration; its record (never raises). ``session_log``: see ``build_world``."""
     record = _blank_record(config)
     started = time.perf_counter()
     world = None
     try:
-        world, station, machine = build_world(config)
+        world, station, machine = build_world(config, session_log)
         record["start_station_frame"] = _station_frame(station, config["start"])
         deadline = started + wall_limit
 
