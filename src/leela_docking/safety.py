@@ -191,13 +191,12 @@ def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
         free = (r == np.inf) | (r > range_max)
         too_close = r == -np.inf
     usable = measured | free | too_close
-    values = np.where(too_close, 0.0, np.where(measured, r, np.inf))
     bins = bin_of(mount.to_base(theta))
     nearest = np.full(N_BINS, np.inf)
-    np.minimum.at(nearest, bins[usable], values[usable])
-    covered = np.zeros(N_BINS, dtype=bool)
-    covered[bins[usable]] = True
-    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - np.count_nonzero(covered)))
+    hits = measured | too_close                 # free readings leave their bin at inf
+    np.minimum.at(nearest, bins[hits], np.where(too_close, 0.0, r)[hits])
+    covered = np.count_nonzero(np.bincount(bins[usable], minlength=N_BINS))
+    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - covered))
 
 
 class ZoneClassifier:

@@ -115,43 +115,47 @@ def map_T_marker(station: Station, marker: StationMarker) -> Transform3D:
     return map_T_station.compose(marker.station_T_marker())
 
 
+def _rotation_rows(kx: float, ky: float, kz: float):
+    """Rodrigues' formula for the rotation vector (kx, ky, kz) (axis * angle, rad), as rows."""
+    angle = math.sqrt(kx * kx + ky * ky + kz * kz)
+    if angle < 1e-12:
+        return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    x, y, z = kx / angle, ky / angle, kz / angle
+    sa, ca = math.sin(angle), 1.0 - math.cos(angle)
+    return ((1.0 - ca * (y * y + z * z), -sa * z + ca * x * y, sa * y + ca * x * z),
+            (sa * z + ca * x * y, 1.0 - ca * (x * x + z * z), -sa * x + ca * y * z),
+            (-sa * y + ca * x * z, sa * x + ca * y * z, 1.0 - ca * (x * x + y * y)))
+
+
 def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrix of a rotation vector (axis * angle, rad): Rodrigues' formula."""
-    rotvec = np.asarray(rotvec, dtype=float)
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
+    kx, ky, kz = (float(v) for v in np.asarray(rotvec, dtype=float))
+    return np.array(_rotation_rows(kx, ky, kz))
 
 
 def add_noise(camera_T_marker: Transform3D, params: CameraParams,
               rng: np.random.Generator) -> Transform3D:
     """The true pose with gaussian position noise (growing with d^2, mostly along the view ray)
     and gaussian rotation noise about the marker's own axes (growing with d)."""
-    t = camera_T_marker.translation
-    d = math.sqrt(float(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]))
-    along = t / d
+    tx, ty, tz = (float(v) for v in camera_T_marker.translation)
+    d = math.sqrt(tx * tx + ty * ty + tz * tz)
+    ax, ay, az = tx / d, ty / d, tz / d
     # Two unit vectors across the view ray.
-    ax, ay, az = (float(v) for v in along)
-    if abs(ay) < 0.9:       # along x (0, 1, 0)
-        c1 = (-az, 0.0, ax)
-    else:                   # along x (1, 0, 0)
-        c1 = (0.0, az, -ay)
+    c1 = (-az, 0.0, ax) if abs(ay) < 0.9 else (0.0, az, -ay)   # along x (0, 1, 0), else x (1, 0, 0)
     n1 = math.sqrt(c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2])
-    across1 = np.array(c1) / n1
-    b1, b2, b3 = (float(v) for v in across1)
-    across2 = np.array([ay * b3 - az * b2, az * b1 - ax * b3, ax * b2 - ay * b1])
+    b1, b2, b3 = c1[0] / n1, c1[1] / n1, c1[2] / n1
+    e1, e2, e3 = ay * b3 - az * b2, az * b1 - ax * b3, ax * b2 - ay * b1
     s_along = math.hypot(params.position_noise_along * d * d, params.position_noise_floor)
     s_lat = math.hypot(params.position_noise_lateral * d * d, params.position_noise_floor)
-    noisy_t = (t + along * rng.normal(0.0, s_along) * (s_along > 0)
-               + across1 * rng.normal(0.0, s_lat) * (s_lat > 0)
-               + across2 * rng.normal(0.0, s_lat) * (s_lat > 0))
     s_rot = math.radians(params.rotation_noise_deg + params.rotation_noise_deg_per_m * d)
+    z = rng.standard_normal(6 if s_rot > 0.0 else 3).tolist()
+    na, n1_, n2_ = z[0] * s_along, z[1] * s_lat, z[2] * s_lat
+    noisy_t = np.array([tx + ax * na + b1 * n1_ + e1 * n2_,
+                        ty + ay * na + b2 * n1_ + e2 * n2_,
+                        tz + az * na + b3 * n1_ + e3 * n2_])
     rotation = camera_T_marker.rotation
     if s_rot > 0.0:
-        rotation = rotation @ rotation_from_vector(rng.normal(0.0, s_rot, 3))
+        rotation = rotation @ np.array(_rotation_rows(z[3] * s_rot, z[4] * s_rot, z[5] * s_rot))
     return Transform3D(rotation, noisy_t)
 
 
@@ -175,7 +179,7 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
     A marker is visible when its centre is in front of the camera within Table 6.3's range for
     its size (times ``range_scale``), its normal is within ``max_view_angle_deg`` of the ray to
     the camera, and its corners (``require_all_corners``) or its centre lie inside the field of
-    view. The checks run on all markers of a station at once; the random draws (dropout, then
+    view. Plain float arithmetic (a frame is a few markers); the random draws (dropout, then
     noise) follow the markers' order."""
     if isinstance(stations, Station):
         stations = (stations,)
@@ -186,28 +190,35 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
     cos_view_min = math.cos(math.radians(params.max_view_angle_deg))
     tan_h = math.tan(math.radians(params.horizontal_fov_deg) / 2.0)
     tan_v = math.tan(math.radians(params.vertical_fov_deg) / 2.0)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    t0, t1, t2 = t.tolist()
+    range_scale = params.range_scale
     seen = []
     for station in stations:
         g = _station_geometry(station)
-        centres = g.centres @ R.T + t                                   # (M, 3) camera frame
-        distance = np.sqrt((centres * centres).sum(axis=1))
-        visible = (centres[:, 2] > 0.0) & (distance >= g.d_min) & (distance <= g.d_max * params.range_scale)
-        if not visible.any():
-            continue
-        rotations = R @ g.rotations                                      # camera_R_marker (M, 3, 3)
-        normals = rotations[:, :, 2]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cos_view = -(normals * centres).sum(axis=1) / distance
-        visible &= cos_view >= cos_view_min
-        if params.require_all_corners:
-            points = centres[:, None, :] + g.corners @ rotations.transpose(0, 2, 1)  # (M, 4, 3)
-        else:
-            points = centres[:, None, :]
-        z = points[:, :, 2]
-        visible &= (np.all(z > 0.0, axis=1) & np.all(np.abs(points[:, :, 0]) <= tan_h * z, axis=1)
-                    & np.all(np.abs(points[:, :, 1]) <= tan_v * z, axis=1))
-        for i in np.flatnonzero(visible):
-            true_pose = Transform3D(rotations[i], centres[i])
+        for i, (cx, cy, cz) in enumerate(g.centre_list):
+            # The marker centre in the camera frame: range and in front.
+            x = r00 * cx + r01 * cy + r02 * cz + t0
+            y = r10 * cx + r11 * cy + r12 * cz + t1
+            z = r20 * cx + r21 * cy + r22 * cz + t2
+            distance = math.sqrt(x * x + y * y + z * z)
+            if z <= 0.0 or not g.d_min <= distance <= g.d_max * range_scale:
+                continue
+            rotation = R @ g.rotations[i]                                 # camera_R_marker
+            (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation.tolist()
+            # The view angle: the marker's normal (its z axis) against the ray to the camera.
+            if -(m02 * x + m12 * y + m22 * z) / distance < cos_view_min:
+                continue
+            corners = g.corner_list if params.require_all_corners else ((0.0, 0.0),)
+            inside = True
+            for u, v in corners:         # marker-frame (u, v, 0) -> camera frame
+                px, py, pz = x + m00 * u + m01 * v, y + m10 * u + m11 * v, z + m20 * u + m21 * v
+                if pz <= 0.0 or abs(px) > tan_h * pz or abs(py) > tan_v * pz:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            true_pose = Transform3D(rotation, np.array([x, y, z]))
             if rng is None:
                 seen.append(MarkerObservation(g.ids[i], true_pose))
                 continue
@@ -219,9 +230,9 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
 
 class _StationGeometry(NamedTuple):
     ids: Tuple[int, ...]
-    centres: np.ndarray        # (M, 3) marker centres in the map
+    centre_list: tuple         # (x, y, z) of each marker centre in the map
     rotations: np.ndarray      # (M, 3, 3) map_R_marker
-    corners: np.ndarray        # (4, 3) corner offsets in the marker frame
+    corner_list: tuple         # (u, v) of the four corners in the marker frame
     d_min: float
     d_max: float
 
@@ -239,9 +250,9 @@ def _station_geometry(station: Station) -> _StationGeometry:
             _GEOMETRY.clear()
         poses = [map_T_marker(station, m) for m in station.markers]
         half = station.marker_size / 2.0
-        corners = np.array([[sx * half, sy * half, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
+        corners = tuple((sx * half, sy * half) for sx in (-1, 1) for sy in (-1, 1))
         d_min, d_max = detection_range(station.marker_size)
         g = _GEOMETRY[key] = _StationGeometry(
-            tuple(m.id for m in station.markers), np.array([p.translation for p in poses]).reshape(-1, 3),
+            tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
             np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
     return g

@@ -198,8 +198,7 @@ def segment_distance(point: Sequence[float], segments: np.ndarray) -> np.ndarray
     x0, y0 = segments[:, 0] - point[0], segments[:, 1] - point[1]
     ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
     length2 = ex * ex + ey * ey
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.clip(np.where(length2 > 0.0, -(x0 * ex + y0 * ey) / length2, 0.0), 0.0, 1.0)
+    u = np.clip(-(x0 * ex + y0 * ey) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
     return np.hypot(x0 + u * ex, y0 + u * ey)
 
 
@@ -219,16 +218,20 @@ def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
     ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
     # origin + t d = start + u e: t = (w x e) / (d x e), u = (w x d) / (d x e), w = start - origin.
     denom = c * ey - s * ex                                            # (N, M)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / denom                                          # inf when parallel
-        t = (px * ey - py * ex) * inverse
-        u = (px * s - py * c) * inverse
-        t[~((t > 0.0) & (u >= 0.0) & (u <= 1.0))] = INF               # NaN fails every test
-    nearest = t.argmin(axis=1)
-    rows = np.arange(len(angles))
-    ranges = t[rows, nearest]
-    cos_incidence = np.abs(denom[rows, nearest]) / np.hypot(ex, ey)[nearest]
-    cos_incidence[~np.isfinite(ranges)] = 0.0
+    parallel = denom == 0.0
+    inverse = 1.0 / np.where(parallel, 1.0, denom)
+    t = (px * ey - py * ex) * inverse
+    u = (px * s - py * c) * inverse
+    t = np.where((t > 0.0) & (u >= 0.0) & (u <= 1.0) & ~parallel, t, INF)
+    if t.shape[1] == 1:
+        nearest = np.zeros(len(angles), dtype=np.intp)
+        ranges = t[:, 0]
+    else:
+        nearest = t.argmin(axis=1)
+        ranges = np.take_along_axis(t, nearest[:, None], axis=1)[:, 0]
+    hit = np.isfinite(ranges)
+    cos_incidence = np.where(hit, np.abs(np.take_along_axis(denom, nearest[:, None], axis=1)[:, 0])
+                             / np.hypot(ex, ey)[nearest], 0.0)
     return ranges, cos_incidence
 
 
@@ -294,8 +297,8 @@ class LaserMount(NamedTuple):
     def base_directions(self, laser_angles: np.ndarray) -> np.ndarray:
         """Directions (rad, base_link) of beams at ``laser_angles`` (rad, laser frame), projected
         onto base_link's xy plane (a turned lidar adds its yaw, an upside-down one mirrors)."""
-        c, s = np.cos(laser_angles), np.sin(laser_angles)
         r = self.rotation
+        c, s = np.cos(laser_angles), np.sin(laser_angles)
         return np.arctan2(r[1, 0] * c + r[1, 1] * s, r[0, 0] * c + r[0, 1] * s)
 
     @property
