@@ -257,16 +257,17 @@ def beam_points(ranges: Sequence[float], angle_min: float, angle_increment: floa
 
 
 def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
-                margin: float) -> np.ndarray:
+                margin: float, inverted: bool = False) -> np.ndarray:
     """Which of the ``points`` (n, 3), lidar frame, lie within ``margin`` (m, >= 0) of a station
     body: ``stations`` pairs each box with its pose in the lidar frame (lidar_T_station; any
     rigid 3D pose: a lidar mounted upside down or tilted is handled by the rotation). Heights are
-    ignored (the box is a prism). Non-finite points are never inside."""
+    ignored (the box is a prism). Non-finite points are never inside. ``inverted``: the poses
+    are station_T_lidar instead (the caller has them at hand)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
     finite = np.all(np.isfinite(points), axis=1)
-    for box, lidar_T_station in stations:
-        station_T_lidar = lidar_T_station.inverse()
+    for box, pose in stations:
+        station_T_lidar = pose if inverted else pose.inverse()
         local = points[finite] @ station_T_lidar.rotation.T + station_T_lidar.translation
         inside[finite] |= box.distance(local[:, 0], local[:, 1]) <= margin
     return inside
@@ -274,7 +275,8 @@ def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transfo
 
 def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: float,
                   range_min: float, range_max: float,
-                  stations: Sequence[Tuple[StationBox, Transform3D]], margin: float) -> MaskResult:
+                  stations: Sequence[Tuple[StationBox, Transform3D]], margin: float,
+                  inverted: bool = False) -> MaskResult:
     """The scan's readings with every return inside a station body inflated by ``margin`` set
     to +inf (no return, free). Only returns (finite, in [range_min, range_max]) are masked: NaN,
     +-inf and out-of-range readings keep their meaning (-inf still flags both zones)."""
@@ -288,7 +290,7 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
     theta = angle_min + angle_increment * returns
     values = r[returns]
     points = np.column_stack([values * np.cos(theta), values * np.sin(theta), np.zeros(returns.size)])
-    hide = returns[in_stations(points, stations, margin)]
+    hide = returns[in_stations(points, stations, margin, inverted)]
     r[hide] = np.inf
     return MaskResult(r, int(hide.size))
 
@@ -404,6 +406,7 @@ class LidarSafetyCore:
         self.monitor = ScanMonitor(params.scan_timeout, now)
         self.stations = ([(StationBox(*s.body()), station_pose_3d(*s.pose)) for s in stations]
                          if params.mask_stations else [])
+        self._station_T_map = [(box, pose.inverse()) for box, pose in self.stations]
 
     def on_scan(self, now: float, ranges: Sequence[float], angle_min: float, angle_max: float,
                 angle_increment: float, range_min: float, range_max: float, mount: LidarMount,
@@ -415,10 +418,9 @@ class LidarSafetyCore:
             return ScanVerdict(None, problem, -1, None)
         masked = -1
         if self.stations and map_T_lidar is not None:
-            lidar_T_map = map_T_lidar.inverse()
-            boxes = [(box, lidar_T_map.compose(pose)) for box, pose in self.stations]
+            boxes = [(box, station_T_map.compose(map_T_lidar)) for box, station_T_map in self._station_T_map]
             result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
-                                   self.p.station_mask_margin)
+                                   self.p.station_mask_margin, inverted=True)
             ranges, masked = result.ranges, result.masked
         code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
                                                         range_min, range_max, mount)
