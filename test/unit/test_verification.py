@@ -293,3 +293,41 @@ def test_the_verifier_drives_the_pure_session_replayable_bit_for_bit():
     machine_params.cruise_speed *= 0.5
     _compared, mismatches = replay(calls, DockingSession(machine_params, session_params, STATION, STATIONS))
     assert mismatches
+
+
+# -- the ROS graph cross-check (its pure parts; verify_ros.test runs it for real) -----------------
+
+def test_ros_runs_get_the_runs_start_noise_and_seed():
+    from leela_docking.verification import ros_runner
+    config = suites.draw_runs(suites.load_suite("thesis", STATIONS), 1, STATIONS)[0]
+    params = ros_runner.simulation_params(config)
+    assert params["fake_move_base"]["navigation"]["position_sigma"] == config["noise"]["navigation"]["position_sigma"]
+    seeds = {params[n]["seed"] for n in ("leela_simulator", "fake_marker", "fake_move_base")}
+    assert len(seeds) == 3 and all(0 <= s < 2 ** 31 - 1 for s in seeds)
+    command = ros_runner.launch_command(config, {"simulation": "S", "docking": "D", "results": "R"}, 12345)
+    assert command[:3] == ["roslaunch", "-p", "12345"]
+    assert f"x:={config['start'][0]!r}" in command and "mode:=cycle" in command and "params_file:=S" in command
+
+
+def test_ros_runs_refuse_faults_that_only_the_lockstep_world_injects():
+    from leela_docking.verification import ros_runner
+    config = suites.draw_runs(suites.load_suite("faults", STATIONS), 1, STATIONS)[0]
+    with pytest.raises(ros_runner.RosRunError, match="camera_frame_drop"):
+        ros_runner.check_runnable(config)
+    ros_runner.check_runnable(suites.draw_runs(suites.load_suite("wide", STATIONS), 1, STATIONS)[0])
+
+
+def test_agreement_of_lockstep_and_ros_records():
+    from leela_docking.verification import ros_runner
+
+    def records(n_ok, n, lateral):
+        return [{"run_id": str(i), "success": i < n_ok, "failure": "" if i < n_ok else "MARKERS_LOST",
+                 "lateral_mm": lateral + 0.1 * (i % 5), "yaw_deg": 0.3 + 0.01 * (i % 7), "dock_time_s": 10.0,
+                 "sim_time_s": 10.0, "wall_time_s": 0.1} for i in range(n)]
+    same = ros_runner.agreement(records(28, 30, 2.0), records(27, 30, 2.0))
+    assert same["agree"] and same["checks"] == {"success": True, "lateral_mm": True, "yaw_deg": True}
+    worse = ros_runner.agreement(records(29, 30, 2.0), records(10, 30, 2.0))
+    assert not worse["agree"] and not worse["checks"]["success"]
+    shifted = ros_runner.agreement(records(30, 30, 2.0), records(30, 30, 6.0))
+    assert not shifted["checks"]["lateral_mm"]
+    assert "| success |" in ros_runner.agreement_table(shifted)

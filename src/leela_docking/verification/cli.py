@@ -37,6 +37,9 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     ap.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPUs)")
     ap.add_argument("--scheduler", default=None, help="a Dask distributed scheduler, e.g. tcp://host:8786")
     ap.add_argument("--replay", default=None, metavar="RUN_ID", help="run one run again, in-process")
+    ap.add_argument("--ros", type=int, default=None, nargs="?", const=1, metavar="K",
+                    help="also run K of the suite's runs through the ROS graph and compare; with "
+                         "--replay: replay the run through the ROS graph (watch it with rviz)")
     ap.add_argument("--out", default=None, help=f"report folder (default: {DEFAULT_OUT}/<suite>-<time>)")
     ap.add_argument("--wall-limit", type=float, default=runner.WALL_LIMIT,
                     help="s of wall time a run may take before it is recorded as hung")
@@ -46,6 +49,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
         ap.error(f"--runs must be >= 1, got {args.runs}")
     if args.workers is not None and args.workers < 1:
         ap.error(f"--workers must be >= 1, got {args.workers}")
+    if args.ros is not None and args.ros < 1:
+        ap.error(f"--ros must be >= 1, got {args.ros}")
     if args.guidance is not None and args.guidance not in GUIDANCE_VARIANTS:
         ap.error(f"--guidance must be one of {list(GUIDANCE_VARIANTS)}, got {args.guidance!r}")
     return args
@@ -94,13 +99,41 @@ def evaluate(suite_name: str, args, executor, out: str) -> Dict[str, Any]:
     except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
         print(f"verify: could not plot {suite['name']}: {error}", file=sys.stderr)
         plots = []
-    return {"name": suite["name"], "records": records, "summary": summary, "plots": plots}
+    result = {"name": suite["name"], "records": records, "summary": summary, "plots": plots}
+    if args.ros:
+        result["ros"] = ros_check(records[:args.ros], out, suite["name"], args.quiet)
+    return result
+
+
+def ros_check(lockstep: List[Dict[str, Any]], out: str, name: str, quiet: bool) -> Dict[str, Any]:
+    """The same runs through the ROS graph, one roslaunch each; the agreement of both."""
+    from . import ros_runner
+    for record in lockstep:
+        ros_runner.check_runnable(record["config"])
+    progress = Progress(len(lockstep), f"{name} (ROS graph)", quiet, period=0.0)
+    ros = []
+    for record in lockstep:
+        ros.append(ros_runner.ros_run(record["config"], keep=os.path.join(out, "ros", record["run_id"])))
+        progress.update(ros[-1])
+    report.write_jsonl(os.path.join(out, f"{name}_ros_runs.jsonl"), ros)
+    result = ros_runner.agreement(lockstep, ros)
+    result["table"] = ros_runner.agreement_table(result)
+    return result
 
 
 def replay(args) -> int:
-    """Run one run again from its record (the latest report having it) or from its suite."""
+    """Run one run again from its record (the latest report having it) or from its suite;
+    through the ROS graph with ``--ros``."""
     config, stored = find_run(args.replay, args)
-    record = runner.run_one(config, args.wall_limit)
+    if args.ros:
+        from . import ros_runner
+        folder = os.path.join(args.out or DEFAULT_OUT, "replay-ros", args.replay)
+        print(f"replay {args.replay} through the ROS graph (files in {folder}; watch with rviz: "
+              f"roslaunch's master is on the port in {folder}/roslaunch.log)", file=sys.stderr)
+        record = ros_runner.ros_run(config, keep=folder)
+        stored = None
+    else:
+        record = runner.run_one(config, args.wall_limit)
     print(f"replay {args.replay}: {'docked' if record['success'] else 'failed'} "
           f"{record['result_name'] or record['failure']}: {record['message']}")
     for key in ("phase", "lateral_mm", "longitudinal_mm", "yaw_deg", "dock_time_s", "sim_time_s"):
@@ -145,7 +178,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         names = list(DEFAULT_SUITES) if args.suite == "all" else [args.suite]
         for name in names:                       # refuse a bad suite before any run
             suites.load_suite(name, _stations())
+        if args.ros:
+            from . import ros_runner
+            for name in names:
+                suite = suites.load_suite(name, _stations())
+                for config in suites.draw_runs(suite, min(args.ros, args.runs or suite["runs"]), _stations()):
+                    ros_runner.check_runnable(config)
     except (suites.SuiteError, ValueError) as error:
+        print(f"verify: {error}", file=sys.stderr)
+        return 2
+    except RuntimeError as error:           # ros_runner.RosRunError
         print(f"verify: {error}", file=sys.stderr)
         return 2
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -182,10 +224,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             "executor": where, "date": stamp}
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(report.markdown("bench/verify", summaries, meta, [p for r in results for p in r["plots"]]))
+        for r in results:
+            if "ros" in r:
+                f.write(f"\n## {r['name']}: the same runs through the ROS graph (--ros)\n\n{r['ros']['table']}\n")
     print(f"verify: report {os.path.join(out, 'summary.md')}", file=sys.stderr)
     for name, s in summaries.items():
         for c, ids in s["failures"].items():
             print(f"failures {name} {c}: {len(ids)} (e.g. {', '.join(ids[:3])})")
+    for r in results:
+        if "ros" in r:
+            a = r["ros"]
+            print(f"--ros {r['name']}: the same {a['ros']['runs']} runs through the ROS graph\n{a['table']}")
+            print(f"AGREEMENT suite={r['name']} runs={a['ros']['runs']} lockstep={a['lockstep']['success']}/"
+                  f"{a['lockstep']['runs']} ros={a['ros']['success']}/{a['ros']['runs']} "
+                  f"agree={'yes' if a['agree'] else 'no'}")
     for name, s in summaries.items():
         print(report.result_line(name, s), flush=True)
     return 0

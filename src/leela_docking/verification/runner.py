@@ -193,10 +193,13 @@ def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], reco
     limits = config["time_limits"]
     world.stand(0.5)    # sensors come up: odometry, a first scan, the endstop, the battery
     if config["mode"] == "cycle":
-        outcome = world.navigate(station.approach_pose(), limits["navigation"], world.navigation_rng)
-        if not outcome.ok:
-            record.update(failure="move_base", phase="move_base", message=outcome.message)
-            return
+        # leela_docking_testing's legs 1 and 2: move_base to the far point (where the run starts),
+        # then to the approach point.
+        for goal in (Pose2D(*config["start"]), station.approach_pose()):
+            outcome = world.navigate(goal, limits["navigation"], world.navigation_rng)
+            if not outcome.ok:
+                record.update(failure="move_base", phase="move_base", message=outcome.message)
+                return
     dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
     record["path"] = [_station_frame(station, p) for p in world.path]
     record["result"] = dock.result

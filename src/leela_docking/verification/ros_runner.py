@@ -1,0 +1,164 @@
+"""A verifier run through the real ROS graph (``--ros``, ``--replay RUN_ID --ros``).
+
+The run's start and noise go to leela_docking_simulation.launch: the start pose (``x``, ``y``,
+``yaw``), config/simulation.yaml with the run's noise overrides and its seed (``params_file``),
+config/docking.yaml with its docking overrides (``docking_params``), its station, guidance and
+camera; leela_docking_testing runs the same protocol (``mode`` dock: one docking goal where the
+robot stands; cycle: far point, approach point, dock, charge, undock) and appends its verifier
+record to ``results_jsonl``. Each run gets a roslaunch of its own (its own master on a free port),
+so every node starts from the run's seed. The ROS graph adds transport and timing to the same
+world classes and docking session; ``agreement`` says whether the two kinds of run tell the same
+story.
+
+Injected faults (``faults``) exist in the lockstep world only: a run with faults is refused here.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import socket
+import subprocess
+import tempfile
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import report, runner
+
+SEED_MODULUS = 2 ** 31 - 1         # the nodes' seeds are ROS int parameters
+
+
+class RosRunError(RuntimeError):
+    """A run that cannot be sent through the ROS graph (the message says why)."""
+
+
+def check_runnable(config: Mapping[str, Any]) -> None:
+    active = {k: v for k, v in (config.get("faults") or {}).items() if v and not k.endswith(("duration", "speed", "distance"))}
+    if active:
+        raise RosRunError(f"run {config.get('run_id')}: injected faults ({', '.join(sorted(active))}) exist "
+                          "only in the lockstep world; --ros runs suites without faults")
+
+
+def simulation_params(config: Mapping[str, Any]) -> Dict[str, Any]:
+    """config/simulation.yaml with the run's noise overrides and seeds."""
+    params = copy.deepcopy(runner.package_files()["simulation"])
+    noise = config.get("noise", {})
+    seed = int(config["seed"]) % SEED_MODULUS
+    params["leela_simulator"].setdefault("motor", {}).update(noise.get("motor", {}))
+    params["fake_marker"].setdefault("camera", {}).update(noise.get("camera", {}))
+    params["fake_move_base"].setdefault("navigation", {}).update(noise.get("navigation", {}))
+    params["leela_simulator"]["seed"] = seed
+    params["fake_marker"]["seed"] = (seed + 1) % SEED_MODULUS
+    params["fake_move_base"]["seed"] = (seed + 2) % SEED_MODULUS
+    return params
+
+
+def docking_params(config: Mapping[str, Any]) -> Dict[str, Any]:
+    params = dict(runner.package_files()["docking"])
+    params.update(config.get("docking", {}))
+    return params
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def launch_command(config: Mapping[str, Any], files: Mapping[str, str], port: int) -> List[str]:
+    x, y, yaw = config["start"]
+    args = {"headless": "true", "cycles": "1", "mode": config["mode"], "x": repr(x), "y": repr(y),
+            "yaw": repr(yaw), "station": config["station"], "camera": config.get("camera", "fake"),
+            "params_file": files["simulation"], "docking_params": files["docking"],
+            "results_jsonl": files["results"], "record_source": "ros",
+            "charge_time": repr(float(config.get("charge_time", 5.0)))}
+    guidance = config.get("docking", {}).get("guidance")
+    if guidance is not None:
+        args["guidance"] = str(guidance)
+    return (["roslaunch", "-p", str(port), "leela_docking", "leela_docking_simulation.launch"]
+            + [f"{k}:={v}" for k, v in args.items()])
+
+
+def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[str] = None) -> Dict[str, Any]:
+    """One run through the ROS graph; its record (source "ros"). Needs the ROS environment
+    (scripts/env.sh). A run that cannot be done is a failed record naming why."""
+    import yaml
+    check_runnable(config)
+    folder = keep or tempfile.mkdtemp(prefix=f"verify-ros-{config.get('run_id', 'run')}-")
+    os.makedirs(folder, exist_ok=True)
+    files = {"simulation": os.path.join(folder, "simulation.yaml"), "docking": os.path.join(folder, "docking.yaml"),
+             "results": os.path.join(folder, "results.jsonl"), "log": os.path.join(folder, "roslaunch.log")}
+    with open(files["simulation"], "w") as f:
+        yaml.safe_dump(simulation_params(config), f)
+    with open(files["docking"], "w") as f:
+        yaml.safe_dump(docking_params(config), f)
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
+    started = time.monotonic()
+    with open(files["log"], "w") as log:
+        process = subprocess.Popen(launch_command(config, files, port), stdout=log, stderr=subprocess.STDOUT,
+                                   env=env, start_new_session=True)
+        try:
+            process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, 15)
+            process.wait(30)
+    record = runner._blank_record(config)
+    record["source"] = "ros"
+    record["wall_time_s"] = round(time.monotonic() - started, 3)
+    records = report.read_jsonl(files["results"]) if os.path.exists(files["results"]) else []
+    if not records:
+        record.update(failure="harness_error", message=f"the ROS run wrote no record (roslaunch log: {files['log']})")
+        return record
+    got = records[-1]
+    for key in ("run_id", "suite", "group", "seed", "config"):
+        got[key] = record[key]
+    got["source"] = "ros"
+    got["ros_log"] = files["log"]
+    return got
+
+
+# -- agreement ------------------------------------------------------------------------------------
+
+def _median_difference_ci(a: Sequence[float], b: Sequence[float], rounds: int = 2000, seed: int = 0):
+    """95 % bootstrap interval of median(a) - median(b)."""
+    rng = np.random.default_rng(seed)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    diffs = [np.median(rng.choice(a, a.size)) - np.median(rng.choice(b, b.size)) for _ in range(rounds)]
+    return float(np.percentile(diffs, 2.5)), float(np.percentile(diffs, 97.5))
+
+
+def agreement(lockstep: Sequence[Mapping[str, Any]], ros: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
+    """Do the same runs agree? Success rates: their Wilson 95 % intervals overlap. Errors at
+    contact (|lateral| mm, |yaw| deg, over runs docked in both): the 95 % bootstrap interval of
+    the difference of medians contains 0."""
+    a, b = report.summarize(lockstep), report.summarize(ros)
+    rates = a["ci95_low"] <= b["ci95_high"] and b["ci95_low"] <= a["ci95_high"]
+    checks = {"success": rates}
+    intervals = {}
+    for key in ("lateral_mm", "yaw_deg"):
+        x = [abs(r[key]) for r in lockstep if r.get("success") and r.get(key) is not None]
+        y = [abs(r[key]) for r in ros if r.get("success") and r.get(key) is not None]
+        if len(x) >= 3 and len(y) >= 3:
+            low, high = _median_difference_ci(x, y)
+            intervals[key] = (low, high)
+            checks[key] = low <= 0.0 <= high
+    return {"lockstep": a, "ros": b, "checks": checks, "median_difference_ci": intervals,
+            "agree": all(checks.values())}
+
+
+def agreement_table(result: Mapping[str, Any]) -> str:
+    a, b = result["lockstep"], result["ros"]
+    rows = ["| | lockstep | ROS graph | agree |", "|---|---|---|---|"]
+    rows.append(f"| success | {a['success']}/{a['runs']} ({100 * a['ci95_low']:.0f}-{100 * a['ci95_high']:.0f} %) | "
+                f"{b['success']}/{b['runs']} ({100 * b['ci95_low']:.0f}-{100 * b['ci95_high']:.0f} %) | "
+                f"{'yes' if result['checks']['success'] else 'NO'} |")
+    for key, label in (("lateral_mm", "lateral mm p50"), ("yaw_deg", "yaw deg p50")):
+        ci = result["median_difference_ci"].get(key)
+        verdict = "n/a" if key not in result["checks"] else ("yes" if result["checks"][key] else "NO")
+        note = f" (difference {ci[0]:+.2f}..{ci[1]:+.2f})" if ci else ""
+        rows.append(f"| {label} | {a[key + '_p50']:.2f} | {b[key + '_p50']:.2f}{note} | {verdict} |")
+    return "\n".join(rows)
