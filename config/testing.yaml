@@ -17,3 +17,11 @@ robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
 server_timeout: 60.0           # s to wait for move_base and leela_docking
 move_base_timeout: 120.0       # s per move_base goal
 docking_timeout: 240.0         # s per docking goal
+# Each cycle as a bench/verify run record, appended as one JSON line to results_jsonl (empty:
+# none; relative paths are relative to the node's working directory, ROS_HOME under roslaunch).
+# The record's alignment at contact is the ground truth's where base_pose_ground_truth is
+# published (simulation), else the docking core's station estimate (tf odom -> station_estimate).
+results_jsonl: ""
+record_source: robot           # robot | ros (the ROS simulation sets ros)
+record_suite: thesis           # the protocol followed: a suite of config/verification/
+record_group: ""               # its part (thesis: station1_B, station2_DEF); launch files set it

@@ -1,25 +1,32 @@
 """The dock -> charge -> undock test loop's logic (nodes/leela_docking_testing), pure Python.
 
 Its parameters (config/testing.yaml), how a goal is judged (status AND result code), the charge
-step (stand for a time, or until the battery is full), and the per-cycle line and the RESULT
-summary it prints. Times in seconds of the caller's clock (the node: ROS time, sim time in
-simulation).
+step (stand for a time, or until the battery is full), the per-cycle line and the RESULT
+summary it prints, and each cycle as one record of bench/verify (``verifier_record``), with the
+alignment at contact from the ground truth (simulation) or from the docking core's station
+estimate (``estimate_alignment``, on the robot). Times in seconds of the caller's clock (the
+node: ROS time, sim time in simulation).
 """
 from __future__ import annotations
 
 import math
 import statistics
-from dataclasses import dataclass, field
-from typing import Any, Dict, List, NamedTuple, Optional
+from dataclasses import dataclass, field, replace
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence
 
 from .errors import DockingResult
+from .geometry import Pose2D
 from .sim.battery import SupplyStatus
+from .sim.world import ConnectorAlignment, connector_alignment
+from .station import Station
+from .verification.records import RECORD_VERSION, SOURCES
 
 # actionlib_msgs/GoalStatus values (test_ros_testing_loop.py checks them against the message).
 GOAL_STATUS_NAMES = {0: "PENDING", 1: "ACTIVE", 2: "PREEMPTED", 3: "SUCCEEDED", 4: "ABORTED",
                      5: "REJECTED", 6: "PREEMPTING", 7: "RECALLING", 8: "RECALLED", 9: "LOST"}
 
 CHARGE_UNTIL = ("time", "full")
+RECORD_SOURCES = tuple(s for s in SOURCES if s != "lockstep")   # the test loop runs on ROS
 
 
 @dataclass
@@ -43,6 +50,10 @@ class TestingParams:
     move_base_timeout: float = 120.0   # s
     docking_timeout: float = 240.0     # s
     results_file: str = ""             # if set, a JSON file with every cycle and the summary
+    results_jsonl: str = ""            # if set, each cycle appended as a bench/verify record
+    record_source: str = "robot"       # the records' source: robot, or ros (the ROS simulation)
+    record_suite: str = "thesis"       # the records' suite: the protocol followed
+    record_group: str = ""             # the records' group (thesis: station1_B, station2_DEF)
 
 
 def check_far_points(points) -> Optional[str]:
@@ -68,6 +79,8 @@ TESTING_CHECKS = {
     "charge_timeout": _positive,
     "full_voltage": _positive,
     "full_current": _positive,
+    "record_source": lambda v: None if v in RECORD_SOURCES else f"must be one of {list(RECORD_SOURCES)}",
+    "record_suite": lambda v: None if v else "must be a non-empty text",
 }
 
 
@@ -202,6 +215,8 @@ def cycle_line(n: int, total, record: Dict[str, Any]) -> str:
     line = f"cycle {n}/{total}: dock={_goal_text(record, 'dock')}"
     if "lateral_mm" in record:
         line += f" lateral_mm={record['lateral_mm']:+.1f} yaw_deg={record['yaw_deg']:+.2f}"
+        if record.get("alignment_source") == "station_estimate":
+            line += " (station estimate)"
     if "dock_time_s" in record:
         line += f" dock_time_s={record['dock_time_s']:.1f}"
     line += charge_text(record)
@@ -220,3 +235,107 @@ def summary(cycles: List[Dict[str, Any]]) -> str:
     med_yaw = (lambda v: f"{statistics.median(v):.2f}" if v else "nan")
     return (f"RESULT docked={len(docked)}/{len(cycles)} lateral_mm_median={med(lateral)} "
             f"yaw_deg_median={med_yaw(yaw)}")
+
+
+# -- the verifier's record ----------------------------------------------------------------------
+
+def estimate_alignment(station: Station, odom_T_station: Pose2D, odom_T_base: Pose2D,
+                       robot_connector_x: float) -> ConnectorAlignment:
+    """The plates' alignment as the docking core sees it: base_link (``odom_T_base``, /odom)
+    expressed in the station frame the core estimates (``odom_T_station``, its tf
+    ``odom -> station_estimate``), measured by the simulator's own ``connector_alignment`` with
+    the station placed at that frame's origin (its ``connector_offset`` kept)."""
+    station_T_base = odom_T_base.relative_to(odom_T_station)
+    return connector_alignment(replace(station, pose=Pose2D(0.0, 0.0, 0.0)), station_T_base,
+                               robot_connector_x)
+
+
+def alignment_fields(a: Optional[ConnectorAlignment]) -> Optional[Dict[str, float]]:
+    """``lateral_mm``, ``longitudinal_mm``, ``yaw_deg`` of an alignment (None for None), rounded
+    as the lockstep runner rounds them."""
+    if a is None:
+        return None
+    return {"lateral_mm": round(a.lateral_m * 1000.0, 3), "longitudinal_mm": round(a.distance_m * 1000.0, 3),
+            "yaw_deg": round(math.degrees(a.yaw_error_rad), 4)}
+
+
+class RecordContext(NamedTuple):
+    """What every record of one test-loop session shares."""
+
+    source: str                 # robot | ros
+    suite: str                  # the protocol followed (a suite of config/verification/)
+    group: str                  # its part (thesis: station1_B, station2_DEF)
+    session: str                # the run ids' prefix, unique per session (e.g. robot-20190520-101500)
+    seed: int                   # the far-point seed
+    station: Station
+    config: Mapping[str, Any]   # the session's configuration (far points, charge, limits, ...)
+
+
+CHARGE_FIELDS = ("charge_end", "charge_s", "charging_seen", "charge_current_a", "charge_status",
+                 "voltage_at_contact_v", "soc_at_contact", "voltage_after_v", "current_after_a",
+                 "soc_after")
+
+
+def _result_name(code: Optional[int]) -> str:
+    if code is None:
+        return ""
+    try:
+        return DockingResult(code).name
+    except ValueError:
+        return f"UNKNOWN_{code}"
+
+
+def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optional[ConnectorAlignment],
+                    estimate: Optional[ConnectorAlignment], path: Sequence[Sequence[float]],
+                    ros_time_s: float, wall_time_s: float) -> Dict[str, Any]:
+    """One cycle of the test loop as a bench/verify run record (verification.records).
+
+    ``cycle`` is the node's cycle record: ``cycle`` (its number), ``far_point`` (map), ``docked``,
+    ``dock_result``, ``dock_message``, ``dock_phase`` (the core's last state during the dock
+    goal), ``undock_result``, ``undock_message``, ``failed_step`` ("far point", "approach
+    point", "dock", "undock" or absent), ``failure`` (its text) and the charge fields.
+    ``truth`` and ``estimate``: the alignment at contact from the ground truth and from the
+    station estimate (None where there is none); the record's errors are the ground truth's
+    when there is one (``alignment_source``), both are kept under ``alignment``. ``path``: the
+    dock goal's [x, y, yaw] in the station frame. A cycle succeeds when it docked and undocked,
+    as a lockstep cycle does; move_base failures count (the thesis counted them).
+    """
+    n = int(cycle["cycle"])
+    far = list(cycle["far_point"])
+    step = cycle.get("failed_step")
+    code = cycle.get("dock_result")
+    record: Dict[str, Any] = {
+        "version": RECORD_VERSION, "run_id": f"{ctx.session}-{n:05d}", "suite": ctx.suite,
+        "group": ctx.group, "seed": int(ctx.seed), "source": ctx.source,
+        "config": dict(ctx.config, mode="cycle", station=ctx.station.name, start=far, index=n),
+        "success": False, "result": code, "result_name": _result_name(code), "failure": "",
+        "phase": "", "message": cycle.get("dock_message") or "", "lateral_mm": None,
+        "longitudinal_mm": None, "yaw_deg": None,
+        # The robot has no ground truth; the ROS simulation has, unless it was not published.
+        "alignment_source": "station_estimate" if ctx.source == "robot" else "ground_truth",
+        "dock_time_s": None, "undock_result": cycle.get("undock_result"),
+        "start_station_frame": [round(v, 4) for v in Pose2D(*far).relative_to(ctx.station.pose)],
+        "path": [[round(float(v), 4) for v in p] for p in path], "faults": {},
+        "sim_time_s": round(max(ros_time_s, 0.0), 3), "wall_time_s": round(max(wall_time_s, 0.0), 3),
+        "alignment": {"ground_truth": alignment_fields(truth), "station_estimate": alignment_fields(estimate)},
+        "charge": {k: cycle[k] for k in CHARGE_FIELDS if k in cycle} or None,
+    }
+    if step in ("far point", "approach point"):
+        record.update(failure="move_base", phase="far_point" if step == "far point" else "move_base",
+                      message=cycle.get("failure", ""))
+    elif not cycle.get("docked"):
+        record.update(failure=_result_name(code) or "dock", phase=cycle.get("dock_phase") or "",
+                      message=cycle.get("dock_message") or cycle.get("failure", ""))
+    else:
+        record["dock_time_s"] = cycle.get("dock_time_s")
+        measured = truth if truth is not None else estimate
+        if measured is not None:
+            record.update(alignment_fields(measured))
+            record["alignment_source"] = "ground_truth" if truth is not None else "station_estimate"
+        undock = cycle.get("undock_result")
+        if undock == DockingResult.SUCCESS and step != "undock":
+            record["success"] = True
+        else:
+            record.update(failure="undock_" + (_result_name(undock) or "NONE"), phase="UNDOCKING",
+                          message=cycle.get("undock_message") or cycle.get("failure", ""))
+    return record
