@@ -11,6 +11,7 @@
   <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
   <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
+  <arg name="far_points" default=""/>           <!-- [[x, y, yaw], ...] (map) instead -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
   <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->
   <arg name="charge_until" default="time"/>
@@ -20,7 +21,8 @@
   <!-- Rendering 1280x720 images at 14 Hz takes most of a core: the rendered camera runs slower. -->
   <arg name="real_time_factor" default="$(eval 4.0 if camera == 'fake' else 1.0)"/>
   <arg name="seed" default="0"/>
-  <arg name="results_file" default=""/>
+  <arg name="results_file" default=""/>         <!-- JSON: every cycle and the summary -->
+  <arg name="results_jsonl" default=""/>        <!-- JSON lines: each cycle as a bench/verify record -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
 
@@ -44,18 +46,20 @@
     <arg name="connector" value="false"/>
   </include>
 
-  <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
-        required="true" if="$(arg testing)">
-    <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
-    <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
-    <param name="cycles" value="$(arg cycles)"/>
-    <param name="charge_time" value="$(arg charge_time)"/>
-    <param name="charge_until" value="$(arg charge_until)"/>
-    <param name="seed" value="$(arg seed)"/>
-    <param name="results_file" value="$(arg results_file)"/>
-    <param name="stations_file" value="$(arg stations_file)"/>
-    <param name="station" value="$(arg station)"/>
-  </node>
+  <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
+  <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
+    <arg name="triple" value="$(arg triple)"/>
+    <arg name="far_points" value="$(arg far_points)"/>
+    <arg name="cycles" value="$(arg cycles)"/>
+    <arg name="charge_time" value="$(arg charge_time)"/>
+    <arg name="charge_until" value="$(arg charge_until)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="results_file" value="$(arg results_file)"/>
+    <arg name="results_jsonl" value="$(arg results_jsonl)"/>
+    <arg name="record_source" value="ros"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="station" value="$(arg station)"/>
+  </include>
 
   <node pkg="rviz" type="rviz" name="rviz" if="$(arg rviz)"
         args="-d $(find leela_docking)/config/leela_docking.rviz"/>

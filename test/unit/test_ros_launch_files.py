@@ -122,3 +122,68 @@ def test_dock_client_parameters():
 def test_simulation_without_the_test_loop():
     _, nodes = load("leela_docking_simulation.launch", "headless:=true", "testing:=false")
     assert "leela_docking_testing" not in nodes and "leela_docking_core" in nodes
+
+
+def loop_params(config, node="/leela_docking_testing"):
+    """The test loop's parameters as its node reads them (checked as at its start)."""
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.testing_loop import TESTING_CHECKS, TestingParams
+    private = {k[len(node) + 1:]: v.value for k, v in config.params.items() if k.startswith(node + "/")}
+    return dataclass_from_params(TestingParams, private, prefix=node + "/", checks=TESTING_CHECKS)
+
+
+def thesis_far_points():
+    from leela_docking.verification.suites import load_suite
+    return {g["name"]: g["far_points"] for g in load_suite("thesis")["groups"]}
+
+
+def test_robot_testing_launch_runs_only_the_loop_with_the_thesis_protocol():
+    """SPEC 4: leela_Docking_testing.launch, single far point or triple:=true. On the robot:
+    no simulated time, the bring-up (leela_docking_301.launch) already running."""
+    config, nodes = load("leela_Docking_testing.launch")
+    assert set(nodes) == {"leela_docking_testing"} and nodes["leela_docking_testing"].required
+    assert "/use_sim_time" not in config.params
+    p = loop_params(config)
+    assert p.far_points == thesis_far_points()["station1_B"] == [[1.6, 0.4, 0.0]]
+    assert (p.cycles, p.charge_time, p.charge_until) == (50, 90.0, "time")
+    assert p.results_jsonl == "leela_docking_testing_runs.jsonl" and p.results_file == ""
+    assert (p.record_source, p.record_suite, p.record_group) == ("robot", "thesis", "station1_B")
+    assert p.station == "room301"
+    assert param(config, "/leela_docking_testing/station") == param(
+        load("leela_docking_301.launch")[0], "/leela_docking_core/station")
+
+
+def test_robot_testing_launch_args():
+    config, _ = load("leela_Docking_testing.launch", "triple:=true")
+    p = loop_params(config)
+    assert p.far_points == thesis_far_points()["station2_DEF"] and len(p.far_points) == 3
+    assert p.record_group == "station2_DEF"
+    config, _ = load("leela_Docking_testing.launch", "triple:=true", "far_points:=[[1.0, 2.0, 0.5]]",
+                     "cycles:=0", "charge_time:=30", "seed:=7", "results_file:=/tmp/r.jsonl",
+                     "summary_file:=/tmp/s.json", "station:=room301", "group:=setA", "charge_until:=full")
+    p = loop_params(config)
+    assert p.far_points == [[1.0, 2.0, 0.5]]
+    assert (p.cycles, p.charge_time, p.seed, p.charge_until) == (0, 30.0, 7, "full")
+    assert (p.results_jsonl, p.results_file, p.record_group) == ("/tmp/r.jsonl", "/tmp/s.json", "setA")
+
+
+def test_simulation_runs_the_same_loop_with_ros_records():
+    robot, _ = load("leela_Docking_testing.launch", "triple:=true")
+    sim, _ = load("leela_docking_simulation.launch", "headless:=true", "triple:=true",
+                  "results_jsonl:=/tmp/x.jsonl")
+    r, s = loop_params(robot), loop_params(sim)
+    assert s.far_points == r.far_points and s.record_group == r.record_group
+    assert (s.record_source, s.results_jsonl) == ("ros", "/tmp/x.jsonl")
+    assert s.cycles == 3 and s.charge_time == 5.0      # the simulation's own defaults
+    sim, _ = load("leela_docking_simulation.launch", "headless:=true")
+    assert loop_params(sim).results_jsonl == "" and loop_params(sim).far_points == [[1.6, 0.4, 0.0]]
+
+
+@pytest.mark.parametrize("name", sorted(
+    [f for f in os.listdir(LAUNCH) if f.endswith(".launch")]
+    + ["include/" + f for f in os.listdir(os.path.join(LAUNCH, "include")) if f.endswith(".launch")]))
+def test_every_launch_file_loads(name):
+    """With its defaults (the simulation headless): every substitution and condition resolves."""
+    args = ("headless:=true",) if "simulation" in name else ()
+    _, nodes = load(name, *args)
+    assert nodes

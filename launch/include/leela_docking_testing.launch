@@ -1,0 +1,41 @@
+<?xml version="1.0"?>
+<!-- The dock -> charge -> undock test loop (leela_docking_testing, thesis 7.3.1), shared by the
+     robot's leela_Docking_testing.launch and the simulation: its far points (the thesis' B, or
+     with triple:=true its three D, E, F, one at random per cycle: leela_docking_testing_triple),
+     cycles, charge step, and its results: results_file (a JSON summary of every cycle) and
+     results_jsonl (each cycle appended as a bench/verify record, for bench/verify compare).
+     The node is required: the launch ends when it has run its cycles. -->
+<launch>
+  <arg name="triple" default="false"/>
+  <!-- [[x, y, yaw], ...] in the map (m, rad), replaces the far point(s) of triple -->
+  <arg name="far_points" default=""/>
+  <arg name="cycles" default="3"/>              <!-- 0: endless -->
+  <arg name="charge_time" default="5.0"/>       <!-- s in the station (charge_until:=time) -->
+  <arg name="charge_until" default="time"/>     <!-- time | full (config/testing.yaml) -->
+  <arg name="seed" default="0"/>                <!-- the random choice of the far point -->
+  <arg name="results_file" default=""/>
+  <arg name="results_jsonl" default=""/>
+  <arg name="record_source" default="robot"/>   <!-- robot | ros -->
+  <!-- the records' group: the thesis suite's (config/verification/thesis.yaml) -->
+  <arg name="record_group" default="$(eval 'station2_DEF' if triple else 'station1_B')"/>
+  <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
+  <arg name="station" default="room301"/>
+
+  <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
+        required="true">
+    <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
+    <!-- B is testing.yaml's far_points; D, E, F as in config/verification/thesis.yaml. -->
+    <rosparam param="far_points" if="$(eval triple and arg('far_points') == '')">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
+    <rosparam param="far_points" subst_value="true" unless="$(eval arg('far_points') == '')">$(arg far_points)</rosparam>
+    <param name="cycles" value="$(arg cycles)"/>
+    <param name="charge_time" value="$(arg charge_time)"/>
+    <param name="charge_until" value="$(arg charge_until)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="results_file" value="$(arg results_file)"/>
+    <param name="results_jsonl" value="$(arg results_jsonl)"/>
+    <param name="record_source" value="$(arg record_source)"/>
+    <param name="record_group" value="$(arg record_group)"/>
+    <param name="stations_file" value="$(arg stations_file)"/>
+    <param name="station" value="$(arg station)"/>
+  </node>
+</launch>
