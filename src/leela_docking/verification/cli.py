@@ -2,7 +2,7 @@
 
     bash bench/verify [--suite thesis|wide|faults|all] [--runs N] [--camera fake|rendered]
                       [--guidance V] [--workers N] [--scheduler ADDRESS] [--replay RUN_ID]
-                      [--out DIR]
+                      [--out DIR] [--compare RESULTS_FILE]
 
 Progress (with an ETA) goes to stderr; the report folder gets runs.jsonl (one record per run),
 summary.md and the plots; the last line printed is the RESULT line (one per suite, the
@@ -41,6 +41,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     ap.add_argument("--wall-limit", type=float, default=runner.WALL_LIMIT,
                     help="s of wall time a run may take before it is recorded as hung")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("--compare", default=None, metavar="RESULTS_FILE",
+                    help="a robot's records (JSON lines) beside a simulated run of the suite (compare.py)")
     args = ap.parse_args(argv)
     if args.runs is not None and args.runs < 1:
         ap.error(f"--runs must be >= 1, got {args.runs}")
@@ -139,6 +141,9 @@ def find_run(run_id: str, args):
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(argv)
+    if args.compare:
+        from . import compare
+        return compare.main(args, argv if argv is not None else sys.argv[1:])
     try:
         if args.replay:
             return replay(args)

@@ -148,6 +148,14 @@ def plot_success_map(records: Sequence[Mapping[str, Any]], path: str, title: str
     heading, green for success, red for failure."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 6))
+    draw_success_map(ax, records, title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def draw_success_map(ax, records: Sequence[Mapping[str, Any]], title: str) -> None:
+    """The success map of ``records`` on the matplotlib axes ``ax``."""
     _station_outline(ax)
     for ok, colour, label in ((True, "tab:green", "docked"), (False, "tab:red", "failed")):
         starts = [r["start_station_frame"] for r in records
@@ -164,9 +172,6 @@ def plot_success_map(records: Sequence[Mapping[str, Any]], path: str, title: str
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_error_histograms(records: Sequence[Mapping[str, Any]], path: str, title: str) -> None:
