@@ -1,5 +1,7 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
+mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one
+                               #   docking goal where the robot stands (bench/verify --ros)
 far_points:                    # [x, y, yaw] in the map; several: one at random per cycle (triple)
   - [1.6, 0.4, 0.0]
 # The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);

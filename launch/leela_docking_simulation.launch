@@ -10,6 +10,14 @@
        roslaunch leela_docking leela_Dock.launch, leela_Undock.launch, or rviz's 2D Nav Goal. -->
   <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
+  <arg name="mode" default="cycle"/>            <!-- cycle, or dock: one docking goal from the start -->
+  <!-- The robot's start (map, m and rad); empty: the station's approach point. -->
+  <arg name="x" default=""/>
+  <arg name="y" default=""/>
+  <arg name="yaw" default=""/>
+  <!-- The simulation's and the docking core's parameter files (bench/verify's ROS runs write their own). -->
+  <arg name="params_file" default="$(find leela_docking)/config/simulation.yaml"/>
+  <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
   <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
   <arg name="far_points" default=""/>           <!-- [[x, y, yaw], ...] (map) instead -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
@@ -31,6 +39,10 @@
   <include file="$(find leela_docking)/launch/include/simulation_world.launch">
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="x" value="$(arg x)"/>
+    <arg name="y" value="$(arg y)"/>
+    <arg name="yaw" value="$(arg yaw)"/>
+    <arg name="params_file" value="$(arg params_file)"/>
     <arg name="initial_soc" value="$(arg initial_soc)"/>
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="initial_station" value="$(arg station)"/>
@@ -41,6 +53,7 @@
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="docking_params" value="$(arg docking_params)"/>
     <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
     <arg name="lidar" value="true"/>
     <arg name="connector" value="false"/>
@@ -51,6 +64,7 @@
     <arg name="triple" value="$(arg triple)"/>
     <arg name="far_points" value="$(arg far_points)"/>
     <arg name="cycles" value="$(arg cycles)"/>
+    <arg name="mode" value="$(arg mode)"/>
     <arg name="charge_time" value="$(arg charge_time)"/>
     <arg name="charge_until" value="$(arg charge_until)"/>
     <arg name="seed" value="$(arg seed)"/>

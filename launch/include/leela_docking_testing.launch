@@ -10,6 +10,9 @@
   <!-- [[x, y, yaw], ...] in the map (m, rad), replaces the far point(s) of triple -->
   <arg name="far_points" default=""/>
   <arg name="cycles" default="3"/>              <!-- 0: endless -->
+  <!-- cycle: far point, approach point, dock, charge, undock; dock: one docking goal where the
+       robot stands (how bench/verify's ROS runs replay dock-mode runs) -->
+  <arg name="mode" default="cycle"/>
   <arg name="charge_time" default="5.0"/>       <!-- s in the station (charge_until:=time) -->
   <arg name="charge_until" default="time"/>     <!-- time | full (config/testing.yaml) -->
   <arg name="seed" default="0"/>                <!-- the random choice of the far point -->
@@ -28,6 +31,7 @@
     <rosparam param="far_points" if="$(eval triple and arg('far_points') == '')">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
     <rosparam param="far_points" subst_value="true" unless="$(eval arg('far_points') == '')">$(arg far_points)</rosparam>
     <param name="cycles" value="$(arg cycles)"/>
+    <param name="mode" value="$(arg mode)"/>
     <param name="charge_time" value="$(arg charge_time)"/>
     <param name="charge_until" value="$(arg charge_until)"/>
     <param name="seed" value="$(arg seed)"/>

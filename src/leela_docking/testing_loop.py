@@ -36,6 +36,8 @@ class TestingParams:
     __test__ = False                   # not a pytest test class, whatever its name
 
     cycles: int = 3                    # cycles to run; 0 runs forever
+    mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock;
+                                       #   dock: one docking goal where the robot stands (bench/verify --ros)
     far_points: list = field(default_factory=lambda: [[1.6, 0.4, 0.0]])  # [x, y, yaw] in map
     charge_until: str = "time"         # time: stand charge_time; full: until the battery is full
     charge_time: float = 5.0           # s standing in the station (thesis verification: 90 s)
@@ -71,7 +73,10 @@ def _positive(v) -> Optional[str]:
     return None if v > 0 else "must be > 0"
 
 
+MODES = ("cycle", "dock")
+
 TESTING_CHECKS = {
+    "mode": lambda v: None if v in MODES else f"must be one of {list(MODES)}",
     "far_points": check_far_points,
     "cycles": _non_negative,
     "charge_until": lambda v: None if v in CHARGE_UNTIL else f"must be one of {list(CHARGE_UNTIL)}",
@@ -307,7 +312,7 @@ def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optiona
     record: Dict[str, Any] = {
         "version": RECORD_VERSION, "run_id": f"{ctx.session}-{n:05d}", "suite": ctx.suite,
         "group": ctx.group, "seed": int(ctx.seed), "source": ctx.source,
-        "config": dict(ctx.config, mode="cycle", station=ctx.station.name, start=far, index=n),
+        "config": dict(ctx.config, mode=cycle.get("mode", "cycle"), station=ctx.station.name, start=far, index=n),
         "success": False, "result": code, "result_name": _result_name(code), "failure": "",
         "phase": "", "message": cycle.get("dock_message") or "", "lateral_mm": None,
         "longitudinal_mm": None, "yaw_deg": None,
@@ -333,7 +338,9 @@ def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optiona
             record.update(alignment_fields(measured))
             record["alignment_source"] = "ground_truth" if truth is not None else "station_estimate"
         undock = cycle.get("undock_result")
-        if undock == DockingResult.SUCCESS and step != "undock":
+        if cycle.get("mode") == "dock":          # one docking goal, no undock
+            record["success"] = True
+        elif undock == DockingResult.SUCCESS and step != "undock":
             record["success"] = True
         else:
             record.update(failure="undock_" + (_result_name(undock) or "NONE"), phase="UNDOCKING",

@@ -302,11 +302,11 @@ def test_ros_runs_get_the_runs_start_noise_and_seed():
     config = suites.draw_runs(suites.load_suite("thesis", STATIONS), 1, STATIONS)[0]
     params = ros_runner.simulation_params(config)
     assert params["fake_move_base"]["navigation"]["position_sigma"] == config["noise"]["navigation"]["position_sigma"]
-    seeds = {params[n]["seed"] for n in ("leela_simulator", "fake_marker", "fake_move_base")}
-    assert len(seeds) == 3 and all(0 <= s < 2 ** 31 - 1 for s in seeds)
     command = ros_runner.launch_command(config, {"simulation": "S", "docking": "D", "results": "R"}, 12345)
     assert command[:3] == ["roslaunch", "-p", "12345"]
     assert f"x:={config['start'][0]!r}" in command and "mode:=cycle" in command and "params_file:=S" in command
+    assert f"seed:={config['seed'] % ros_runner.SEED_MODULUS}" in command
+    assert "far_points:=" + json.dumps([config["start"]]) in command
 
 
 def test_ros_runs_refuse_faults_that_only_the_lockstep_world_injects():

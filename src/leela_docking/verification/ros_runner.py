@@ -28,7 +28,7 @@ import numpy as np
 
 from . import report, runner
 
-SEED_MODULUS = 2 ** 31 - 1         # the nodes' seeds are ROS int parameters
+SEED_MODULUS = 2 ** 31 - 16        # the nodes' seeds (ROS int parameters) are seed .. seed + 4
 
 
 class RosRunError(RuntimeError):
@@ -43,16 +43,13 @@ def check_runnable(config: Mapping[str, Any]) -> None:
 
 
 def simulation_params(config: Mapping[str, Any]) -> Dict[str, Any]:
-    """config/simulation.yaml with the run's noise overrides and seeds."""
+    """config/simulation.yaml with the run's noise overrides (the seeds are the launch's ``seed``
+    arg: the simulator seed, fake_marker seed + 1, fake_move_base seed + 2, ...)."""
     params = copy.deepcopy(runner.package_files()["simulation"])
     noise = config.get("noise", {})
-    seed = int(config["seed"]) % SEED_MODULUS
     params["leela_simulator"].setdefault("motor", {}).update(noise.get("motor", {}))
     params["fake_marker"].setdefault("camera", {}).update(noise.get("camera", {}))
     params["fake_move_base"].setdefault("navigation", {}).update(noise.get("navigation", {}))
-    params["leela_simulator"]["seed"] = seed
-    params["fake_marker"]["seed"] = (seed + 1) % SEED_MODULUS
-    params["fake_move_base"]["seed"] = (seed + 2) % SEED_MODULUS
     return params
 
 
@@ -71,10 +68,13 @@ def free_port() -> int:
 def launch_command(config: Mapping[str, Any], files: Mapping[str, str], port: int) -> List[str]:
     x, y, yaw = config["start"]
     args = {"headless": "true", "cycles": "1", "mode": config["mode"], "x": repr(x), "y": repr(y),
-            "yaw": repr(yaw), "station": config["station"], "camera": config.get("camera", "fake"),
+            "yaw": repr(yaw), "seed": str(int(config["seed"]) % SEED_MODULUS),
+            "station": config["station"], "camera": config.get("camera", "fake"),
             "params_file": files["simulation"], "docking_params": files["docking"],
             "results_jsonl": files["results"], "record_source": "ros",
             "charge_time": repr(float(config.get("charge_time", 5.0)))}
+    if config["mode"] == "cycle":       # the run starts at its far point: the loop's leg 1
+        args["far_points"] = json.dumps([list(config["start"])])
     guidance = config.get("docking", {}).get("guidance")
     if guidance is not None:
         args["guidance"] = str(guidance)
@@ -97,6 +97,11 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
         yaml.safe_dump(docking_params(config), f)
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1")
+    # The nodes import the package from the catkin devel space (with its generated messages),
+    # not from a source folder a test put first on the path.
+    source = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+    env["PYTHONPATH"] = os.pathsep.join(p for p in env.get("PYTHONPATH", "").split(os.pathsep)
+                                        if p and os.path.normpath(p) != source)
     started = time.monotonic()
     with open(files["log"], "w") as log:
         process = subprocess.Popen(launch_command(config, files, port), stdout=log, stderr=subprocess.STDOUT,
@@ -116,6 +121,10 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
     got = records[-1]
     for key in ("run_id", "suite", "group", "seed", "config"):
         got[key] = record[key]
+    # Where the run started, as the lockstep record has it (the loop reads it from the ground
+    # truth, which may not have reached it yet in dock mode).
+    station = runner.package_files()["stations"].get(config["station"])
+    got["start_station_frame"] = runner._station_frame(station, config["start"])
     got["source"] = "ros"
     got["ros_log"] = files["log"]
     return got

@@ -1,0 +1,25 @@
+"""bench/verify's ROS path for real: a run's start and noise through leela_docking_simulation.launch
+(one roslaunch with its own master) ends as the lockstep run does."""
+import shutil
+
+import pytest
+
+from leela_docking.verification import ros_runner, runner, suites
+
+STATIONS = runner.package_files()["stations"]
+
+
+@pytest.mark.skipif(shutil.which("roslaunch") is None, reason="needs the ROS environment (scripts/env.sh)")
+def test_a_dock_run_through_the_ros_graph_ends_as_in_the_lockstep_world(tmp_path):
+    suite = suites.check_suite({"name": "r", "mode": "dock", "runs": 1, "seed": 5, "groups": [
+        {"name": "g", "station": "room301", "start": {
+            "distance": {"uniform": [0.8, 0.9]}, "bearing_deg": 0.0, "heading_deg": 0.0}}]}, "r", STATIONS)
+    config = suites.draw_runs(suite, 1, STATIONS)[0]
+    lockstep = runner.run_one(config)
+    ros = ros_runner.ros_run(config, timeout=240.0, keep=str(tmp_path))
+    assert lockstep["success"], lockstep["message"]
+    assert ros["success"], f"{ros['failure']}: {ros['message']} (log {ros.get('ros_log')})"
+    assert ros["source"] == "ros" and ros["run_id"] == config["run_id"]
+    assert ros["start_station_frame"] == lockstep["start_station_frame"]
+    assert abs(ros["lateral_mm"]) < 10.0 and abs(ros["yaw_deg"]) < 2.0
+    assert abs(ros["dock_time_s"] - lockstep["dock_time_s"]) < 0.5 * lockstep["dock_time_s"]
