@@ -103,8 +103,12 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
     env["PYTHONPATH"] = os.pathsep.join(p for p in env.get("PYTHONPATH", "").split(os.pathsep)
                                         if p and os.path.normpath(p) != source)
     started = time.monotonic()
+    command = launch_command(config, files, port)
+    with open(os.path.join(folder, "command.sh"), "w") as f:   # to watch it: add headless:=false
+        f.write("# source scripts/env.sh first; add headless:=false to watch the run in rviz\n"
+                + " ".join(command[:1] + command[3:]) + "\n")
     with open(files["log"], "w") as log:
-        process = subprocess.Popen(launch_command(config, files, port), stdout=log, stderr=subprocess.STDOUT,
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                    env=env, start_new_session=True)
         try:
             process.wait(timeout=timeout)
