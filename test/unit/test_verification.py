@@ -225,11 +225,12 @@ def test_summary_and_result_line():
 
 def test_jsonl_round_trip_and_a_bad_line_named(tmp_path):
     path = str(tmp_path / "runs.jsonl")
-    report.write_jsonl(path, [{"run_id": "a", "x": 1}, {"run_id": "b", "x": 2}])
+    records = [dict(runner._blank_record({"run_id": name, "suite": "s"}), failure="MARKERS_LOST") for name in "ab"]
+    report.write_jsonl(path, records)
     assert [r["run_id"] for r in report.read_jsonl(path)] == ["a", "b"]
     with open(path, "a") as f:
         f.write("{not json\n")
-    with pytest.raises(ValueError, match=":3:"):
+    with pytest.raises(ValueError, match=":3:"):       # records.RecordError is a ValueError
         report.read_jsonl(path)
 
 

@@ -148,10 +148,7 @@ def plot_success_maps(compared, simulated, names: Tuple[str, str], path: str, ti
     fig, axes = plt.subplots(1, 2, figsize=(13, 6), sharex=True, sharey=True)
     for ax, records, name in zip(axes, (compared, simulated), names):
         report.draw_success_map(ax, records, f"{name} ({len(records)} runs)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    report.save_figure(plt, fig, path, title)
 
 
 def plot_error_histograms(compared, simulated, names: Tuple[str, str], path: str, title: str) -> None:
@@ -179,10 +176,7 @@ def plot_error_histograms(compared, simulated, names: Tuple[str, str], path: str
         ax.set_xlabel(label)
         ax.set_ylabel("fraction of docked runs")
         ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    report.save_figure(plt, fig, path, title)
 
 
 def write_plots(compared, simulated, side: str, folder: str, suite: str) -> List[str]:

@@ -83,20 +83,9 @@ def write_jsonl(path: str, records: Iterable[Mapping[str, Any]]) -> None:
 
 
 def read_jsonl(path: str) -> List[Dict[str, Any]]:
-    """Records of a runs.jsonl; ValueError naming the line that is not a JSON object."""
-    records = []
-    with open(path) as f:
-        for number, line in enumerate(f, start=1):
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as error:
-                raise ValueError(f"{path}:{number}: not JSON ({error})") from None
-            if not isinstance(record, dict) or "run_id" not in record:
-                raise ValueError(f"{path}:{number}: not a run record (no run_id)")
-            records.append(record)
-    return records
+    """The checked records of a runs.jsonl (records.read_records: a bad line is named)."""
+    from .records import read_records
+    return read_records(path)
 
 
 def markdown(title: str, summaries: Mapping[str, Mapping[str, Any]], meta: Mapping[str, Any],
@@ -130,6 +119,15 @@ def markdown(title: str, summaries: Mapping[str, Mapping[str, Any]], meta: Mappi
 
 # -- plots ---------------------------------------------------------------------------------------
 
+def save_figure(plt, fig, path: str, title: str = "") -> None:
+    """Title (as a suptitle, when given), lay out, write and close ``fig``."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _pyplot():
     import matplotlib
     matplotlib.use("Agg")
@@ -149,9 +147,7 @@ def plot_success_map(records: Sequence[Mapping[str, Any]], path: str, title: str
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 6))
     draw_success_map(ax, records, title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(plt, fig, path)
 
 
 def draw_success_map(ax, records: Sequence[Mapping[str, Any]], title: str) -> None:
@@ -185,10 +181,7 @@ def plot_error_histograms(records: Sequence[Mapping[str, Any]], path: str, title
         ax.set_xlabel(f"{key.replace('_', ' ').rsplit(' ', 1)[0]} at contact ({unit})")
         ax.set_ylabel("runs")
         ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(plt, fig, path, title)
 
 
 def plot_failure_paths(records: Sequence[Mapping[str, Any]], path: str, title: str, limit: int = 40) -> None:
@@ -216,9 +209,7 @@ def plot_failure_paths(records: Sequence[Mapping[str, Any]], path: str, title: s
     ax.grid(alpha=0.3)
     if labelled:
         ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(plt, fig, path)
 
 
 def write_plots(records: Sequence[Mapping[str, Any]], folder: str, suite: str) -> List[str]:
