@@ -97,10 +97,12 @@ class CameraSource:
     """What the camera delivers for one frame: (marker id, camera_T_marker) per detected marker.
 
     ``map_T_camera`` is the true optical frame in the map at the frame's stamp,
-    ``previous_map_T_camera`` one exposure earlier (for motion blur), ``angular_speed`` the
-    camera's yaw rate (rad/s)."""
+    ``previous_map_T_camera`` one exposure earlier (for motion blur; None unless
+    ``uses_previous_frame``), ``angular_speed`` the camera's yaw rate (rad/s)."""
 
-    def observe(self, map_T_camera: Transform3D, previous_map_T_camera: Transform3D,
+    uses_previous_frame = False
+
+    def observe(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D],
                 angular_speed: float, stamp: float) -> List[Tuple[int, Transform3D]]:
         raise NotImplementedError
 
@@ -303,13 +305,15 @@ class LockstepWorld:
             self.counts["frames_dropped"] += 1
             return
         blacked_out = self.blackout.active(now, 1.0 / t.camera_rate)
-        earlier = truth
-        for stamp, pose in reversed(self._truth_history):
-            earlier = pose
-            if stamp <= now - t.camera_exposure + 1e-9:
-                break
         map_T_camera = pose3d(truth).compose(self.true_base_T_camera)
-        previous = pose3d(earlier).compose(self.true_base_T_camera)
+        previous = None
+        if self.camera.uses_previous_frame:       # motion blur over the exposure
+            earlier = truth
+            for stamp, pose in reversed(self._truth_history):
+                earlier = pose
+                if stamp <= now - t.camera_exposure + 1e-9:
+                    break
+            previous = pose3d(earlier).compose(self.true_base_T_camera)
         angular_speed = 0.0
         if self._previous_camera is not None and now > self._previous_camera[0]:
             angular_speed = wrap_angle(truth.yaw - self._previous_camera[1]) / (now - self._previous_camera[0])
