@@ -332,3 +332,13 @@ def test_agreement_of_lockstep_and_ros_records():
     shifted = ros_runner.agreement(records(30, 30, 2.0), records(30, 30, 6.0))
     assert not shifted["checks"]["lateral_mm"]
     assert "| success |" in ros_runner.agreement_table(shifted)
+
+
+def test_a_run_that_kills_its_worker_loses_only_itself():
+    configs = suites.draw_runs(dock_suite(), 3, STATIONS)
+    configs[1]["harness_fault"] = "crash"
+    with runner.local_executor(2) as executor:
+        records = {r["run_id"]: r for r in runner.run_many(configs, executor)}
+    assert sorted(records) == ["t-00000", "t-00001", "t-00002"]
+    assert records["t-00001"]["failure"] == "harness_error" and "worker" in records["t-00001"]["message"]
+    assert records["t-00000"]["success"] and records["t-00002"]["success"]

@@ -216,6 +216,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         for name in names:
             results.append(evaluate(name, args, executor, out))
+            if client is None and executor is not None and getattr(executor, "_broken", False):
+                executor.shutdown()                 # a worker died: a fresh pool for the next suite
+                executor = runner.local_executor(workers)
     finally:
         if executor is not None and client is None:
             executor.shutdown()

@@ -176,6 +176,11 @@ def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT, session_l
         if fault == "hang":
             while True:
                 watch()
+        if fault == "crash":                       # a worker process dying under its run
+            import multiprocessing
+            if multiprocessing.parent_process() is not None:
+                os._exit(3)
+            raise RuntimeError("harness_fault: crash (in-process: raised instead)")
         _run(world, station, machine, config, record)
     except Exception as error:  # noqa: BLE001 - a broken run is a record, never a stop
         record["success"] = False
@@ -248,18 +253,33 @@ def dask_executor(address: str, connect_timeout: float = 10.0):
 def run_many(configs: Iterable[Mapping[str, Any]], executor: Optional[concurrent.futures.Executor],
              wall_limit: float = WALL_LIMIT) -> Iterator[Dict[str, Any]]:
     """Records of ``configs``, as they complete (in-process when ``executor`` is None). A run
-    whose worker died is a failed record too."""
+    whose worker died is a failed record too: when a local process pool breaks, the runs it had
+    not finished are run again one by one, each in a pool of its own, so only the run that kills
+    its worker is lost."""
     configs = list(configs)
     if executor is None:
         for config in configs:
             yield run_one(config, wall_limit)
         return
     futures = {executor.submit(run_one, config, wall_limit): config for config in configs}
+    orphans = []
     for future in concurrent.futures.as_completed(futures):
         try:
             yield future.result()
+        except concurrent.futures.process.BrokenProcessPool:
+            orphans.append(futures[future])
         except Exception as error:  # noqa: BLE001 - a dead worker loses only its run
-            record = _blank_record(futures[future])
-            record["failure"] = "harness_error"
-            record["message"] = f"the worker failed: {type(error).__name__}: {error}"
-            yield record
+            yield _worker_failed(futures[future], error)
+    for config in sorted(orphans, key=lambda c: c.get("index", 0)):
+        with local_executor(1) as alone:
+            try:
+                yield alone.submit(run_one, config, wall_limit).result()
+            except Exception as error:  # noqa: BLE001
+                yield _worker_failed(config, error)
+
+
+def _worker_failed(config: Mapping[str, Any], error: Exception) -> Dict[str, Any]:
+    record = _blank_record(config)
+    record["failure"] = "harness_error"
+    record["message"] = f"the worker failed: {type(error).__name__}: {error}"
+    return record
