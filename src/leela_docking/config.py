@@ -67,14 +67,18 @@ def reject_unknown(source: Mapping[str, Any], known, prefix: str = "") -> None:
 
 
 def dataclass_from_params(cls, source: Mapping[str, Any], prefix: str = "",
-                          checks: Mapping[str, Callable[[Any], Optional[str]]] = None):
+                          checks: Mapping[str, Callable[[Any], Optional[str]]] = None,
+                          moved: Optional[Mapping[str, str]] = None):
     """Build the dataclass ``cls`` from ``source``: defaults from the class, unknown keys rejected.
 
     Numeric fields must be numbers; ``checks`` maps a field to a function returning an error text
-    (or None) for its value.
+    (or None) for its value (see ``in_range`` and the checks below). ``moved`` names parameters
+    whose value now lives elsewhere (``reject_moved``); such a key is refused even where it is
+    still a field of ``cls`` (filled in by the caller from its one home).
     """
     checks = checks or {}
-    names = [f.name for f in fields(cls)]
+    reject_moved(source, moved or {}, prefix)
+    names = [f.name for f in fields(cls) if f.name not in (moved or {})]
     reject_unknown(source, names, prefix)
     values = {}
     for f in fields(cls):
@@ -94,16 +98,99 @@ def dataclass_from_params(cls, source: Mapping[str, Any], prefix: str = "",
                 value = read_string(source, f.name, prefix=prefix)
         values[f.name] = value
     instance = cls(**values)
-    for name, check in checks.items():
-        problem = check(getattr(instance, name))
-        if problem:
-            raise ConfigError(prefix + name, f"{problem}, got {getattr(instance, name)!r}")
+    run_checks(instance, checks, prefix)
     return instance
 
 
-def positive(value) -> Optional[str]:
-    return None if value > 0 else "must be > 0"
+# -- checks ---------------------------------------------------------------------------------
+# A check takes a parameter's value and returns None when it is good, else what is wrong with it
+# ("must be > 0"); the readers above add the name and the value. One set for every parameter of
+# the package: build a range with ``in_range``, join several with ``all_of``.
+Check = Callable[[Any], Optional[str]]
 
 
-def non_negative(value) -> Optional[str]:
-    return None if value >= 0 else "must be >= 0"
+def _number_text(v: float) -> str:
+    return f"{v:g}"
+
+
+def in_range(low: Optional[float] = None, high: Optional[float] = None, *, low_open: bool = False,
+             high_open: bool = False, note: str = "") -> Check:
+    """A check that a number lies in [low, high] (either end open, or absent: no limit there).
+
+    ``note`` is added to the message: a unit ("Hz") or what a limit value means ("(0: never)").
+    """
+    if low is None and high is None:
+        raise ValueError("in_range needs a low or a high limit")
+    if low is not None and high is not None:
+        text = (f"must be in {'(' if low_open else '['}{_number_text(low)}, {_number_text(high)}"
+                f"{')' if high_open else ']'}")
+    elif low is not None:
+        text = f"must be {'>' if low_open else '>='} {_number_text(low)}"
+    else:
+        text = f"must be {'<' if high_open else '<='} {_number_text(high)}"
+    if note:
+        text += " " + note
+
+    def check(value) -> Optional[str]:
+        if low is not None and not (value > low if low_open else value >= low):
+            return text
+        if high is not None and not (value < high if high_open else value <= high):
+            return text
+        return None
+    return check
+
+
+def at_least(low: float, note: str = "") -> Check:
+    """``value >= low``."""
+    return in_range(low, note=note)
+
+
+def greater_than(low: float, note: str = "") -> Check:
+    """``value > low``."""
+    return in_range(low, low_open=True, note=note)
+
+
+positive: Check = greater_than(0.0)
+non_negative: Check = at_least(0.0)
+probability: Check = in_range(0.0, 1.0)
+
+
+def finite(value) -> Optional[str]:
+    """A number that is neither NaN nor infinite (``read_number`` checks this for every number)."""
+    return None if isinstance(value, (int, float)) and math.isfinite(value) else "must be finite"
+
+
+def one_of(choices, text: str = "") -> Check:
+    """``value in choices``; the message lists them (or says ``text``)."""
+    options = tuple(choices)
+    message = text or f"must be one of {list(options)}"
+    return lambda value: None if value in options else message
+
+
+def all_of(*checks: Check) -> Check:
+    """The first problem any of ``checks`` finds."""
+    def check(value) -> Optional[str]:
+        for c in checks:
+            problem = c(value)
+            if problem:
+                return problem
+        return None
+    return check
+
+
+def run_checks(instance, checks: Mapping[str, Check], prefix: str = "") -> None:
+    """Apply ``checks`` (field name -> check) to a dataclass instance; ConfigError naming the
+    first bad field, with its value."""
+    for name, check in checks.items():
+        value = getattr(instance, name)
+        problem = check(value)
+        if problem:
+            raise ConfigError(prefix + name, f"{problem}, got {value!r}")
+
+
+def reject_moved(source: Mapping[str, Any], moved: Mapping[str, str], prefix: str = "") -> None:
+    """A parameter that was removed because its value lives elsewhere now: a clear error that
+    says where (``moved`` maps its name to that place), not a silently ignored value."""
+    for name in sorted(moved):
+        if name in source:
+            raise ConfigError(prefix + name, f"is no longer a parameter: {moved[name]}")

@@ -24,6 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
+from .config import at_least, in_range, non_negative, one_of, positive
+
 START_BYTE = 0x05
 REQUEST_SIZE = 4             # bytes of a request frame
 RESPONSE_SIZE = 8            # bytes of a response frame
@@ -248,9 +250,9 @@ class AdcScaling:
 
 
 ADC_CHECKS = {
-    "adc_reference": lambda v: None if v > 0 else "must be > 0",
-    "adc_counts": lambda v: None if v >= 1 else "must be >= 1",
-    "divider_ratio": lambda v: None if v >= 1 else "must be >= 1 (a divider only divides)",
+    "adc_reference": positive,
+    "adc_counts": at_least(1),
+    "divider_ratio": at_least(1, "(a divider only divides)"),
     "current_sensitivity": lambda v: None if v != 0 else "must not be 0",
 }
 
@@ -285,21 +287,19 @@ class ConnectorParams:
                           self.current_sensitivity, self.current_zero_offset)
 
 
-def _rate(v) -> Optional[str]:
-    return None if 0 < v <= 200 else "must be in (0, 200] Hz"
-
+_rate = in_range(0, 200, low_open=True, note="Hz")
 
 CONNECTOR_CHECKS = dict(ADC_CHECKS)
 CONNECTOR_CHECKS.update({
-    "baud": lambda v: None if v in (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200,
-                                    230400) else "must be a standard baud rate",
+    "baud": one_of((1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400),
+                   "must be a standard baud rate"),
     "slow_rate": _rate,
     "fast_rate": _rate,
-    "silence_timeout": lambda v: None if v > 0 else "must be > 0",
-    "reconnect_interval": lambda v: None if v > 0 else "must be > 0",
-    "charging_current_threshold": lambda v: None if v >= 0 else "must be >= 0",
-    "warn_throttle": lambda v: None if v >= 0 else "must be >= 0",
-    "design_capacity": lambda v: None if v > 0 else "must be > 0",
+    "silence_timeout": positive,
+    "reconnect_interval": positive,
+    "charging_current_threshold": non_negative,
+    "warn_throttle": non_negative,
+    "design_capacity": positive,
 })
 
 

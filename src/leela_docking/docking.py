@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
-from .config import dataclass_from_params, non_negative, positive
+from .config import dataclass_from_params, in_range, non_negative, one_of, positive
 from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
 from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, DockingResult, DockingState,
                      DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
@@ -95,9 +95,10 @@ class DockingParams:
                        "min_speed": non_negative, "slowdown_distance": non_negative,
                        "contact_debounce": non_negative, "charging_current_threshold": non_negative,
                        "charging_voltage_threshold": non_negative,
-                       "guidance": lambda v: None if v in VARIANTS else f"must be one of {list(VARIANTS)}",
-                       "search_angular_speed": lambda v: None if 0 < v <= 0.15 else
-                       "must be in (0, 0.15] rad/s: detection degrades above 0.15 rad/s (SPEC 3)"})
+                       "guidance": one_of(VARIANTS),
+                       "search_angular_speed": in_range(
+                           0, 0.15, low_open=True,
+                           note="rad/s: detection degrades above 0.15 rad/s (SPEC 3)")})
         if isinstance(source.get("guidance"), (int, float)) and not isinstance(source.get("guidance"), bool):
             source = dict(source, guidance=str(source["guidance"]))  # YAML reads `guidance: 1` as int
         return dataclass_from_params(DockingParams, source, prefix, checks)

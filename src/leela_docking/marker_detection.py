@@ -37,6 +37,7 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
+from .config import at_least, in_range, non_negative, one_of, positive
 from .errors import ConfigError
 from .geometry import Transform3D
 from .station import Station, StationDatabase
@@ -183,26 +184,22 @@ class DetectorParams:
     upright_max_tilt_deg: float = 15.0        # deg, the station's z axis this close to the camera's up (-y)
 
 
-def _choice(options):
-    return lambda v: None if v in options else f"must be one of {sorted(options)}"
-
-
 DETECTOR_CHECKS = {
     "dictionary": lambda v: None if v == "" or v in DICTIONARIES else f"must be '' or one of {list(DICTIONARIES)}",
-    "corner_refinement": _choice(CORNER_REFINEMENTS),
-    "border_margin": lambda v: None if v >= 0 else "must be >= 0",
-    "roi_margin": lambda v: None if v >= 0 else "must be >= 0",
-    "roi_min_margin": lambda v: None if v >= 0 else "must be >= 0",
-    "full_search_period": lambda v: None if v >= 1 else "must be >= 1",
-    "full_search_downscale": lambda v: None if 0.1 <= v <= 1 else "must be in [0.1, 1]",
+    "corner_refinement": one_of(sorted(CORNER_REFINEMENTS)),
+    "border_margin": non_negative,
+    "roi_margin": non_negative,
+    "roi_min_margin": non_negative,
+    "full_search_period": at_least(1),
+    "full_search_downscale": in_range(0.1, 1),
     "roi_threshold_window": lambda v: None if v >= 3 and v % 2 == 1 else "must be an odd number >= 3",
-    "ambiguity_ratio": lambda v: None if 0 < v <= 1 else "must be in (0, 1]",
-    "joint_ambiguity_ratio": lambda v: None if 0 < v <= 1 else "must be in (0, 1]",
-    "ambiguity_max_angle_deg": lambda v: None if v >= 0 else "must be >= 0",
-    "consistency_angle_deg": lambda v: None if 0 < v <= 180 else "must be in (0, 180]",
-    "track_timeout": lambda v: None if v >= 0 else "must be >= 0",
-    "max_reprojection_error": lambda v: None if v > 0 else "must be > 0",
-    "upright_max_tilt_deg": lambda v: None if 0 < v < 90 else "must be in (0, 90)",
+    "ambiguity_ratio": in_range(0, 1, low_open=True),
+    "joint_ambiguity_ratio": in_range(0, 1, low_open=True),
+    "ambiguity_max_angle_deg": non_negative,
+    "consistency_angle_deg": in_range(0, 180, low_open=True),
+    "track_timeout": non_negative,
+    "max_reprojection_error": positive,
+    "upright_max_tilt_deg": in_range(0, 90, low_open=True, high_open=True),
 }
 
 
@@ -220,7 +217,7 @@ class MarkerDetectorNodeParams:
     warn_period: float = 5.0          # s, throttle of the warnings about dropped frames
 
 
-MARKER_DETECTOR_NODE_CHECKS = {"warn_period": lambda v: None if v > 0 else "must be > 0"}
+MARKER_DETECTOR_NODE_CHECKS = {"warn_period": positive}
 
 
 # --------------------------------------------------------------------------------------------

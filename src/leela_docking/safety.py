@@ -33,7 +33,7 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import dataclass_from_params, positive
+from .config import dataclass_from_params, in_range, positive
 from .geometry import TWO_PI, Transform3D, rotation_from_quaternion, wrap_angle
 
 N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
@@ -366,8 +366,8 @@ class LidarSafetyParams:
     def from_params(source, prefix: str = "") -> "LidarSafetyParams":
         checks = {name: positive for name in ("aD", "bD", "cD", "aU", "bU", "cU", "scan_timeout",
                                               "silence_rate", "mask_tf_max_age")}
-        checks["max_tilt"] = lambda v: None if 0.0 <= v < math.pi / 2 else "must be in [0, pi/2)"
-        checks["station_mask_margin"] = lambda v: None if 0.0 <= v <= 0.5 else "must be in [0, 0.5]"
+        checks["max_tilt"] = in_range(0.0, math.pi / 2, high_open=True, note="rad (pi/2)")
+        checks["station_mask_margin"] = in_range(0.0, 0.5)
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
     def dock_zone(self) -> Zone:

@@ -26,9 +26,9 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import dataclass_from_params, positive, reject_unknown
+from .config import dataclass_from_params, in_range, positive, reject_unknown
 from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
-from .errors import ConfigError, DockingResult, DockingState
+from .errors import DockingResult, DockingState
 from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
@@ -79,9 +79,8 @@ def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, Session
                                   "camera_tf_timeout": positive, "diagnostic_period": positive})
     session = dataclass_from_params(
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
-        {name: positive for name in SessionParams.__dataclass_fields__})
-    if session.tracker_smoothing > 1.0:
-        raise ConfigError(prefix + "tracker_smoothing", f"must be in (0, 1], got {session.tracker_smoothing!r}")
+        dict({name: positive for name in SessionParams.__dataclass_fields__},
+             tracker_smoothing=in_range(0, 1, low_open=True)))
     machine = DockingParams.from_params(
         {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix)
     return node, session, machine

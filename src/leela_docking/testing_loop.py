@@ -12,6 +12,7 @@ import statistics
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, NamedTuple, Optional
 
+from .config import non_negative, one_of, positive
 from .errors import DockingResult
 from .sim.battery import SupplyStatus
 
@@ -52,22 +53,14 @@ def check_far_points(points) -> Optional[str]:
     return None
 
 
-def _non_negative(v) -> Optional[str]:
-    return None if v >= 0 else "must be >= 0"
-
-
-def _positive(v) -> Optional[str]:
-    return None if v > 0 else "must be > 0"
-
-
 TESTING_CHECKS = {
     "far_points": check_far_points,
-    "cycles": _non_negative,
-    "charge_until": lambda v: None if v in CHARGE_UNTIL else f"must be one of {list(CHARGE_UNTIL)}",
-    "charge_time": _non_negative,
-    "charge_timeout": _positive,
-    "full_voltage": _positive,
-    "full_current": _positive,
+    "cycles": non_negative,
+    "charge_until": one_of(CHARGE_UNTIL),
+    "charge_time": non_negative,
+    "charge_timeout": positive,
+    "full_voltage": positive,
+    "full_current": positive,
 }
 
 

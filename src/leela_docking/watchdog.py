@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
-from .config import positive
+from .config import at_least, in_range, non_negative, positive
 
 Command = Tuple[float, float, float, float, float, float]
 COMPONENTS = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
@@ -73,9 +73,9 @@ class WatchdogParams:
 
 WATCHDOG_CHECKS = {
     "timeout": positive,
-    "release_after": lambda v: None if v >= 0 else "must be >= 0 (0 = never)",
-    "check_rate": lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz",
-    "warn_throttle": lambda v: None if v >= 0 else "must be >= 0",
+    "release_after": at_least(0, "(0 = never)"),
+    "check_rate": in_range(0, 1000, low_open=True, note="Hz"),
+    "warn_throttle": non_negative,
 }
 
 

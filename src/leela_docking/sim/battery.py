@@ -40,6 +40,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
+from ..config import in_range, non_negative, positive, probability
+
 SECONDS_PER_HOUR = 3600.0
 # Keeps the charge overpotential finite at 100 % (the "+ 0.01" in the module docstring).
 FULL_MARGIN = 0.01
@@ -81,27 +83,19 @@ class BatteryParams:
     max_step: float = 1.0              # s, longest integration step of the state of charge
 
 
-def _positive(v) -> Optional[str]:
-    return None if v > 0 else "must be > 0"
-
-
-def _non_negative(v) -> Optional[str]:
-    return None if v >= 0 else "must be >= 0"
-
-
 BATTERY_CHECKS = {
-    "capacity": _positive,
-    "initial_soc": lambda v: None if 0.0 <= v <= 1.0 else "must be in [0, 1]",
-    "empty_voltage": _positive,
-    "full_voltage": _positive,
-    "internal_resistance": _positive,
-    "polarization": _non_negative,
-    "load_current": _non_negative,
-    "charge_current": _positive,
-    "charge_voltage": _positive,
-    "end_current": _positive,
-    "float_voltage": _positive,
-    "max_step": lambda v: None if 0 < v <= 60 else "must be in (0, 60] s",
+    "capacity": positive,
+    "initial_soc": probability,
+    "empty_voltage": positive,
+    "full_voltage": positive,
+    "internal_resistance": positive,
+    "polarization": non_negative,
+    "load_current": non_negative,
+    "charge_current": positive,
+    "charge_voltage": positive,
+    "end_current": positive,
+    "float_voltage": positive,
+    "max_step": in_range(0, 60, low_open=True, note="s"),
 }
 
 

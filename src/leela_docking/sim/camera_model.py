@@ -23,6 +23,7 @@ from typing import Iterable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
+from ..config import in_range, non_negative, positive, probability
 from ..geometry import Transform3D
 from ..station import Station, StationMarker
 
@@ -59,25 +60,21 @@ class CameraParams:
     mount_lateral_error: float = 0.002      # m, sigma of its sideways offset
 
 
-def _non_negative(v):
-    return None if v >= 0 else "must be >= 0"
-
-
 CAMERA_CHECKS = {
-    "horizontal_fov_deg": lambda v: None if 0 < v < 180 else "must be in (0, 180)",
-    "vertical_fov_deg": lambda v: None if 0 < v < 180 else "must be in (0, 180)",
-    "max_view_angle_deg": lambda v: None if 0 < v <= 90 else "must be in (0, 90]",
-    "range_scale": lambda v: None if v > 0 else "must be > 0",
-    "position_noise_along": _non_negative,
-    "position_noise_lateral": _non_negative,
-    "position_noise_floor": _non_negative,
-    "mount_yaw_error_deg": _non_negative,
-    "mount_lateral_error": _non_negative,
-    "rotation_noise_deg": _non_negative,
-    "rotation_noise_deg_per_m": _non_negative,
-    "dropout": lambda v: None if 0 <= v <= 1 else "must be in [0, 1]",
-    "blur_angular_speed": _non_negative,
-    "blur_dropout_per_rad_s": _non_negative,
+    "horizontal_fov_deg": in_range(0, 180, low_open=True, high_open=True),
+    "vertical_fov_deg": in_range(0, 180, low_open=True, high_open=True),
+    "max_view_angle_deg": in_range(0, 90, low_open=True),
+    "range_scale": positive,
+    "position_noise_along": non_negative,
+    "position_noise_lateral": non_negative,
+    "position_noise_floor": non_negative,
+    "mount_yaw_error_deg": non_negative,
+    "mount_lateral_error": non_negative,
+    "rotation_noise_deg": non_negative,
+    "rotation_noise_deg_per_m": non_negative,
+    "dropout": probability,
+    "blur_angular_speed": non_negative,
+    "blur_dropout_per_rad_s": non_negative,
 }
 
 

@@ -13,6 +13,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from ..config import non_negative, positive
 from ..geometry import Pose2D, is_finite, wrap_angle
 
 
@@ -31,14 +32,14 @@ class MotorParams:
 
 
 MOTOR_CHECKS = {
-    "time_constant": lambda v: None if v >= 0 else "must be >= 0",
-    "max_linear_speed": lambda v: None if v > 0 else "must be > 0",
-    "max_angular_speed": lambda v: None if v > 0 else "must be > 0",
-    "max_linear_acceleration": lambda v: None if v > 0 else "must be > 0",
-    "max_angular_acceleration": lambda v: None if v > 0 else "must be > 0",
-    "linear_noise": lambda v: None if v >= 0 else "must be >= 0",
-    "angular_noise": lambda v: None if v >= 0 else "must be >= 0",
-    "angular_noise_per_speed": lambda v: None if v >= 0 else "must be >= 0",
+    "time_constant": non_negative,
+    "max_linear_speed": positive,
+    "max_angular_speed": positive,
+    "max_linear_acceleration": positive,
+    "max_angular_acceleration": positive,
+    "linear_noise": non_negative,
+    "angular_noise": non_negative,
+    "angular_noise_per_speed": non_negative,
 }
 
 

@@ -32,6 +32,7 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..config import at_least, in_range, non_negative, positive, probability
 from ..errors import ConfigError
 from ..geometry import Pose2D, Transform3D
 
@@ -68,18 +69,6 @@ class LidarParams:
     obstacles: List[List[float]] = field(default_factory=list)
 
 
-def _probability(v):
-    return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
-
-
-def _positive(v):
-    return None if v > 0 else "must be > 0"
-
-
-def _non_negative(v):
-    return None if v >= 0 else "must be >= 0"
-
-
 def _boxes(v):
     if not isinstance(v, list):
         return "must be a list of [x, y, yaw, length, width]"
@@ -94,18 +83,18 @@ def _boxes(v):
 
 
 LIDAR_CHECKS = {
-    "beams_min": lambda v: None if v >= 2 else "must be >= 2",
-    "beams_max": _positive,
-    "angle_jitter_deg": _non_negative,
-    "range_min": _non_negative,
-    "range_max": _positive,
-    "range_noise": _non_negative,
-    "range_noise_fraction": _non_negative,
-    "dropout": _probability,
-    "grazing_angle_deg": lambda v: None if 0 < v <= 90 else "must be in (0, 90]",
-    "grazing_dropout": _probability,
-    "station_width": _positive,
-    "station_depth": _positive,
+    "beams_min": at_least(2),
+    "beams_max": positive,
+    "angle_jitter_deg": non_negative,
+    "range_min": non_negative,
+    "range_max": positive,
+    "range_noise": non_negative,
+    "range_noise_fraction": non_negative,
+    "dropout": probability,
+    "grazing_angle_deg": in_range(0, 90, low_open=True),
+    "grazing_dropout": probability,
+    "station_width": positive,
+    "station_depth": positive,
     "obstacles": _boxes,
 }
 

@@ -14,6 +14,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from ..config import non_negative, positive
 from ..geometry import Pose2D, wrap_angle
 
 
@@ -34,19 +35,11 @@ class NavigationParams:
     yaw_sigma_deg: float = 2.0          # deg, sigma of the aim offset in yaw
 
 
-def _pos(v):
-    return None if v > 0 else "must be > 0"
-
-
-def _nonneg(v):
-    return None if v >= 0 else "must be >= 0"
-
-
 NAVIGATION_CHECKS = {
-    "max_linear_speed": _pos, "min_linear_speed": _pos, "max_angular_speed": _pos,
-    "min_angular_speed": _pos, "linear_gain": _pos, "angular_gain": _pos,
-    "turn_in_place_angle": _pos, "xy_tolerance": _pos, "yaw_tolerance": _pos,
-    "position_sigma": _nonneg, "yaw_sigma_deg": _nonneg,
+    "max_linear_speed": positive, "min_linear_speed": positive, "max_angular_speed": positive,
+    "min_angular_speed": positive, "linear_gain": positive, "angular_gain": positive,
+    "turn_in_place_angle": positive, "xy_tolerance": positive, "yaw_tolerance": positive,
+    "position_sigma": non_negative, "yaw_sigma_deg": non_negative,
 }
 
 

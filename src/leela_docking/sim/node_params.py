@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..config import at_least, in_range, non_negative, positive
 from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
@@ -40,12 +41,12 @@ class SimulatorNodeParams:
 
 
 SIMULATOR_CHECKS = {
-    "sim_step": lambda v: None if 0 < v <= 0.1 else "must be in (0, 0.1]",
-    "real_time_factor": lambda v: None if v > 0 else "must be > 0",
-    "odom_rate": lambda v: None if v > 0 else "must be > 0",
-    "endstop_rate": lambda v: None if v > 0 else "must be > 0",
-    "scan_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no scans)",
-    "battery_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no battery_state)",
+    "sim_step": in_range(0, 0.1, low_open=True),
+    "real_time_factor": positive,
+    "odom_rate": positive,
+    "endstop_rate": positive,
+    "scan_rate": at_least(0, "(0: no scans)"),
+    "battery_rate": at_least(0, "(0: no battery_state)"),
 }
 
 
@@ -58,7 +59,7 @@ class FakeMarkerNodeParams:
     camera_frame: str = "camera_optical_frame"
 
 
-FAKE_MARKER_CHECKS = {"rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]"}
+FAKE_MARKER_CHECKS = {"rate": in_range(0, 100, low_open=True)}
 
 
 @dataclass
@@ -72,9 +73,9 @@ class FakeMoveBaseNodeParams:
 
 
 FAKE_MOVE_BASE_CHECKS = {
-    "control_rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]",
-    "time_limit": lambda v: None if v > 0 else "must be > 0",
-    "fail_first_goals": lambda v: None if v >= 0 else "must be >= 0",
+    "control_rate": in_range(0, 100, low_open=True),
+    "time_limit": positive,
+    "fail_first_goals": non_negative,
 }
 
 # Per node: (node parameters, checks, {sub-namespace: (model parameters, checks)}, parameters

@@ -43,6 +43,7 @@ from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
+from ..config import in_range, non_negative, one_of, positive, probability
 from ..geometry import Transform3D
 from ..station import Station
 from .camera_model import map_T_marker
@@ -176,18 +177,6 @@ class RenderParams:
     background_scale: int = 2            # 1, background rendered at 1/scale resolution
 
 
-def _positive(v):
-    return None if v > 0 else "must be > 0"
-
-
-def _non_negative(v):
-    return None if v >= 0 else "must be >= 0"
-
-
-def _unit(v):
-    return None if 0 <= v <= 1 else "must be in [0, 1]"
-
-
 def _dictionary_name(v):
     return None if v == "" or (isinstance(getattr(cv2.aruco, v, None), int) and v.startswith("DICT_")) \
         else "must be '' (the station's) or a cv2.aruco predefined dictionary (DICT_APRILTAG_36h11, ...)"
@@ -195,24 +184,24 @@ def _dictionary_name(v):
 
 RENDER_CHECKS = {
     "dictionary": _dictionary_name,
-    "marker_border_bits": lambda v: None if 1 <= v <= 4 else "must be in [1, 4]",
-    "quiet_zone": _non_negative,
-    "face_width": _positive,
-    "face_height": _positive,
-    "station_depth": _non_negative,
-    "face_reflectance": _unit,
-    "marker_white": _unit,
-    "marker_black": _unit,
-    "clutter": _non_negative,
-    "light_gain": _positive,
-    "vignetting": lambda v: None if 0 <= v < 1 else "must be in [0, 1)",
-    "gamma": _positive,
-    "exposure_time": _non_negative,
-    "noise_sigma": _non_negative,
-    "shot_noise": _non_negative,
-    "supersample": lambda v: None if 1 <= v <= 4 else "must be in [1, 4]",
-    "supersample_below": _non_negative,
-    "background_scale": lambda v: None if 1 <= v <= 8 else "must be in [1, 8]",
+    "marker_border_bits": in_range(1, 4),
+    "quiet_zone": non_negative,
+    "face_width": positive,
+    "face_height": positive,
+    "station_depth": non_negative,
+    "face_reflectance": probability,
+    "marker_white": probability,
+    "marker_black": probability,
+    "clutter": non_negative,
+    "light_gain": positive,
+    "vignetting": in_range(0, 1, high_open=True),
+    "gamma": positive,
+    "exposure_time": non_negative,
+    "noise_sigma": non_negative,
+    "shot_noise": non_negative,
+    "supersample": in_range(1, 4),
+    "supersample_below": non_negative,
+    "background_scale": in_range(1, 8),
 }
 
 
@@ -925,8 +914,8 @@ class CameraRendererNodeParams:
 
 
 CAMERA_RENDERER_NODE_CHECKS = {
-    "mount_yaw_error_deg": lambda v: None if v >= 0 else "must be >= 0",
-    "mount_lateral_error": lambda v: None if v >= 0 else "must be >= 0",
-    "rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]",
-    "encoding": lambda v: None if v in ("bgr8", "mono8") else "must be bgr8 or mono8",
+    "mount_yaw_error_deg": non_negative,
+    "mount_lateral_error": non_negative,
+    "rate": in_range(0, 100, low_open=True),
+    "encoding": one_of(("bgr8", "mono8"), "must be bgr8 or mono8"),
 }

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, NamedTuple, Optional, Tuple
 
+from ..config import positive
 from ..geometry import Pose2D, wrap_angle
 from ..station import Station
 
@@ -29,8 +30,8 @@ class WorldParams:
 
 
 WORLD_CHECKS = {
-    "face_width": lambda v: None if v > 0 else "must be > 0",
-    "contact_distance": lambda v: None if v > 0 else "must be > 0",
+    "face_width": positive,
+    "contact_distance": positive,
 }
 
 
