@@ -30,7 +30,9 @@ rate_window: 5.0               # s over which diagnostics count detections per s
 guidance: "2a"
 target_tolerance: 0.05         # m, 2a-3b: this near the target point T starts the final leg
 guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction and centre marker
-robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+# The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
+# URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
+# the test loop do; setting robot_connector_x here stops the node with that message.
 search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detection degrades above)
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
 search_timeout: 100.0          # s of searching before STATION_NOT_FOUND

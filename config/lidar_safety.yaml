@@ -8,18 +8,20 @@
 # 2 undock zone, 3 both (thesis table 7.1). leela_docking_core stops for the dock zone while it
 # searches, approaches and mates, for the undock zone while it backs out.
 #
-# Leela: body 36 x 28 cm (0.18 m ahead of/behind the lidar, 0.14 m to each side), lidar at its
-# centre on top (z 0.21 m, above the 0.19 m body: the body itself is out of the scan plane; any
-# mast or cable nearer than the lidar's range_min, 0.15 m, reads as invalid and is ignored).
+# Leela (config/leela.urdf): body 36 x 28 cm (0.18 m ahead of/behind the lidar, 0.14 m to each
+# side), lidar at its centre on top (z 0.21 m, above the 0.19 m body: the body itself is out of
+# the scan plane; any mast or cable nearer than the lidar's range_min, 0.15 m, reads as invalid
+# and is ignored).
 #
 # Station mask: the charging station is a known obstacle right in front of the docked robot (at
-# contact its face touches the plates at 0.18 m, robot_connector_x). Before the zone test, every
-# return within station_mask_margin of a station's body (config/stations.yaml: face_width x depth
-# behind the face) is taken as no return, placed by tf map -> lidar and the station's pose. This
-# is what lets the front be watched while docking, and the face's edges stay out of the sides
-# when the robot docks turned (up to contact_yaw_tolerance, 8 deg). Without localisation (no
-# map -> lidar transform) nothing is masked: the station counts as an obstacle (fail safe), so
-# docking stops when the face comes within aD, undocking when it is within aU or bU.
+# contact its face touches the plates at 0.18 m, the URDF's connector_joint). Before the zone
+# test, every return within station_mask_margin of a station's body (config/stations.yaml:
+# face_width x depth behind the face) is taken as no return, placed by tf map -> lidar and the
+# station's pose. This is what lets the front be watched while docking, and the face's edges
+# stay out of the sides when the robot docks turned (up to contact_yaw_tolerance, 8 deg).
+# Without localisation (no map -> lidar transform) nothing is masked: the station counts as an
+# obstacle (fail safe), so docking stops when the face comes within aD, undocking when it is
+# within aU or bU.
 #
 # Stopping distance at 0.10 m/s (cruise_speed, undock_speed; config/docking.yaml): ~0.3 s from
 # the reading to the stop (a scan at 5.5-10 Hz, the core's 10 Hz loop) = 3 cm, plus braking

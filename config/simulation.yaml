@@ -54,8 +54,9 @@ leela_simulator:
     end_current: 0.15              # A, battery current that completes the charge (~0.02 C)
     float_voltage: 13.6            # V, held after completion (SLA standby use: 13.5-13.8 V)
     max_step: 1.0                  # s, longest integration step of the state of charge
+  # The robot's plates ahead of base_link come from /robot_description (config/leela.urdf:
+  # connector_joint), as for the docking core; not a parameter here.
   world:
-    robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
     face_width: 0.4                # m, width of the station face that blocks the robot
     contact_distance: 0.005        # m, plates within this of the station face touch
   # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,

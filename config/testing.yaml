@@ -13,7 +13,7 @@ full_voltage: 13.4             # V, battery voltage at or above which ...
 full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
-robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+# The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
 server_timeout: 60.0           # s to wait for move_base and leela_docking
 move_base_timeout: 120.0       # s per move_base goal
 docking_timeout: 240.0         # s per docking goal

@@ -6,12 +6,28 @@ with a message such as ``parameter 'docking/cruise_speed': must be > 0, got -0.1
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import fields
 from typing import Any, Callable, Mapping, Optional
 
 from .errors import ConfigError
 
 _MISSING = object()
+
+
+def package_file(*parts: str) -> str:
+    """A file of the leela_docking package, e.g. ``package_file("config", "stations.yaml")``: in
+    the source tree this module lives in (also a catkin devel space), else where rospkg finds the
+    installed package."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    path = os.path.normpath(os.path.join(here, "..", "..", *parts))
+    if os.path.exists(path):
+        return path
+    try:
+        import rospkg
+        return os.path.join(rospkg.RosPack().get_path("leela_docking"), *parts)
+    except Exception:  # no ROS: the source-tree path, so the error names the file looked for
+        return path
 
 
 def read_number(source: Mapping[str, Any], name: str, default: Any = _MISSING, *,

@@ -18,7 +18,7 @@ UNDOCK goal away from the station is refused (NOT_DOCKED).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple, Optional, Tuple
 
 from .config import dataclass_from_params, in_range, non_negative, one_of, positive
@@ -29,12 +29,16 @@ from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, Do
                      StationNotFoundError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, distance_to_mating, make_guidance
+from .robot_model import CONNECTOR_X_HOME, RobotGeometry, default_connector_x
 from .station import Station
 
 # Bits of /obstacle_detected (thesis table 7.1): 1 dock zone, 2 undock zone, 3 both.
 DOCK_ZONE = 1
 UNDOCK_ZONE = 2
 UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
+
+# Former parameters of leela_docking_core, and where their values live now.
+MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME}
 
 
 @dataclass
@@ -44,7 +48,9 @@ class DockingParams:
     guidance: str = "2a"                  # guidance variant, one of guidance.VARIANTS
     target_tolerance: float = 0.05        # m, variants 2a-3b: this near T starts the final leg
     guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle driving direction vs centre marker
-    robot_connector_x: float = 0.18       # m, robot contact plates ahead of base_link
+    # m, robot contact plates ahead of base_link: not a parameter, the URDF's connector_joint
+    # (robot_model; from_params takes it from the robot geometry it is given)
+    robot_connector_x: float = field(default_factory=default_connector_x)
     search_angular_speed: float = 0.15    # rad/s, turn rate while searching (<= 0.15, SPEC 3)
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
     search_timeout: float = 100.0         # s of searching before STATION_NOT_FOUND
@@ -81,7 +87,9 @@ class DockingParams:
     undock_docked_distance: float = 0.15  # m, without contact: connector this near the plates counts as docked
 
     @staticmethod
-    def from_params(source, prefix: str = "") -> "DockingParams":
+    def from_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None) -> "DockingParams":
+        """The state machine's parameters from ``source``; ``robot_connector_x`` from ``robot``
+        (default: the package's URDF), never from ``source``."""
         positive_fields = ("target_tolerance", "guidance_view_angle", "search_angular_speed", "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
@@ -101,7 +109,8 @@ class DockingParams:
                            note="rad/s: detection degrades above 0.15 rad/s (SPEC 3)")})
         if isinstance(source.get("guidance"), (int, float)) and not isinstance(source.get("guidance"), bool):
             source = dict(source, guidance=str(source["guidance"]))  # YAML reads `guidance: 1` as int
-        return dataclass_from_params(DockingParams, source, prefix, checks)
+        params = dataclass_from_params(DockingParams, source, prefix, checks, MOVED_PARAMETERS)
+        return replace(params, robot_connector_x=robot.connector_x) if robot is not None else params
 
     def heading_params(self) -> HeadingControllerParams:
         return HeadingControllerParams(self.cruise_speed, self.min_speed, self.slowdown_distance,

@@ -38,6 +38,7 @@ import zlib
 from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
+from .config import package_file
 from .errors import ConfigError
 from .station import Station, StationDatabase
 
@@ -48,8 +49,7 @@ PT_PER_MM = 72.0 / MM_PER_INCH
 PAGE_SIZES = {"A3": (297.0, 420.0), "A4": (210.0, 297.0), "A5": (148.0, 210.0),
               "LETTER": (215.9, 279.4), "LEGAL": (215.9, 355.6)}
 
-DEFAULT_STATIONS_FILE = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)),
-                                                      "..", "..", "config", "stations.yaml"))
+DEFAULT_STATIONS_FILE = package_file("config", "stations.yaml")
 
 # Advance widths (1/1000 em) of ASCII 32..126 in the standard PDF fonts (Adobe AFM files).
 _HELVETICA = (

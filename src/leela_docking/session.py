@@ -32,6 +32,7 @@ from .errors import DockingResult, DockingState
 from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
+from .robot_model import RobotGeometry
 from .station import Station, StationDatabase
 
 
@@ -69,8 +70,10 @@ class SessionParams:
     rate_window: float = 5.0              # s over which detections per second are counted
 
 
-def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, SessionParams, DockingParams]":
-    """Read leela_docking_core's one parameter namespace: node, session and state machine keys."""
+def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None
+                     ) -> "Tuple[CoreNodeParams, SessionParams, DockingParams]":
+    """Read leela_docking_core's one parameter namespace: node, session and state machine keys;
+    the robot's sizes (the connector offset) come from ``robot`` (default: the package's URDF)."""
     node_keys = set(CoreNodeParams.__dataclass_fields__)
     session_keys = set(SessionParams.__dataclass_fields__)
     reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
@@ -82,7 +85,7 @@ def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, Session
         dict({name: positive for name in SessionParams.__dataclass_fields__},
              tracker_smoothing=in_range(0, 1, low_open=True)))
     machine = DockingParams.from_params(
-        {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix)
+        {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix, robot)
     return node, session, machine
 
 

@@ -14,6 +14,7 @@ from typing import Any, Dict, List, NamedTuple, Optional
 
 from .config import non_negative, one_of, positive
 from .errors import DockingResult
+from .robot_model import CONNECTOR_X_HOME, default_connector_x
 from .sim.battery import SupplyStatus
 
 # actionlib_msgs/GoalStatus values (test_ros_testing_loop.py checks them against the message).
@@ -39,7 +40,8 @@ class TestingParams:
     seed: int = 0                      # random choice of far point
     stations_file: str = ""
     station: str = "room301"
-    robot_connector_x: float = 0.18    # m, for the alignment at contact
+    # m, for the alignment at contact: not a parameter (TESTING_MOVED), the URDF's connector_joint
+    robot_connector_x: float = field(default_factory=default_connector_x)
     server_timeout: float = 60.0       # s
     move_base_timeout: float = 120.0   # s
     docking_timeout: float = 240.0     # s
@@ -52,6 +54,9 @@ def check_far_points(points) -> Optional[str]:
         return "must be a non-empty list of [x, y, yaw]"
     return None
 
+
+# Former parameters of leela_docking_testing, and where their values live now.
+TESTING_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
 
 TESTING_CHECKS = {
     "far_points": check_far_points,

@@ -39,7 +39,7 @@ from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, wrap_angle
 from leela_docking.msg import ArMarkers, leela_dockingAction, leela_dockingActionFeedback, leela_dockingGoal
 from leela_docking.ros.conversions import pose2d_from_pose
-from leela_docking.ros.params import default_stations_file
+from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
 from leela_docking.sim.world import ConnectorAlignment, connector_alignment
 from leela_docking.station import StationDatabase
 
@@ -111,7 +111,7 @@ class World:
         stations_file = rospy.get_param("~stations_file", "") or default_stations_file()
         self.stations = StationDatabase.from_yaml_file(stations_file)
         self.station = self.stations.get(rospy.get_param("/leela_docking_core/station", "room301"))
-        self.connector_x = float(rospy.get_param("/leela_docking_core/robot_connector_x", 0.18))
+        self.connector_x = load_robot_geometry_param().connector_x   # the URDF, as the core
         self.undock_distance = float(rospy.get_param("/leela_docking_core/undock_distance", 0.5))
         self.rtf = float(rospy.get_param("/leela_simulator/real_time_factor", 1.0))
         self.truth = Recorder("/base_pose_ground_truth", Odometry, lambda m: pose2d_from_pose(m.pose.pose),

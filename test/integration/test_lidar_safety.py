@@ -34,6 +34,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt8
 
 from leela_docking.geometry import Pose2D, quaternion_from_yaw, wrap_angle
+from leela_docking.robot_model import load_robot_geometry
 from leela_docking.ros.params import default_stations_file
 from leela_docking.station import StationDatabase
 
@@ -42,7 +43,7 @@ NAN = float("nan")
 MOUNT_YAW = math.pi                 # lidar turned round on the robot
 SCAN_RATE = 7.0                     # Hz, the RPLidar A1 scans at 5.5-10 Hz
 ROOM = (1.6, -1.2, 1.0, -0.9)       # m, walls ahead, behind, left, right of the lidar (base_link)
-CONNECTOR_X = 0.18                  # m, the robot's contact plates ahead of base_link
+CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 STATION = StationDatabase.from_yaml_file(default_stations_file()).get("room301")
 AWAY = Pose2D(1.5, 0.5, 0.3)        # map: the robot far from the station
 

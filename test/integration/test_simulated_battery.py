@@ -22,11 +22,12 @@ from std_msgs.msg import Bool
 
 from wall_wait import wait_until
 from leela_docking.geometry import wrap_angle
+from leela_docking.robot_model import load_robot_geometry
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
 from leela_docking.station import StationDatabase
 
-CONNECTOR_X = 0.18     # m, the robot's plates ahead of base_link
+CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 WAIT = 60.0            # s (wall), upper bound for anything to happen
 LOAD = 0.5             # A, battery/load_current
 CC = 2.0 - LOAD        # A into the battery in constant current

@@ -433,10 +433,22 @@ def test_shipped_docking_yaml_is_complete_and_valid():
     assert machine == DockingParams()   # the YAML states the defaults, so both agree
     assert node == CoreNodeParams()
     assert session == SessionParams()
-    # stations_file is set by the launch files (a package path), everything else lives here.
+    # stations_file is set by the launch files (a package path), everything else lives here but
+    # the robot's connector offset, which is the URDF's.
     assert set(source) | {"stations_file"} == (set(CoreNodeParams.__dataclass_fields__)
                                                | set(SessionParams.__dataclass_fields__)
-                                               | set(DockingParams.__dataclass_fields__))
+                                               | set(DockingParams.__dataclass_fields__)) - {"robot_connector_x"}
+
+
+def test_the_connector_offset_is_the_urdfs_and_no_parameter():
+    from leela_docking.robot_model import load_robot_geometry
+    from leela_docking.session import read_core_params
+    urdf_x = load_robot_geometry().connector_x
+    assert DockingParams().robot_connector_x == urdf_x == pytest.approx(0.18)
+    _, _, machine = read_core_params({}, "~")
+    assert machine.robot_connector_x == urdf_x
+    with pytest.raises(ConfigError, match="robot_connector_x.*no longer a parameter.*URDF"):
+        read_core_params({"robot_connector_x": 0.2}, "/leela_docking_core/")
 
 
 @pytest.mark.parametrize("variant", ["2b", "3a", "3b"])

@@ -60,10 +60,13 @@ def test_robot_bringup_uses_the_udev_names_and_the_mux():
 
 
 def test_robot_starts_docked_where_the_station_says():
+    from leela_docking.robot_model import robot_geometry_from_urdf
     from leela_docking.station import StationDatabase
     config, _ = load("leela_docking_301.launch")
     station = StationDatabase.from_yaml_file(param(config, "/leela_docking_core/stations_file")).get("room301")
-    docked = station.pose.compose(station.mating_pose(param(config, "/leela_docking_core/robot_connector_x")))
+    # The robot's plates from the URDF the launch file loads as robot_description.
+    robot = robot_geometry_from_urdf(param(config, "/robot_description"))
+    docked = station.pose.compose(station.mating_pose(robot.connector_x))
     assert param(config, "/amcl/initial_pose_x") == pytest.approx(docked.x, abs=1e-3)
     assert param(config, "/amcl/initial_pose_y") == pytest.approx(docked.y, abs=1e-3)
     assert abs(param(config, "/amcl/initial_pose_a")) == pytest.approx(abs(docked.yaw), abs=1e-3)

@@ -9,6 +9,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
+from leela_docking.robot_model import load_robot_geometry
 from leela_docking.safety import (BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
                                   UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor,
                                   StationBox, Zone, ZoneClassifier, beam_points, bin_centre,
@@ -309,7 +310,9 @@ def test_flagged_exactly_when_nearer_than_the_bin_limit(a, b, c, index, s):
 
 
 # -- Leela's default zones ---------------------------------------------------------------------
-BODY_FRONT, BODY_SIDE = 0.18, 0.14      # m, half of 36 x 28 cm; lidar at the centre
+ROBOT = load_robot_geometry()
+# m, half of the URDF's 36 x 28 cm body; lidar at the centre; the plates on its front.
+BODY_FRONT, BODY_SIDE = ROBOT.footprint[1], ROBOT.footprint[3]
 
 
 @pytest.mark.parametrize("point, code", [
@@ -331,7 +334,9 @@ def test_leela_default_zones(point, code, mount):
 
 @pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
 def test_station_face_at_contact_is_an_obstacle_without_the_mask(mount):
-    # The front is watched now (aD 0.35): the face at contact (x = 0.18 m, robot_connector_x) is
+    assert ROBOT.connector_x == BODY_FRONT == pytest.approx(0.18)
+    assert ROBOT.base_T_laser.translation[:2] == pytest.approx([0.0, 0.0])
+    # The front is watched now (aD 0.35): the face at contact (x = 0.18 m, the URDF's plates) is
     # in the dock zone unless masked; just outside the undock zone's front (aU 0.17).
     face = [(BODY_FRONT, y) for y in np.linspace(-0.2, 0.2, 161)]
     assert code_of(rplidar_scan(face, mount), mount=mount) == DOCK_ZONE

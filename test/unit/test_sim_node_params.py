@@ -10,7 +10,7 @@ yaml = pytest.importorskip("yaml")
 
 from leela_docking.config import dataclass_from_params  # noqa: E402
 from leela_docking.errors import ConfigError  # noqa: E402
-from leela_docking.sim.node_params import NODES  # noqa: E402
+from leela_docking.sim.node_params import MOVED, NODES  # noqa: E402
 
 PATH = os.path.join(os.path.dirname(__file__), "..", "..", "config", "simulation.yaml")
 
@@ -37,11 +37,23 @@ def test_every_value_is_valid_and_equals_the_code_default(config, node):
             continue
         assert value == default, f"{node}/{name}"
     for sub, (sub_cls, sub_checks) in subs.items():
+        moved = MOVED.get(f"{node}/{sub}", {})
         sub_params = dataclass_from_params(sub_cls, section[sub], prefix=f"{node}/{sub}/",
-                                           checks=sub_checks)
+                                           checks=sub_checks, moved=moved)
         assert sub_params == sub_cls(), f"{node}/{sub} differs from the code defaults"
-        assert sorted(section[sub]) == sorted(f.name for f in fields(sub_cls)), \
+        assert sorted(section[sub]) == sorted(f.name for f in fields(sub_cls) if f.name not in moved), \
             f"{node}/{sub} must list every parameter"
+
+
+@pytest.mark.parametrize("namespace", sorted(MOVED))
+def test_a_former_parameter_is_refused_saying_where_it_lives_now(config, namespace):
+    node, sub = namespace.split("/")
+    sub_cls, sub_checks = NODES[node][2][sub]
+    for name, home in MOVED[namespace].items():
+        bad = dict(config[node][sub], **{name: 0.3})
+        with pytest.raises(ConfigError, match=f"{namespace}/{name}': is no longer a parameter"):
+            dataclass_from_params(sub_cls, bad, prefix=namespace + "/", checks=sub_checks,
+                                  moved=MOVED[namespace])
 
 
 def test_numeric_parameters_have_a_comment_with_units():

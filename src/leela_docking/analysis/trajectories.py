@@ -12,7 +12,9 @@ import os
 import sys
 from typing import Iterable, List, Sequence
 
+from ..config import package_file
 from ..geometry import Pose2D
+from ..robot_model import default_connector_x
 from ..station import Station, StationDatabase
 from .report import _pyplot
 
@@ -66,8 +68,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", help="results JSON written by leela_docking_testing (results_file)")
     parser.add_argument("--out", help="PNG to write (default: the results file with .png)")
-    parser.add_argument("--stations-file", default=os.path.join(
-        os.path.dirname(__file__), "..", "..", "..", "config", "stations.yaml"))
+    parser.add_argument("--stations-file", default=package_file("config", "stations.yaml"))
     args = parser.parse_args(argv)
     with open(args.results) as f:
         results = json.load(f)
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
     station = StationDatabase.from_yaml_file(meta.get("stations_file") or args.stations_file).get(
         meta.get("station", "room301"))
     out = args.out or os.path.splitext(args.results)[0] + ".png"
-    drawn = plot_docking_paths(results["cycles"], station, meta.get("robot_connector_x", 0.18), out)
+    drawn = plot_docking_paths(results["cycles"], station, meta.get("robot_connector_x") or default_connector_x(), out)
     print(f"trajectories: {drawn} docking paths in {out}")
     return 0 if drawn or not results["cycles"] else 1
 

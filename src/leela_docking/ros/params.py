@@ -12,7 +12,7 @@ from typing import Any, Callable, Dict, Iterable, Mapping, Optional
 
 import rospy
 
-from ..config import dataclass_from_params
+from ..config import dataclass_from_params, package_file
 from ..errors import ConfigError
 
 
@@ -36,14 +36,15 @@ def stop_node(error: Exception) -> None:
 
 def load_dataclass(cls, namespace: str = "~",
                    checks: Optional[Mapping[str, Callable[[Any], Optional[str]]]] = None,
-                   exclude: Iterable[str] = ()):
+                   exclude: Iterable[str] = (), moved: Optional[Mapping[str, str]] = None):
     """Build ``cls`` from the parameters under ``namespace``; keys in ``exclude`` (other
     sub-namespaces or parameters read elsewhere) are skipped, every other unknown key is an
-    error. Stops the node on a ConfigError."""
+    error, and so is a key of ``moved`` (a former parameter: the error says where its value lives
+    now). Stops the node on a ConfigError."""
     try:
         source = {k: v for k, v in param_dict(namespace).items() if k not in set(exclude)}
         prefix = rospy.resolve_name(namespace).rstrip("/") + "/"
-        return dataclass_from_params(cls, source, prefix=prefix, checks=checks)
+        return dataclass_from_params(cls, source, prefix=prefix, checks=checks, moved=moved)
     except ConfigError as error:
         stop_node(error)
 
@@ -65,13 +66,22 @@ def run_or_stop(function: Callable[[], Any]) -> Any:
 
 def default_stations_file() -> str:
     """config/stations.yaml of the leela_docking package."""
-    import os
+    return package_file("config", "stations.yaml")
+
+
+def load_robot_geometry_param(param: str = "robot_description"):
+    """The robot's geometry (robot_model.RobotGeometry) from the URDF text in ``param`` when it
+    is set, else from the package's config/leela.urdf. Stops the node when the URDF lacks what
+    the geometry needs (the connector, the body box, the camera or the laser frame)."""
+    from ..robot_model import default_urdf_file, load_robot_geometry, robot_geometry_from_urdf
+    name = rospy.resolve_name(param)
+    text = rospy.get_param(name, "")
     try:
-        import rospkg
-        return os.path.join(rospkg.RosPack().get_path("leela_docking"), "config", "stations.yaml")
-    except Exception:  # not in a ROS package path: the source tree this module lives in
-        here = os.path.dirname(os.path.abspath(__file__))
-        return os.path.normpath(os.path.join(here, "..", "..", "..", "config", "stations.yaml"))
+        if text:
+            return robot_geometry_from_urdf(text)
+        return load_robot_geometry()
+    except (ValueError, OSError) as error:
+        stop_node(ConfigError(name if text else default_urdf_file(), str(error)))
 
 
 def load_stations(param: str = "~stations_file"):

@@ -26,7 +26,6 @@ Vectorised numpy, no rospy: one scan of 360 beams against ~30 segments takes ~0.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -35,6 +34,7 @@ import numpy as np
 from ..config import at_least, in_range, non_negative, positive, probability
 from ..errors import ConfigError
 from ..geometry import Pose2D, Transform3D
+from ..robot_model import frame_transform, rotation_from_rpy
 
 INF = float("inf")
 
@@ -212,47 +212,8 @@ def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
 
 
 # -- the lidar's mounting ---------------------------------------------------------------------------
-def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def mount_from_urdf(urdf_xml: str, base_frame: str, laser_frame: str) -> Transform3D:
-    """base_T_laser from the joints of a URDF (the chain of joints from ``base_frame`` down to
-    ``laser_frame``, each at its origin: movable joints are taken at position 0).
-    ValueError when the text is not a URDF or the chain does not exist."""
-    try:
-        root = ET.fromstring(urdf_xml)
-    except ET.ParseError as error:
-        raise ValueError(f"robot_description is not XML: {error}")
-    parent_of = {}
-    for joint in root.iter("joint"):
-        parent, child = joint.find("parent"), joint.find("child")
-        if parent is None or child is None:
-            continue
-        origin = joint.find("origin")
-        xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
-        rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        if len(xyz) != 3 or len(rpy) != 3:
-            raise ValueError(f"joint '{joint.get('name')}': origin needs 3 values in xyz and rpy")
-        parent_of[child.get("link")] = (parent.get("link"), Transform3D(rotation_from_rpy(*rpy),
-                                                                        np.array(xyz)))
-    chain = Transform3D.identity()
-    link = laser_frame
-    for _ in range(len(parent_of) + 1):
-        if link == base_frame:
-            return chain
-        if link not in parent_of:
-            raise ValueError(f"no chain of joints from '{base_frame}' to '{laser_frame}' "
-                             f"in robot_description (stuck at '{link}')")
-        parent, t = parent_of[link]
-        chain = t.compose(chain)
-        link = parent
-    raise ValueError("robot_description has a loop of joints")
+# base_T_laser from the URDF (robot_model: the robot's one geometry source).
+mount_from_urdf = frame_transform
 
 
 class LaserMount(NamedTuple):

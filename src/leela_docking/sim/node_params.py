@@ -14,7 +14,7 @@ from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
 from .lidar import LIDAR_CHECKS, LidarParams
 from .navigation_standin import NAVIGATION_CHECKS, NavigationParams
-from .world import WORLD_CHECKS, WorldParams
+from .world import WORLD_CHECKS, WORLD_MOVED, WorldParams
 
 NAN = float("nan")
 
@@ -77,6 +77,10 @@ FAKE_MOVE_BASE_CHECKS = {
     "time_limit": positive,
     "fail_first_goals": non_negative,
 }
+
+# Former parameters, by namespace (node/sub-namespace), and where their values live now: the
+# nodes refuse them with that message (config.reject_moved).
+MOVED = {"leela_simulator/world": WORLD_MOVED}
 
 # Per node: (node parameters, checks, {sub-namespace: (model parameters, checks)}, parameters
 # read outside the dataclasses).

@@ -12,22 +12,27 @@ at that angle, so the front is modelled as compliant, as the real connector's sp
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterable, NamedTuple, Optional, Tuple
 
 from ..config import positive
 from ..geometry import Pose2D, wrap_angle
+from ..robot_model import CONNECTOR_X_HOME, default_connector_x
 from ..station import Station
 
 
 @dataclass
 class WorldParams:
-    """Contact geometry (metres)."""
+    """Contact geometry (metres). ``robot_connector_x`` is not a parameter (``WORLD_MOVED``): the
+    simulator takes it from the URDF (robot_model), as the docking core does."""
 
-    robot_connector_x: float = 0.18   # m, robot plates ahead of base_link (front of the 36 cm body)
+    robot_connector_x: float = field(default_factory=default_connector_x)  # m, robot plates ahead of base_link
     face_width: float = 0.4           # m, width of the station face that blocks the robot
     contact_distance: float = 0.005   # m, plates closer than this to the face touch
 
+
+# Former parameters of leela_simulator/world, and where their values live now.
+WORLD_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
 
 WORLD_CHECKS = {
     "face_width": positive,
