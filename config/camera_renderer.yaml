@@ -23,10 +23,8 @@ camera_renderer:
     dictionary: ""
     marker_border_bits: 1          # cells, black border of each pattern
     quiet_zone: 0.01               # m, white margin around each 50 mm black square
-    # Station box and room (the wall stands station_depth behind each station's face).
-    face_width: 0.40               # m, as leela_simulator/world/face_width
-    face_height: 0.30              # m, from the floor
-    station_depth: 0.12            # m, face to the wall
+    # The stations' boxes (face_width x depth x height) and the walls behind them (wall_gap) are
+    # each station's own, in config/stations.yaml.
     face_reflectance: 0.35         # 1, grey station body
     marker_white: 0.85             # 1, paper
     marker_black: 0.04             # 1, print

@@ -55,15 +55,16 @@ leela_simulator:
     float_voltage: 13.6            # V, held after completion (SLA standby use: 13.5-13.8 V)
     max_step: 1.0                  # s, longest integration step of the state of charge
   # The robot's plates ahead of base_link come from /robot_description (config/leela.urdf:
-  # connector_joint), as for the docking core; not a parameter here.
+  # connector_joint), as for the docking core; each station's face blocks the robot across its
+  # face_width (config/stations.yaml). Neither is a parameter here.
   world:
-    face_width: 0.4                # m, width of the station face that blocks the robot
     contact_distance: 0.005        # m, plates within this of the station face touch
   # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,
   # angle_max pi, 355..362 beams a scan, each cast a little off its nominal angle. It sees the
-  # room's walls, one box per station (front side = the marker face) and the obstacles below
-  # or on /simulator/obstacles (visualization_msgs/Marker, at run time). The robot's body is
-  # below the scan plane and not in the world. Nothing here stops the robot: it is sensed only.
+  # room's walls, one box per station (its body in config/stations.yaml, face_width x depth; the
+  # front side = the marker face) and the obstacles below or on /simulator/obstacles
+  # (visualization_msgs/Marker, at run time). The robot's body is below the scan plane and not in
+  # the world. Nothing here stops the robot: it is sensed only.
   lidar:
     beams_min: 355                 # 1, fewest beams of a scan (drawn uniformly per scan)
     beams_max: 362                 # 1, most beams of a scan
@@ -82,8 +83,6 @@ leela_simulator:
     room_max_x: 2.66               # m, map
     room_min_y: -2.5               # m, map
     room_max_y: 1.5                # m, map
-    station_width: 0.4             # m, each station's box across its face (= world/face_width)
-    station_depth: 0.2             # m, the box behind the face
     obstacles: []                  # fixed boxes in the map: [[x, y, yaw, length, width], ...]
                                    #   (m, m, rad, m, m)
 

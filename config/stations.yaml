@@ -25,9 +25,15 @@ stations:
     connector_offset: 0.0        # m, station contact plates ahead of the marker face
     contact_lateral_tolerance: 0.025  # m, lateral offset that still closes the endstop
     contact_yaw_tolerance: 0.14       # rad (8 deg), heading error that still closes the endstop
-    # The station's body, a box from its face back into the wall: lidarSafety leaves the lidar
-    # returns of this box (inflated by its station_mask_margin) out of its safety zones, so the
-    # face right in front of the docked robot is no obstacle. Measure the real station; too small
-    # and its edges stop docking/undocking, too large and obstacles next to it go unseen.
+    # The station's body, a box from its face back to its rear, the one place its size is given:
+    # the simulator's face blocks the robot across face_width, the simulated lidar and camera
+    # draw this box, and lidarSafety leaves the lidar returns of it (inflated by its
+    # station_mask_margin) out of its safety zones, so the face right in front of the docked
+    # robot is no obstacle. Measure the real station; too small and its edges stop
+    # docking/undocking, too large and obstacles next to it go unseen.
     face_width: 0.40             # m, across the face (station y), centred on the centre marker
     depth: 0.20                  # m, from the face back to the rear of the station (station -x)
+    height: 0.30                 # m, top of the body above the floor
+    # What stands behind it: the wall, this far behind the face (>= depth; here the body touches
+    # it); null or absent for a free-standing station (nothing behind it).
+    wall_gap: 0.20               # m, face to the wall behind (station -x)

@@ -4,6 +4,12 @@ Station frame (REP-103, metres): origin on the floor under the centre marker, in
 marker face; x is the face normal pointing out into the room, z up, y to the left of the normal
 (the right-hand side of a viewer who faces the station). A robot docked to the station faces it:
 its heading in the station frame is pi.
+
+A station owns its body's geometry (``face_width``, ``depth``, ``height``) and says what stands
+behind it (``wall_gap``: the distance from the face back to a wall, or None for a free-standing
+station). Every consumer reads them here: the simulator's face that blocks the robot, the
+simulated lidar's box, the rendered camera's box and wall, lidarSafety's station mask, the room
+checks (``room.py``) and the verifier.
 """
 from __future__ import annotations
 
@@ -23,6 +29,10 @@ STATION_R_MARKER = np.array([[0.0, 0.0, 1.0],
                              [1.0, 0.0, 0.0],
                              [0.0, 1.0, 0.0]])
 
+# What a parameter that used to hold a station's size is told (config.reject_moved).
+def body_home(field: str) -> str:
+    return f"each station's {field} in config/stations.yaml (the station's own geometry)"
+
 
 @dataclass(frozen=True)
 class StationMarker:
@@ -41,9 +51,12 @@ class StationMarker:
 class Station:
     """A charging station: where it is, what markers it carries, and where a robot stops.
 
-    ``face_width`` and ``depth`` (m, > 0) give the station's body in its own frame, the box
-    x in [-depth, max(0, connector_offset)], y in [-face_width / 2, face_width / 2] (``body``):
-    lidarSafety masks the lidar returns of that box (inflated by its margin) out of its zones.
+    ``face_width``, ``depth`` and ``height`` (m, > 0) give the station's body in its own frame,
+    the box x in [-depth, max(0, connector_offset)], y in [-face_width / 2, face_width / 2]
+    (``body``), z in [0, height]: the simulator's face blocks the robot across ``face_width``, the
+    simulated lidar and the renderer draw that box, and lidarSafety masks the lidar returns of it
+    (inflated by its margin) out of its zones. ``wall_gap`` (m, >= depth) is how far behind the
+    face the wall stands (``wall_pose``); None: a free-standing station, nothing behind it.
     """
 
     name: str
@@ -59,6 +72,8 @@ class Station:
     dictionary: str = "DICT_APRILTAG_36h11"  # cv2.aruco dictionary the markers are printed from
     face_width: float = 0.40              # width of the station's front across its face (y), m
     depth: float = 0.20                   # how far the station's body reaches behind its face, m
+    height: float = 0.30                  # top of the station's body above the floor, m
+    wall_gap: Optional[float] = None      # face to the wall behind it, m; None = free-standing
 
     def marker(self, marker_id: int) -> Optional[StationMarker]:
         for m in self.markers:
@@ -83,6 +98,13 @@ class Station:
         ``robot_connector_x`` (m, ahead of base_link)."""
         return Pose2D(self.connector_offset + robot_connector_x, 0.0, math.pi)
 
+    def wall_pose(self) -> Optional[Pose2D]:
+        """The wall behind the station, in the map: a point on it behind the centre marker, x
+        its normal into the room (the station's x); None for a free-standing station."""
+        if self.wall_gap is None:
+            return None
+        return self.pose.compose(Pose2D(-self.wall_gap, 0.0, 0.0))
+
     def body(self) -> Tuple[float, float, float, float]:
         """The station's body in the station frame: (x_min, x_max, y_min, y_max), m. From the
         back (``-depth``) to the face, or to the contact plates where they stand out of it."""
@@ -93,7 +115,7 @@ class Station:
     def from_dict(data: Mapping[str, Any], prefix: str = "stations[?].") -> "Station":
         known = ("name", "pose", "markers", "centre_marker_id", "marker_size", "approach_distance",
                  "target_distance", "connector_offset", "contact_lateral_tolerance",
-                 "contact_yaw_tolerance", "dictionary", "face_width", "depth")
+                 "contact_yaw_tolerance", "dictionary", "face_width", "depth", "height", "wall_gap")
         if not isinstance(data, Mapping):
             raise ConfigError(prefix.rstrip("."), f"must be a mapping, got {data!r}")
         reject_unknown(data, known, prefix)
@@ -136,7 +158,14 @@ class Station:
             face_width=read_number(data, "face_width", 0.40, prefix=prefix, minimum=0.0,
                                    strict_minimum=True),
             depth=read_number(data, "depth", 0.20, prefix=prefix, minimum=0.0, strict_minimum=True),
+            height=read_number(data, "height", 0.30, prefix=prefix, minimum=0.0, strict_minimum=True),
+            wall_gap=(None if data.get("wall_gap") is None
+                      else read_number(data, "wall_gap", prefix=prefix, minimum=0.0)),
         )
+        if station.wall_gap is not None and station.wall_gap < station.depth:
+            raise ConfigError(prefix + "wall_gap",
+                              f"must be >= depth ({station.depth}): the body stands in front of "
+                              f"the wall; null for a free-standing station, got {station.wall_gap}")
         if not station.dictionary.startswith("DICT_"):
             raise ConfigError(prefix + "dictionary", "must name a cv2.aruco predefined dictionary "
                               f"such as DICT_APRILTAG_36h11, got {station.dictionary!r}")

@@ -11,12 +11,14 @@ from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D
 from leela_docking.safety import (LidarMount, LidarSafetyParams, StationBox, ZoneClassifier,
                                   mask_stations, station_pose_3d)
-from leela_docking.sim.lidar import (LIDAR_CHECKS, LaserMount, LidarParams, LidarWorld,
+from leela_docking.station import StationDatabase
+from leela_docking.sim.lidar import (DEFAULT_DEPTH, LIDAR_CHECKS, LaserMount, LidarParams, LidarWorld,
                                      SimulatedLidar, box_segments, cast, check_lidar_params,
                                      circle_segments, mount_from_urdf, room_segments,
                                      station_segments)
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "..", "config", "leela.urdf")
+STATIONS = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 EXACT = LidarParams(beams_min=361, beams_max=361, angle_jitter_deg=0.0, range_noise=0.0,
                     range_noise_fraction=0.0, dropout=0.0, grazing_dropout=0.0)
 ROOM = room_segments(-1.0, 3.0, -2.0, 1.0)       # 4 x 3 m
@@ -114,7 +116,7 @@ def test_run_time_obstacles_are_added_replaced_and_removed():
 def test_the_default_room_holds_the_station_and_the_far_points_with_room_to_turn():
     p = LidarParams()
     station = Pose2D(-0.14, -0.69, 0.0)
-    assert p.room_min_x <= station.x - p.station_depth
+    assert p.room_min_x <= station.x - DEFAULT_DEPTH
     for x, y in [(1.6, 0.4), (0.9, 0.9), (0.9, -1.9), (0.66, -0.69)]:
         clearance = min(x - p.room_min_x, p.room_max_x - x, y - p.room_min_y, p.room_max_y - y)
         assert clearance >= 0.6, (x, y)
@@ -227,7 +229,7 @@ def test_a_scan_of_the_default_world_takes_well_under_a_millisecond():
 
 
 # -- against the lidarSafety zones (config/lidar_safety.yaml's defaults) --------------------------
-STATION = Pose2D(-0.14, -0.69, 0.0)        # room301
+STATION = StationDatabase.from_yaml_file(STATIONS).get("room301")     # face at (-0.14, -0.69)
 OLD_ZONES = dict(aD=0.17, aU=0.17)         # before the station mask: the front not watched
 
 
@@ -240,8 +242,8 @@ def zones_code(robot, p=EXACT, mask=True, margin=None, **zones):
     scan = SimulatedLidar(p, rng()).scan(world, robot, LaserMount.planar())
     ranges = scan.ranges
     if mask:
-        box = StationBox(-p.station_depth, 0.0, -p.station_width / 2, p.station_width / 2)
-        lidar_T_station = station_pose_3d(*robot).inverse().compose(station_pose_3d(*STATION))
+        box = StationBox(*STATION.body())
+        lidar_T_station = station_pose_3d(*robot).inverse().compose(station_pose_3d(*STATION.pose))
         ranges = mask_stations(ranges, scan.angle_min, scan.angle_increment, scan.range_min,
                                scan.range_max, [(box, lidar_T_station)],
                                safety.station_mask_margin if margin is None else margin).ranges

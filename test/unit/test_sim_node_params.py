@@ -78,8 +78,6 @@ def test_the_lidar_section_passes_the_checks_across_its_fields(config):
     params = dataclass_from_params(LidarParams, section, prefix="leela_simulator/lidar/",
                                    checks=LIDAR_CHECKS)
     check_lidar_params(params, "leela_simulator/lidar/")
-    # The station box is the face that blocks the robot (world/face_width).
-    assert params.station_width == config["leela_simulator"]["world"]["face_width"]
 
 
 def test_the_battery_section_passes_the_checks_across_its_fields(config):

@@ -18,7 +18,8 @@ CAMERA_INFO_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config",
 STATION = Station(name="room301", pose=Pose2D(-0.14, -0.69, 0.0),
                   markers=(StationMarker(0, 0.10, 0.17), StationMarker(1, 0.0, 0.17),
                            StationMarker(2, -0.10, 0.17)),
-                  centre_marker_id=1, marker_size=0.05, approach_distance=0.8, target_distance=0.45)
+                  centre_marker_id=1, marker_size=0.05, approach_distance=0.8, target_distance=0.45,
+                  wall_gap=0.20)
 # base_link -> camera_optical_frame as in config/leela.urdf: x=0.15, z=0.17, then optical axes.
 BASE_R_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 # Noise, blur, vignetting and light gradient off; gamma 1 makes grey levels linear in light.

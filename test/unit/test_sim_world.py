@@ -1,4 +1,5 @@
 """Station face blocking and the dock endstop (leela_docking.sim.world)."""
+import dataclasses
 import math
 
 import pytest
@@ -85,10 +86,14 @@ def test_misaligned_robot_is_blocked_but_the_endstop_stays_open():
 
 
 def test_a_robot_beside_the_face_is_not_blocked():
-    params = WorldParams(robot_connector_x=RCX, face_width=0.4)
+    params = WorldParams(robot_connector_x=RCX)
+    assert STATION.face_width == 0.4
     previous, proposed = robot_at(0.01, 0.21), robot_at(-0.05, 0.21)
     allowed, blocked = block_at_face(STATION, previous, proposed, params)
     assert not blocked and allowed == proposed
+    # The face is the station's own: a wider one blocks there.
+    wide = dataclasses.replace(STATION, face_width=0.5)
+    assert block_at_face(wide, previous, proposed, params)[1]
     previous, proposed = robot_at(0.01, 0.19), robot_at(-0.05, 0.19)
     allowed, blocked = block_at_face(STATION, previous, proposed, params)
     assert blocked

@@ -50,6 +50,10 @@ def test_mating_pose_faces_the_station():
     (lambda s: s.update(depth=0), "depth"),
     (lambda s: s.update(depth="deep"), "depth"),
     (lambda s: s.update(depth=float("inf")), "depth"),
+    (lambda s: s.update(height=0.0), "height"),
+    (lambda s: s.update(wall_gap=-0.2), "wall_gap"),
+    (lambda s: s.update(wall_gap=0.1), "wall_gap"),          # behind the face but inside the body
+    (lambda s: s.update(wall_gap="wall"), "wall_gap"),
 ])
 def test_bad_station_names_the_parameter(edit, name):
     data = load()
@@ -92,6 +96,25 @@ def test_face_width_and_depth_from_the_file_and_their_defaults():
         data["stations"][0].pop(key)
     station = StationDatabase.from_dict(data).get("room301")
     assert (station.face_width, station.depth) == (0.40, 0.20)      # optional, same defaults
+
+
+def test_the_wall_behind_a_station_or_none():
+    station = StationDatabase.from_yaml_file(CONFIG).get("room301")
+    assert (station.height, station.wall_gap) == (0.30, 0.20)
+    assert station.wall_pose() == pytest.approx((-0.34, -0.69, 0.0))   # x: into the room
+    data = load()
+    for value in (None, "absent"):
+        if value is None:
+            data["stations"][0]["wall_gap"] = None
+        else:
+            data["stations"][0].pop("wall_gap")
+        station = StationDatabase.from_dict(data).get("room301")
+        assert station.wall_gap is None and station.wall_pose() is None    # free-standing
+    data["stations"][0].update(wall_gap=0.2, depth=0.2)                   # touching the wall
+    assert StationDatabase.from_dict(data).get("room301").wall_gap == 0.2
+    with pytest.raises(ConfigError, match=r"wall_gap.*>= depth \(0.2\)"):
+        data["stations"][0].update(wall_gap=0.15)
+        StationDatabase.from_dict(data)
 
 
 def test_body_reaches_the_contact_plates_where_they_stand_out():

@@ -116,12 +116,12 @@ class Harness:
     def __init__(self, station: Station, camera: CameraInfo, render_params: Optional[RenderParams] = None,
                  detector_params: Optional[DetectorParams] = None, frame_rate: float = FRAME_RATE):
         import dataclasses
-        self.station = scene.at_origin(station)
-        rp = render_params if render_params is not None else RenderParams()
+        at_origin = scene.at_origin(station)
         # A face wide enough for the scaled layouts (quiet zones stay on it).
-        span = max(abs(m.y) for m in self.station.markers) + self.station.marker_size
-        rp = dataclasses.replace(rp, dictionary=rp.dictionary or getattr(station, "dictionary", DICTIONARY),
-                                 face_width=max(rp.face_width, 2.0 * span + 0.04))
+        span = max(abs(m.y) for m in at_origin.markers) + at_origin.marker_size
+        self.station = dataclasses.replace(at_origin, face_width=max(at_origin.face_width, 2.0 * span + 0.04))
+        rp = render_params if render_params is not None else RenderParams()
+        rp = dataclasses.replace(rp, dictionary=rp.dictionary or getattr(station, "dictionary", DICTIONARY))
         dp = detector_params if detector_params is not None else DetectorParams()
         dp = dataclasses.replace(dp, dictionary=dp.dictionary or rp.dictionary)
         self.camera_info = camera

@@ -1,9 +1,10 @@
 """A simulated 2D lidar like Leela's RPLidar A1 (SPEC 6: the simulation stands in for Stage).
 
 The world is a set of line segments in the map (metres): the walls of a rectangular room, one box
-per charging station (its front side is the marker face, the station frame's x = 0 plane, the box
-``station_width`` wide and ``station_depth`` deep behind it), extra boxes from the parameters and
-boxes or polylines added and removed at run time by name (a person's legs in a test).
+per charging station (its body, ``Station.body()``: the front side in the marker face, the station
+frame's x = 0 plane, ``face_width`` wide and ``depth`` deep behind it, as config/stations.yaml
+gives each station), extra boxes from the parameters and boxes or polylines added and removed at
+run time by name (a person's legs in a test).
 
 A scan is cast from the lidar's pose in the map (the robot's ground truth composed with the
 lidar's mounting in base_link, ``LaserMount``) and returned as ``sensor_msgs/LaserScan`` would
@@ -27,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from ..config import at_least, in_range, non_negative, positive, probability
 from ..errors import ConfigError
 from ..geometry import Pose2D, Transform3D
 from ..robot_model import frame_transform, rotation_from_rpy
+from ..station import Station, body_home
 
 INF = float("inf")
 
@@ -63,8 +65,6 @@ class LidarParams:
     room_max_x: float = 2.66            # m
     room_min_y: float = -2.5            # m
     room_max_y: float = 1.5             # m
-    station_width: float = 0.4          # m, each station's box across its face
-    station_depth: float = 0.2          # m, and behind its face
     # Extra fixed boxes in the map: [x, y, yaw, length, width] each (m, m, rad, m, m).
     obstacles: List[List[float]] = field(default_factory=list)
 
@@ -93,8 +93,6 @@ LIDAR_CHECKS = {
     "dropout": probability,
     "grazing_angle_deg": in_range(0, 90, low_open=True),
     "grazing_dropout": probability,
-    "station_width": positive,
-    "station_depth": positive,
     "obstacles": _boxes,
 }
 
@@ -146,6 +144,22 @@ def station_segments(station_pose: Pose2D, width: float, depth: float) -> np.nda
     return box_segments(station_pose.compose(Pose2D(-depth / 2.0, 0.0, 0.0)), depth, width)
 
 
+def body_segments(station: Station) -> np.ndarray:
+    """The 4 sides of ``station``'s body (``Station.body()``: face_width x depth, out to its
+    contact plates where they stand out of the face) in the map."""
+    x0, x1, y0, y1 = station.body()
+    return box_segments(station.pose.compose(Pose2D((x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0)),
+                        x1 - x0, y1 - y0)
+
+
+# The body of a station given by its pose alone: Station's defaults.
+DEFAULT_FACE_WIDTH = Station.__dataclass_fields__["face_width"].default
+DEFAULT_DEPTH = Station.__dataclass_fields__["depth"].default
+
+# Former parameters of leela_simulator/lidar, and where their values live now.
+LIDAR_MOVED = {"station_width": body_home("face_width"), "station_depth": body_home("depth")}
+
+
 class LidarWorld:
     """Fixed segments plus named run-time obstacles, all in the map (m)."""
 
@@ -155,9 +169,12 @@ class LidarWorld:
         self._all: Optional[np.ndarray] = None
 
     @staticmethod
-    def from_params(p: LidarParams, station_poses: Iterable[Pose2D]) -> "LidarWorld":
+    def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]]) -> "LidarWorld":
+        """The room of ``p``, a box per station and ``p``'s obstacles. ``stations`` are Stations
+        (each its own body) or bare map poses (a body of Station's default size)."""
         parts = [room_segments(p.room_min_x, p.room_max_x, p.room_min_y, p.room_max_y)]
-        parts += [station_segments(pose, p.station_width, p.station_depth) for pose in station_poses]
+        parts += [body_segments(s) if isinstance(s, Station)
+                  else station_segments(Pose2D(*s), DEFAULT_FACE_WIDTH, DEFAULT_DEPTH) for s in stations]
         parts += [box_segments(Pose2D(b[0], b[1], b[2]), b[3], b[4]) for b in p.obstacles]
         return LidarWorld(np.vstack(parts))
 

@@ -12,7 +12,7 @@ from ..config import at_least, in_range, non_negative, positive
 from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
-from .lidar import LIDAR_CHECKS, LidarParams
+from .lidar import LIDAR_CHECKS, LIDAR_MOVED, LidarParams
 from .navigation_standin import NAVIGATION_CHECKS, NavigationParams
 from .world import WORLD_CHECKS, WORLD_MOVED, WorldParams
 
@@ -80,7 +80,7 @@ FAKE_MOVE_BASE_CHECKS = {
 
 # Former parameters, by namespace (node/sub-namespace), and where their values live now: the
 # nodes refuse them with that message (config.reject_moved).
-MOVED = {"leela_simulator/world": WORLD_MOVED}
+MOVED = {"leela_simulator/world": WORLD_MOVED, "leela_simulator/lidar": LIDAR_MOVED}
 
 # Per node: (node parameters, checks, {sub-namespace: (model parameters, checks)}, parameters
 # read outside the dataclasses).

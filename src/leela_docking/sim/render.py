@@ -1,9 +1,10 @@
 """A camera for the simulator: renders what the robot's webcam sees, so the real marker detector
 runs in the loop (SPEC 6). Pure numpy + OpenCV, no ROS.
 
-Scene (all static, seeded): the floor (z = 0, tiled, stained), one wall behind each station
-(the plane ``station_depth`` behind its face, with posters, sockets and a skirting board), each
-station as a grey box whose face carries its markers, each a white quiet zone around the
+Scene (all static, seeded): the floor (z = 0, tiled, stained), one wall behind each station that
+stands against one (the plane ``wall_gap`` behind its face, with posters, sockets and a skirting
+board; none behind a free-standing station), each station as a grey box (its body from
+config/stations.yaml: ``face_width`` x ``depth`` x ``height``) whose face carries its markers, each a white quiet zone around the
 dictionary's black-bordered pattern (``marker_size`` is the black square's side, as in
 stations.yaml). Lighting is a world-space gain + gradient; the camera adds vignetting, an exposure
 curve (gain, gamma, saturation at 255), motion blur and sensor noise.
@@ -45,7 +46,7 @@ import numpy as np
 
 from ..config import in_range, non_negative, one_of, positive, probability
 from ..geometry import Transform3D
-from ..station import Station
+from ..station import Station, body_home
 from .camera_model import map_T_marker
 
 NEAR = 0.005     # m, near clipping distance of the face warp
@@ -155,9 +156,6 @@ class RenderParams:
     dictionary: str = ""                 # cv2.aruco dictionary; "" = each station's own
     marker_border_bits: int = 1          # cells, black border of each marker pattern
     quiet_zone: float = 0.01             # m, white margin around each marker's black square
-    face_width: float = 0.40             # m, station face (as leela_simulator/world/face_width)
-    face_height: float = 0.30            # m, station face from the floor up
-    station_depth: float = 0.12          # m, face to the wall behind the station
     face_reflectance: float = 0.35       # 1, station face and body (grey)
     marker_white: float = 0.85           # 1, paper white
     marker_black: float = 0.04           # 1, printed black
@@ -186,9 +184,6 @@ RENDER_CHECKS = {
     "dictionary": _dictionary_name,
     "marker_border_bits": in_range(1, 4),
     "quiet_zone": non_negative,
-    "face_width": positive,
-    "face_height": positive,
-    "station_depth": non_negative,
     "face_reflectance": probability,
     "marker_white": probability,
     "marker_black": probability,
@@ -203,6 +198,11 @@ RENDER_CHECKS = {
     "supersample_below": non_negative,
     "background_scale": in_range(1, 8),
 }
+
+
+# Former parameters of camera_renderer/render: the stations' bodies are their own now.
+RENDER_MOVED = {"face_width": body_home("face_width"), "face_height": body_home("height"),
+                "station_depth": body_home("depth") + " and its wall_gap (the wall behind it)"}
 
 
 def check_params(params: RenderParams) -> None:
@@ -329,8 +329,8 @@ class FaceTexture:
         self.illumination = illumination
         p = params
         half = station.marker_size / 2.0 + p.quiet_zone
-        ys = [-p.face_width / 2.0, p.face_width / 2.0] + [m.y + s * half for m in station.markers for s in (-1, 1)]
-        zs = [0.0, p.face_height] + [m.z + s * half for m in station.markers for s in (-1, 1)]
+        ys = [-station.face_width / 2.0, station.face_width / 2.0] + [m.y + s * half for m in station.markers for s in (-1, 1)]
+        zs = [0.0, station.height] + [m.z + s * half for m in station.markers for s in (-1, 1)]
         self.y_left, self.y_right = min(ys), max(ys)
         self.z_bottom, self.z_top = max(0.0, min(zs)), max(zs)
         dictionary_name = p.dictionary or station.dictionary
@@ -376,7 +376,7 @@ class FaceTexture:
             r0, cy = _coverage(v(z1), v(z0), height)
             return r0, c0, np.outer(cy, cx)
 
-        r0, c0, cov = rect_cov(-p.face_width / 2.0, p.face_width / 2.0, 0.0, p.face_height)
+        r0, c0, cov = rect_cov(-st.face_width / 2.0, st.face_width / 2.0, 0.0, st.height)
         alpha[r0:r0 + cov.shape[0], c0:c0 + cov.shape[1]] = cov
         value += p.face_reflectance * alpha
         s = st.marker_size
@@ -530,6 +530,8 @@ class CameraRenderer:
         texture_rng = np.random.default_rng(p.seed)
         self.rng = np.random.default_rng(p.seed + 1)
         self.faces = [FaceTexture(s, p, self.illumination) for s in self.stations]
+        # The walls: a plane behind each station that stands against one (x: into the room).
+        self.wall_poses = [s.wall_pose() for s in self.stations if s.wall_gap is not None]
         # Images are made in display encoding, 255 * linear^(1/gamma): multiplicative light,
         # vignetting and gain stay multiplications there, and 8 bits band less in the dark.
         self.encode = np.clip((np.arange(256) / 255.0) ** (1.0 / p.gamma) * 255.0 + 0.5, 0, 255).astype(np.uint8)
@@ -673,13 +675,13 @@ class CameraRenderer:
         # Every quantity below is linear (or projective) in a pixel's normalised coordinates
         # r = (x', y', 1), so one cv2.transform / perspectiveTransform per surface does it.
         walls = []
-        for st in self.stations:
-            cy_, sy_ = math.cos(st.pose.yaw), math.sin(st.pose.yaw)
-            n = np.array([cy_, sy_, 0.0])                     # station x (face normal), map
-            m = np.array([-sy_, cy_, 0.0])                    # station y (a viewer's right)
-            cxs, cys = float(n @ (c - [st.pose.x, st.pose.y, 0.0])), float(m @ (c - [st.pose.x, st.pose.y, 0.0]))
-            if cxs > -p.station_depth:
-                walls.append((n @ R, m @ R, -p.station_depth - cxs, cys))
+        for wall in self.wall_poses:
+            cy_, sy_ = math.cos(wall.yaw), math.sin(wall.yaw)
+            n = np.array([cy_, sy_, 0.0])                     # the wall's normal into the room, map
+            m = np.array([-sy_, cy_, 0.0])                    # along the wall
+            cxs, cys = float(n @ (c - [wall.x, wall.y, 0.0])), float(m @ (c - [wall.x, wall.y, 0.0]))
+            if cxs > 0.0:
+                walls.append((n @ R, m @ R, -cxs, cys))
         x, y = self.bg_norm[..., 0], self.bg_norm[..., 1]
 
         def linear(v):
@@ -751,7 +753,7 @@ class CameraRenderer:
         p = self.params
         to_map = map_T_station3d(st)
         camera_T_map = map_T_camera.inverse()
-        hw, fh, dp = p.face_width / 2.0, p.face_height, p.station_depth
+        hw, fh, dp = st.face_width / 2.0, st.height, st.depth
         cam_s = to_map.inverse().apply(map_T_camera.translation)
         faces = (((0, -hw, 0), (0, hw, 0), (0, hw, fh), (0, -hw, fh), 1.0, cam_s[0] > 0),
                  ((0, hw, 0), (-dp, hw, 0), (-dp, hw, fh), (0, hw, fh), 0.75, cam_s[1] > hw),

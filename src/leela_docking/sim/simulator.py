@@ -6,7 +6,7 @@ from the truth by the slip noise only. Odometry starts at (and is reset to) the 
 so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulates: publishing it
 stands in for a perfect amcl, which keeps map->base_link equal to the ground truth.
 
-The lidar (``scan``) is cast from the ground truth into the room, the station boxes and the
+The lidar (``scan``) is cast from the ground truth into the room, the stations' bodies and the
 obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
 change the motor noise of a seed.
 
@@ -43,7 +43,7 @@ class Simulator:
         self.odom = initial_pose
         self.blocked = False
         lidar = lidar or LidarParams()
-        self.lidar_world = LidarWorld.from_params(lidar, (s.pose for s in self.stations))
+        self.lidar_world = LidarWorld.from_params(lidar, self.stations)
         self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
         self.battery = Battery(battery, self.time)
         self.charger_enabled = bool(charger_enabled)

@@ -18,7 +18,7 @@ from typing import Iterable, NamedTuple, Optional, Tuple
 from ..config import positive
 from ..geometry import Pose2D, wrap_angle
 from ..robot_model import CONNECTOR_X_HOME, default_connector_x
-from ..station import Station
+from ..station import Station, body_home
 
 
 @dataclass
@@ -27,15 +27,13 @@ class WorldParams:
     simulator takes it from the URDF (robot_model), as the docking core does."""
 
     robot_connector_x: float = field(default_factory=default_connector_x)  # m, robot plates ahead of base_link
-    face_width: float = 0.4           # m, width of the station face that blocks the robot
     contact_distance: float = 0.005   # m, plates closer than this to the face touch
 
 
 # Former parameters of leela_simulator/world, and where their values live now.
-WORLD_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
+WORLD_MOVED = {"robot_connector_x": CONNECTOR_X_HOME, "face_width": body_home("face_width")}
 
 WORLD_CHECKS = {
-    "face_width": positive,
     "contact_distance": positive,
 }
 
@@ -69,7 +67,8 @@ def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: floa
 
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
                   params: WorldParams) -> Tuple[Pose2D, bool]:
-    """Stop the motion along the station normal where the plates would go behind the face.
+    """Stop the motion along the station normal where the plates would go behind the face
+    (``station.face_width`` wide).
 
     ``previous`` and ``proposed`` are map_T_base before and after a step. Returns the allowed
     pose and whether the face blocked the step. A robot whose plates already were behind the
@@ -78,7 +77,7 @@ def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
     before = connector_alignment(station, previous, params.robot_connector_x)
     after = connector_alignment(station, proposed, params.robot_connector_x)
     if (after.distance_m >= 0.0 or before.distance_m < -1e-9
-            or abs(after.lateral_m) > params.face_width / 2.0):
+            or abs(after.lateral_m) > station.face_width / 2.0):
         return proposed, False
     # Push the pose back out along the station normal (station x) by the penetration depth.
     depth = -after.distance_m
