@@ -8,6 +8,8 @@ leela_simulator:
   # initial_station: name of the station whose approach point is the initial pose (default: the
   #   first one in stations_file). initial_x, initial_y (m, map) and initial_yaw (rad, map)
   #   override it when given (the launch file passes its x, y, yaw args when they are not empty).
+  # rooms_file, room: the room the robot and the stations are in (default: this package's
+  #   config/rooms.yaml, its first room), checked against the stations at start.
   sim_step: 0.02             # sim s, physics step
   real_time_factor: 4.0      # 1, sim seconds per wall second
   odom_rate: 50.0            # Hz (sim), /odom, /base_pose_ground_truth and tf
@@ -61,7 +63,7 @@ leela_simulator:
     contact_distance: 0.005        # m, plates within this of the station face touch
   # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,
   # angle_max pi, 355..362 beams a scan, each cast a little off its nominal angle. It sees the
-  # room's walls, one box per station (its body in config/stations.yaml, face_width x depth; the
+  # room's walls (config/rooms.yaml), one box per station (its body in config/stations.yaml, face_width x depth; the
   # front side = the marker face) and the obstacles below or on /simulator/obstacles
   # (visualization_msgs/Marker, at run time). The robot's body is below the scan plane and not in
   # the world. Nothing here stops the robot: it is sensed only.
@@ -76,13 +78,6 @@ leela_simulator:
     dropout: 0.01                  # 1, probability of a missing reading (+inf) per beam
     grazing_angle_deg: 80.0        # deg, incidence from the surface normal beyond which ...
     grazing_dropout: 0.5           # 1, ... a reading drops out with this probability
-    # The room: an axis-parallel rectangle in the map, 3 x 4 m. room301 (face at x -0.14, y
-    # -0.69) stands against its back wall; the test loop's far points (1.6, 0.4), (0.9, 0.9) and
-    # (0.9, -1.9) are >= 0.6 m from every wall, nothing between them and the approach point.
-    room_min_x: -0.34              # m, map
-    room_max_x: 2.66               # m, map
-    room_min_y: -2.5               # m, map
-    room_max_y: 1.5                # m, map
     obstacles: []                  # fixed boxes in the map: [[x, y, yaw, length, width], ...]
                                    #   (m, m, rad, m, m)
 

@@ -37,3 +37,27 @@ stations:
     # What stands behind it: the wall, this far behind the face (>= depth; here the body touches
     # it); null or absent for a free-standing station (nothing behind it).
     wall_gap: 0.20               # m, face to the wall behind (station -x)
+
+  - name: room301_middle
+    # Station 2 of the thesis' verification (8.3): the same station moved to the middle of room
+    # 301, free-standing, approached at C from three sides (the far points D, E, F of
+    # config/rooms.yaml). The figure gives no coordinates: placed at the centre of the simulated
+    # room (config/rooms.yaml), facing +x; approach point C = (2.46, -0.5), a = 3.14.
+    pose: {x: 1.66, y: -0.5, yaw: 0.0}
+    # Its own marker ids, so both stations can stand in one room and one database.
+    markers:
+      - {id: 3, y: 0.10, z: 0.17}
+      - {id: 4, y: 0.00, z: 0.17}
+      - {id: 5, y: -0.10, z: 0.17}
+    centre_marker_id: 4
+    marker_size: 0.05            # m
+    dictionary: DICT_APRILTAG_36h11
+    approach_distance: 0.80      # m
+    target_distance: 0.45        # m
+    connector_offset: 0.0        # m
+    contact_lateral_tolerance: 0.025  # m
+    contact_yaw_tolerance: 0.14       # rad
+    face_width: 0.40             # m
+    depth: 0.20                  # m
+    height: 0.30                 # m
+    wall_gap: null               # free-standing: nothing behind it

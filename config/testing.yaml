@@ -1,7 +1,12 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
-far_points:                    # [x, y, yaw] in the map; several: one at random per cycle (triple)
-  - [1.6, 0.4, 0.0]
+# The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
+# E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
+# list of [x, y, yaw] (m, m, rad, map) here is used instead.
+far_points: []
+triple: false                  # all the room's far points of the station, not just its first
+rooms_file: ""                 # "" = this package's config/rooms.yaml
+room: ""                       # "" = its first room
 # The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);
 # "full" waits for a full battery on battery_state, at most charge_timeout s: status FULL, or the
 # charge current tapered to full_current or less at full_voltage or more (a CC-CV charger at the

@@ -10,7 +10,7 @@
        roslaunch leela_docking leela_Dock.launch, leela_Undock.launch, or rviz's 2D Nav Goal. -->
   <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
-  <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
+  <arg name="triple" default="false"/>          <!-- the station's three far points, one at random per cycle -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
   <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->
   <arg name="charge_until" default="time"/>
@@ -47,7 +47,8 @@
   <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
         required="true" if="$(arg testing)">
     <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
-    <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
+    <!-- The station's far points in the room (config/rooms.yaml): its first, or all three. -->
+    <param name="triple" value="$(arg triple)"/>
     <param name="cycles" value="$(arg cycles)"/>
     <param name="charge_time" value="$(arg charge_time)"/>
     <param name="charge_until" value="$(arg charge_until)"/>

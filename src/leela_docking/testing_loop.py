@@ -14,6 +14,8 @@ from typing import Any, Dict, List, NamedTuple, Optional
 
 from .config import non_negative, one_of, positive
 from .errors import DockingResult
+from .geometry import Pose2D
+from .room import Room
 from .robot_model import CONNECTOR_X_HOME, default_connector_x
 from .sim.battery import SupplyStatus
 
@@ -31,7 +33,12 @@ class TestingParams:
     __test__ = False                   # not a pytest test class, whatever its name
 
     cycles: int = 3                    # cycles to run; 0 runs forever
-    far_points: list = field(default_factory=lambda: [[1.6, 0.4, 0.0]])  # [x, y, yaw] in map
+    # [x, y, yaw] in map, one at random per cycle; [] = the room's far points of `station`
+    # (config/rooms.yaml): its first, or all of them with `triple`
+    far_points: list = field(default_factory=list)
+    triple: bool = False
+    rooms_file: str = ""               # "" = the package's config/rooms.yaml
+    room: str = ""                     # "" = its first room
     charge_until: str = "time"         # time: stand charge_time; full: until the battery is full
     charge_time: float = 5.0           # s standing in the station (thesis verification: 90 s)
     charge_timeout: float = 28800.0    # s, longest wait for a full battery (charge_until: full)
@@ -49,10 +56,19 @@ class TestingParams:
 
 
 def check_far_points(points) -> Optional[str]:
-    if not isinstance(points, list) or not points or not all(
+    if not isinstance(points, list) or not all(
             isinstance(p, list) and len(p) == 3 and all(isinstance(c, (int, float)) for c in p) for p in points):
-        return "must be a non-empty list of [x, y, yaw]"
+        return "must be a list of [x, y, yaw] ([] = the room's)"
     return None
+
+
+def far_points_for(params: TestingParams, room: Room) -> List[Pose2D]:
+    """The far points a cycle chooses from: ``far_points`` when given, else the room's for the
+    station (config/rooms.yaml): the first, or all of them with ``triple``."""
+    if params.far_points:
+        return [Pose2D(*p) for p in params.far_points]
+    points = room.far_points_of(params.station)
+    return list(points if params.triple else points[:1])
 
 
 # Former parameters of leela_docking_testing, and where their values live now.

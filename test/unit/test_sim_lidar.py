@@ -12,7 +12,8 @@ from leela_docking.geometry import Pose2D
 from leela_docking.safety import (LidarMount, LidarSafetyParams, StationBox, ZoneClassifier,
                                   mask_stations, station_pose_3d)
 from leela_docking.station import StationDatabase
-from leela_docking.sim.lidar import (DEFAULT_DEPTH, LIDAR_CHECKS, LaserMount, LidarParams, LidarWorld,
+from leela_docking.room import Room, load_room
+from leela_docking.sim.lidar import (LIDAR_CHECKS, LIDAR_MOVED, LaserMount, LidarParams, LidarWorld,
                                      SimulatedLidar, box_segments, cast, check_lidar_params,
                                      circle_segments, mount_from_urdf, room_segments,
                                      station_segments)
@@ -113,15 +114,19 @@ def test_run_time_obstacles_are_added_replaced_and_removed():
     assert len(world.segments) == 4
 
 
-def test_the_default_room_holds_the_station_and_the_far_points_with_room_to_turn():
-    p = LidarParams()
-    station = Pose2D(-0.14, -0.69, 0.0)
-    assert p.room_min_x <= station.x - DEFAULT_DEPTH
-    for x, y in [(1.6, 0.4), (0.9, 0.9), (0.9, -1.9), (0.66, -0.69)]:
-        clearance = min(x - p.room_min_x, p.room_max_x - x, y - p.room_min_y, p.room_max_y - y)
-        assert clearance >= 0.6, (x, y)
-    world = LidarWorld.from_params(p, [station])
+def test_the_world_is_the_rooms_walls_and_the_stations_bodies():
+    room = load_room()
+    world = LidarWorld.from_params(LidarParams(), [Pose2D(-0.14, -0.69, 0.0)])   # the default room
     assert len(world.segments) == 8
+    assert world.segments[:4] == pytest.approx(room_segments(room.min_x, room.max_x, room.min_y, room.max_y))
+    # Against room301's face from its approach point, past its edge to the wall behind it.
+    r, _ = cast((0.66, -0.69), np.array([math.pi]), world.segments)
+    assert r[0] == pytest.approx(0.80)
+    r, _ = cast((0.66, -0.30), np.array([math.pi]), world.segments)
+    assert r[0] == pytest.approx(0.66 - room.min_x)
+    other = Room("small", -1.0, 1.0, -1.0, 1.0)
+    world = LidarWorld.from_params(LidarParams(), [], other)
+    assert cast((0.0, 0.0), np.array([0.0]), world.segments)[0][0] == pytest.approx(1.0)
 
 
 # -- mounting ------------------------------------------------------------------------------------
@@ -288,6 +293,6 @@ def test_parameter_checks():
         dataclass_from_params(LidarParams, {"dropout": 1.5}, "l/", LIDAR_CHECKS)
     with pytest.raises(ConfigError, match="l/beams_max"):
         check_lidar_params(LidarParams(beams_min=362, beams_max=355), "l/")
-    with pytest.raises(ConfigError, match="l/room_max_x"):
-        check_lidar_params(LidarParams(room_min_x=1.0, room_max_x=0.0), "l/")
+    with pytest.raises(ConfigError, match="l/room_max_x': is no longer a parameter: .*config/rooms.yaml"):
+        dataclass_from_params(LidarParams, {"room_max_x": 2.66}, "l/", LIDAR_CHECKS, LIDAR_MOVED)
     check_lidar_params(LidarParams())

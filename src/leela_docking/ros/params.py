@@ -84,6 +84,24 @@ def load_robot_geometry_param(param: str = "robot_description"):
         stop_node(ConfigError(name if text else default_urdf_file(), str(error)))
 
 
+def load_room_param(stations, rooms_file_param: str = "~rooms_file", room_param: str = "~room"):
+    """The simulated room (room.Room) named by ``room_param`` ("" = the first) in the file named
+    by ``rooms_file_param`` ("" = the package's config/rooms.yaml), checked against ``stations``
+    (room.check_room). Stops the node when the file is unreadable, the room unknown or the room
+    and the stations disagree."""
+    from ..room import check_room, default_rooms_file, load_room
+    path = rospy.get_param(rospy.resolve_name(rooms_file_param), "") or default_rooms_file()
+    name = rospy.get_param(rospy.resolve_name(room_param), "")
+    try:
+        room = load_room(name, path)
+        check_room(room, stations)
+        return room
+    except ConfigError as error:
+        stop_node(ConfigError(rospy.resolve_name(room_param), f"{path}: {error}"))
+    except Exception as error:  # unreadable file or YAML syntax
+        stop_node(ConfigError(rospy.resolve_name(rooms_file_param), f"cannot load rooms from {path}: {error}"))
+
+
 def load_stations(param: str = "~stations_file"):
     """The StationDatabase from the YAML file named by ``param`` (default: the package's
     config/stations.yaml). Stops the node when the file is missing or invalid."""

@@ -1,6 +1,7 @@
 """A simulated 2D lidar like Leela's RPLidar A1 (SPEC 6: the simulation stands in for Stage).
 
-The world is a set of line segments in the map (metres): the walls of a rectangular room, one box
+The world is a set of line segments in the map (metres): the walls of the room (``room.Room``,
+config/rooms.yaml), one box
 per charging station (its body, ``Station.body()``: the front side in the marker face, the station
 frame's x = 0 plane, ``face_width`` wide and ``depth`` deep behind it, as config/stations.yaml
 gives each station), extra boxes from the parameters and boxes or polylines added and removed at
@@ -36,6 +37,7 @@ from ..config import at_least, in_range, non_negative, positive, probability
 from ..errors import ConfigError
 from ..geometry import Pose2D, Transform3D
 from ..robot_model import frame_transform, rotation_from_rpy
+from ..room import ROOM_HOME, Room, load_room
 from ..station import Station, body_home
 
 INF = float("inf")
@@ -43,13 +45,9 @@ INF = float("inf")
 
 @dataclass
 class LidarParams:
-    """Sensor model and world of the simulated lidar (SI units; degrees where named).
-
-    The default room (x -0.34 .. 2.66, y -2.5 .. 1.5 in the map: 3 x 4 m) has config/stations.yaml's
-    room301 station (face at x = -0.14, y -0.69) against its back wall and holds the test loop's
-    far points (1.6, 0.4), (0.9, 0.9) and (0.9, -1.9) at >= 0.6 m from every wall, with nothing
-    between them and the approach point (0.66, -0.69).
-    """
+    """Sensor model of the simulated lidar and fixed extra obstacles (SI units; degrees where
+    named). The room's walls are the room's (config/rooms.yaml), the stations' boxes their
+    bodies (config/stations.yaml)."""
 
     beams_min: int = 355                # 1, fewest beams of a scan (the A1: about 360 a turn)
     beams_max: int = 362                # 1, most beams of a scan (drawn uniformly per scan)
@@ -61,10 +59,6 @@ class LidarParams:
     dropout: float = 0.01               # 1, probability of a missing reading (+inf) per beam
     grazing_angle_deg: float = 80.0     # deg, incidence beyond which readings may drop out ...
     grazing_dropout: float = 0.5        # 1, ... with this probability
-    room_min_x: float = -0.34           # m, map: the room's walls (an axis-parallel rectangle)
-    room_max_x: float = 2.66            # m
-    room_min_y: float = -2.5            # m
-    room_max_y: float = 1.5             # m
     # Extra fixed boxes in the map: [x, y, yaw, length, width] each (m, m, rad, m, m).
     obstacles: List[List[float]] = field(default_factory=list)
 
@@ -103,10 +97,6 @@ def check_lidar_params(p: LidarParams, prefix: str = "") -> None:
         raise ConfigError(prefix + "beams_max", f"must be >= beams_min {p.beams_min}, got {p.beams_max}")
     if not p.range_max > p.range_min:
         raise ConfigError(prefix + "range_max", f"must be > range_min {p.range_min}, got {p.range_max}")
-    if not p.room_max_x > p.room_min_x:
-        raise ConfigError(prefix + "room_max_x", f"must be > room_min_x {p.room_min_x}, got {p.room_max_x}")
-    if not p.room_max_y > p.room_min_y:
-        raise ConfigError(prefix + "room_max_y", f"must be > room_min_y {p.room_min_y}, got {p.room_max_y}")
 
 
 # -- world ---------------------------------------------------------------------------------------
@@ -157,7 +147,9 @@ DEFAULT_FACE_WIDTH = Station.__dataclass_fields__["face_width"].default
 DEFAULT_DEPTH = Station.__dataclass_fields__["depth"].default
 
 # Former parameters of leela_simulator/lidar, and where their values live now.
-LIDAR_MOVED = {"station_width": body_home("face_width"), "station_depth": body_home("depth")}
+LIDAR_MOVED = {"station_width": body_home("face_width"), "station_depth": body_home("depth"),
+               "room_min_x": ROOM_HOME, "room_max_x": ROOM_HOME, "room_min_y": ROOM_HOME,
+               "room_max_y": ROOM_HOME}
 
 
 class LidarWorld:
@@ -169,10 +161,13 @@ class LidarWorld:
         self._all: Optional[np.ndarray] = None
 
     @staticmethod
-    def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]]) -> "LidarWorld":
-        """The room of ``p``, a box per station and ``p``'s obstacles. ``stations`` are Stations
-        (each its own body) or bare map poses (a body of Station's default size)."""
-        parts = [room_segments(p.room_min_x, p.room_max_x, p.room_min_y, p.room_max_y)]
+    def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]],
+                    room: Optional[Room] = None) -> "LidarWorld":
+        """The walls of ``room`` (default: the first room of config/rooms.yaml), a box per
+        station and ``p``'s obstacles. ``stations`` are Stations (each its own body) or bare map
+        poses (a body of Station's default size)."""
+        room = room if room is not None else load_room()
+        parts = [room_segments(room.min_x, room.max_x, room.min_y, room.max_y)]
         parts += [body_segments(s) if isinstance(s, Station)
                   else station_segments(Pose2D(*s), DEFAULT_FACE_WIDTH, DEFAULT_DEPTH) for s in stations]
         parts += [box_segments(Pose2D(b[0], b[1], b[2]), b[3], b[4]) for b in p.obstacles]

@@ -89,7 +89,7 @@ NODES = {
                         {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS),
                          "lidar": (LidarParams, LIDAR_CHECKS),
                          "battery": (BatteryParams, BATTERY_CHECKS)},
-                        ("stations_file", "initial_station")),
+                        ("stations_file", "initial_station", "rooms_file", "room")),
     "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
                     {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),
     "fake_move_base": (FakeMoveBaseNodeParams, FAKE_MOVE_BASE_CHECKS,

@@ -3,10 +3,11 @@ runs in the loop (SPEC 6). Pure numpy + OpenCV, no ROS.
 
 Scene (all static, seeded): the floor (z = 0, tiled, stained), one wall behind each station that
 stands against one (the plane ``wall_gap`` behind its face, with posters, sockets and a skirting
-board; none behind a free-standing station), each station as a grey box (its body from
-config/stations.yaml: ``face_width`` x ``depth`` x ``height``) whose face carries its markers, each a white quiet zone around the
-dictionary's black-bordered pattern (``marker_size`` is the black square's side, as in
-stations.yaml). Lighting is a world-space gain + gradient; the camera adds vignetting, an exposure
+board; none behind a free-standing station; room.check_room makes it the room's wall there), each
+station as a grey box (its body from config/stations.yaml: ``face_width`` x ``depth`` x
+``height``) whose face carries its markers, each a white quiet zone around the dictionary's
+black-bordered pattern (``marker_size`` is the black square's side, as in stations.yaml).
+Lighting is a world-space gain + gradient; the camera adds vignetting, an exposure
 curve (gain, gamma, saturation at 255), motion blur and sensor noise.
 
 Frames: ``map_T_camera`` is the REP-103 optical frame (z forward, x right, y down) in the map;
@@ -530,7 +531,9 @@ class CameraRenderer:
         texture_rng = np.random.default_rng(p.seed)
         self.rng = np.random.default_rng(p.seed + 1)
         self.faces = [FaceTexture(s, p, self.illumination) for s in self.stations]
-        # The walls: a plane behind each station that stands against one (x: into the room).
+        # The walls, each a point on it and x its normal into the room: a plane behind each
+        # station that stands against one. (Not the room's four: each wall seen costs a remap of
+        # the background, 15 ms a frame and more.)
         self.wall_poses = [s.wall_pose() for s in self.stations if s.wall_gap is not None]
         # Images are made in display encoding, 255 * linear^(1/gamma): multiplicative light,
         # vignetting and gain stay multiplications there, and 8 bits band less in the dark.

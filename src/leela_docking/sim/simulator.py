@@ -6,8 +6,8 @@ from the truth by the slip noise only. Odometry starts at (and is reset to) the 
 so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulates: publishing it
 stands in for a perfect amcl, which keeps map->base_link equal to the ground truth.
 
-The lidar (``scan``) is cast from the ground truth into the room, the stations' bodies and the
-obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
+The lidar (``scan``) is cast from the ground truth into the room (``room``, default the first of
+config/rooms.yaml), the stations' bodies and the obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
 change the motor noise of a seed.
 
 The battery (``battery.py``) charges while the endstop is closed and the station's charger is
@@ -21,6 +21,7 @@ from typing import Iterable, Optional
 import numpy as np
 
 from ..geometry import Pose2D
+from ..room import Room
 from ..station import Station
 from .battery import Battery, BatteryParams, BatteryReading
 from .diff_drive import DiffDrive, MotorParams, integrate
@@ -34,7 +35,8 @@ class Simulator:
     def __init__(self, stations: Iterable[Station], initial_pose: Pose2D,
                  motor: Optional[MotorParams] = None, world: Optional[WorldParams] = None,
                  seed: int = 0, lidar: Optional[LidarParams] = None,
-                 battery: Optional[BatteryParams] = None, charger_enabled: bool = True):
+                 battery: Optional[BatteryParams] = None, charger_enabled: bool = True,
+                 room: Optional[Room] = None):
         self.stations = tuple(stations)
         self.world = world or WorldParams()
         self.drive = DiffDrive(motor or MotorParams(), np.random.default_rng(seed))
@@ -43,7 +45,7 @@ class Simulator:
         self.odom = initial_pose
         self.blocked = False
         lidar = lidar or LidarParams()
-        self.lidar_world = LidarWorld.from_params(lidar, self.stations)
+        self.lidar_world = LidarWorld.from_params(lidar, self.stations, room)
         self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
         self.battery = Battery(battery, self.time)
         self.charger_enabled = bool(charger_enabled)
