@@ -42,7 +42,9 @@ stations:
     # Station 2 of the thesis' verification (8.3): the same station moved to the middle of room
     # 301, free-standing, approached at C from three sides (the far points D, E, F of
     # config/rooms.yaml). The figure gives no coordinates: placed at the centre of the simulated
-    # room (config/rooms.yaml), facing +x; approach point C = (2.46, -0.5), a = 3.14.
+    # room (config/rooms.yaml), facing +x; approach point C = (2.46, -0.5), a = 3.14. In the
+    # simulation both stations stand in the room at once. On the robot list only the stations that
+    # are really there: lidarSafety masks the body of every station listed here out of its zones.
     pose: {x: 1.66, y: -0.5, yaw: 0.0}
     # Its own marker ids, so both stations can stand in one room and one database.
     markers:

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """rostest node: leela_docking_core against bad input.
 
-- A wrong parameter (out of range, misspelt, unknown station) stops a second core instance at
-  start with exit code 1 and a message naming the parameter.
+- A wrong parameter (out of range, misspelt, unknown station, a former one whose value lives
+  elsewhere now) stops a second core instance at start with exit code 1 and a message naming the
+  parameter.
 - NaN, infinite and zero-quaternion marker poses of the station's own ids, poses 1e9 m away or
   behind the camera, and markers of ids no station has, are dropped: the running core stays alive, a dock goal finds no station
   (STATION_NOT_FOUND after the shortened search) and the mux is handed back.
@@ -58,10 +59,14 @@ class BadInputTest(unittest.TestCase):
         for i, (args, name) in enumerate(((["_cruise_speed:=-0.1"], "/bad_core_0/cruise_speed"),
                                           (["_mating_timout:=3.0"], "/bad_core_1/mating_timout"),
                                           (["_search_angular_speed:=0.5"], "/bad_core_2/search_angular_speed"),
-                                          (["_station:=kitchen"], "station"))):
+                                          (["_station:=kitchen"], "station"),
+                                          # a former parameter: its value is the URDF's now
+                                          (["_robot_connector_x:=0.2"], "/bad_core_4/robot_connector_x"))):
             code, output = run_core(f"bad_core_{i}", *args)
             self.assertEqual(code, 1, f"{args}: exit code {code}, output:\n{output}")
             self.assertIn(f"parameter '{name}'", output, f"{args}: output:\n{output}")
+        self.assertIn("is no longer a parameter: the robot's contact plates are connector_joint's x in the URDF",
+                      output)
 
     def test_bad_markers_are_dropped_and_the_core_keeps_running(self):
         pub = rospy.Publisher("ar_pose_marker", ArMarkers, queue_size=5)
