@@ -14,8 +14,10 @@ point inside the room and named for a known station.
 """
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+import os
+from dataclasses import dataclass, field, replace
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -114,9 +116,17 @@ class Room:
 
 
 def load_rooms(path: Optional[str] = None) -> Dict[str, Room]:
-    """The rooms of ``path`` (default config/rooms.yaml) by name, in the file's order."""
+    """The rooms of ``path`` (default config/rooms.yaml) by name, in the file's order. Read
+    again only when the file changes (a simulator is built per run: thousands in a verification)."""
+    path = os.path.abspath(path or default_rooms_file())
+    # A copy of each far-point table: a caller that edits one does not edit the cache.
+    return {name: replace(room, far_points=dict(room.far_points))
+            for name, room in _read_rooms(path, os.stat(path).st_mtime_ns)}
+
+
+@functools.lru_cache(maxsize=8)
+def _read_rooms(path: str, _mtime_ns: int) -> Tuple[Tuple[str, Room], ...]:
     import yaml  # PyYAML ships with ROS; imported here so the module loads without it
-    path = path or default_rooms_file()
     with open(path) as f:
         data = yaml.safe_load(f)
     if not isinstance(data, Mapping) or not isinstance(data.get("rooms"), list) or not data["rooms"]:
@@ -127,7 +137,7 @@ def load_rooms(path: Optional[str] = None) -> Dict[str, Room]:
         if room.name in rooms:
             raise ConfigError("rooms", f"room name '{room.name}' is used twice")
         rooms[room.name] = room
-    return rooms
+    return tuple(rooms.items())
 
 
 def load_room(name: Optional[str] = None, path: Optional[str] = None) -> Room:
@@ -244,7 +254,6 @@ def map_files(room: Room, stations: Sequence[Station], name: str,
 
 def main(argv=None) -> int:
     import argparse
-    import os
     from .station import StationDatabase
     parser = argparse.ArgumentParser(description="Draw config/map/<room>.pgm and .yaml from "
                                      "config/rooms.yaml and config/stations.yaml.")

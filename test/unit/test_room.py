@@ -172,3 +172,17 @@ def test_the_map_is_drawn_from_the_room_and_the_stations():
         assert cell(*station.pose.transform_point(-0.1, 0.0)) == OCCUPIED
     for x, y in [(0.66, -0.69), (2.46, -0.5), (1.6, 0.4), (3.06, -0.5)]:
         assert cell(x, y) == 254                              # approach and far points free
+
+
+def test_a_rooms_file_is_read_again_when_it_changes(tmp_path):
+    path = tmp_path / "rooms.yaml"
+    path.write_text("rooms:\n  - {name: lab, walls: {min_x: 0, max_x: 2, min_y: 0, max_y: 2}}\n")
+    assert load_room(path=str(path)).max_x == 2.0
+    room = load_room("lab", str(path))
+    room.far_points["x"] = ()                                  # a caller's edit stays its own
+    assert load_room(path=str(path)).far_points == {}
+    path.write_text("rooms:\n  - {name: lab, walls: {min_x: 0, max_x: 3, min_y: 0, max_y: 2}}\n")
+    os.utime(path, ns=(1, 10 ** 18))                             # a new modification time
+    assert load_room(path=str(path)).max_x == 3.0
+    with pytest.raises(ConfigError, match="no room named 'hall'"):
+        load_room("hall", str(path))
