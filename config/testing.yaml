@@ -1,9 +1,14 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
 mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one
-                               #   docking goal where the robot stands (bench/verify --ros)
-far_points:                    # [x, y, yaw] in the map; several: one at random per cycle (triple)
-  - [1.6, 0.4, 0.0]
+                               #   docking goal where the robot stands (bench/verify's ROS runs)
+# The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
+# E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
+# list of [x, y, yaw] (m, m, rad, map) here is used instead.
+far_points: []
+triple: false                  # all the room's far points of the station, not just its first
+rooms_file: ""                 # "" = this package's config/rooms.yaml
+room: ""                       # "" = its first room
 # The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);
 # "full" waits for a full battery on battery_state, at most charge_timeout s: status FULL, or the
 # charge current tapered to full_current or less at full_voltage or more (a CC-CV charger at the
@@ -15,7 +20,7 @@ full_voltage: 13.4             # V, battery voltage at or above which ...
 full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
-robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+# The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
 server_timeout: 60.0           # s to wait for move_base and leela_docking
 move_base_timeout: 120.0       # s per move_base goal
 docking_timeout: 240.0         # s per docking goal

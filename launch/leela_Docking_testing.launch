@@ -8,14 +8,18 @@
      stopped and restarted without losing amcl's localisation or the bring-up):
        roslaunch leela_docking leela_docking_301.launch        # docked in the station
        roslaunch leela_docking leela_Docking_testing.launch    # set 1: 50 cycles from B
-       roslaunch leela_docking leela_Docking_testing.launch triple:=true   # set 2: D, E, F
+       roslaunch leela_docking leela_Docking_testing.launch station:=room301_middle   # set 2: D, E, F
      Defaults as in the thesis' verification: 50 cycles per set (cycles:=0 runs endlessly, as the
      thesis' node did; each record is written when its cycle ends, so stopping keeps them),
-     90 s standing in the station. The far points are map poses of room 301: give your own with
+     90 s standing in the station. The far points are the station's in config/rooms.yaml (Station
+     1: B, or all three with triple:=true; Station 2: D, E, F): give your own with
      far_points:="[[x, y, yaw], ...]" for another room or station. The records' alignment at
      contact is the docking core's station estimate (there is no ground truth on the robot). -->
 <launch>
-  <arg name="triple" default="false"/>          <!-- false: the far point B; true: D, E, F -->
+  <arg name="station" default="room301"/>       <!-- Station 1 (set 1); room301_middle: Station 2 (set 2) -->
+  <!-- all the station's far points in config/rooms.yaml, one at random per cycle (set 2: D, E, F),
+       or only its first (set 1: B) -->
+  <arg name="triple" default="$(eval arg('station') == 'room301_middle')"/>
   <arg name="far_points" default=""/>           <!-- [[x, y, yaw], ...] (m, m, rad, map) instead -->
   <arg name="cycles" default="50"/>             <!-- a set of the thesis' verification; 0: endless -->
   <arg name="charge_time" default="90.0"/>      <!-- s in the station (thesis 8.3) -->
@@ -25,8 +29,7 @@
        ROS_HOME (~/.ros), where roslaunch starts the node. -->
   <arg name="results_file" default="leela_docking_testing_runs.jsonl"/>
   <arg name="summary_file" default=""/>         <!-- optional: a JSON file of every cycle and the RESULT -->
-  <arg name="group" default="$(eval 'station2_DEF' if triple else 'station1_B')"/>  <!-- thesis suite's groups -->
-  <arg name="station" default="room301"/>
+  <arg name="group" default="$(eval 'station2_DEF' if station == 'room301_middle' else 'station1_B')"/>  <!-- thesis suite's groups -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
 
   <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch">

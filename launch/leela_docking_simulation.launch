@@ -18,7 +18,7 @@
   <!-- The simulation's and the docking core's parameter files (bench/verify's ROS runs write their own). -->
   <arg name="params_file" default="$(find leela_docking)/config/simulation.yaml"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
-  <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
+  <arg name="triple" default="false"/>          <!-- the station's three far points, one at random per cycle -->
   <arg name="far_points" default=""/>           <!-- [[x, y, yaw], ...] (map) instead -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
   <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->

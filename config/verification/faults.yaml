@@ -14,15 +14,11 @@ groups:
   - name: station1_B
     share: 0.5
     station: room301
-    far_points:
-      - [1.6, 0.4, 0.0]
+    far_points: room_first # config/rooms.yaml: room301's B
   - name: station2_DEF
     share: 0.5
-    station: room301
-    far_points:
-      - [1.6, 0.4, 0.0]
-      - [0.9, 0.9, 1.57]
-      - [0.9, -1.9, -1.57]
+    station: room301_middle  # Station 2, free-standing in the middle of the room
+    far_points: room       # config/rooms.yaml: its D, E, F, one drawn per run
 noise:
   camera:
     position_noise_along: 0.004     # 1/m, as thesis.yaml

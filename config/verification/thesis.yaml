@@ -18,15 +18,11 @@ groups:
   - name: station1_B
     share: 0.5             # 1, fraction of the runs
     station: room301
-    far_points:            # [x, y, yaw] (m, m, rad) in the map: B, the far point of set 1
-      - [1.6, 0.4, 0.0]
+    far_points: room_first # config/rooms.yaml: room301's first far point, B (set 1)
   - name: station2_DEF
     share: 0.5
-    station: room301       # Station 2 and its far points D, E, F: see the README's note
-    far_points:
-      - [1.6, 0.4, 0.0]
-      - [0.9, 0.9, 1.57]
-      - [0.9, -1.9, -1.57]
+    station: room301_middle  # Station 2, free-standing in the middle of the room
+    far_points: room       # config/rooms.yaml: its D, E, F, one drawn per run
 noise:
   camera:                  # the thesis' measured detection (6.1.5: < 1 cm under 1 m; 6.2.3)
     position_noise_along: 0.004     # 1/m: sigma along the view ray = k d^2 (4 mm at 1 m)

@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- The dock -> charge -> undock test loop (leela_docking_testing, thesis 7.3.1), shared by the
      robot's leela_Docking_testing.launch and the simulation: its far points (the thesis' B, or
-     with triple:=true its three D, E, F, one at random per cycle: leela_docking_testing_triple),
+     with triple:=true all of the station's in config/rooms.yaml, one at random per cycle:
+     leela_docking_testing_triple; Station 2's are the thesis' D, E, F),
      cycles, charge step, and its results: results_file (a JSON summary of every cycle) and
      results_jsonl (each cycle appended as a bench/verify record, for bench/verify compare).
      The node is required: the launch ends when it has run its cycles. -->
@@ -19,16 +20,17 @@
   <arg name="results_file" default=""/>
   <arg name="results_jsonl" default=""/>
   <arg name="record_source" default="robot"/>   <!-- robot | ros -->
-  <!-- the records' group: the thesis suite's (config/verification/thesis.yaml) -->
-  <arg name="record_group" default="$(eval 'station2_DEF' if triple else 'station1_B')"/>
-  <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
+  <!-- the records' group: the thesis suite's (config/verification/thesis.yaml) -->
+  <arg name="record_group" default="$(eval 'station2_DEF' if station == 'room301_middle' else 'station1_B')"/>
+  <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
 
   <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
         required="true">
     <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
-    <!-- B is testing.yaml's far_points; D, E, F as in config/verification/thesis.yaml. -->
-    <rosparam param="far_points" if="$(eval triple and arg('far_points') == '')">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
+    <!-- The station's far points in the room (config/rooms.yaml): its first, or all of them
+         with triple; far_points replaces them. -->
+    <param name="triple" value="$(arg triple)"/>
     <rosparam param="far_points" subst_value="true" unless="$(eval arg('far_points') == '')">$(arg far_points)</rosparam>
     <param name="cycles" value="$(arg cycles)"/>
     <param name="mode" value="$(arg mode)"/>

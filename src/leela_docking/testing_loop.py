@@ -14,8 +14,11 @@ import statistics
 from dataclasses import dataclass, field, replace
 from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence
 
+from .config import non_negative, one_of, positive
 from .errors import DockingResult
 from .geometry import Pose2D
+from .room import Room
+from .robot_model import CONNECTOR_X_HOME, default_connector_x
 from .sim.battery import SupplyStatus
 from .sim.world import ConnectorAlignment, connector_alignment
 from .station import Station
@@ -38,7 +41,12 @@ class TestingParams:
     cycles: int = 3                    # cycles to run; 0 runs forever
     mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock;
                                        #   dock: one docking goal where the robot stands (bench/verify --ros)
-    far_points: list = field(default_factory=lambda: [[1.6, 0.4, 0.0]])  # [x, y, yaw] in map
+    # [x, y, yaw] in map, one at random per cycle; [] = the room's far points of `station`
+    # (config/rooms.yaml): its first, or all of them with `triple`
+    far_points: list = field(default_factory=list)
+    triple: bool = False
+    rooms_file: str = ""               # "" = the package's config/rooms.yaml
+    room: str = ""                     # "" = its first room
     charge_until: str = "time"         # time: stand charge_time; full: until the battery is full
     charge_time: float = 5.0           # s standing in the station (thesis verification: 90 s)
     charge_timeout: float = 28800.0    # s, longest wait for a full battery (charge_until: full)
@@ -47,7 +55,8 @@ class TestingParams:
     seed: int = 0                      # random choice of far point
     stations_file: str = ""
     station: str = "room301"
-    robot_connector_x: float = 0.18    # m, for the alignment at contact
+    # m, for the alignment at contact: not a parameter (TESTING_MOVED), the URDF's connector_joint
+    robot_connector_x: float = field(default_factory=default_connector_x)
     server_timeout: float = 60.0       # s
     move_base_timeout: float = 120.0   # s
     docking_timeout: float = 240.0     # s
@@ -59,32 +68,36 @@ class TestingParams:
 
 
 def check_far_points(points) -> Optional[str]:
-    if not isinstance(points, list) or not points or not all(
+    if not isinstance(points, list) or not all(
             isinstance(p, list) and len(p) == 3 and all(isinstance(c, (int, float)) for c in p) for p in points):
-        return "must be a non-empty list of [x, y, yaw]"
+        return "must be a list of [x, y, yaw] ([] = the room's)"
     return None
 
 
-def _non_negative(v) -> Optional[str]:
-    return None if v >= 0 else "must be >= 0"
+def far_points_for(params: TestingParams, room: Room) -> List[Pose2D]:
+    """The far points a cycle chooses from: ``far_points`` when given, else the room's for the
+    station (config/rooms.yaml): the first, or all of them with ``triple``."""
+    if params.far_points:
+        return [Pose2D(*p) for p in params.far_points]
+    points = room.far_points_of(params.station)
+    return list(points if params.triple else points[:1])
 
 
-def _positive(v) -> Optional[str]:
-    return None if v > 0 else "must be > 0"
-
+# Former parameters of leela_docking_testing, and where their values live now.
+TESTING_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
 
 MODES = ("cycle", "dock")
 
 TESTING_CHECKS = {
-    "mode": lambda v: None if v in MODES else f"must be one of {list(MODES)}",
+    "mode": one_of(MODES),
     "far_points": check_far_points,
-    "cycles": _non_negative,
-    "charge_until": lambda v: None if v in CHARGE_UNTIL else f"must be one of {list(CHARGE_UNTIL)}",
-    "charge_time": _non_negative,
-    "charge_timeout": _positive,
-    "full_voltage": _positive,
-    "full_current": _positive,
-    "record_source": lambda v: None if v in RECORD_SOURCES else f"must be one of {list(RECORD_SOURCES)}",
+    "cycles": non_negative,
+    "charge_until": one_of(CHARGE_UNTIL),
+    "charge_time": non_negative,
+    "charge_timeout": positive,
+    "full_voltage": positive,
+    "full_current": positive,
+    "record_source": one_of(RECORD_SOURCES),
     "record_suite": lambda v: None if v else "must be a non-empty text",
 }
 

@@ -60,10 +60,13 @@ def test_robot_bringup_uses_the_udev_names_and_the_mux():
 
 
 def test_robot_starts_docked_where_the_station_says():
+    from leela_docking.robot_model import robot_geometry_from_urdf
     from leela_docking.station import StationDatabase
     config, _ = load("leela_docking_301.launch")
     station = StationDatabase.from_yaml_file(param(config, "/leela_docking_core/stations_file")).get("room301")
-    docked = station.pose.compose(station.mating_pose(param(config, "/leela_docking_core/robot_connector_x")))
+    # The robot's plates from the URDF the launch file loads as robot_description.
+    robot = robot_geometry_from_urdf(param(config, "/robot_description"))
+    docked = station.pose.compose(station.mating_pose(robot.connector_x))
     assert param(config, "/amcl/initial_pose_x") == pytest.approx(docked.x, abs=1e-3)
     assert param(config, "/amcl/initial_pose_y") == pytest.approx(docked.y, abs=1e-3)
     assert abs(param(config, "/amcl/initial_pose_a")) == pytest.approx(abs(docked.yaw), abs=1e-3)
@@ -132,6 +135,13 @@ def loop_params(config, node="/leela_docking_testing"):
     return dataclass_from_params(TestingParams, private, prefix=node + "/", checks=TESTING_CHECKS)
 
 
+def far_points(p):
+    """The far points the loop would choose from (its own rule: far_points, else the room's)."""
+    from leela_docking.room import load_room
+    from leela_docking.testing_loop import far_points_for
+    return [[round(v, 6) for v in pose] for pose in far_points_for(p, load_room())]
+
+
 def thesis_far_points():
     from leela_docking.verification.suites import load_suite
     return {g["name"]: g["far_points"] for g in load_suite("thesis")["groups"]}
@@ -144,7 +154,7 @@ def test_robot_testing_launch_runs_only_the_loop_with_the_thesis_protocol():
     assert set(nodes) == {"leela_docking_testing"} and nodes["leela_docking_testing"].required
     assert "/use_sim_time" not in config.params
     p = loop_params(config)
-    assert p.far_points == thesis_far_points()["station1_B"] == [[1.6, 0.4, 0.0]]
+    assert far_points(p) == thesis_far_points()["station1_B"] == [[1.6, 0.4, 0.0]]
     assert (p.cycles, p.charge_time, p.charge_until) == (50, 90.0, "time")
     assert p.results_jsonl == "leela_docking_testing_runs.jsonl" and p.results_file == ""
     assert (p.record_source, p.record_suite, p.record_group) == ("robot", "thesis", "station1_B")
@@ -154,15 +164,15 @@ def test_robot_testing_launch_runs_only_the_loop_with_the_thesis_protocol():
 
 
 def test_robot_testing_launch_args():
-    config, _ = load("leela_Docking_testing.launch", "triple:=true")
+    config, _ = load("leela_Docking_testing.launch", "station:=room301_middle")
     p = loop_params(config)
-    assert p.far_points == thesis_far_points()["station2_DEF"] and len(p.far_points) == 3
-    assert p.record_group == "station2_DEF"
+    assert far_points(p) == thesis_far_points()["station2_DEF"] and len(far_points(p)) == 3
+    assert p.record_group == "station2_DEF" and p.station == "room301_middle"
     config, _ = load("leela_Docking_testing.launch", "triple:=true", "far_points:=[[1.0, 2.0, 0.5]]",
                      "cycles:=0", "charge_time:=30", "seed:=7", "results_file:=/tmp/r.jsonl",
                      "summary_file:=/tmp/s.json", "station:=room301", "group:=setA", "charge_until:=full")
     p = loop_params(config)
-    assert p.far_points == [[1.0, 2.0, 0.5]]
+    assert far_points(p) == [[1.0, 2.0, 0.5]]
     assert (p.cycles, p.charge_time, p.seed, p.charge_until) == (0, 30.0, 7, "full")
     assert (p.results_jsonl, p.results_file, p.record_group) == ("/tmp/r.jsonl", "/tmp/s.json", "setA")
 
@@ -172,11 +182,11 @@ def test_simulation_runs_the_same_loop_with_ros_records():
     sim, _ = load("leela_docking_simulation.launch", "headless:=true", "triple:=true",
                   "results_jsonl:=/tmp/x.jsonl")
     r, s = loop_params(robot), loop_params(sim)
-    assert s.far_points == r.far_points and s.record_group == r.record_group
+    assert far_points(s) == far_points(r) and len(far_points(s)) == 3 and s.record_group == r.record_group
     assert (s.record_source, s.results_jsonl) == ("ros", "/tmp/x.jsonl")
     assert s.cycles == 3 and s.charge_time == 5.0      # the simulation's own defaults
     sim, _ = load("leela_docking_simulation.launch", "headless:=true")
-    assert loop_params(sim).results_jsonl == "" and loop_params(sim).far_points == [[1.6, 0.4, 0.0]]
+    assert loop_params(sim).results_jsonl == "" and far_points(loop_params(sim)) == [[1.6, 0.4, 0.0]]
 
 
 @pytest.mark.parametrize("name", sorted(

@@ -12,25 +12,29 @@ at that angle, so the front is modelled as compliant, as the real connector's sp
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterable, NamedTuple, Optional, Tuple
 
+from ..config import positive
 from ..geometry import Pose2D, wrap_angle
-from ..station import Station
+from ..robot_model import CONNECTOR_X_HOME, default_connector_x
+from ..station import Station, body_home
 
 
 @dataclass
 class WorldParams:
-    """Contact geometry (metres)."""
+    """Contact geometry (metres). ``robot_connector_x`` is not a parameter (``WORLD_MOVED``): the
+    simulator takes it from the URDF (robot_model), as the docking core does."""
 
-    robot_connector_x: float = 0.18   # m, robot plates ahead of base_link (front of the 36 cm body)
-    face_width: float = 0.4           # m, width of the station face that blocks the robot
+    robot_connector_x: float = field(default_factory=default_connector_x)  # m, robot plates ahead of base_link
     contact_distance: float = 0.005   # m, plates closer than this to the face touch
 
 
+# Former parameters of leela_simulator/world, and where their values live now.
+WORLD_MOVED = {"robot_connector_x": CONNECTOR_X_HOME, "face_width": body_home("face_width")}
+
 WORLD_CHECKS = {
-    "face_width": lambda v: None if v > 0 else "must be > 0",
-    "contact_distance": lambda v: None if v > 0 else "must be > 0",
+    "contact_distance": positive,
 }
 
 
@@ -64,13 +68,14 @@ def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: floa
 def _far_from(station: Station, pose: Pose2D, params: WorldParams) -> bool:
     """True when the robot's plates cannot reach the station's face from ``pose`` (a cheap
     bound, so that the exact tests run only near a station)."""
-    reach = abs(params.robot_connector_x) + params.face_width + abs(station.connector_offset) + 0.1
+    reach = abs(params.robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
     return math.hypot(pose.x - station.pose.x, pose.y - station.pose.y) > reach
 
 
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
                   params: WorldParams) -> Tuple[Pose2D, bool]:
-    """Stop the motion along the station normal where the plates would go behind the face.
+    """Stop the motion along the station normal where the plates would go behind the face
+    (``station.face_width`` wide).
 
     ``previous`` and ``proposed`` are map_T_base before and after a step. Returns the allowed
     pose and whether the face blocked the step. A robot whose plates already were behind the
@@ -81,7 +86,7 @@ def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
     before = connector_alignment(station, previous, params.robot_connector_x)
     after = connector_alignment(station, proposed, params.robot_connector_x)
     if (after.distance_m >= 0.0 or before.distance_m < -1e-9
-            or abs(after.lateral_m) > params.face_width / 2.0):
+            or abs(after.lateral_m) > station.face_width / 2.0):
         return proposed, False
     # Push the pose back out along the station normal (station x) by the penetration depth.
     depth = -after.distance_m

@@ -33,6 +33,8 @@ import json
 import math
 from typing import Any, Callable, Dict, List, Mapping, Optional
 
+from ..config import all_of, non_negative
+
 RECORD_VERSION = 1     # the same as runner.RECORD_VERSION (test_verification_compare checks)
 SOURCES = ("lockstep", "ros", "robot")
 ALIGNMENT_SOURCES = ("ground_truth", "station_estimate")
@@ -66,12 +68,15 @@ def _number_or_null(value) -> Optional[str]:
     return None if value is None or _is_number(value) else "must be a finite number or null"
 
 
-def _non_negative(value) -> Optional[str]:
-    return None if _is_number(value) and value >= 0 else "must be a number >= 0"
+def _number(value) -> Optional[str]:
+    return None if _is_number(value) else "must be a finite number"
 
 
-def _non_negative_or_null(value) -> Optional[str]:
-    return None if value is None else _non_negative(value)
+_duration = all_of(_number, non_negative)     # s, a number >= 0
+
+
+def _duration_or_null(value) -> Optional[str]:
+    return None if value is None else _duration(value)
 
 
 def _mapping(value) -> Optional[str]:
@@ -121,13 +126,13 @@ FIELDS: Dict[str, Callable[[Any], Optional[str]]] = {
     "longitudinal_mm": _number_or_null,
     "yaw_deg": _number_or_null,
     "alignment_source": _one_of(ALIGNMENT_SOURCES),
-    "dock_time_s": _non_negative_or_null,
+    "dock_time_s": _duration_or_null,
     "undock_result": _int_or_null,
     "start_station_frame": _pose_or_null,
     "path": _path,
     "faults": _mapping,
-    "sim_time_s": _non_negative,
-    "wall_time_s": _non_negative,
+    "sim_time_s": _duration,
+    "wall_time_s": _duration,
 }
 
 

@@ -29,7 +29,8 @@ from ..safety import LidarSafetyCore, LidarSafetyParams
 from ..session import DockingSession, read_core_params
 from ..session_log import SessionRecorder
 from ..sim.camera_model import CameraParams, mount_error
-from ..sim.lidar import check_lidar_params, mount_from_urdf
+from ..robot_model import load_robot_geometry
+from ..sim.lidar import check_lidar_params
 from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
 from ..sim.node_params import NODES
 from ..sim.simulator import Simulator
@@ -60,8 +61,6 @@ def package_files() -> Dict[str, Any]:
         _CACHE["docking"] = _yaml("docking.yaml")
         _CACHE["simulation"] = _yaml("simulation.yaml")
         _CACHE["lidar_safety"] = _yaml("lidar_safety.yaml")
-        with open(os.path.join(CONFIG_DIR, "leela.urdf")) as f:
-            _CACHE["urdf"] = f.read()
     return _CACHE
 
 
@@ -114,9 +113,8 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     session = DockingSession(machine_params, session_params, station, stations)
     if session_log is not None:
         session = SessionRecorder(session, session_log)
-    urdf = files["urdf"]
-    base_T_camera = mount_from_urdf(urdf, node_params.base_frame, "camera_optical_frame")
-    base_T_laser = mount_from_urdf(urdf, node_params.base_frame, "laser")
+    robot = load_robot_geometry()            # config/leela.urdf: the camera and lidar mounts
+    base_T_camera, base_T_laser = robot.base_T_camera, robot.base_T_laser
     camera_kind = config.get("camera", "fake")
     if camera_kind == "fake":
         camera = FakeCamera(stations, camera_params, rng["camera"])

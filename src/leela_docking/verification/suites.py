@@ -17,7 +17,8 @@ Suite file fields (every one checked; a missing or wrong one is named in a ``Sui
 ``charge_time``      s in the station between dock and undock (cycle mode)
 ``time_limits``      s of simulated time: ``navigation`` (a move_base goal), ``dock``, ``undock``
 ``groups``           list, each: ``name``, ``share`` (fraction of the runs), ``station`` and either
-                     ``far_points`` (cycle: [x, y, yaw] map poses, one drawn per run) or
+                     ``far_points`` (cycle: [x, y, yaw] map poses, one drawn per run; ``room``:
+                     config/rooms.yaml's far points of the station, ``room_first``: its first) or
                      ``start`` (dock: a distribution in the station frame: ``distance`` m of
                      base_link from the station origin, ``bearing_deg`` off the face normal,
                      ``heading_deg`` off facing the station, ``facing_away`` the fraction of
@@ -53,6 +54,21 @@ REQUIRED = ("name", "mode", "runs", "seed", "groups")
 NOISE_SECTIONS = ("camera", "motor", "navigation")
 TIME_LIMITS = {"navigation": 120.0, "dock": 240.0, "undock": 60.0}
 START_FIELDS = ("distance", "bearing_deg", "heading_deg", "facing_away")
+
+
+# A group's far points from config/rooms.yaml (the room's far points of its station): all of
+# them, or the first (Station 1's B).
+FROM_ROOM = ("room", "room_first")
+
+
+def room_far_points(station: str, which: str, where: str) -> List[List[float]]:
+    from ..errors import ConfigError
+    from ..room import load_room
+    try:
+        points = [list(p) for p in load_room().far_points_of(station)]
+    except ConfigError as error:
+        raise SuiteError(where, str(error))
+    return points[:1] if which == "room_first" else points
 
 
 class SuiteError(ValueError):
@@ -189,8 +205,11 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
         g["share"] = _number(f"{where}.share", g.get("share", 1.0), 0)
         if suite["mode"] == "cycle":
             points = g.get("far_points")
+            if points in FROM_ROOM:
+                points = room_far_points(g["station"], points, f"{where}.far_points")
             if not isinstance(points, list) or not points:
-                raise SuiteError(f"{where}.far_points", "must be a non-empty list of [x, y, yaw] (cycle mode)")
+                raise SuiteError(f"{where}.far_points", "must be a non-empty list of [x, y, yaw] or one of "
+                                                        f"{list(FROM_ROOM)} (cycle mode)")
             g["far_points"] = [_pose(f"{where}.far_points[{j}]", p) for j, p in enumerate(points)]
         else:
             start = _check_overrides(f"{where}.start", g.get("start"), START_FIELDS)
