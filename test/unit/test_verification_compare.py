@@ -86,7 +86,7 @@ def test_the_test_loops_records_are_valid():
     ({"path": [[0.1, 0.2, 0.3], [0.1]]}, "field 'path' point 1 must be [x, y, yaw]"),
     ({"version": 2}, "field 'version' must be 1"),
     ({"failure": "MARKERS_LOST"}, "field 'failure' must be \"\" for a successful run"),
-    ({"wall_time_s": -1.0}, "field 'wall_time_s' must be a number >= 0"),
+    ({"wall_time_s": -1.0}, "field 'wall_time_s' must be >= 0"),
     ({"lateral_mm": float("nan")}, "field 'lateral_mm'"),
 ])
 def test_a_wrong_field_is_named(change, named):
