@@ -13,7 +13,7 @@ import rospy
 import rostest
 
 from leela_docking.geometry import Pose2D
-from leela_docking.ros.params import default_stations_file
+from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
 from leela_docking.station import StationDatabase
 from leela_docking.verification.records import read_records
 
@@ -21,10 +21,12 @@ DOCKED = 2                 # docked cycles to check
 MOST = 4                   # cycles to wait for at most
 WALL_LIMIT = 240.0         # s: a cycle takes about 10 s of wall time at real_time_factor 4
 # Estimate against ground truth at contact: the fake camera's per-run mount error (2 mm, 0.5 deg
-# sigma) and the marker noise are what separates them.
+# sigma) and the marker noise are what separates them. Yaw: at contact the markers are ~0.25 m
+# away, 1.75 deg of rotation noise per marker and frame (config/simulation.yaml), ~1 deg fused
+# over three, ~0.5 deg after the tracker's smoothing (0.4): 2 deg is four sigmas (1.15 deg seen).
 LATERAL_MM = 5.0
 LONGITUDINAL_MM = 5.0
-YAW_DEG = 1.0
+YAW_DEG = 2.0
 
 
 class TestingRecords(unittest.TestCase):
@@ -35,7 +37,7 @@ class TestingRecords(unittest.TestCase):
         cls.station = StationDatabase.from_yaml_file(
             rospy.get_param("/leela_docking_testing/stations_file", "") or default_stations_file()).get(
             rospy.get_param("/leela_docking_testing/station"))
-        cls.connector_x = rospy.get_param("/leela_docking_testing/robot_connector_x")
+        cls.connector_x = load_robot_geometry_param().connector_x   # the URDF (robot_description)
         cls.charge_time = rospy.get_param("/leela_docking_testing/charge_time")
         cls.records = []
         deadline = time.monotonic() + WALL_LIMIT
