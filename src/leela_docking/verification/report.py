@@ -135,7 +135,17 @@ def _pyplot():
     return plt
 
 
-def _station_outline(ax, face_width: float = 0.4, depth: float = 0.2) -> None:
+def _station_outline(ax, records: Sequence[Mapping[str, Any]] = ()) -> None:
+    """The body of the runs' station (stations.yaml; the first run's), in the station frame."""
+    face_width, depth = 0.4, 0.2
+    name = next((r.get("config", {}).get("station") for r in records if r.get("config", {}).get("station")), None)
+    if name:
+        from .runner import package_files
+        try:
+            station = package_files()["stations"].get(name)
+            face_width, depth = station.face_width, station.depth
+        except Exception:  # noqa: BLE001 - a record of a station this package does not know
+            pass
     ax.fill([0, 0, -depth, -depth], [-face_width / 2, face_width / 2, face_width / 2, -face_width / 2],
             color="0.6", zorder=1)
     ax.annotate("station", (-depth / 2, 0), ha="center", va="center", rotation=90, fontsize=7)
@@ -152,7 +162,7 @@ def plot_success_map(records: Sequence[Mapping[str, Any]], path: str, title: str
 
 def draw_success_map(ax, records: Sequence[Mapping[str, Any]], title: str) -> None:
     """The success map of ``records`` on the matplotlib axes ``ax``."""
-    _station_outline(ax)
+    _station_outline(ax, records)
     for ok, colour, label in ((True, "tab:green", "docked"), (False, "tab:red", "failed")):
         starts = [r["start_station_frame"] for r in records
                   if r.get("start_station_frame") and bool(r.get("success")) == ok]
@@ -188,7 +198,7 @@ def plot_failure_paths(records: Sequence[Mapping[str, Any]], path: str, title: s
     """The docking paths of (up to ``limit``) failed runs in the station frame, labelled by class."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 6))
-    _station_outline(ax)
+    _station_outline(ax, records)
     failed = [r for r in records if not r.get("success") and r.get("path")][:limit]
     classes = sorted({failure_class(r) for r in failed})
     colours = {c: plt.cm.tab10(i % 10) for i, c in enumerate(classes)}
