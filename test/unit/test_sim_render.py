@@ -262,6 +262,87 @@ def test_blur_grows_with_angular_speed_and_detection_fails_at_high_rates(webcam)
     assert found[3] == 0 and found[4] == 0                 # much faster: lost
 
 
+def test_blur_does_not_darken_the_image_border():
+    """The scene goes on beyond the image border: blurred, the border pixels are what a wider
+    camera sees there (not the face's transparent outside smeared in over the blur's length)."""
+    params = dataclasses.replace(CLEAN, exposure_time=0.02)
+    narrow = CameraInfo.from_fov(1280, 720, 60.0)
+    k = list(narrow.K)
+    k[2] += 50.0
+    wide = CameraInfo(1380, 720, tuple(k))               # the same pixels and 50 more on each side
+    robot = robot_on_normal(0.3, 0.3)                    # the left marker cut by the right border
+    pose, previous = camera_of_robot(robot), camera_of_robot(Pose2D(robot.x, robot.y, robot.yaw - 0.02))
+    a = cv2.cvtColor(CameraRenderer(narrow, [STATION], params).render(pose, previous), cv2.COLOR_BGR2GRAY)
+    b = cv2.cvtColor(CameraRenderer(wide, [STATION], params).render(pose, previous), cv2.COLOR_BGR2GRAY)
+    diff = np.abs(a.astype(int) - b[:, 50:1330])
+    assert diff[:, :1200].max() <= 2
+    assert (diff > 8).sum() < 500            # the edge pixels of an image repeated: close, not exact
+
+
+# --- the cheaper ways to the same frame -------------------------------------------------------------
+
+def poses_near_and_far():
+    """(pose, pose one exposure earlier): from 2 m to 0.15 m, straight on and oblique, turning."""
+    out = []
+    for distance, yaw, lateral, rate in ((2.0, 0.05, 0.0, 0.1), (1.0, -0.1, 0.05, 0.3), (0.6, 0.2, -0.05, 0.0),
+                                         (0.4, 0.05, 0.02, 0.15), (0.25, 0.0, 0.0, 0.2), (0.15, -0.05, 0.01, 0.1)):
+        r = robot_on_normal(distance, yaw, lateral)
+        out.append((camera_of_robot(r), camera_of_robot(Pose2D(r.x + 0.002, r.y, r.yaw - rate * 0.02))))
+    return out
+
+
+@pytest.mark.parametrize("gray", [False, True])
+def test_a_region_is_rendered_as_in_the_whole_frame(webcam, gray):
+    """render(region=...) gives the whole frame's pixels there (bit for bit), zeros elsewhere,
+    and draws the same noise, so the frames after it are the same too."""
+    whole, part = CameraRenderer(webcam, [STATION]), CameraRenderer(webcam, [STATION])
+    regions = [(500, 250, 800, 470), (-20, 300, 200, 900), (1000, -5, 1400, 120), (0, 0, 1280, 720),
+               (640, 360, 641, 361), (300, 100, 1100, 600)]
+    for (pose, previous), (x0, y0, x1, y1) in zip(poses_near_and_far(), regions):
+        full = whole.render(pose, previous, gray=gray)
+        crop = part.render(pose, previous, gray=gray, region=(x0, y0, x1, y1))
+        x0, y0, x1, y1 = max(0, x0), max(0, y0), min(1280, x1), min(720, y1)
+        assert part.last_window == (x0, y0, x1, y1)
+        assert np.array_equal(crop[y0:y1, x0:x1], full[y0:y1, x0:x1]), (x0, y0, x1, y1)
+        crop[y0:y1, x0:x1] = 0
+        assert not crop.any()
+    assert np.array_equal(whole.render(*poses_near_and_far()[0]), part.render(*poses_near_and_far()[0]))
+
+
+def test_what_the_face_hides_is_skipped_not_changed(webcam):
+    """Close to the station its face hides the room: the renderer leaves the background out
+    there (all of it when the face fills the frame), and the frame is the same."""
+    fast, slow = CameraRenderer(webcam, [STATION]), CameraRenderer(webcam, [STATION])
+    slow.skip_hidden = False
+    for pose, previous in poses_near_and_far():
+        for gray in (False, True):
+            assert np.array_equal(fast.render(pose, previous, gray=gray), slow.render(pose, previous, gray=gray))
+    camera_T_map = camera_at(0.25).inverse()
+    assert fast._covers(camera_T_map, fast.faces[0], (0, 0, 1280, 720), 3)
+    assert not fast._covers(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
+    box = fast._opaque_box(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
+    assert box is not None and (box[2] - box[0]) * (box[3] - box[1]) > 0.3 * 1280 * 720
+    assert fast._opaque_box(camera_at(2.0).inverse(), fast.faces[0], (0, 0, 1280, 720), 3) is None
+
+
+def test_gray_rendering_is_the_grey_of_the_bgr_frame(webcam):
+    """render(gray=True) = cv2.COLOR_BGR2GRAY of the BGR frame up to rounding; with noise, the
+    noise that survives the conversion of independent per-channel noise."""
+    clean = CameraRenderer(webcam, [STATION], dataclasses.replace(CLEAN, exposure_time=0.02))
+    for pose, previous in poses_near_and_far():
+        bgr = cv2.cvtColor(clean.render(pose, previous), cv2.COLOR_BGR2GRAY).astype(int)
+        diff = np.abs(clean.render(pose, previous, gray=True).astype(int) - bgr)
+        assert diff.max() <= 2 and diff.mean() < 0.2
+    pose = camera_at(0.8)
+    noisy = CameraRenderer(webcam, [STATION], dataclasses.replace(CLEAN, noise_sigma=3.0, shot_noise=0.1))
+    reference = cv2.cvtColor(clean.render(pose), cv2.COLOR_BGR2GRAY).astype(float)
+    from_bgr = cv2.cvtColor(noisy.render(pose), cv2.COLOR_BGR2GRAY).astype(float) - reference
+    direct = noisy.render(pose, gray=True).astype(float) - reference
+    sel = (reference > 60) & (reference < 200)
+    assert direct[sel].std() == pytest.approx(from_bgr[sel].std(), rel=0.1)
+    assert abs(direct[sel].mean()) < 0.3
+
+
 # --- randomness, noise, exposure -----------------------------------------------------------------
 
 def test_same_seed_same_frames_other_seed_other_frames(webcam):

@@ -24,6 +24,10 @@ detector looks:
    (``cv2.remap`` with the precomputed undistortion map), motion-blurred, alpha-composited;
 3. vignetting, exposure curve (a LUT), then gaussian + shot-like noise
    (sigma^2 = noise_sigma^2 + shot_noise * value, in output grey levels).
+What the nearest face hides (all of the frame close to the station) is left out of steps 1-2:
+the frame is the same, only cheaper. ``render(gray=True)`` makes the grey frame a detector
+would make of the BGR one; ``render(region=...)`` only the pixels of a region (those the
+detector will search: sim/rendered_camera.py), bit for bit as in the whole frame.
 
 Motion blur: the image is the mean over the exposure ``[t - exposure_time, t]``; the caller
 passes the camera pose at ``t - exposure_time`` and the blur is a line kernel along the image
@@ -49,6 +53,9 @@ from .camera_model import map_T_marker
 
 NEAR = 0.005     # m, near clipping distance of the face warp
 FAR = 30.0       # m, rays that hit nothing nearer see the far room colour
+# cv2.COLOR_BGR2GRAY's weights, and how much of a channel's independent noise survives in grey.
+GRAY_WEIGHTS = (0.114, 0.587, 0.299)
+GRAY_NOISE_FACTOR = math.sqrt(sum(w * w for w in GRAY_WEIGHTS))
 
 
 # --------------------------------------------------------------------------------------------
@@ -312,12 +319,24 @@ def motion_kernel(motion: Tuple[float, float]) -> Optional[np.ndarray]:
     return k / k.sum()
 
 
+def blur(img: np.ndarray, kernel: np.ndarray, border: int) -> np.ndarray:
+    """cv2.filter2D with ``motion_kernel``'s kernel cut to its non-zero rows and columns (the
+    anchor moved with them): a line is thin, so this costs a fraction of the square kernel."""
+    rows, cols = np.nonzero(np.any(kernel != 0, axis=1))[0], np.nonzero(np.any(kernel != 0, axis=0))[0]
+    r = kernel.shape[0] // 2
+    cut = kernel[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    return cv2.filter2D(img, -1, cut, anchor=(r - int(cols[0]), r - int(rows[0])), borderType=border)
+
+
 def _remap_tiled(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """``texture`` repeated over the plane, sampled at ``uv`` (h, w, 2 float32 texel
     coordinates). Wrapped here first: cv2.remap's BORDER_WRAP is slow far outside the texture."""
     size = np.array([texture.shape[1], texture.shape[0]], np.float32)
     np.clip(uv, -1e6, 1e6, out=uv)
-    uv -= np.floor(uv / size) * size
+    tiles = np.multiply(uv, 1.0 / size, dtype=np.float32)
+    np.floor(tiles, out=tiles)
+    tiles *= size
+    uv -= tiles
     return cv2.remap(texture, uv, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
 
 
@@ -354,6 +373,8 @@ class FaceTexture:
             img = cv2.aruco.generateImageMarker(dictionary, m.id, cells, borderBits=p.marker_border_bits)
             self.bits[m.id] = (img > 127).astype(np.float64)
         self.levels: Dict[int, Tuple[np.ndarray, np.ndarray]] = {}
+        self._planes: Dict[int, Tuple[np.ndarray, np.ndarray]] = {}
+        self._opaque: Dict[int, Optional[Tuple[float, float, float, float]]] = {}
 
     def level_for(self, density: float) -> int:
         """The level whose texel density is nearest ``density`` (texels/m), in ratio."""
@@ -370,6 +391,39 @@ class FaceTexture:
         if level not in self.levels:
             self.levels[level] = self._build(level)
         return self.levels[level]
+
+    def opaque_rect(self, level: int) -> Optional[Tuple[float, float, float, float]]:
+        """(y0, y1, z0, z1), station face coordinates (m): a rectangle where the level's texels
+        and every bilinear sample between them are opaque (alpha 255), found in the texture
+        itself (the run of opaque texels through its centre, checked whole), less one texel on
+        every side; None when there is none."""
+        if level not in self._opaque:
+            opaque = self.planes(level)[1] == 255
+            rows, cols = opaque.shape
+            r, c = rows // 2, cols // 2
+            rect = None
+            if opaque[r, c]:
+                def run(line, i):
+                    """The first and last index of the run of True through ``line[i]``."""
+                    before, after = line[i::-1], line[i:]
+                    lo = i - (int(np.argmin(before)) - 1 if not before.all() else i)
+                    hi = i + (int(np.argmin(after)) - 1 if not after.all() else len(after) - 1)
+                    return lo, hi
+                c0, c1 = run(opaque[r], c)
+                r0, r1 = run(opaque[:, c], r)
+                if opaque[r0:r1 + 1, c0:c1 + 1].all() and c1 - c0 > 2 and r1 - r0 > 2:
+                    face_from_tex = np.linalg.inv(self.tex_from_face(level))
+                    (ya, za, _), (yb, zb, _) = (face_from_tex @ np.array([[c0 + 1, r0 + 1, 1.0], [c1 - 1, r1 - 1, 1.0]]).T).T
+                    rect = (min(ya, yb), max(ya, yb), min(za, zb), max(za, zb))
+            self._opaque[level] = rect
+        return self._opaque[level]
+
+    def planes(self, level: int) -> Tuple[np.ndarray, np.ndarray]:
+        """The level's value and alpha as two contiguous 1-channel images."""
+        if level not in self._planes:
+            tex = self.texture(level)
+            self._planes[level] = (np.ascontiguousarray(tex[..., 0]), np.ascontiguousarray(tex[..., 1]))
+        return self._planes[level]
 
     def _build(self, level: int) -> np.ndarray:
         p, st = self.params, self.station
@@ -547,6 +601,11 @@ class CameraRenderer:
         self.floor_tex = cv2.LUT(floor_texture(texture_rng, p.clutter // 2, self.FLOOR_DENSITY), self.encode)
         self.wall_tex = cv2.LUT(wall_texture(texture_rng, p.clutter - p.clutter // 2, self.WALL_DENSITY,
                                              self.WALL_LENGTH, self.WALL_HEIGHT), self.encode)
+        # Grey rendering (``render(gray=True)``) is the grey image the detector makes of the BGR
+        # frame: every step after the textures is linear per channel (up to rounding and the
+        # saturation at 255), so the textures' grey is taken first.
+        self.floor_tex_gray = cv2.cvtColor(self.floor_tex, cv2.COLOR_BGR2GRAY)
+        self.wall_tex_gray = cv2.cvtColor(self.wall_tex, cv2.COLOR_BGR2GRAY)
         w, h = camera.width, camera.height
         # Background rays: unit-depth directions (camera frame) of the low-resolution pixel
         # centres, through the lens (undistorted), so the background is distorted as well.
@@ -576,17 +635,23 @@ class CameraRenderer:
         r2 = (xx ** 2 + yy ** 2) / 2.0
         # Exposure: light_gain and vignetting (a loss of light v) scale linear light, so the
         # display-encoded image by (gain * v)^(1/gamma); the uint8 saturation is the clipping.
-        self.gain_map = None
+        self.gain_map = self.gain_map_gray = None
         if p.vignetting > 0 or p.light_gain != 1.0:
             v = (p.light_gain * np.clip(1.0 - p.vignetting * r2, 0.0, 1.0)) ** (1.0 / p.gamma)
-            self.gain_map = cv2.merge([v.astype(np.float32)] * 3)
+            self.gain_map_gray = np.ascontiguousarray(v.astype(np.float32))
+            self.gain_map = cv2.merge([self.gain_map_gray] * 3)
         self.sigma_lut = np.sqrt(p.noise_sigma ** 2 + p.shot_noise * np.arange(256)).astype(np.float32)
+        # Independent noise in B, G, R averages down in their grey (0.114 B + 0.587 G + 0.299 R):
+        # sigma times the root of the sum of the squared weights.
+        self.sigma_lut_gray = (self.sigma_lut * GRAY_NOISE_FACTOR).astype(np.float32)
         self.noisy = p.noise_sigma > 0 or p.shot_noise > 0
         self.noise_pool = None
         if self.noisy:
             self.noise_pool = np.random.default_rng(p.seed + 2).standard_normal(
                 (h + h // 2, 3 * w + 96), dtype=np.float32)
-        self._bg_cache: Optional[Tuple[bytes, np.ndarray]] = None
+        self._bg_cache: Tuple[bytes, Dict[bytes, np.ndarray]] = (b"", {})   # pose -> window -> image
+        self.last_window: Tuple[int, int, int, int] = (0, 0, w, h)   # px, the last frame's rendered pixels
+        self.skip_hidden = True   # False renders what a face hides too (the same frame; for tests)
 
     # --- geometry ----------------------------------------------------------------------------
     def _rays(self, pixels: np.ndarray) -> np.ndarray:
@@ -652,32 +717,98 @@ class CameraRenderer:
         return np.clip(1.0 + np.asarray(points, np.float32) @ g, 0.2, 2.0)
 
     # --- rendering -----------------------------------------------------------------------------
-    def render(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D] = None) -> np.ndarray:
-        """One BGR uint8 frame (height x width x 3) seen from ``map_T_camera`` (optical frame in
-        the map); ``previous_map_T_camera``, the pose ``exposure_time`` earlier, blurs it."""
+    def render(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D] = None,
+               gray: bool = False, region: Optional[Tuple[int, int, int, int]] = None) -> np.ndarray:
+        """One uint8 frame seen from ``map_T_camera`` (optical frame in the map);
+        ``previous_map_T_camera``, the pose ``exposure_time`` earlier, blurs it.
+
+        BGR (height x width x 3), or with ``gray`` the grey image (height x width) a detector
+        makes of it with cv2.COLOR_BGR2GRAY, rendered directly at about a third of the cost:
+        the same scene, the same up to rounding (and saturation of single channels), with the
+        noise that survives the conversion (independent per channel, so GRAY_NOISE_FACTOR of
+        it). ``region`` (x0, y0, x1, y1) px: only those pixels are rendered, the rest of the
+        frame is 0; they are the whole frame's pixels (bit for bit; see test_sim_render), and
+        the frame draws the same random numbers, so later frames do not depend on it."""
+        w, h = self.camera.width, self.camera.height
+        if region is None:
+            window = (0, 0, w, h)
+        else:
+            x0, y0, x1, y1 = (int(v) for v in region)
+            window = (max(0, x0), max(0, y0), min(w, x1), min(h, y1))
+        self.last_window = window
         t0 = time.perf_counter()
         motion = self.image_motion(map_T_camera, previous_map_T_camera) if self.params.exposure_time > 0 else (0.0, 0.0)
         kernel = motion_kernel(motion)
-        img = self._background(map_T_camera, motion)
-        t1 = time.perf_counter()
+        if window[2] <= window[0] or window[3] <= window[1]:
+            if self.noisy:
+                self._noise_offset()
+            self.timing = {"background": 0.0, "faces": 0.0, "camera": 0.0, "total": time.perf_counter() - t0}
+            return np.zeros((h, w) if gray else (h, w, 3), np.uint8)
         camera_T_map = map_T_camera.inverse()
         order = sorted(range(len(self.stations)),
                        key=lambda i: -np.linalg.norm(camera_T_map.apply((self.stations[i].pose.x, self.stations[i].pose.y, 0.0))))
-        for i in order:
-            self._face(img, camera_T_map, self.faces[i], kernel)
+        # Close to a station its face fills the frame (or the window): what lies behind it, the
+        # background and farther faces, is not rendered at all.
+        reach = kernel.shape[0] // 2 if kernel is not None else 0
+        hidden = next((k for k in range(len(order) - 1, -1, -1)
+                       if self.skip_hidden and self._covers(camera_T_map, self.faces[order[k]], window, reach)), None)
+        shape = (window[3] - window[1], window[2] - window[0])
+        box = None
+        if hidden is None and self.skip_hidden:
+            box = next((b for b in (self._opaque_box(camera_T_map, self.faces[i], window, reach)
+                                    for i in reversed(order)) if b is not None), None)
+        if hidden is None and box is None:
+            img = self._background(map_T_camera, motion, gray, window)
+        else:
+            img = np.zeros(shape if gray else shape + (3,), np.uint8)
+        if box is not None:
+            # The background around the box where a face hides it (a face nearer than any other
+            # drawn over it later): the window less the box, in four bands.
+            (wx0, wy0, wx1, wy1), (bx0, by0, bx1, by1) = window, box
+            for band in ((wx0, wy0, wx1, by0), (wx0, by1, wx1, wy1), (wx0, by0, bx0, by1), (bx1, by0, wx1, by1)):
+                if band[2] > band[0] and band[3] > band[1]:
+                    img[band[1] - wy0:band[3] - wy0, band[0] - wx0:band[2] - wx0] = \
+                        self._background(map_T_camera, motion, gray, band)
+        t1 = time.perf_counter()
+        for k, i in enumerate(order):
+            if hidden is None or k >= hidden:
+                self._face(img, camera_T_map, self.faces[i], kernel, window, opaque=k == hidden)
         t2 = time.perf_counter()
-        img = self._camera_effects(img)
+        img = self._camera_effects(img, gray, window)
+        if window != (0, 0, w, h):
+            full = np.zeros((h, w) if gray else (h, w, 3), np.uint8)
+            full[window[1]:window[3], window[0]:window[2]] = img
+            img = full
         t3 = time.perf_counter()
         self.timing = {"background": t1 - t0, "faces": t2 - t1, "camera": t3 - t2, "total": t3 - t0}
         return img
 
-    def _background(self, map_T_camera: Transform3D, motion: Tuple[float, float]) -> np.ndarray:
+    def _background(self, map_T_camera: Transform3D, motion: Tuple[float, float], gray: bool = False,
+                    window: Optional[Tuple[int, int, int, int]] = None) -> np.ndarray:
+        """The background of the pixels ``window`` (x0, y0, x1, y1; the whole frame when None),
+        an image of the window's size: BGR, or grey with ``gray``."""
+        window = window or (0, 0, self.camera.width, self.camera.height)
         key = (np.asarray(map_T_camera.rotation).tobytes() + np.asarray(map_T_camera.translation).tobytes()
                + np.array(motion).tobytes())
-        if self._bg_cache is not None and self._bg_cache[0] == key:
-            return self._bg_cache[1].copy()
+        part = np.array(window + (gray,)).tobytes()
+        if self._bg_cache[0] != key:
+            self._bg_cache = (key, {})
+        if part in self._bg_cache[1]:
+            return self._bg_cache[1][part].copy()
         p = self.params
         bw, bh = self.bg_size
+        b = p.background_scale
+        kernel = motion_kernel((motion[0] / b, motion[1] / b))
+        reach = kernel.shape[0] // 2 if kernel is not None else 0
+        # The low-resolution pixels the window's pixels are interpolated from (a full-resolution
+        # x sits at (x + 0.5) / b - 0.5 low-resolution px), and the blur's reach around them.
+        wx0, wy0, wx1, wy1 = window
+        c0 = max(0, int(math.floor((wx0 + 0.5) / b - 0.5)) - 1 - reach)
+        r0 = max(0, int(math.floor((wy0 + 0.5) / b - 0.5)) - 1 - reach)
+        c1 = min(bw, int(math.ceil((wx1 - 0.5) / b - 0.5)) + 2 + reach)
+        r1 = min(bh, int(math.ceil((wy1 - 0.5) / b - 0.5)) + 2 + reach)
+        bg_norm = np.ascontiguousarray(self.bg_norm[r0:r1, c0:c1])
+        nh, nw = bg_norm.shape[:2]
         R = np.asarray(map_T_camera.rotation, np.float64)
         c = np.asarray(map_T_camera.translation, np.float64)
         g = np.array([p.light_gradient_x, p.light_gradient_y, p.light_gradient_z])
@@ -691,10 +822,10 @@ class CameraRenderer:
             cxs, cys = float(n @ (c - [st.pose.x, st.pose.y, 0.0])), float(m @ (c - [st.pose.x, st.pose.y, 0.0]))
             if cxs > -p.station_depth:
                 walls.append((n @ R, m @ R, -p.station_depth - cxs, cys))
-        x, y = self.bg_norm[..., 0], self.bg_norm[..., 1]
 
         def linear(v):
-            return (x * np.float32(v[0]) + y * np.float32(v[1])) + np.float32(v[2])
+            """v . (x', y', 1) per pixel (float32), in one pass."""
+            return cv2.transform(bg_norm, np.array([v], np.float64)).reshape(nh, nw)
 
         def ray_parameter(numerator, denominator):
             """numerator / denominator where positive, FAR elsewhere (float32)."""
@@ -715,50 +846,56 @@ class CameraRenderer:
             for earlier in wall_hit:
                 earlier[0] &= ~hit
             wall_hit.append([hit, nR, mR, B, cys])
-        out = np.empty((bh, bw, 3), np.uint8)
-        out[:] = (np.array(self.FAR_COLOUR) ** (1.0 / p.gamma)) * 255.0
-        norm = self.bg_norm.reshape(-1, 1, 2)
-        if floor.any():
-            d = self.FLOOR_DENSITY
-            Hf = np.array([d * (c[0] * R[2] - c[2] * R[0]), d * (c[1] * R[2] - c[2] * R[1]), R[2]])
-            uv = cv2.perspectiveTransform(norm, Hf).reshape(bh, bw, 2)
-            tex = _remap_tiled(self.floor_tex, uv)
-            cv2.copyTo(tex, floor.view(np.uint8), out)
+        far = np.empty((1, 1, 3), np.uint8)
+        far[:] = (np.array(self.FAR_COLOUR) ** (1.0 / p.gamma)) * 255.0
+        if gray:
+            out = np.full((nh, nw), cv2.cvtColor(far, cv2.COLOR_BGR2GRAY)[0, 0], np.uint8)
+        else:
+            out = np.tile(far, (nh, nw, 1))
+
+        def paint(texture, H, hit):
+            """``texture`` through the homography H (normalised coordinates -> texels) where
+            ``hit``, within the box around it only (the floor is the lower part of a frame)."""
+            rows, cols = np.flatnonzero(hit.any(axis=1)), np.flatnonzero(hit.any(axis=0))
+            if len(rows) == 0:
+                return
+            box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+            norm = np.ascontiguousarray(bg_norm[box])
+            uv = cv2.perspectiveTransform(norm.reshape(-1, 1, 2), H).reshape(norm.shape)
+            cv2.copyTo(_remap_tiled(texture, uv), np.ascontiguousarray(hit[box]).view(np.uint8), out[box])
+
+        d = self.FLOOR_DENSITY
+        paint(self.floor_tex_gray if gray else self.floor_tex,
+              np.array([d * (c[0] * R[2] - c[2] * R[0]), d * (c[1] * R[2] - c[2] * R[1]), R[2]]), floor)
         for hit, nR, mR, B, cys in wall_hit:
-            if not hit.any():
-                continue
             d = self.WALL_DENSITY
             # along = cys + t (m.R r), height = c_z + t (R_2 r), t = B / (n.R r): times (n.R r).
             Hw = np.array([d * (cys * nR + B * mR),
                            (self.WALL_HEIGHT * d - 0.5) * nR - d * (c[2] * nR + B * R[2]),
                            nR])
-            uv = cv2.perspectiveTransform(norm, Hw).reshape(bh, bw, 2)
-            tex = _remap_tiled(self.wall_tex, uv)
-            cv2.copyTo(tex, hit.view(np.uint8), out)
+            paint(self.wall_tex_gray if gray else self.wall_tex, Hw, hit)
         # Light 1 + g.(c + t d) at the hit point (1 where nothing is hit), display-encoded.
         if np.any(g != 0):
             light = np.float32(1.0 + g @ c) + best * linear(g @ R)
             light[best >= FAR] = 1.0
             np.clip(light, 0.2, 2.0, out=light)
             light = cv2.pow(light, 1.0 / p.gamma)
-            out = cv2.multiply(out, cv2.merge([light] * 3), dtype=cv2.CV_8U)
+            out = cv2.multiply(out, light if gray else cv2.merge([light] * 3), dtype=cv2.CV_8U)
         for st in self.stations:
-            self._draw_box(out, map_T_camera, st)
-        b = p.background_scale
-        kernel = motion_kernel((motion[0] / b, motion[1] / b))
+            self._draw_box(out, map_T_camera, st, (c0, r0))
         if kernel is not None:
-            out = cv2.filter2D(out, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+            out = blur(out, kernel, cv2.BORDER_REPLICATE)
         if b > 1:
-            full = cv2.resize(out, (bw * b, bh * b), interpolation=cv2.INTER_LINEAR)
-            full = np.ascontiguousarray(full[:self.camera.height, :self.camera.width])
-        else:
-            full = out
-        self._bg_cache = (key, full)
+            out = cv2.resize(out, (nw * b, nh * b), interpolation=cv2.INTER_LINEAR)
+        full = np.ascontiguousarray(out[wy0 - r0 * b:wy1 - r0 * b, wx0 - c0 * b:wx1 - c0 * b])
+        self._bg_cache[1][part] = full
         return full.copy()
 
-    def _draw_box(self, small: np.ndarray, map_T_camera: Transform3D, st: Station) -> None:
+    def _draw_box(self, small: np.ndarray, map_T_camera: Transform3D, st: Station,
+                  origin: Tuple[int, int] = (0, 0)) -> None:
         """The station's box (face, sides, top: flat grey, lit at their centres) into the
-        low-resolution background; faces turned away from the camera are skipped."""
+        low-resolution background (a crop of it at ``origin``, low-resolution px); faces turned
+        away from the camera are skipped."""
         p = self.params
         to_map = map_T_station3d(st)
         camera_T_map = map_T_camera.inverse()
@@ -787,12 +924,15 @@ class CameraRenderer:
             q = ((px.reshape(-1, 2) + 0.5) / b - 0.5) * 16.0
             light = float(self.illumination(pts.mean(axis=0)[None])[0])
             colour = (255.0 * min(1.0, p.face_reflectance * shade * light) ** (1.0 / p.gamma),) * 3
-            cv2.fillPoly(small, [np.round(q).astype(np.int32)], colour, cv2.LINE_AA, shift=4)
+            q = np.round(q).astype(np.int32) - np.array([16 * origin[0], 16 * origin[1]], np.int32)
+            cv2.fillPoly(small, [q], colour, cv2.LINE_AA, shift=4)
 
     def _face(self, img: np.ndarray, camera_T_map: Transform3D, face: FaceTexture,
-              kernel: Optional[np.ndarray]) -> None:
-        """Warp ``face`` into ``img`` (in place) where it is seen."""
-        p = self.params
+              kernel: Optional[np.ndarray], window: Optional[Tuple[int, int, int, int]] = None,
+              opaque: bool = False) -> None:
+        """Warp ``face`` into ``img`` (in place; BGR or grey, the pixels ``window``, default the
+        whole frame) where it is seen. ``opaque``: ``_covers`` found it opaque over the window,
+        so its alpha is not computed and it replaces what is there."""
         st = face.station
         camera_T_station = camera_T_map.compose(map_T_station3d(st))
         if camera_T_station.inverse().translation[0] <= 0.0:
@@ -830,8 +970,14 @@ class CameraRenderer:
             ox1, oy1 = dist.max(axis=0) + pad
         ox0, oy0 = max(0, int(math.floor(ox0))), max(0, int(math.floor(oy0)))
         ox1, oy1 = min(w, int(math.ceil(ox1)) + 1), min(h, int(math.ceil(oy1)) + 1)
-        if ox1 <= ox0 or oy1 <= oy0:
-            return
+        # Of those, the window's pixels and the blur's reach around them (so that the blur sees
+        # inside the window what it sees in the whole frame).
+        wx0, wy0, wx1, wy1 = window or (0, 0, w, h)
+        reach = kernel.shape[0] // 2 if kernel is not None else 0
+        if min(ox1, wx1) <= max(ox0, wx0) or min(oy1, wy1) <= max(oy0, wy0):
+            return                                            # not in the window
+        ox0, oy0 = max(ox0, wx0 - reach), max(oy0, wy0 - reach)
+        ox1, oy1 = min(ox1, wx1 + reach), min(oy1, wy1 + reach)
         # Pinhole patch covering those output pixels.
         if self.pinhole_map is None:
             px0, py0, px1, py1 = ox0, oy0, ox1, oy1
@@ -846,6 +992,62 @@ class CameraRenderer:
             px0, py0 = int(math.floor(lo[0])) - 1, int(math.floor(lo[1])) - 1
             px1, py1 = int(math.ceil(hi[0])) + 2, int(math.ceil(hi[1])) + 2
         pw, ph = px1 - px0, py1 - py0
+        level, ss = self._texture_level(face, R, t, cam)
+        planes = face.planes(level)
+        if opaque:
+            planes = planes[:1]                               # alpha is 255 all over the window
+        # image (pinhole px) <- face (y_s, z_s): K [r_y r_z t]; then into the supersampled patch.
+        img_from_face = self.K @ np.column_stack([R[:, 1], R[:, 2], t])
+        patch_from_img = np.array([[ss, 0.0, ss * (0.5 - px0) - 0.5], [0.0, ss, ss * (0.5 - py0) - 0.5], [0, 0, 1.0]])
+        H = patch_from_img @ img_from_face @ np.linalg.inv(face.tex_from_face(level))
+        # Value and alpha one plane at a time: OpenCV's warps and remaps of 2-channel images
+        # have no vector code and take 4-5x as long as two 1-channel ones (same results).
+        patch = [cv2.warpPerspective(plane, H, (pw * ss, ph * ss), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0) for plane in planes]
+        if cut:
+            # Rays that meet the face plane behind the camera warp to spurious texels: keep
+            # only the projected (clipped) polygon.
+            mask = np.zeros((ph * ss, pw * ss), np.uint8)
+            q = (pin - [px0, py0] + 0.5) * ss - 0.5
+            cv2.fillConvexPoly(mask, np.round(q * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
+            for plane in patch:
+                plane *= mask
+        if ss > 1:
+            patch = [cv2.resize(plane, (pw, ph), interpolation=cv2.INTER_AREA) for plane in patch]
+        if self.pinhole_map is not None:
+            # Fixed-point map (integer part + interpolation table index): shifting it by the
+            # patch's integer origin is one int16 subtraction.
+            m1 = cv2.subtract(self.pinhole_map_fixed[0][oy0:oy1, ox0:ox1], (float(px0), float(py0), 0.0, 0.0))
+            m2 = self.pinhole_map_fixed[1][oy0:oy1, ox0:ox1]
+            patch = [cv2.remap(plane, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+                     for plane in patch]
+        else:
+            patch = [plane[:oy1 - oy0, :ox1 - ox0] for plane in patch]
+        if kernel is not None:
+            # Beyond the patch the face is transparent (zero), except beyond the image border,
+            # where it goes on: the border pixels repeated (no dark fringe along the border).
+            edges = (reach if oy0 == 0 else 0, reach if oy1 == h else 0,
+                     reach if ox0 == 0 else 0, reach if ox1 == w else 0)
+            if any(edges):
+                patch = [cv2.copyMakeBorder(plane, *edges, cv2.BORDER_REPLICATE) for plane in patch]
+            patch = [blur(plane, kernel, cv2.BORDER_CONSTANT)[edges[0]:edges[0] + oy1 - oy0, edges[2]:edges[2] + ox1 - ox0]
+                     for plane in patch]
+        # Composite where the patch and the window meet.
+        cx0, cy0, cx1, cy1 = max(ox0, wx0), max(oy0, wy0), min(ox1, wx1), min(oy1, wy1)
+        value = patch[0][cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0]
+        roi = img[cy0 - wy0:cy1 - wy0, cx0 - wx0:cx1 - wx0]
+        if opaque:
+            roi[:] = value if roi.ndim == 2 else cv2.merge([value] * 3)
+            return
+        inv = cv2.bitwise_not(patch[1][cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0])   # 255 - alpha
+        if roi.ndim == 3:
+            inv, value = cv2.merge([inv] * 3), cv2.merge([value] * 3)
+        roi[:] = cv2.add(cv2.multiply(roi, inv, scale=1.0 / 255.0), value)
+
+    def _texture_level(self, face: FaceTexture, R: np.ndarray, t: np.ndarray, cam: np.ndarray) -> Tuple[int, int]:
+        """(texture level, supersampling) for the face seen at camera_T_station = (R, t);
+        ``cam``: its (clipped) polygon in the camera frame."""
+        p, st = self.params, face.station
         # Texture level: texels per metre >= screen pixels per metre at the markers.
         density = 0.0
         for m in st.markers:
@@ -860,49 +1062,131 @@ class CameraRenderer:
         ss = p.supersample if density * st.marker_size < p.supersample_below else 1
         if density == 0.0:
             density = self.K[0, 0] / max(NEAR, float(np.min(cam[:, 2])))
-        level = face.level_for(density * ss)
-        tex = face.texture(level)
-        # image (pinhole px) <- face (y_s, z_s): K [r_y r_z t]; then into the supersampled patch.
-        img_from_face = self.K @ np.column_stack([R[:, 1], R[:, 2], t])
-        patch_from_img = np.array([[ss, 0.0, ss * (0.5 - px0) - 0.5], [0.0, ss, ss * (0.5 - py0) - 0.5], [0, 0, 1.0]])
-        H = patch_from_img @ img_from_face @ np.linalg.inv(face.tex_from_face(level))
-        patch = cv2.warpPerspective(tex, H, (pw * ss, ph * ss), flags=cv2.INTER_LINEAR,
-                                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        if cut:
-            # Rays that meet the face plane behind the camera warp to spurious texels: keep
-            # only the projected (clipped) polygon.
-            mask = np.zeros((ph * ss, pw * ss), np.uint8)
-            q = (pin - [px0, py0] + 0.5) * ss - 0.5
-            cv2.fillConvexPoly(mask, np.round(q * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
-            patch *= mask[..., None]
-        if ss > 1:
-            patch = cv2.resize(patch, (pw, ph), interpolation=cv2.INTER_AREA)
-        if self.pinhole_map is not None:
-            # Fixed-point map (integer part + interpolation table index): shifting it by the
-            # patch's integer origin is one int16 subtraction.
-            m1 = self.pinhole_map_fixed[0][oy0:oy1, ox0:ox1] - np.array([px0, py0], np.int16)
-            patch = cv2.remap(patch, m1, self.pinhole_map_fixed[1][oy0:oy1, ox0:ox1], cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        else:
-            patch = patch[:oy1 - oy0, :ox1 - ox0]
-        if kernel is not None:
-            patch = cv2.filter2D(patch, -1, kernel, borderType=cv2.BORDER_CONSTANT)
-        value, alpha = patch[..., 0], patch[..., 1]
-        roi = img[oy0:oy1, ox0:ox1]
-        inv = cv2.merge([255 - alpha] * 3)
-        roi[:] = cv2.add(cv2.multiply(roi, inv, scale=1.0 / 255.0), cv2.merge([value] * 3))
+        return face.level_for(density * ss), ss
 
-    def _camera_effects(self, img: np.ndarray) -> np.ndarray:
-        if self.gain_map is not None:
-            img = cv2.multiply(img, self.gain_map, dtype=cv2.CV_8U)
+    def _opaque_quad(self, camera_T_map: Transform3D, face: FaceTexture) -> Optional[np.ndarray]:
+        """The corners (4, 2; pinhole px, clockwise in the image) of ``face``'s opaque rectangle
+        (FaceTexture.opaque_rect at the level it is drawn with), None when the face is turned
+        away or cut by the near plane (then it is masked, see _face)."""
+        camera_T_station = camera_T_map.compose(map_T_station3d(face.station))
+        if camera_T_station.inverse().translation[0] <= 0.0:
+            return None
+        R, t = camera_T_station.rotation, camera_T_station.translation
+        poly = np.array([[face.y_left, face.z_top], [face.y_right, face.z_top],
+                         [face.y_right, face.z_bottom], [face.y_left, face.z_bottom]])
+        cam = t[None, :] + poly[:, :1] * R[:, 1] + poly[:, 1:] * R[:, 2]
+        if np.any(cam[:, 2] < NEAR):
+            return None
+        rect = face.opaque_rect(self._texture_level(face, R, t, cam)[0])
+        if rect is None:
+            return None
+        y0, y1, z0, z1 = rect
+        quad = t[None, :] + np.array([[y0, z1], [y1, z1], [y1, z0], [y0, z0]]) @ np.column_stack([R[:, 1], R[:, 2]]).T
+        return (quad[:, :2] / quad[:, 2:]) * [self.K[0, 0], self.K[1, 1]] + [self.K[0, 2], self.K[1, 2]]
+
+    def _opaque_box(self, camera_T_map: Transform3D, face: FaceTexture, window: Tuple[int, int, int, int],
+                    reach: int) -> Optional[Tuple[int, int, int, int]]:
+        """A large box (x0, y0, x1, y1 px) inside ``window`` where ``face`` is opaque (``_covers``
+        holds for it), or None: the largest axis-aligned box between the rows of the face's
+        opaque quad seen through the lens (searched over 24 rows), shrunk by the blur's reach."""
+        quad = self._opaque_quad(camera_T_map, face)
+        if quad is None:
+            return None
+        bx0, by0, bx1, by1 = self.pinhole_bounds
+        frame = np.array([[bx0, by0], [bx1, by0], [bx1, by1], [bx0, by1]], np.float32)
+        _area, inter = cv2.intersectConvexConvex(quad.astype(np.float32), frame)
+        if inter is None or len(inter) < 3:
+            return None
+        inter = inter.reshape(-1, 2).astype(np.float64)
+        ring = np.concatenate([a + np.linspace(0, 1, 16, endpoint=False)[:, None] * (b - a)
+                               for a, b in zip(inter, np.roll(inter, -1, axis=0))])
+        if self.pinhole_map is not None:                  # through the lens
+            norm = (ring - [self.K[0, 2], self.K[1, 2]]) / [self.K[0, 0], self.K[1, 1]]
+            px, _ = cv2.projectPoints(np.concatenate([norm, np.ones((len(norm), 1))], 1).reshape(-1, 1, 3),
+                                      np.zeros(3), np.zeros(3), self.K, self.D)
+            ring = px.reshape(-1, 2)
+        # Where each of 24 rows crosses the ring: its leftmost and rightmost crossing.
+        a, b = ring, np.roll(ring, -1, axis=0)
+        top, bottom = max(ring[:, 1].min(), window[1]), min(ring[:, 1].max(), window[3] - 1)
+        if not bottom - top > 8:
+            return None
+        rows = np.linspace(top, bottom, 24)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (rows[None, :] - a[:, 1:2]) / (b[:, 1:2] - a[:, 1:2])
+        crosses = (u >= 0) & (u <= 1)
+        x = a[:, :1] + u * (b[:, :1] - a[:, :1])
+        left = np.where(crosses, x, 1e9).min(axis=0)          # 1e9 > -1e9: a row it misses
+        right = np.where(crosses, x, -1e9).max(axis=0)
+        best, found = 0.0, None
+        for i in range(len(rows) - 1):
+            lo, hi = np.maximum.accumulate(left[i:]), np.minimum.accumulate(right[i:])
+            area = (np.minimum(hi, window[2]) - np.maximum(lo, window[0])) * (rows[i:] - rows[i])
+            j = int(np.argmax(area))
+            if area[j] > best:
+                best, found = float(area[j]), (lo[j], rows[i], hi[j], rows[i + j])
+        if found is None:
+            return None
+        m = reach + 3
+        box = (max(window[0], int(math.ceil(found[0])) + m), max(window[1], int(math.ceil(found[1])) + m),
+               min(window[2], int(math.floor(found[2])) - m), min(window[3], int(math.floor(found[3])) - m))
+        # Worth it only for a tenth of the window; and only where _covers confirms it.
+        if (box[2] - box[0]) * (box[3] - box[1]) < 0.1 * (window[2] - window[0]) * (window[3] - window[1]):
+            return None
+        for _ in range(3):
+            if self._covers(camera_T_map, face, box, reach):
+                return box
+            box = (box[0] + 4, box[1] + 4, box[2] - 4, box[3] - 4)
+        return None
+
+    def _covers(self, camera_T_map: Transform3D, face: FaceTexture, window: Tuple[int, int, int, int],
+                reach: int) -> bool:
+        """Whether ``face`` is opaque (alpha 255 after warp, lens and blur) over all of ``window``:
+        then nothing behind it shows there, and the frame there is the face alone. Conservative:
+        the window grown by the blur's ``reach`` (px), through the lens, must lie 2.5 pinhole px
+        inside the texture's opaque rectangle (FaceTexture.opaque_rect) seen by the camera."""
+        quad = self._opaque_quad(camera_T_map, face)
+        if quad is None:
+            return False
+        w, h = self.camera.width, self.camera.height
+        x0, y0_, x1, y1_ = max(0, window[0] - reach), max(0, window[1] - reach), \
+            min(w, window[2] + reach), min(h, window[3] + reach)
+        if self.pinhole_map is None:
+            border = np.array([[x0, y0_], [x1 - 1, y0_], [x1 - 1, y1_ - 1], [x0, y1_ - 1]], np.float64)
+        else:
+            sub = self.pinhole_map[y0_:y1_, x0:x1]
+            border = np.concatenate([sub[0], sub[-1], sub[:, 0], sub[:, -1]]).astype(np.float64)
+        # Inside the convex quad (clockwise in the image: y down) by the margin, on every edge.
+        for a, b in zip(quad, np.roll(quad, -1, axis=0)):
+            edge = b - a
+            length = math.hypot(edge[0], edge[1])
+            if length == 0.0:
+                return False
+            inward = np.array([-edge[1], edge[0]]) / length
+            if float(np.min((border - a) @ inward)) < 2.5:
+                return False
+        return True
+
+    def _noise_offset(self) -> Tuple[int, int]:
+        """This frame's place in the noise pool (row, column): two random numbers per frame."""
+        h, w = self.camera.height, self.camera.width
+        oy = int(self.rng.integers(0, self.noise_pool.shape[0] - h + 1))
+        ox = int(self.rng.integers(0, self.noise_pool.shape[1] - 3 * w + 1))
+        return oy, ox
+
+    def _camera_effects(self, img: np.ndarray, gray: bool = False,
+                        window: Optional[Tuple[int, int, int, int]] = None) -> np.ndarray:
+        """Vignetting, exposure and noise of the pixels ``window`` (default the whole frame)."""
+        wx0, wy0, wx1, wy1 = window or (0, 0, self.camera.width, self.camera.height)
+        gain = self.gain_map_gray if gray else self.gain_map
+        if gain is not None:
+            img = cv2.multiply(img, gain[wy0:wy1, wx0:wx1], dtype=cv2.CV_8U)
         if self.noisy:
-            h, w = self.camera.height, self.camera.width
-            oy = int(self.rng.integers(0, self.noise_pool.shape[0] - h + 1))
-            ox = int(self.rng.integers(0, self.noise_pool.shape[1] - 3 * w + 1))
-            noise = self.noise_pool[oy:oy + h, ox:ox + 3 * w]
-            flat = img.reshape(h, 3 * w)
-            sigma = cv2.LUT(flat, self.sigma_lut)
-            img = cv2.add(flat, cv2.multiply(noise, sigma), dtype=cv2.CV_8U).reshape(h, w, 3)
+            oy, ox = self._noise_offset()
+            c = 1 if gray else 3                              # pool columns per pixel
+            noise = self.noise_pool[oy + wy0:oy + wy1, ox + c * wx0:ox + c * wx1]
+            flat = img.reshape(wy1 - wy0, c * (wx1 - wx0))
+            sigma = cv2.LUT(flat, self.sigma_lut_gray if gray else self.sigma_lut)
+            img = cv2.add(flat, cv2.multiply(noise, sigma), dtype=cv2.CV_8U).reshape(img.shape)
         return img
 
 
