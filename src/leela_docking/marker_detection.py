@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -614,6 +614,25 @@ class FrameResult:
     rejected: Dict[str, int]        # reason -> count in this frame
 
 
+class PublishedMarker(NamedTuple):
+    """One marker as nodes/marker_detector publishes it on /ar_pose_marker (ArMarker)."""
+
+    marker_id: int
+    camera_T_marker: Transform3D    # camera optical frame <- marker frame (msg/ArMarker.msg)
+    confidence: int                 # 0..100
+
+
+def published_markers(result: FrameResult, max_reprojection_error: float) -> List[PublishedMarker]:
+    """The markers of one frame as /ar_pose_marker carries them, in the detector's order: every
+    marker of ``result.markers`` at its reported pose (the one implied by its station's joint
+    pose when the joint solve succeeded, else its own gated IPPE pose: MarkerDetection), with
+    ``confidence`` 100 at zero reprojection error falling to 0 at ``max_reprojection_error`` (px
+    RMS, DetectorParams). nodes/marker_detector and sim.rendered_camera both publish this."""
+    return [PublishedMarker(m.marker_id, m.camera_T_marker,
+                            int(round(100.0 * max(0.0, 1.0 - m.reprojection_error / max_reprojection_error))))
+            for m in result.markers]
+
+
 # --------------------------------------------------------------------------------------------
 # Detector
 # --------------------------------------------------------------------------------------------
@@ -752,8 +771,22 @@ class MarkerDetector:
         return x0, y0, x1, y1
 
     # --- one frame -------------------------------------------------------------------------
-    def process(self, gray: np.ndarray, camera: CameraModel, stamp: float = 0.0) -> FrameResult:
+    def planned_roi(self) -> Optional[Tuple[int, int, int, int]]:
+        """The region (x0, y0, x1, y1 px) the next ``process`` searches first, if its image has
+        the size of the last one; None when it will search the whole frame (nothing tracked, or
+        a full search is due)."""
+        if self._roi is not None and self._since_full < self.params.full_search_period - 1:
+            return self._roi
+        return None
+
+    def process(self, gray: np.ndarray, camera: CameraModel, stamp: float = 0.0,
+                full_frame: Optional[Callable[[], np.ndarray]] = None) -> FrameResult:
         """Detect, reject, solve and track in one grey frame taken at ``stamp`` (s).
+
+        ``full_frame``: for an image made only where the detector looks (a rendered one):
+        ``gray`` then needs to hold only the pixels of ``planned_roi()``, and the first time
+        this frame's search goes beyond them it calls ``full_frame()`` for the whole frame (same
+        size) and searches that instead. Without it ``gray`` is the whole frame.
 
         Raises ImageError for an empty or non-2D image, CameraInfoError when the image size
         differs from the camera_info's.
@@ -773,7 +806,7 @@ class MarkerDetector:
 
         found = None
         tried_roi = False
-        if self._roi is not None and self._since_full < p.full_search_period - 1:
+        if self.planned_roi() is not None:
             tried_roi = True
             ids, corners, roi = self._search_roi(gray, self._roi)
             kept = self._filter(ids, corners, width, height, roi, {})
@@ -781,6 +814,10 @@ class MarkerDetector:
                 found = (ids, corners, roi, "roi")
                 self._since_full += 1
         if found is None:
+            if full_frame is not None:
+                gray = full_frame()
+                if gray is None or gray.shape != (height, width):
+                    raise ImageError(f"full_frame() must return the whole {width} x {height} grey frame")
             ids, corners, roi, how = self._search_full(gray, width, height)
             found = (ids, corners, roi, ("roi+" if tried_roi else "") + how)
             self._since_full = 0

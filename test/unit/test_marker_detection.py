@@ -16,7 +16,7 @@ cv2 = pytest.importorskip("cv2")
 from leela_docking.geometry import Transform3D  # noqa: E402
 from leela_docking.marker_detection import (CameraInfoError, CameraModel, DetectorParams,  # noqa: E402
                                             ImageError, MarkerDetector, PoseCandidates,
-                                            image_to_gray, marker_object_points,
+                                            image_to_gray, marker_object_points, published_markers,
                                             refine_corners_edges, resolve_ambiguity,
                                             rotation_angle, upright_tilt)
 from leela_docking.station import StationDatabase  # noqa: E402
@@ -421,6 +421,44 @@ def test_roi_tracking_and_recovery_after_a_jump():
     assert jumped.search.startswith("roi+") and len(jumped.markers) == 3
     assert np.linalg.norm(jumped.stations[0].camera_T_station.translation - b.translation) < 0.01
     assert det.process(render(b), CAMERA, 0.2).search == "roi"
+
+
+def test_planned_roi_is_what_the_next_frame_reads_and_full_frame_is_asked_for_the_rest():
+    """A detector told ``full_frame`` reads only ``planned_roi()`` of its image, and asks for
+    the whole frame before it searches more: blank outside the ROI, the results are the same."""
+    a, b = view(0.9, 10.0), view(0.9, 10.0, yaw_offset_deg=-22.0)
+    frames = [render(a)] * 5 + [render(b)] * 2          # the 5th a periodic full search, the 6th a jump
+    lazy, whole = fresh(full_search_period=4), fresh(full_search_period=4)
+    asked = []
+    for k, img in enumerate(frames):
+        roi = lazy.planned_roi()
+        assert (roi is None) == (k in (0, 4))
+        part = np.zeros_like(img)
+        if roi is not None:
+            x0, y0, x1, y1 = roi
+            part[y0:y1, x0:x1] = img[y0:y1, x0:x1]
+        got = lazy.process(part if roi is not None else img, CAMERA, 0.033 * k,
+                           full_frame=None if roi is None else lambda img=img, k=k: asked.append(k) or img)
+        want = whole.process(img, CAMERA, 0.033 * k)
+        assert got.search == want.search
+        assert [(m.marker_id, m.corners.tolist()) for m in got.markers] == \
+            [(m.marker_id, m.corners.tolist()) for m in want.markers]
+    assert asked == [5]                                 # only where the ROI lost the station
+    with pytest.raises(ImageError):
+        fresh().process(frames[0], CAMERA, full_frame=lambda: frames[0][:100])
+
+
+def test_published_markers_are_the_reported_poses_with_a_confidence():
+    truth = view(0.8, 15.0)
+    params = DetectorParams()
+    result = MarkerDetector(STATIONS, params).process(render(truth), CAMERA)
+    published = published_markers(result, params.max_reprojection_error)
+    assert [p.marker_id for p in published] == [m.marker_id for m in result.markers] and len(published) == 3
+    for p, m in zip(published, result.markers):
+        assert p.camera_T_marker is m.camera_T_marker                    # the joint pose's, per marker
+        assert p.confidence == round(100 * (1 - m.reprojection_error / params.max_reprojection_error))
+        assert 0 <= p.confidence <= 100
+    assert published_markers(result, 1e-6)[0].confidence == 0
 
 
 def test_far_station_needs_the_full_resolution_search():
