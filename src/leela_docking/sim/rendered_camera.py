@@ -1,0 +1,133 @@
+"""The rendered camera in one process: the simulator's renderer (sim/render.py) and the real
+marker detector (marker_detection.py) frame by frame, for the lockstep world of bench/verify
+(``--camera rendered``). No ROS.
+
+What it returns per frame is what the ROS pair ``camera_renderer`` -> ``marker_detector`` puts
+on /ar_pose_marker (``marker_detection.published_markers``, the one conversion both use). Modes:
+
+- ``"bgr"``: exactly the nodes' images: a BGR frame (camera_renderer, encoding bgr8), made grey
+  by ``image_to_gray`` (marker_detector), the detector on the whole of it;
+- ``"gray"``: the grey frame rendered directly (``CameraRenderer.render(gray=True)``: the BGR
+  frame's grey up to rounding, with the noise that survives the conversion; about a third of the
+  cost);
+- ``"fast"`` (default): ``"gray"``, but only the pixels the detector reads: while it tracks the
+  station it searches the region around the last detection only (``MarkerDetector.planned_roi``),
+  so only that region is rendered; when it needs more (a full search every
+  ``full_search_period`` frames, or the region lost the markers) the whole frame is rendered,
+  with the same noise. The region's pixels are the whole frame's, bit for bit, so the
+  detections are those of ``"gray"`` (test_sim_rendered_camera, bash bench/render).
+
+Frames: ``map_T_camera`` is the camera optical frame (REP-103) in the map, the true camera,
+i.e. with its mount error as camera_renderer composes it (base pose, mount, ``mount_error``);
+the poses returned are camera_T_marker (msg/ArMarker.msg's marker frame). Seconds, metres.
+Runs on the calling thread; set OpenCV to one thread (``marker_detection.set_threads(1)``) as the
+nodes do, for a worker of one core.
+"""
+from __future__ import annotations
+
+import time
+from typing import Iterable, List, NamedTuple, Optional, Tuple, Union
+
+import numpy as np
+
+from ..geometry import Transform3D
+from ..marker_detection import (CameraModel, DetectorParams, FrameResult, MarkerDetector,
+                                PublishedMarker, image_to_gray, published_markers)
+from ..station import Station, StationDatabase
+from .render import CameraInfo, CameraRenderer, RenderParams
+
+MODES = ("fast", "gray", "bgr")
+
+
+class FrameTiming(NamedTuple):
+    """Wall time of one ``observe``: rendering and detection (ms), what was rendered."""
+
+    render_ms: float
+    detect_ms: float
+    rendered: Tuple[int, int, int, int]   # px, the region (x0, y0, x1, y1) rendered last
+    full_renders: int                     # whole frames rendered (0 in "fast" mode while tracking)
+    search: str                           # the detector's search (FrameResult.search)
+
+
+class RenderedCamera:
+    """The station markers the camera reports, frame by frame (see the module docstring).
+
+    ``stations``: a StationDatabase or Stations; ``camera_info``: the calibration the frames are
+    rendered with and the detector is told; ``rng``: the frames' sensor noise (deterministic for
+    a given generator state; the scene's textures come from ``render_params.seed``, as in the
+    ROS simulation). Building one costs about a second (textures, lens maps); ``reset`` starts
+    a new run on the same one.
+    """
+
+    def __init__(self, stations: Union[StationDatabase, Iterable[Station]], camera_info: CameraInfo,
+                 render_params: Optional[RenderParams] = None, detector_params: Optional[DetectorParams] = None,
+                 rng: Optional[np.random.Generator] = None, mode: str = "fast"):
+        if mode not in MODES:
+            raise ValueError(f"mode: must be one of {list(MODES)}, got {mode!r}")
+        self.mode = mode
+        self.stations = stations if isinstance(stations, StationDatabase) else StationDatabase(stations)
+        self.camera_info = camera_info
+        self.render_params = render_params if render_params is not None else RenderParams()
+        self.detector_params = detector_params if detector_params is not None else DetectorParams()
+        self.renderer = CameraRenderer(camera_info, self.stations.stations, self.render_params)
+        self.detector = MarkerDetector(self.stations, self.detector_params)
+        # What marker_detector makes of the camera_info message camera_renderer publishes.
+        self.camera = CameraModel.from_camera_info(camera_info.K, camera_info.D, camera_info.distortion_model,
+                                                   camera_info.width, camera_info.height)
+        self.last_result: Optional[FrameResult] = None
+        self.last_published: List[PublishedMarker] = []
+        self.last_timing: Optional[FrameTiming] = None
+        self.reset(rng)
+
+    def reset(self, rng: Optional[np.random.Generator] = None) -> None:
+        """A new run: the detector forgets what it tracked; with ``rng``, the noise is drawn from
+        a generator seeded from it (else it goes on)."""
+        self.detector.reset()
+        if rng is not None:
+            self.renderer.rng = np.random.default_rng(int(rng.integers(0, 2 ** 63 - 1)))
+        self.last_result = None
+        self.last_published = []
+        self.last_timing = None
+
+    def observe(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D],
+                stamp: float) -> List[Tuple[int, Transform3D]]:
+        """One frame taken at ``stamp`` (s) from ``map_T_camera``; ``previous_map_T_camera`` is
+        the camera an exposure (``render_params.exposure_time``) earlier, for the motion blur, or
+        None (no blur; camera_renderer's first frames). Returns (marker id, camera_T_marker) of
+        every marker published for the frame (``last_published`` adds the confidence)."""
+        r, det = self.renderer, self.detector
+        info = self.camera_info
+        t0 = time.perf_counter()
+        full_renders = 0
+        full_frame = None
+        inside_s = 0.0          # s, a whole frame rendered while the detector runs
+        if self.mode == "bgr":
+            bgr = r.render(map_T_camera, previous_map_T_camera)
+            gray = image_to_gray("bgr8", info.width, info.height, 3 * info.width, bgr)
+            full_renders = 1
+        else:
+            region = det.planned_roi() if self.mode == "fast" else None
+            noise_state = r.rng.bit_generator.state
+            gray = r.render(map_T_camera, previous_map_T_camera, gray=True, region=region)
+            if region is None:
+                full_renders = 1
+            else:
+                def full_frame() -> np.ndarray:
+                    # The same frame whole: the same noise (its offset drawn again from the same
+                    # state), so the region's pixels do not change and the run stays the same.
+                    nonlocal full_renders, inside_s
+                    t = time.perf_counter()
+                    r.rng.bit_generator.state = noise_state
+                    frame = r.render(map_T_camera, previous_map_T_camera, gray=True)
+                    full_renders += 1
+                    inside_s += time.perf_counter() - t
+                    return frame
+        t1 = time.perf_counter()
+        result = det.process(gray, self.camera, stamp, full_frame=full_frame)
+        t2 = time.perf_counter()
+        render_s = t1 - t0 + inside_s
+        detect_s = t2 - t1 - inside_s
+        self.last_result = result
+        self.last_published = published_markers(result, self.detector_params.max_reprojection_error)
+        self.last_timing = FrameTiming(1e3 * render_s, 1e3 * detect_s, r.last_window, full_renders, result.search)
+        return [(m.marker_id, m.camera_T_marker) for m in self.last_published]

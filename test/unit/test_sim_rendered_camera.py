@@ -1,0 +1,145 @@
+"""The in-process rendered camera (leela_docking.sim.rendered_camera): the station's markers seen
+on the way in, nothing when looking away, seeded noise, and the fast path ("fast": grey, only
+the detector's region) giving the detections of whole frames."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+
+from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
+from leela_docking.marker_detection import published_markers, rotation_angle  # noqa: E402
+from leela_docking.sim.camera_model import map_T_marker  # noqa: E402
+from leela_docking.sim.render import CameraInfo  # noqa: E402
+from leela_docking.sim.rendered_camera import RenderedCamera  # noqa: E402
+from leela_docking.station import StationDatabase  # noqa: E402
+
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
+STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
+STATION = STATIONS.get("room301")
+INFO = CameraInfo.from_yaml_file(os.path.join(CONFIG, "camera_info.yaml"))
+RATE = 14.0          # Hz, camera_renderer's rate
+EXPOSURE = 0.02      # s, config/camera_renderer.yaml
+# base_link -> camera_optical_frame as in config/leela.urdf: x=0.15, z=0.17, then optical axes.
+BASE_R_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def camera_of_robot(pose: Pose2D) -> Transform3D:
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    map_T_base = Transform3D(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]), np.array([pose.x, pose.y, 0.0]))
+    return map_T_base.compose(Transform3D(BASE_R_OPTICAL, np.array([0.15, 0.0, 0.17])))
+
+
+def robot_in_front(distance, lateral=0.0, yaw_offset=0.0) -> Pose2D:
+    """The robot ``distance`` m in front of the face (base_link), ``lateral`` m to the side,
+    facing the station turned by ``yaw_offset`` rad."""
+    return STATION.pose.compose(Pose2D(distance, lateral, math.pi + yaw_offset))
+
+
+def approach(frames=24, start=0.9, end=0.5, lateral=0.06, turn=0.03):
+    """(map_T_camera, the camera an exposure earlier, stamp) of a robot driving in, swaying."""
+    def at(t):
+        u = t / (frames / RATE)
+        return camera_of_robot(robot_in_front(start + (end - start) * u, lateral * (1 - u),
+                                              turn * math.sin(2 * math.pi * t / 2.5)))
+    return [(at(k / RATE), at(k / RATE - EXPOSURE), k / RATE) for k in range(frames)]
+
+
+def truth(map_T_camera: Transform3D, marker_id: int) -> Transform3D:
+    return map_T_camera.inverse().compose(map_T_marker(STATION, STATION.marker(marker_id)))
+
+
+@pytest.fixture(scope="module")
+def cameras():
+    """One camera per mode, built once (textures, lens maps); each test resets them."""
+    return {mode: RenderedCamera(STATIONS, INFO, rng=np.random.default_rng(1), mode=mode)
+            for mode in ("fast", "gray", "bgr")}
+
+
+def test_the_approach_point_shows_the_three_markers_where_they_are(cameras):
+    cam = cameras["fast"]
+    cam.reset(np.random.default_rng(2))
+    robot = STATION.approach_pose()                  # 0.8 m out, facing the station
+    pose = camera_of_robot(robot)
+    seen = dict(cam.observe(pose, None, 0.0))
+    assert sorted(seen) == sorted(STATION.marker_ids)
+    for marker_id, camera_T_marker in seen.items():
+        true = truth(pose, marker_id)
+        # Thesis 6: < 1 cm at < 1 m; the joint solve's heading is a fraction of a degree.
+        assert np.linalg.norm(camera_T_marker.translation - true.translation) < 0.01
+        assert math.degrees(rotation_angle(camera_T_marker.rotation, true.rotation)) < 1.0
+    assert cam.last_timing.full_renders == 1 and cam.last_timing.rendered == (0, 0, 1280, 720)
+    assert cam.last_timing.render_ms > 0 and cam.last_timing.detect_ms > 0
+
+
+def test_it_publishes_what_the_marker_detector_node_would(cameras):
+    cam = cameras["fast"]
+    cam.reset(np.random.default_rng(3))
+    for pose, previous, stamp in approach(frames=4):
+        out = cam.observe(pose, previous, stamp)
+        expected = published_markers(cam.last_result, cam.detector_params.max_reprojection_error)
+        assert [(i, t.translation.tolist()) for i, t in out] == \
+            [(m.marker_id, m.camera_T_marker.translation.tolist()) for m in expected]
+        assert [m.confidence for m in cam.last_published] == [m.confidence for m in expected]
+
+
+def test_nothing_when_looking_away(cameras):
+    cam = cameras["fast"]
+    cam.reset(np.random.default_rng(4))
+    away = camera_of_robot(robot_in_front(0.8, yaw_offset=math.pi))
+    for k in range(3):
+        assert cam.observe(away, away, k / RATE) == []
+    assert cam.detector.planned_roi() is None
+
+
+def test_the_same_seed_gives_the_same_frames(cameras):
+    def run(seed):
+        cam = cameras["fast"]
+        cam.reset(np.random.default_rng(seed))
+        return [[(i, t.translation.tolist(), t.rotation.tolist()) for i, t in cam.observe(*frame)]
+                for frame in approach(frames=6)]
+    first, again, other = run(5), run(5), run(6)
+    assert first == again
+    assert all(len(f) == 3 for f in first)
+    assert first != other                                # another noise draw moves the corners
+
+
+def test_fast_path_renders_only_the_tracked_region_and_detects_as_on_whole_frames(cameras):
+    """Same seed: "fast" (grey, only the detector's ROI) and "gray" (whole grey frames) give the
+    same detections frame by frame (the region's pixels are the whole frame's, bit for bit); the
+    nodes' BGR frames ("bgr", other noise) the same markers, poses within the noise."""
+    for cam in cameras.values():
+        cam.reset(np.random.default_rng(7))
+    partial = 0
+    for pose, previous, stamp in approach(frames=24):
+        out = {mode: cam.observe(pose, previous, stamp) for mode, cam in cameras.items()}
+        fast, gray, bgr = out["fast"], out["gray"], out["bgr"]
+        assert [i for i, _ in fast] == [i for i, _ in gray]
+        for (_, a), (_, b) in zip(fast, gray):
+            assert np.array_equal(a.translation, b.translation) and np.array_equal(a.rotation, b.rotation)
+        assert sorted(i for i, _ in fast) == sorted(i for i, _ in bgr) == sorted(STATION.marker_ids)
+        for (i, a), (j, b) in zip(sorted(fast, key=lambda e: e[0]), sorted(bgr, key=lambda e: e[0])):
+            assert np.linalg.norm(a.translation - b.translation) < 0.005          # 5 mm at 0.5-0.9 m
+            assert math.degrees(rotation_angle(a.rotation, b.rotation)) < 1.0
+        timing = cameras["fast"].last_timing
+        x0, y0, x1, y1 = timing.rendered
+        assert timing.full_renders == (1 if timing.search != "roi" else 0)
+        partial += (x1 - x0) * (y1 - y0) < 0.7 * 1280 * 720
+    assert partial >= 12                                 # tracked: the markers' region only
+
+
+def test_reset_forgets_the_track(cameras):
+    cam = cameras["fast"]
+    cam.reset(np.random.default_rng(8))
+    for frame in approach(frames=3):
+        cam.observe(*frame)
+    assert cam.detector.planned_roi() is not None
+    cam.reset()
+    assert cam.detector.planned_roi() is None and cam.last_timing is None
+
+
+def test_a_bad_mode_is_named():
+    with pytest.raises(ValueError, match="mode"):
+        RenderedCamera([STATION], INFO, mode="colour")
