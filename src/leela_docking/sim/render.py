@@ -755,8 +755,9 @@ class CameraRenderer:
         shape = (window[3] - window[1], window[2] - window[0])
         box = None
         if hidden is None and self.skip_hidden:
-            box = next((b for b in (self._opaque_box(camera_T_map, self.faces[i], window, reach)
-                                    for i in reversed(order)) if b is not None), None)
+            # (face index, box) of the nearest face opaque over a large box of the window.
+            box = next(((i, b) for i, b in ((i, self._opaque_box(camera_T_map, self.faces[i], window, reach))
+                                            for i in reversed(order)) if b is not None), None)
         if hidden is None and box is None:
             img = self._background(map_T_camera, motion, gray, window)
         else:
@@ -764,7 +765,7 @@ class CameraRenderer:
         if box is not None:
             # The background around the box where a face hides it (a face nearer than any other
             # drawn over it later): the window less the box, in four bands.
-            (wx0, wy0, wx1, wy1), (bx0, by0, bx1, by1) = window, box
+            (wx0, wy0, wx1, wy1), (bx0, by0, bx1, by1) = window, box[1]
             for band in ((wx0, wy0, wx1, by0), (wx0, by1, wx1, wy1), (wx0, by0, bx0, by1), (bx1, by0, wx1, by1)):
                 if band[2] > band[0] and band[3] > band[1]:
                     img[band[1] - wy0:band[3] - wy0, band[0] - wx0:band[2] - wx0] = \
@@ -772,7 +773,8 @@ class CameraRenderer:
         t1 = time.perf_counter()
         for k, i in enumerate(order):
             if hidden is None or k >= hidden:
-                self._face(img, camera_T_map, self.faces[i], kernel, window, opaque=k == hidden)
+                self._face(img, camera_T_map, self.faces[i], kernel, window, opaque=k == hidden,
+                           opaque_box=box[1] if box is not None and box[0] == i else None)
         t2 = time.perf_counter()
         img = self._camera_effects(img, gray, window)
         if window != (0, 0, w, h):
@@ -831,7 +833,7 @@ class CameraRenderer:
             """numerator / denominator where positive, FAR elsewhere (float32)."""
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.float32(numerator) / denominator
-            t[~(t > 0)] = FAR
+                np.copyto(t, np.float32(FAR), where=~(t > 0))
             return t
 
         best = ray_parameter(-c[2], linear(R[2]))            # floor z = 0
@@ -877,7 +879,7 @@ class CameraRenderer:
         # Light 1 + g.(c + t d) at the hit point (1 where nothing is hit), display-encoded.
         if np.any(g != 0):
             light = np.float32(1.0 + g @ c) + best * linear(g @ R)
-            light[best >= FAR] = 1.0
+            np.copyto(light, np.float32(1.0), where=best >= FAR)
             np.clip(light, 0.2, 2.0, out=light)
             light = cv2.pow(light, 1.0 / p.gamma)
             out = cv2.multiply(out, light if gray else cv2.merge([light] * 3), dtype=cv2.CV_8U)
@@ -929,10 +931,11 @@ class CameraRenderer:
 
     def _face(self, img: np.ndarray, camera_T_map: Transform3D, face: FaceTexture,
               kernel: Optional[np.ndarray], window: Optional[Tuple[int, int, int, int]] = None,
-              opaque: bool = False) -> None:
+              opaque: bool = False, opaque_box: Optional[Tuple[int, int, int, int]] = None) -> None:
         """Warp ``face`` into ``img`` (in place; BGR or grey, the pixels ``window``, default the
         whole frame) where it is seen. ``opaque``: ``_covers`` found it opaque over the window,
-        so its alpha is not computed and it replaces what is there."""
+        so its alpha is not computed and it replaces what is there; ``opaque_box``: it is opaque there
+        (``_opaque_box``), so its alpha is computed only around the box."""
         st = face.station
         camera_T_station = camera_T_map.compose(map_T_station3d(st))
         if camera_T_station.inverse().translation[0] <= 0.0:
@@ -978,68 +981,83 @@ class CameraRenderer:
             return                                            # not in the window
         ox0, oy0 = max(ox0, wx0 - reach), max(oy0, wy0 - reach)
         ox1, oy1 = min(ox1, wx1 + reach), min(oy1, wy1 + reach)
-        # Pinhole patch covering those output pixels.
-        if self.pinhole_map is None:
-            px0, py0, px1, py1 = ox0, oy0, ox1, oy1
-        else:
-            # The lens map is smooth and monotonic: its extremes over a box lie on the border.
-            sub = self.pinhole_map[oy0:oy1, ox0:ox1]
-            border = np.concatenate([sub[0], sub[-1], sub[:, 0], sub[:, -1]])
-            lo = np.maximum(border.min(axis=0), pin.min(axis=0) - pad)
-            hi = np.minimum(border.max(axis=0), pin.max(axis=0) + pad)
-            if np.any(hi < lo):
-                return
-            px0, py0 = int(math.floor(lo[0])) - 1, int(math.floor(lo[1])) - 1
-            px1, py1 = int(math.ceil(hi[0])) + 2, int(math.ceil(hi[1])) + 2
-        pw, ph = px1 - px0, py1 - py0
         level, ss = self._texture_level(face, R, t, cam)
-        planes = face.planes(level)
-        if opaque:
-            planes = planes[:1]                               # alpha is 255 all over the window
         # image (pinhole px) <- face (y_s, z_s): K [r_y r_z t]; then into the supersampled patch.
-        img_from_face = self.K @ np.column_stack([R[:, 1], R[:, 2], t])
-        patch_from_img = np.array([[ss, 0.0, ss * (0.5 - px0) - 0.5], [0.0, ss, ss * (0.5 - py0) - 0.5], [0, 0, 1.0]])
-        H = patch_from_img @ img_from_face @ np.linalg.inv(face.tex_from_face(level))
-        # Value and alpha one plane at a time: OpenCV's warps and remaps of 2-channel images
-        # have no vector code and take 4-5x as long as two 1-channel ones (same results).
-        patch = [cv2.warpPerspective(plane, H, (pw * ss, ph * ss), flags=cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0) for plane in planes]
-        if cut:
-            # Rays that meet the face plane behind the camera warp to spurious texels: keep
-            # only the projected (clipped) polygon.
-            mask = np.zeros((ph * ss, pw * ss), np.uint8)
-            q = (pin - [px0, py0] + 0.5) * ss - 0.5
-            cv2.fillConvexPoly(mask, np.round(q * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
-            for plane in patch:
-                plane *= mask
-        if ss > 1:
-            patch = [cv2.resize(plane, (pw, ph), interpolation=cv2.INTER_AREA) for plane in patch]
-        if self.pinhole_map is not None:
-            # Fixed-point map (integer part + interpolation table index): shifting it by the
-            # patch's integer origin is one int16 subtraction.
-            m1 = cv2.subtract(self.pinhole_map_fixed[0][oy0:oy1, ox0:ox1], (float(px0), float(py0), 0.0, 0.0))
-            m2 = self.pinhole_map_fixed[1][oy0:oy1, ox0:ox1]
-            patch = [cv2.remap(plane, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-                     for plane in patch]
-        else:
-            patch = [plane[:oy1 - oy0, :ox1 - ox0] for plane in patch]
-        if kernel is not None:
-            # Beyond the patch the face is transparent (zero), except beyond the image border,
-            # where it goes on: the border pixels repeated (no dark fringe along the border).
-            edges = (reach if oy0 == 0 else 0, reach if oy1 == h else 0,
-                     reach if ox0 == 0 else 0, reach if ox1 == w else 0)
-            if any(edges):
-                patch = [cv2.copyMakeBorder(plane, *edges, cv2.BORDER_REPLICATE) for plane in patch]
-            patch = [blur(plane, kernel, cv2.BORDER_CONSTANT)[edges[0]:edges[0] + oy1 - oy0, edges[2]:edges[2] + ox1 - ox0]
-                     for plane in patch]
-        # Composite where the patch and the window meet.
+        img_from_tex = self.K @ np.column_stack([R[:, 1], R[:, 2], t]) @ np.linalg.inv(face.tex_from_face(level))
+        value_tex, alpha_tex = face.planes(level)
+
+        def plane(tex: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> Optional[np.ndarray]:
+            """``tex`` warped to the output pixels (x0, y0, x1, y1) (clipped to the face's
+            region above), through the lens and blurred; right where the region's own edges
+            (the blur sees zeros beyond them) are at least ``reach`` away. None: none there."""
+            x0, y0, x1, y1 = max(x0, ox0), max(y0, oy0), min(x1, ox1), min(y1, oy1)
+            if x1 <= x0 or y1 <= y0:
+                return None
+            # Pinhole patch covering those output pixels.
+            if self.pinhole_map is None:
+                px0, py0, px1, py1 = x0, y0, x1, y1
+            else:
+                # The lens map is smooth and monotonic: its extremes over a box lie on the border.
+                sub = self.pinhole_map[y0:y1, x0:x1]
+                border = np.concatenate([sub[0], sub[-1], sub[:, 0], sub[:, -1]])
+                lo = np.maximum(border.min(axis=0), pin.min(axis=0) - pad)
+                hi = np.minimum(border.max(axis=0), pin.max(axis=0) + pad)
+                if np.any(hi < lo):
+                    return np.zeros((y1 - y0, x1 - x0), np.uint8)
+                px0, py0 = int(math.floor(lo[0])) - 1, int(math.floor(lo[1])) - 1
+                px1, py1 = int(math.ceil(hi[0])) + 2, int(math.ceil(hi[1])) + 2
+            pw, ph = px1 - px0, py1 - py0
+            patch_from_img = np.array([[ss, 0.0, ss * (0.5 - px0) - 0.5], [0.0, ss, ss * (0.5 - py0) - 0.5], [0, 0, 1.0]])
+            # One plane at a time: OpenCV's warps and remaps of 2-channel images have no vector
+            # code and take 4-5x as long as two 1-channel ones (same results).
+            patch = cv2.warpPerspective(tex, patch_from_img @ img_from_tex, (pw * ss, ph * ss), flags=cv2.INTER_LINEAR,
+                                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+            if cut:
+                # Rays that meet the face plane behind the camera warp to spurious texels: keep
+                # only the projected (clipped) polygon.
+                mask = np.zeros((ph * ss, pw * ss), np.uint8)
+                q = (pin - [px0, py0] + 0.5) * ss - 0.5
+                cv2.fillConvexPoly(mask, np.round(q * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
+                patch *= mask
+            if ss > 1:
+                patch = cv2.resize(patch, (pw, ph), interpolation=cv2.INTER_AREA)
+            if self.pinhole_map is not None:
+                # Fixed-point map (integer part + interpolation table index): shifting it by the
+                # patch's integer origin is one int16 subtraction.
+                m1 = cv2.subtract(self.pinhole_map_fixed[0][y0:y1, x0:x1], (float(px0), float(py0), 0.0, 0.0))
+                patch = cv2.remap(patch, m1, self.pinhole_map_fixed[1][y0:y1, x0:x1], cv2.INTER_LINEAR,
+                                  borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+            else:
+                patch = patch[:y1 - y0, :x1 - x0]
+            if kernel is not None:
+                # Beyond the patch the face is transparent (zero), except beyond the image
+                # border, where it goes on: the border pixels repeated (no dark fringe there).
+                edges = (reach if y0 == 0 else 0, reach if y1 == h else 0, reach if x0 == 0 else 0, reach if x1 == w else 0)
+                if any(edges):
+                    patch = cv2.copyMakeBorder(patch, *edges, cv2.BORDER_REPLICATE)
+                patch = blur(patch, kernel, cv2.BORDER_CONSTANT)[edges[0]:edges[0] + y1 - y0, edges[2]:edges[2] + x1 - x0]
+            return patch
+
+        # Composite where the face's region and the window meet.
         cx0, cy0, cx1, cy1 = max(ox0, wx0), max(oy0, wy0), min(ox1, wx1), min(oy1, wy1)
-        value = patch[0][cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0]
+        value = plane(value_tex, ox0, oy0, ox1, oy1)[cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0]
         roi = img[cy0 - wy0:cy1 - wy0, cx0 - wx0:cx1 - wx0]
         if opaque:
-            roi[:] = value if roi.ndim == 2 else cv2.merge([value] * 3)
+            roi[:] = value if roi.ndim == 2 else cv2.merge([value] * 3)   # alpha 255 all over
             return
-        inv = cv2.bitwise_not(patch[1][cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0])   # 255 - alpha
+        if opaque_box is None:
+            alpha = plane(alpha_tex, ox0, oy0, ox1, oy1)[cy0 - oy0:cy1 - oy0, cx0 - ox0:cx1 - ox0]
+        else:
+            # Opaque in the box (``_opaque_box``): alpha only around it, band by band.
+            alpha = np.full(value.shape, 255, np.uint8)
+            bx0, by0, bx1, by1 = opaque_box
+            for x0, y0, x1, y1 in ((cx0, cy0, cx1, by0), (cx0, by1, cx1, cy1), (cx0, by0, bx0, by1), (bx1, by0, cx1, by1)):
+                x0, y0, x1, y1 = max(x0, cx0), max(y0, cy0), min(x1, cx1), min(y1, cy1)
+                if x1 > x0 and y1 > y0:
+                    part = plane(alpha_tex, x0 - reach, y0 - reach, x1 + reach, y1 + reach)
+                    gx0, gy0 = max(x0 - reach, ox0), max(y0 - reach, oy0)
+                    alpha[y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0] = part[y0 - gy0:y1 - gy0, x0 - gx0:x1 - gx0]
+        inv = cv2.bitwise_not(alpha)                          # 255 - alpha
         if roi.ndim == 3:
             inv, value = cv2.merge([inv] * 3), cv2.merge([value] * 3)
         roi[:] = cv2.add(cv2.multiply(roi, inv, scale=1.0 / 255.0), value)
