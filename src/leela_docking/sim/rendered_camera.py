@@ -26,7 +26,7 @@ nodes do, for a worker of one core.
 from __future__ import annotations
 
 import time
-from typing import Iterable, List, NamedTuple, Optional, Tuple, Union
+from typing import Callable, Iterable, List, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
@@ -55,8 +55,9 @@ class RenderedCamera:
     ``stations``: a StationDatabase or Stations; ``camera_info``: the calibration the frames are
     rendered with and the detector is told; ``rng``: the frames' sensor noise (deterministic for
     a given generator state; the scene's textures come from ``render_params.seed``, as in the
-    ROS simulation). Building one costs about a second (textures, lens maps); ``reset`` starts
-    a new run on the same one.
+    ROS simulation). Building one costs about a second (textures, lens maps), and the face
+    textures are built the first time a distance needs them (about 6 s in all, the finest for
+    the last 20 cm): build one per worker, ``reset`` starts a new run on it.
     """
 
     def __init__(self, stations: Union[StationDatabase, Iterable[Station]], camera_info: CameraInfo,
@@ -99,7 +100,7 @@ class RenderedCamera:
         info = self.camera_info
         t0 = time.perf_counter()
         full_renders = 0
-        full_frame = None
+        full_frame: Optional[Callable[[], np.ndarray]] = None   # the whole frame, if the detector asks
         inside_s = 0.0          # s, a whole frame rendered while the detector runs
         if self.mode == "bgr":
             bgr = r.render(map_T_camera, previous_map_T_camera)
@@ -112,9 +113,10 @@ class RenderedCamera:
             if region is None:
                 full_renders = 1
             else:
-                def full_frame() -> np.ndarray:
+                def whole() -> np.ndarray:
                     # The same frame whole: the same noise (its offset drawn again from the same
-                    # state), so the region's pixels do not change and the run stays the same.
+                    # state), so the region's pixels stay what the detector saw and the noise
+                    # of the next frames is what it would have been.
                     nonlocal full_renders, inside_s
                     t = time.perf_counter()
                     r.rng.bit_generator.state = noise_state
@@ -122,6 +124,7 @@ class RenderedCamera:
                     full_renders += 1
                     inside_s += time.perf_counter() - t
                     return frame
+                full_frame = whole
         t1 = time.perf_counter()
         result = det.process(gray, self.camera, stamp, full_frame=full_frame)
         t2 = time.perf_counter()
