@@ -1,7 +1,14 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
-far_points:                    # [x, y, yaw] in the map; several: one at random per cycle (triple)
-  - [1.6, 0.4, 0.0]
+mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one
+                               #   docking goal where the robot stands (bench/verify's ROS runs)
+# The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
+# E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
+# list of [x, y, yaw] (m, m, rad, map) here is used instead.
+far_points: []
+triple: false                  # all the room's far points of the station, not just its first
+rooms_file: ""                 # "" = this package's config/rooms.yaml
+room: ""                       # "" = its first room
 # The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);
 # "full" waits for a full battery on battery_state, at most charge_timeout s: status FULL, or the
 # charge current tapered to full_current or less at full_voltage or more (a CC-CV charger at the
@@ -13,7 +20,15 @@ full_voltage: 13.4             # V, battery voltage at or above which ...
 full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
-robot_connector_x: 0.18        # m, robot contact plates ahead of base_link
+# The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
 server_timeout: 60.0           # s to wait for move_base and leela_docking
 move_base_timeout: 120.0       # s per move_base goal
 docking_timeout: 240.0         # s per docking goal
+# Each cycle as a bench/verify run record, appended as one JSON line to results_jsonl (empty:
+# none; relative paths are relative to the node's working directory, ROS_HOME under roslaunch).
+# The record's alignment at contact is the ground truth's where base_pose_ground_truth is
+# published (simulation), else the docking core's station estimate (tf odom -> station_estimate).
+results_jsonl: ""
+record_source: robot           # robot | ros (the ROS simulation sets ros)
+record_suite: thesis           # the protocol followed: a suite of config/verification/
+record_group: ""               # its part (thesis: station1_B, station2_DEF); launch files set it

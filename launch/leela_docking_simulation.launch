@@ -10,7 +10,16 @@
        roslaunch leela_docking leela_Dock.launch, leela_Undock.launch, or rviz's 2D Nav Goal. -->
   <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
-  <arg name="triple" default="false"/>          <!-- three far points, one at random per cycle -->
+  <arg name="mode" default="cycle"/>            <!-- cycle, or dock: one docking goal from the start -->
+  <!-- The robot's start (map, m and rad); empty: the station's approach point. -->
+  <arg name="x" default=""/>
+  <arg name="y" default=""/>
+  <arg name="yaw" default=""/>
+  <!-- The simulation's and the docking core's parameter files (bench/verify's ROS runs write their own). -->
+  <arg name="params_file" default="$(find leela_docking)/config/simulation.yaml"/>
+  <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
+  <arg name="triple" default="false"/>          <!-- the station's three far points, one at random per cycle -->
+  <arg name="far_points" default=""/>           <!-- [[x, y, yaw], ...] (map) instead -->
   <arg name="charge_time" default="5.0"/>       <!-- s (sim) standing in the station -->
   <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->
   <arg name="charge_until" default="time"/>
@@ -20,7 +29,8 @@
   <!-- Rendering 1280x720 images at 14 Hz takes most of a core: the rendered camera runs slower. -->
   <arg name="real_time_factor" default="$(eval 4.0 if camera == 'fake' else 1.0)"/>
   <arg name="seed" default="0"/>
-  <arg name="results_file" default=""/>
+  <arg name="results_file" default=""/>         <!-- JSON: every cycle and the summary -->
+  <arg name="results_jsonl" default=""/>        <!-- JSON lines: each cycle as a bench/verify record -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
 
@@ -29,6 +39,10 @@
   <include file="$(find leela_docking)/launch/include/simulation_world.launch">
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="x" value="$(arg x)"/>
+    <arg name="y" value="$(arg y)"/>
+    <arg name="yaw" value="$(arg yaw)"/>
+    <arg name="params_file" value="$(arg params_file)"/>
     <arg name="initial_soc" value="$(arg initial_soc)"/>
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="initial_station" value="$(arg station)"/>
@@ -39,23 +53,27 @@
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="docking_params" value="$(arg docking_params)"/>
     <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
     <arg name="lidar" value="true"/>
     <arg name="connector" value="false"/>
   </include>
 
-  <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
-        required="true" if="$(arg testing)">
-    <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
-    <rosparam param="far_points" if="$(arg triple)">[[1.6, 0.4, 0.0], [0.9, 0.9, 1.57], [0.9, -1.9, -1.57]]</rosparam>
-    <param name="cycles" value="$(arg cycles)"/>
-    <param name="charge_time" value="$(arg charge_time)"/>
-    <param name="charge_until" value="$(arg charge_until)"/>
-    <param name="seed" value="$(arg seed)"/>
-    <param name="results_file" value="$(arg results_file)"/>
-    <param name="stations_file" value="$(arg stations_file)"/>
-    <param name="station" value="$(arg station)"/>
-  </node>
+  <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
+  <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
+    <arg name="triple" value="$(arg triple)"/>
+    <arg name="far_points" value="$(arg far_points)"/>
+    <arg name="cycles" value="$(arg cycles)"/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="charge_time" value="$(arg charge_time)"/>
+    <arg name="charge_until" value="$(arg charge_until)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="results_file" value="$(arg results_file)"/>
+    <arg name="results_jsonl" value="$(arg results_jsonl)"/>
+    <arg name="record_source" value="ros"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="station" value="$(arg station)"/>
+  </include>
 
   <node pkg="rviz" type="rviz" name="rviz" if="$(arg rviz)"
         args="-d $(find leela_docking)/config/leela_docking.rviz"/>

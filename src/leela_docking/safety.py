@@ -33,7 +33,7 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import dataclass_from_params, positive
+from .config import dataclass_from_params, in_range, positive
 from .geometry import TWO_PI, Transform3D, rotation_from_quaternion, wrap_angle
 
 N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
@@ -191,13 +191,12 @@ def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
         free = (r == np.inf) | (r > range_max)
         too_close = r == -np.inf
     usable = measured | free | too_close
-    values = np.where(too_close, 0.0, np.where(measured, r, np.inf))
     bins = bin_of(mount.to_base(theta))
     nearest = np.full(N_BINS, np.inf)
-    np.minimum.at(nearest, bins[usable], values[usable])
-    covered = np.zeros(N_BINS, dtype=bool)
-    covered[bins[usable]] = True
-    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - np.count_nonzero(covered)))
+    hits = measured | too_close                 # free readings leave their bin at inf
+    np.minimum.at(nearest, bins[hits], np.where(too_close, 0.0, r)[hits])
+    covered = np.count_nonzero(np.bincount(bins[usable], minlength=N_BINS))
+    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - covered))
 
 
 class ZoneClassifier:
@@ -258,16 +257,17 @@ def beam_points(ranges: Sequence[float], angle_min: float, angle_increment: floa
 
 
 def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
-                margin: float) -> np.ndarray:
+                margin: float, inverted: bool = False) -> np.ndarray:
     """Which of the ``points`` (n, 3), lidar frame, lie within ``margin`` (m, >= 0) of a station
     body: ``stations`` pairs each box with its pose in the lidar frame (lidar_T_station; any
     rigid 3D pose: a lidar mounted upside down or tilted is handled by the rotation). Heights are
-    ignored (the box is a prism). Non-finite points are never inside."""
+    ignored (the box is a prism). Non-finite points are never inside. ``inverted``: the poses
+    are station_T_lidar instead (the caller has them at hand)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
     finite = np.all(np.isfinite(points), axis=1)
-    for box, lidar_T_station in stations:
-        station_T_lidar = lidar_T_station.inverse()
+    for box, pose in stations:
+        station_T_lidar = pose if inverted else pose.inverse()
         local = points[finite] @ station_T_lidar.rotation.T + station_T_lidar.translation
         inside[finite] |= box.distance(local[:, 0], local[:, 1]) <= margin
     return inside
@@ -275,7 +275,8 @@ def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transfo
 
 def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: float,
                   range_min: float, range_max: float,
-                  stations: Sequence[Tuple[StationBox, Transform3D]], margin: float) -> MaskResult:
+                  stations: Sequence[Tuple[StationBox, Transform3D]], margin: float,
+                  inverted: bool = False) -> MaskResult:
     """The scan's readings with every return inside a station body inflated by ``margin`` set
     to +inf (no return, free). Only returns (finite, in [range_min, range_max]) are masked: NaN,
     +-inf and out-of-range readings keep their meaning (-inf still flags both zones)."""
@@ -283,10 +284,15 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
     if not stations or r.size == 0:
         return MaskResult(r, 0)
     with np.errstate(invalid="ignore"):
-        returns = (r >= range_min) & (r <= range_max)
-    hide = returns & in_stations(beam_points(r, angle_min, angle_increment), stations, margin)
+        returns = np.flatnonzero((r >= range_min) & (r <= range_max))
+    if returns.size == 0:
+        return MaskResult(r, 0)
+    theta = angle_min + angle_increment * returns
+    values = r[returns]
+    points = np.column_stack([values * np.cos(theta), values * np.sin(theta), np.zeros(returns.size)])
+    hide = returns[in_stations(points, stations, margin, inverted)]
     r[hide] = np.inf
-    return MaskResult(r, int(np.count_nonzero(hide)))
+    return MaskResult(r, int(hide.size))
 
 
 def station_pose_3d(x: float, y: float, yaw: float) -> Transform3D:
@@ -366,8 +372,8 @@ class LidarSafetyParams:
     def from_params(source, prefix: str = "") -> "LidarSafetyParams":
         checks = {name: positive for name in ("aD", "bD", "cD", "aU", "bU", "cU", "scan_timeout",
                                               "silence_rate", "mask_tf_max_age")}
-        checks["max_tilt"] = lambda v: None if 0.0 <= v < math.pi / 2 else "must be in [0, pi/2)"
-        checks["station_mask_margin"] = lambda v: None if 0.0 <= v <= 0.5 else "must be in [0, 0.5]"
+        checks["max_tilt"] = in_range(0.0, math.pi / 2, high_open=True, note="rad (pi/2)")
+        checks["station_mask_margin"] = in_range(0.0, 0.5)
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
     def dock_zone(self) -> Zone:
@@ -375,3 +381,57 @@ class LidarSafetyParams:
 
     def undock_zone(self) -> Zone:
         return Zone(self.aU, self.bU, self.cU)
+
+
+class ScanVerdict(NamedTuple):
+    """What one scan did: its code (None: the scan was rejected, the output is unchanged), why it
+    was rejected, and how many returns the station mask removed (-1: the mask was off)."""
+
+    code: Optional[int]
+    problem: str
+    masked: int
+    resampled: Optional[Resampled]
+
+
+class LidarSafetyCore:
+    """lidarSafety between ROS messages: check, mask, classify one scan; silence over time.
+
+    Shared by the lidarSafety node and the verifier's lockstep world, so both judge scans alike.
+    ``stations`` are the known station bodies (``Station``s); time in s on the caller's clock.
+    """
+
+    def __init__(self, params: LidarSafetyParams, stations: Sequence = (), now: float = 0.0):
+        self.p = params
+        self.classifier = ZoneClassifier(params.dock_zone(), params.undock_zone())
+        self.monitor = ScanMonitor(params.scan_timeout, now)
+        self.stations = ([(StationBox(*s.body()), station_pose_3d(*s.pose)) for s in stations]
+                         if params.mask_stations else [])
+        self._station_T_map = [(box, pose.inverse()) for box, pose in self.stations]
+
+    def on_scan(self, now: float, ranges: Sequence[float], angle_min: float, angle_max: float,
+                angle_increment: float, range_min: float, range_max: float, mount: LidarMount,
+                map_T_lidar: Optional[Transform3D]) -> ScanVerdict:
+        """Judge one scan. ``map_T_lidar`` None: no localisation, nothing is masked."""
+        problem = scan_problem(len(ranges), angle_min, angle_max, angle_increment, range_min, range_max)
+        if problem:
+            self.monitor.reject(problem)
+            return ScanVerdict(None, problem, -1, None)
+        masked = -1
+        if self.stations and map_T_lidar is not None:
+            boxes = [(box, station_T_map.compose(map_T_lidar)) for box, station_T_map in self._station_T_map]
+            result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
+                                   self.p.station_mask_margin, inverted=True)
+            ranges, masked = result.ranges, result.masked
+        code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
+                                                        range_min, range_max, mount)
+        if resampled.usable_beams == 0:
+            problem = (f"none of the {len(ranges)} readings is usable (all NaN or below "
+                       f"range_min {range_min})")
+            self.monitor.reject(problem)
+            return ScanVerdict(None, problem, masked, resampled)
+        self.monitor.accept(now)
+        return ScanVerdict(code, "", masked, resampled)
+
+    def silent(self, now: float) -> bool:
+        """No usable scan for more than scan_timeout: the output must be BOTH_ZONES."""
+        return self.monitor.silent(now)

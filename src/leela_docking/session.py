@@ -26,12 +26,13 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import dataclass_from_params, positive, reject_unknown
+from .config import dataclass_from_params, in_range, positive, reject_unknown
 from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
-from .errors import ConfigError, DockingResult, DockingState
+from .errors import DockingResult, DockingState
 from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
+from .robot_model import RobotGeometry
 from .station import Station, StationDatabase
 
 
@@ -49,6 +50,7 @@ class CoreNodeParams:
     mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was ours
     camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
     diagnostic_period: float = 1.0        # s between diagnostics messages
+    session_log: str = ""                 # file to write every session input and output to ("" = none)
 
 
 @dataclass
@@ -69,8 +71,10 @@ class SessionParams:
     rate_window: float = 5.0              # s over which detections per second are counted
 
 
-def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, SessionParams, DockingParams]":
-    """Read leela_docking_core's one parameter namespace: node, session and state machine keys."""
+def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None
+                     ) -> "Tuple[CoreNodeParams, SessionParams, DockingParams]":
+    """Read leela_docking_core's one parameter namespace: node, session and state machine keys;
+    the robot's sizes (the connector offset) come from ``robot`` (default: the package's URDF)."""
     node_keys = set(CoreNodeParams.__dataclass_fields__)
     session_keys = set(SessionParams.__dataclass_fields__)
     reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
@@ -79,11 +83,10 @@ def read_core_params(source, prefix: str = "") -> "Tuple[CoreNodeParams, Session
                                   "camera_tf_timeout": positive, "diagnostic_period": positive})
     session = dataclass_from_params(
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
-        {name: positive for name in SessionParams.__dataclass_fields__})
-    if session.tracker_smoothing > 1.0:
-        raise ConfigError(prefix + "tracker_smoothing", f"must be in (0, 1], got {session.tracker_smoothing!r}")
+        dict({name: positive for name in SessionParams.__dataclass_fields__},
+             tracker_smoothing=in_range(0, 1, low_open=True)))
     machine = DockingParams.from_params(
-        {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix)
+        {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix, robot)
     return node, session, machine
 
 

@@ -23,6 +23,7 @@ from typing import Iterable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
+from ..config import in_range, non_negative, positive, probability
 from ..geometry import Transform3D
 from ..station import Station, StationMarker
 
@@ -59,25 +60,21 @@ class CameraParams:
     mount_lateral_error: float = 0.002      # m, sigma of its sideways offset
 
 
-def _non_negative(v):
-    return None if v >= 0 else "must be >= 0"
-
-
 CAMERA_CHECKS = {
-    "horizontal_fov_deg": lambda v: None if 0 < v < 180 else "must be in (0, 180)",
-    "vertical_fov_deg": lambda v: None if 0 < v < 180 else "must be in (0, 180)",
-    "max_view_angle_deg": lambda v: None if 0 < v <= 90 else "must be in (0, 90]",
-    "range_scale": lambda v: None if v > 0 else "must be > 0",
-    "position_noise_along": _non_negative,
-    "position_noise_lateral": _non_negative,
-    "position_noise_floor": _non_negative,
-    "mount_yaw_error_deg": _non_negative,
-    "mount_lateral_error": _non_negative,
-    "rotation_noise_deg": _non_negative,
-    "rotation_noise_deg_per_m": _non_negative,
-    "dropout": lambda v: None if 0 <= v <= 1 else "must be in [0, 1]",
-    "blur_angular_speed": _non_negative,
-    "blur_dropout_per_rad_s": _non_negative,
+    "horizontal_fov_deg": in_range(0, 180, low_open=True, high_open=True),
+    "vertical_fov_deg": in_range(0, 180, low_open=True, high_open=True),
+    "max_view_angle_deg": in_range(0, 90, low_open=True),
+    "range_scale": positive,
+    "position_noise_along": non_negative,
+    "position_noise_lateral": non_negative,
+    "position_noise_floor": non_negative,
+    "mount_yaw_error_deg": non_negative,
+    "mount_lateral_error": non_negative,
+    "rotation_noise_deg": non_negative,
+    "rotation_noise_deg_per_m": non_negative,
+    "dropout": probability,
+    "blur_angular_speed": non_negative,
+    "blur_dropout_per_rad_s": non_negative,
 }
 
 
@@ -115,62 +112,47 @@ def map_T_marker(station: Station, marker: StationMarker) -> Transform3D:
     return map_T_station.compose(marker.station_T_marker())
 
 
+def _rotation_rows(kx: float, ky: float, kz: float):
+    """Rodrigues' formula for the rotation vector (kx, ky, kz) (axis * angle, rad), as rows."""
+    angle = math.sqrt(kx * kx + ky * ky + kz * kz)
+    if angle < 1e-12:
+        return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    x, y, z = kx / angle, ky / angle, kz / angle
+    sa, ca = math.sin(angle), 1.0 - math.cos(angle)
+    return ((1.0 - ca * (y * y + z * z), -sa * z + ca * x * y, sa * y + ca * x * z),
+            (sa * z + ca * x * y, 1.0 - ca * (x * x + z * z), -sa * x + ca * y * z),
+            (-sa * y + ca * x * z, sa * x + ca * y * z, 1.0 - ca * (x * x + y * y)))
+
+
 def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrix of a rotation vector (axis * angle, rad): Rodrigues' formula."""
-    rotvec = np.asarray(rotvec, dtype=float)
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
-
-
-def marker_visible(camera_T_marker: Transform3D, marker_size: float, params: CameraParams) -> bool:
-    """The geometric checks (range, view angle, field of view) for the true marker pose."""
-    centre = camera_T_marker.translation
-    distance = float(np.linalg.norm(centre))
-    if centre[2] <= 0.0 or distance <= 0.0:
-        return False
-    d_min, d_max = detection_range(marker_size)
-    if not d_min <= distance <= d_max * params.range_scale:
-        return False
-    normal = camera_T_marker.rotation[:, 2]
-    cos_view = float(np.dot(normal, -centre / distance))
-    if cos_view < math.cos(math.radians(params.max_view_angle_deg)):
-        return False
-    half = marker_size / 2.0
-    points = ([camera_T_marker.apply((sx * half, sy * half, 0.0)) for sx in (-1, 1) for sy in (-1, 1)]
-              if params.require_all_corners else [centre])
-    tan_h = math.tan(math.radians(params.horizontal_fov_deg) / 2.0)
-    tan_v = math.tan(math.radians(params.vertical_fov_deg) / 2.0)
-    for p in points:
-        if p[2] <= 0.0 or abs(p[0]) > tan_h * p[2] or abs(p[1]) > tan_v * p[2]:
-            return False
-    return True
+    kx, ky, kz = (float(v) for v in np.asarray(rotvec, dtype=float))
+    return np.array(_rotation_rows(kx, ky, kz))
 
 
 def add_noise(camera_T_marker: Transform3D, params: CameraParams,
               rng: np.random.Generator) -> Transform3D:
     """The true pose with gaussian position noise (growing with d^2, mostly along the view ray)
     and gaussian rotation noise about the marker's own axes (growing with d)."""
-    t = camera_T_marker.translation
-    d = float(np.linalg.norm(t))
-    along = t / d
+    tx, ty, tz = (float(v) for v in camera_T_marker.translation)
+    d = math.sqrt(tx * tx + ty * ty + tz * tz)
+    ax, ay, az = tx / d, ty / d, tz / d
     # Two unit vectors across the view ray.
-    helper = np.array([0.0, 1.0, 0.0]) if abs(along[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    across1 = np.cross(along, helper)
-    across1 /= np.linalg.norm(across1)
-    across2 = np.cross(along, across1)
+    c1 = (-az, 0.0, ax) if abs(ay) < 0.9 else (0.0, az, -ay)   # along x (0, 1, 0), else x (1, 0, 0)
+    n1 = math.sqrt(c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2])
+    b1, b2, b3 = c1[0] / n1, c1[1] / n1, c1[2] / n1
+    e1, e2, e3 = ay * b3 - az * b2, az * b1 - ax * b3, ax * b2 - ay * b1
     s_along = math.hypot(params.position_noise_along * d * d, params.position_noise_floor)
     s_lat = math.hypot(params.position_noise_lateral * d * d, params.position_noise_floor)
-    noisy_t = (t + along * rng.normal(0.0, s_along) * (s_along > 0)
-               + across1 * rng.normal(0.0, s_lat) * (s_lat > 0)
-               + across2 * rng.normal(0.0, s_lat) * (s_lat > 0))
     s_rot = math.radians(params.rotation_noise_deg + params.rotation_noise_deg_per_m * d)
+    z = rng.standard_normal(6 if s_rot > 0.0 else 3).tolist()
+    na, n1_, n2_ = z[0] * s_along, z[1] * s_lat, z[2] * s_lat
+    noisy_t = np.array([tx + ax * na + b1 * n1_ + e1 * n2_,
+                        ty + ay * na + b2 * n1_ + e2 * n2_,
+                        tz + az * na + b3 * n1_ + e3 * n2_])
     rotation = camera_T_marker.rotation
     if s_rot > 0.0:
-        rotation = rotation @ rotation_from_vector(rng.normal(0.0, s_rot, 3))
+        rotation = rotation @ np.array(_rotation_rows(z[3] * s_rot, z[4] * s_rot, z[5] * s_rot))
     return Transform3D(rotation, noisy_t)
 
 
@@ -189,22 +171,85 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
                     camera_angular_speed: float = 0.0) -> List[MarkerObservation]:
     """Every marker of ``stations`` the detector reports from ``map_T_camera`` (optical frame),
     noisy; ``rng`` None means no noise and no dropout. ``camera_angular_speed`` (rad/s) raises
-    the dropout above ``params.blur_angular_speed``."""
+    the dropout above ``params.blur_angular_speed``.
+
+    A marker is visible when its centre is in front of the camera within Table 6.3's range for
+    its size (times ``range_scale``), its normal is within ``max_view_angle_deg`` of the ray to
+    the camera, and its corners (``require_all_corners``) or its centre lie inside the field of
+    view. Plain float arithmetic (a frame is a few markers); the random draws (dropout, then
+    noise) follow the markers' order."""
     if isinstance(stations, Station):
         stations = (stations,)
     camera_T_map = map_T_camera.inverse()
+    R, t = camera_T_map.rotation, camera_T_map.translation
     dropout = params.dropout + params.blur_dropout_per_rad_s * max(
         0.0, abs(camera_angular_speed) - params.blur_angular_speed)
+    cos_view_min = math.cos(math.radians(params.max_view_angle_deg))
+    tan_h = math.tan(math.radians(params.horizontal_fov_deg) / 2.0)
+    tan_v = math.tan(math.radians(params.vertical_fov_deg) / 2.0)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    t0, t1, t2 = t.tolist()
+    range_scale = params.range_scale
     seen = []
     for station in stations:
-        for marker in station.markers:
-            true_pose = camera_T_map.compose(map_T_marker(station, marker))
-            if not marker_visible(true_pose, station.marker_size, params):
+        g = _station_geometry(station)
+        for i, (cx, cy, cz) in enumerate(g.centre_list):
+            # The marker centre in the camera frame: range and in front.
+            x = r00 * cx + r01 * cy + r02 * cz + t0
+            y = r10 * cx + r11 * cy + r12 * cz + t1
+            z = r20 * cx + r21 * cy + r22 * cz + t2
+            distance = math.sqrt(x * x + y * y + z * z)
+            if z <= 0.0 or not g.d_min <= distance <= g.d_max * range_scale:
                 continue
+            rotation = R @ g.rotations[i]                                 # camera_R_marker
+            (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation.tolist()
+            # The view angle: the marker's normal (its z axis) against the ray to the camera.
+            if -(m02 * x + m12 * y + m22 * z) / distance < cos_view_min:
+                continue
+            corners = g.corner_list if params.require_all_corners else ((0.0, 0.0),)
+            inside = True
+            for u, v in corners:         # marker-frame (u, v, 0) -> camera frame
+                px, py, pz = x + m00 * u + m01 * v, y + m10 * u + m11 * v, z + m20 * u + m21 * v
+                if pz <= 0.0 or abs(px) > tan_h * pz or abs(py) > tan_v * pz:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            true_pose = Transform3D(rotation, np.array([x, y, z]))
             if rng is None:
-                seen.append(MarkerObservation(marker.id, true_pose))
+                seen.append(MarkerObservation(g.ids[i], true_pose))
                 continue
             if rng.random() < dropout:
                 continue
-            seen.append(MarkerObservation(marker.id, add_noise(true_pose, params, rng)))
+            seen.append(MarkerObservation(g.ids[i], add_noise(true_pose, params, rng)))
     return seen
+
+
+class _StationGeometry(NamedTuple):
+    ids: Tuple[int, ...]
+    centre_list: tuple         # (x, y, z) of each marker centre in the map
+    rotations: np.ndarray      # (M, 3, 3) map_R_marker
+    corner_list: tuple         # (u, v) of the four corners in the marker frame
+    d_min: float
+    d_max: float
+
+
+_GEOMETRY: dict = {}
+
+
+def _station_geometry(station: Station) -> _StationGeometry:
+    """The station's markers in the map, computed once per station (and pose)."""
+    key = (station.name, tuple(station.pose), station.marker_size,
+           tuple((m.id, m.y, m.z) for m in station.markers))
+    g = _GEOMETRY.get(key)
+    if g is None:
+        if len(_GEOMETRY) > 256:
+            _GEOMETRY.clear()
+        poses = [map_T_marker(station, m) for m in station.markers]
+        half = station.marker_size / 2.0
+        corners = tuple((sx * half, sy * half) for sx in (-1, 1) for sy in (-1, 1))
+        d_min, d_max = detection_range(station.marker_size)
+        g = _GEOMETRY[key] = _StationGeometry(
+            tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
+            np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
+    return g

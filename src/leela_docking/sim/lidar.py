@@ -1,9 +1,11 @@
 """A simulated 2D lidar like Leela's RPLidar A1 (SPEC 6: the simulation stands in for Stage).
 
-The world is a set of line segments in the map (metres): the walls of a rectangular room, one box
-per charging station (its front side is the marker face, the station frame's x = 0 plane, the box
-``station_width`` wide and ``station_depth`` deep behind it), extra boxes from the parameters and
-boxes or polylines added and removed at run time by name (a person's legs in a test).
+The world is a set of line segments in the map (metres): the walls of the room (``room.Room``,
+config/rooms.yaml), one box
+per charging station (its body, ``Station.body()``: the front side in the marker face, the station
+frame's x = 0 plane, ``face_width`` wide and ``depth`` deep behind it, as config/stations.yaml
+gives each station), extra boxes from the parameters and boxes or polylines added and removed at
+run time by name (a person's legs in a test).
 
 A scan is cast from the lidar's pose in the map (the robot's ground truth composed with the
 lidar's mounting in base_link, ``LaserMount``) and returned as ``sensor_msgs/LaserScan`` would
@@ -26,27 +28,26 @@ Vectorised numpy, no rospy: one scan of 360 beams against ~30 segments takes ~0.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from ..config import at_least, in_range, non_negative, positive, probability
 from ..errors import ConfigError
 from ..geometry import Pose2D, Transform3D
+from ..robot_model import frame_transform, rotation_from_rpy
+from ..room import ROOM_HOME, Room, load_room
+from ..station import Station, body_home
 
 INF = float("inf")
 
 
 @dataclass
 class LidarParams:
-    """Sensor model and world of the simulated lidar (SI units; degrees where named).
-
-    The default room (x -0.34 .. 2.66, y -2.5 .. 1.5 in the map: 3 x 4 m) has config/stations.yaml's
-    room301 station (face at x = -0.14, y -0.69) against its back wall and holds the test loop's
-    far points (1.6, 0.4), (0.9, 0.9) and (0.9, -1.9) at >= 0.6 m from every wall, with nothing
-    between them and the approach point (0.66, -0.69).
-    """
+    """Sensor model of the simulated lidar and fixed extra obstacles (SI units; degrees where
+    named). The room's walls are the room's (config/rooms.yaml), the stations' boxes their
+    bodies (config/stations.yaml)."""
 
     beams_min: int = 355                # 1, fewest beams of a scan (the A1: about 360 a turn)
     beams_max: int = 362                # 1, most beams of a scan (drawn uniformly per scan)
@@ -58,26 +59,8 @@ class LidarParams:
     dropout: float = 0.01               # 1, probability of a missing reading (+inf) per beam
     grazing_angle_deg: float = 80.0     # deg, incidence beyond which readings may drop out ...
     grazing_dropout: float = 0.5        # 1, ... with this probability
-    room_min_x: float = -0.34           # m, map: the room's walls (an axis-parallel rectangle)
-    room_max_x: float = 2.66            # m
-    room_min_y: float = -2.5            # m
-    room_max_y: float = 1.5             # m
-    station_width: float = 0.4          # m, each station's box across its face
-    station_depth: float = 0.2          # m, and behind its face
     # Extra fixed boxes in the map: [x, y, yaw, length, width] each (m, m, rad, m, m).
     obstacles: List[List[float]] = field(default_factory=list)
-
-
-def _probability(v):
-    return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
-
-
-def _positive(v):
-    return None if v > 0 else "must be > 0"
-
-
-def _non_negative(v):
-    return None if v >= 0 else "must be >= 0"
 
 
 def _boxes(v):
@@ -94,18 +77,16 @@ def _boxes(v):
 
 
 LIDAR_CHECKS = {
-    "beams_min": lambda v: None if v >= 2 else "must be >= 2",
-    "beams_max": _positive,
-    "angle_jitter_deg": _non_negative,
-    "range_min": _non_negative,
-    "range_max": _positive,
-    "range_noise": _non_negative,
-    "range_noise_fraction": _non_negative,
-    "dropout": _probability,
-    "grazing_angle_deg": lambda v: None if 0 < v <= 90 else "must be in (0, 90]",
-    "grazing_dropout": _probability,
-    "station_width": _positive,
-    "station_depth": _positive,
+    "beams_min": at_least(2),
+    "beams_max": positive,
+    "angle_jitter_deg": non_negative,
+    "range_min": non_negative,
+    "range_max": positive,
+    "range_noise": non_negative,
+    "range_noise_fraction": non_negative,
+    "dropout": probability,
+    "grazing_angle_deg": in_range(0, 90, low_open=True),
+    "grazing_dropout": probability,
     "obstacles": _boxes,
 }
 
@@ -116,10 +97,6 @@ def check_lidar_params(p: LidarParams, prefix: str = "") -> None:
         raise ConfigError(prefix + "beams_max", f"must be >= beams_min {p.beams_min}, got {p.beams_max}")
     if not p.range_max > p.range_min:
         raise ConfigError(prefix + "range_max", f"must be > range_min {p.range_min}, got {p.range_max}")
-    if not p.room_max_x > p.room_min_x:
-        raise ConfigError(prefix + "room_max_x", f"must be > room_min_x {p.room_min_x}, got {p.room_max_x}")
-    if not p.room_max_y > p.room_min_y:
-        raise ConfigError(prefix + "room_max_y", f"must be > room_min_y {p.room_min_y}, got {p.room_max_y}")
 
 
 # -- world ---------------------------------------------------------------------------------------
@@ -157,6 +134,24 @@ def station_segments(station_pose: Pose2D, width: float, depth: float) -> np.nda
     return box_segments(station_pose.compose(Pose2D(-depth / 2.0, 0.0, 0.0)), depth, width)
 
 
+def body_segments(station: Station) -> np.ndarray:
+    """The 4 sides of ``station``'s body (``Station.body()``: face_width x depth, out to its
+    contact plates where they stand out of the face) in the map."""
+    x0, x1, y0, y1 = station.body()
+    return box_segments(station.pose.compose(Pose2D((x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0)),
+                        x1 - x0, y1 - y0)
+
+
+# The body of a station given by its pose alone: Station's defaults.
+DEFAULT_FACE_WIDTH = Station.__dataclass_fields__["face_width"].default
+DEFAULT_DEPTH = Station.__dataclass_fields__["depth"].default
+
+# Former parameters of leela_simulator/lidar, and where their values live now.
+LIDAR_MOVED = {"station_width": body_home("face_width"), "station_depth": body_home("depth"),
+               "room_min_x": ROOM_HOME, "room_max_x": ROOM_HOME, "room_min_y": ROOM_HOME,
+               "room_max_y": ROOM_HOME}
+
+
 class LidarWorld:
     """Fixed segments plus named run-time obstacles, all in the map (m)."""
 
@@ -166,9 +161,15 @@ class LidarWorld:
         self._all: Optional[np.ndarray] = None
 
     @staticmethod
-    def from_params(p: LidarParams, station_poses: Iterable[Pose2D]) -> "LidarWorld":
-        parts = [room_segments(p.room_min_x, p.room_max_x, p.room_min_y, p.room_max_y)]
-        parts += [station_segments(pose, p.station_width, p.station_depth) for pose in station_poses]
+    def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]],
+                    room: Optional[Room] = None) -> "LidarWorld":
+        """The walls of ``room`` (default: the first room of config/rooms.yaml), a box per
+        station and ``p``'s obstacles. ``stations`` are Stations (each its own body) or bare map
+        poses (a body of Station's default size)."""
+        room = room if room is not None else load_room()
+        parts = [room_segments(room.min_x, room.max_x, room.min_y, room.max_y)]
+        parts += [body_segments(s) if isinstance(s, Station)
+                  else station_segments(Pose2D(*s), DEFAULT_FACE_WIDTH, DEFAULT_DEPTH) for s in stations]
         parts += [box_segments(Pose2D(b[0], b[1], b[2]), b[3], b[4]) for b in p.obstacles]
         return LidarWorld(np.vstack(parts))
 
@@ -193,6 +194,15 @@ class LidarWorld:
         return self._all
 
 
+def segment_distance(point: Sequence[float], segments: np.ndarray) -> np.ndarray:
+    """Distance (m) from ``point`` (x, y) to each segment (M, 4: x0, y0, x1, y1)."""
+    x0, y0 = segments[:, 0] - point[0], segments[:, 1] - point[1]
+    ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+    length2 = ex * ex + ey * ey
+    u = np.clip(-(x0 * ex + y0 * ey) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    return np.hypot(x0 + u * ex, y0 + u * ey)
+
+
 def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
          ) -> Tuple[np.ndarray, np.ndarray]:
     """Rays from ``origin`` (x, y) in the directions ``angles`` (rad, map) against ``segments``.
@@ -209,61 +219,26 @@ def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
     ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
     # origin + t d = start + u e: t = (w x e) / (d x e), u = (w x d) / (d x e), w = start - origin.
     denom = c * ey - s * ex                                            # (N, M)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / denom                                          # inf when parallel
-        t = (px * ey - py * ex) * inverse
-        u = (px * s - py * c) * inverse
-        t[~((t > 0.0) & (u >= 0.0) & (u <= 1.0))] = INF               # NaN fails every test
-    nearest = t.argmin(axis=1)
-    rows = np.arange(len(angles))
-    ranges = t[rows, nearest]
-    cos_incidence = np.abs(denom[rows, nearest]) / np.hypot(ex, ey)[nearest]
-    cos_incidence[~np.isfinite(ranges)] = 0.0
+    parallel = denom == 0.0
+    inverse = 1.0 / np.where(parallel, 1.0, denom)
+    t = (px * ey - py * ex) * inverse
+    u = (px * s - py * c) * inverse
+    t = np.where((t > 0.0) & (u >= 0.0) & (u <= 1.0) & ~parallel, t, INF)
+    if t.shape[1] == 1:
+        nearest = np.zeros(len(angles), dtype=np.intp)
+        ranges = t[:, 0]
+    else:
+        nearest = t.argmin(axis=1)
+        ranges = np.take_along_axis(t, nearest[:, None], axis=1)[:, 0]
+    hit = np.isfinite(ranges)
+    cos_incidence = np.where(hit, np.abs(np.take_along_axis(denom, nearest[:, None], axis=1)[:, 0])
+                             / np.hypot(ex, ey)[nearest], 0.0)
     return ranges, cos_incidence
 
 
 # -- the lidar's mounting ---------------------------------------------------------------------------
-def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def mount_from_urdf(urdf_xml: str, base_frame: str, laser_frame: str) -> Transform3D:
-    """base_T_laser from the joints of a URDF (the chain of joints from ``base_frame`` down to
-    ``laser_frame``, each at its origin: movable joints are taken at position 0).
-    ValueError when the text is not a URDF or the chain does not exist."""
-    try:
-        root = ET.fromstring(urdf_xml)
-    except ET.ParseError as error:
-        raise ValueError(f"robot_description is not XML: {error}")
-    parent_of = {}
-    for joint in root.iter("joint"):
-        parent, child = joint.find("parent"), joint.find("child")
-        if parent is None or child is None:
-            continue
-        origin = joint.find("origin")
-        xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
-        rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        if len(xyz) != 3 or len(rpy) != 3:
-            raise ValueError(f"joint '{joint.get('name')}': origin needs 3 values in xyz and rpy")
-        parent_of[child.get("link")] = (parent.get("link"), Transform3D(rotation_from_rpy(*rpy),
-                                                                        np.array(xyz)))
-    chain = Transform3D.identity()
-    link = laser_frame
-    for _ in range(len(parent_of) + 1):
-        if link == base_frame:
-            return chain
-        if link not in parent_of:
-            raise ValueError(f"no chain of joints from '{base_frame}' to '{laser_frame}' "
-                             f"in robot_description (stuck at '{link}')")
-        parent, t = parent_of[link]
-        chain = t.compose(chain)
-        link = parent
-    raise ValueError("robot_description has a loop of joints")
+# base_T_laser from the URDF (robot_model: the robot's one geometry source).
+mount_from_urdf = frame_transform
 
 
 class LaserMount(NamedTuple):
@@ -284,8 +259,8 @@ class LaserMount(NamedTuple):
     def base_directions(self, laser_angles: np.ndarray) -> np.ndarray:
         """Directions (rad, base_link) of beams at ``laser_angles`` (rad, laser frame), projected
         onto base_link's xy plane (a turned lidar adds its yaw, an upside-down one mirrors)."""
-        c, s = np.cos(laser_angles), np.sin(laser_angles)
         r = self.rotation
+        c, s = np.cos(laser_angles), np.sin(laser_angles)
         return np.arctan2(r[1, 0] * c + r[1, 1] * s, r[0, 0] * c + r[0, 1] * s)
 
     @property
@@ -318,7 +293,10 @@ class SimulatedLidar:
         self.rng = rng
 
     def scan(self, world: LidarWorld, map_T_base: Pose2D, mount: LaserMount,
-             beams: Optional[int] = None) -> LidarScan:
+             beams: Optional[int] = None, horizon: Optional[float] = None) -> LidarScan:
+        """One scan. ``horizon`` (m): surfaces farther than this from the lidar are left out of
+        the cast (their beams read +inf), for a consumer that looks only nearer (lidarSafety's
+        zones): the random draws, and every reading within ``horizon``, stay the same."""
         p = self.p
         n = int(beams if beams is not None else self.rng.integers(p.beams_min, p.beams_max + 1))
         increment = 2.0 * math.pi / (n - 1)
@@ -327,7 +305,10 @@ class SimulatedLidar:
             if p.angle_jitter_deg > 0 else nominal
         ox, oy = map_T_base.transform_point(mount.x, mount.y)
         directions = map_T_base.yaw + mount.base_directions(true_angles)
-        true_ranges, cos_incidence = cast((ox, oy), directions, world.segments)
+        segments = world.segments
+        if horizon is not None:
+            segments = segments[segment_distance((ox, oy), segments) <= horizon]
+        true_ranges, cos_incidence = cast((ox, oy), directions, segments)
         sigma = p.range_noise + p.range_noise_fraction * np.where(np.isfinite(true_ranges),
                                                                    true_ranges, 0.0)
         noise = self.rng.normal(0.0, 1.0, n) * sigma

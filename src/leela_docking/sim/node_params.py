@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..config import at_least, in_range, non_negative, positive
 from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
-from .lidar import LIDAR_CHECKS, LidarParams
+from .lidar import LIDAR_CHECKS, LIDAR_MOVED, LidarParams
 from .navigation_standin import NAVIGATION_CHECKS, NavigationParams
-from .world import WORLD_CHECKS, WorldParams
+from .world import WORLD_CHECKS, WORLD_MOVED, WorldParams
 
 NAN = float("nan")
 
@@ -40,12 +41,12 @@ class SimulatorNodeParams:
 
 
 SIMULATOR_CHECKS = {
-    "sim_step": lambda v: None if 0 < v <= 0.1 else "must be in (0, 0.1]",
-    "real_time_factor": lambda v: None if v > 0 else "must be > 0",
-    "odom_rate": lambda v: None if v > 0 else "must be > 0",
-    "endstop_rate": lambda v: None if v > 0 else "must be > 0",
-    "scan_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no scans)",
-    "battery_rate": lambda v: None if v >= 0 else "must be >= 0 (0: no battery_state)",
+    "sim_step": in_range(0, 0.1, low_open=True),
+    "real_time_factor": positive,
+    "odom_rate": positive,
+    "endstop_rate": positive,
+    "scan_rate": at_least(0, "(0: no scans)"),
+    "battery_rate": at_least(0, "(0: no battery_state)"),
 }
 
 
@@ -58,7 +59,7 @@ class FakeMarkerNodeParams:
     camera_frame: str = "camera_optical_frame"
 
 
-FAKE_MARKER_CHECKS = {"rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]"}
+FAKE_MARKER_CHECKS = {"rate": in_range(0, 100, low_open=True)}
 
 
 @dataclass
@@ -72,10 +73,14 @@ class FakeMoveBaseNodeParams:
 
 
 FAKE_MOVE_BASE_CHECKS = {
-    "control_rate": lambda v: None if 0 < v <= 100 else "must be in (0, 100]",
-    "time_limit": lambda v: None if v > 0 else "must be > 0",
-    "fail_first_goals": lambda v: None if v >= 0 else "must be >= 0",
+    "control_rate": in_range(0, 100, low_open=True),
+    "time_limit": positive,
+    "fail_first_goals": non_negative,
 }
+
+# Former parameters, by namespace (node/sub-namespace), and where their values live now: the
+# nodes refuse them with that message (config.reject_moved).
+MOVED = {"leela_simulator/world": WORLD_MOVED, "leela_simulator/lidar": LIDAR_MOVED}
 
 # Per node: (node parameters, checks, {sub-namespace: (model parameters, checks)}, parameters
 # read outside the dataclasses).
@@ -84,7 +89,7 @@ NODES = {
                         {"motor": (MotorParams, MOTOR_CHECKS), "world": (WorldParams, WORLD_CHECKS),
                          "lidar": (LidarParams, LIDAR_CHECKS),
                          "battery": (BatteryParams, BATTERY_CHECKS)},
-                        ("stations_file", "initial_station")),
+                        ("stations_file", "initial_station", "rooms_file", "room")),
     "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
                     {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),
     "fake_move_base": (FakeMoveBaseNodeParams, FAKE_MOVE_BASE_CHECKS,
