@@ -1142,9 +1142,11 @@ class CameraRenderer:
         box = (max(window[0], int(math.ceil(found[0])) + m), max(window[1], int(math.ceil(found[1])) + m),
                min(window[2], int(math.floor(found[2])) - m), min(window[3], int(math.floor(found[3])) - m))
         # Worth it only for a tenth of the window; and only where _covers confirms it.
-        if (box[2] - box[0]) * (box[3] - box[1]) < 0.1 * (window[2] - window[0]) * (window[3] - window[1]):
-            return None
         for _ in range(3):
+            width, height = box[2] - box[0], box[3] - box[1]
+            if not (width > 0 and height > 0 and
+                    width * height >= 0.1 * (window[2] - window[0]) * (window[3] - window[1])):
+                return None
             if self._covers(camera_T_map, face, box, reach):
                 return box
             box = (box[0] + 4, box[1] + 4, box[2] - 4, box[3] - 4)
@@ -1162,6 +1164,8 @@ class CameraRenderer:
         w, h = self.camera.width, self.camera.height
         x0, y0_, x1, y1_ = max(0, window[0] - reach), max(0, window[1] - reach), \
             min(w, window[2] + reach), min(h, window[3] + reach)
+        if x1 <= x0 or y1_ <= y0_:
+            return False
         if self.pinhole_map is None:
             border = np.array([[x0, y0_], [x1 - 1, y0_], [x1 - 1, y1_ - 1], [x0, y1_ - 1]], np.float64)
         else:
