@@ -137,7 +137,7 @@ def main(argv=None) -> int:
             now, _ = pose(t)
             before = pose(t - exposure)[0] if t > exposure else None   # camera_renderer: no blur at first
             for name, cam in cameras.items():
-                out[name].append(cam.observe(now, before, t))
+                out[name].append(cam.observe(now, before, 0.0, t))
                 render[name][run, k] = cam.last_timing.render_ms
                 detect[name][run, k] = cam.last_timing.detect_ms
             x0, y0, x1, y1 = cameras["fast"].last_timing.rendered

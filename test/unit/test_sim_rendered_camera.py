@@ -39,7 +39,8 @@ def robot_in_front(distance, lateral=0.0, yaw_offset=0.0) -> Pose2D:
 
 
 def approach(frames=24, start=0.9, end=0.5, lateral=0.06, turn=0.03):
-    """(map_T_camera, the camera an exposure earlier, stamp) of a robot driving in, swaying."""
+    """(map_T_camera, the camera an exposure earlier, stamp) of a robot driving in at 0.23 m/s,
+    swaying (0.08 rad/s at most)."""
     def at(t):
         u = t / (frames / RATE)
         return camera_of_robot(robot_in_front(start + (end - start) * u, lateral * (1 - u),
@@ -63,7 +64,7 @@ def test_the_approach_point_shows_the_three_markers_where_they_are(cameras):
     cam.reset(np.random.default_rng(2))
     robot = STATION.approach_pose()                  # 0.8 m out, facing the station
     pose = camera_of_robot(robot)
-    seen = dict(cam.observe(pose, None, 0.0))
+    seen = dict(cam.observe(pose, None, 0.0, 0.0))
     assert sorted(seen) == sorted(STATION.marker_ids)
     for marker_id, camera_T_marker in seen.items():
         true = truth(pose, marker_id)
@@ -77,8 +78,8 @@ def test_the_approach_point_shows_the_three_markers_where_they_are(cameras):
 def test_it_publishes_what_the_marker_detector_node_would(cameras):
     cam = cameras["fast"]
     cam.reset(np.random.default_rng(3))
-    for pose, previous, stamp in approach(frames=4):
-        out = cam.observe(pose, previous, stamp)
+    for pose, previous, stamp in approach()[:4]:
+        out = cam.observe(pose, previous, 0.0, stamp)
         expected = published_markers(cam.last_result, cam.detector_params.max_reprojection_error)
         assert [(i, t.translation.tolist()) for i, t in out] == \
             [(m.marker_id, m.camera_T_marker.translation.tolist()) for m in expected]
@@ -90,7 +91,7 @@ def test_nothing_when_looking_away(cameras):
     cam.reset(np.random.default_rng(4))
     away = camera_of_robot(robot_in_front(0.8, yaw_offset=math.pi))
     for k in range(3):
-        assert cam.observe(away, away, k / RATE) == []
+        assert cam.observe(away, away, 0.0, k / RATE) == []
     assert cam.detector.planned_roi() is None
 
 
@@ -98,8 +99,8 @@ def test_the_same_seed_gives_the_same_frames(cameras):
     def run(seed):
         cam = cameras["fast"]
         cam.reset(np.random.default_rng(seed))
-        return [[(i, t.translation.tolist(), t.rotation.tolist()) for i, t in cam.observe(*frame)]
-                for frame in approach(frames=6)]
+        return [[(i, t.translation.tolist(), t.rotation.tolist()) for i, t in cam.observe(frame[0], frame[1], 0.0, frame[2])]
+                for frame in approach()[:6]]
     first, again, other = run(5), run(5), run(6)
     assert first == again
     assert all(len(f) == 3 for f in first)
@@ -113,8 +114,8 @@ def test_fast_path_renders_only_the_tracked_region_and_detects_as_on_whole_frame
     for cam in cameras.values():
         cam.reset(np.random.default_rng(7))
     partial = 0
-    for pose, previous, stamp in approach(frames=24):
-        out = {mode: cam.observe(pose, previous, stamp) for mode, cam in cameras.items()}
+    for pose, previous, stamp in approach():
+        out = {mode: cam.observe(pose, previous, 0.0, stamp) for mode, cam in cameras.items()}
         fast, gray, bgr = out["fast"], out["gray"], out["bgr"]
         assert [i for i, _ in fast] == [i for i, _ in gray]
         for (_, a), (_, b) in zip(fast, gray):
@@ -130,14 +131,40 @@ def test_fast_path_renders_only_the_tracked_region_and_detects_as_on_whole_frame
     assert partial >= 12                                 # tracked: the markers' region only
 
 
+def test_a_face_just_outside_the_image_is_no_error(cameras):
+    """bench/verify, a navigation turn at 1 rad/s: room301's face just beyond the right border,
+    through the lens a sliver of a few pixels (once an IndexError in the renderer)."""
+    from leela_docking.analysis.scene import level_camera
+    now = level_camera((2.292679978038914, -0.6124491911616806, 0.17), -2.483703353849521)
+    before = level_camera((2.2957186078525007, -0.616149818230588, 0.17), -2.4517818333393273)
+    for cam in cameras.values():
+        cam.reset(np.random.default_rng(10))
+        assert cam.observe(now, before, 0.0, 17.22) == []
+
+
 def test_reset_forgets_the_track(cameras):
     cam = cameras["fast"]
     cam.reset(np.random.default_rng(8))
-    for frame in approach(frames=3):
-        cam.observe(*frame)
+    for frame in approach()[:3]:
+        cam.observe(frame[0], frame[1], 0.0, frame[2])
     assert cam.detector.planned_roi() is not None
     cam.reset()
     assert cam.detector.planned_roi() is None and cam.last_timing is None
+
+
+def test_from_package_is_the_ros_simulations_camera_for_the_lockstep_world():
+    from leela_docking.sim.lockstep import CameraSource
+    a = RenderedCamera.from_package(STATIONS, np.random.default_rng(9))
+    b = RenderedCamera.from_package(STATIONS, np.random.default_rng(9))
+    assert isinstance(a, CameraSource) and a.uses_previous_frame
+    assert a.renderer is b.renderer                      # built once per process
+    assert a.camera_info == INFO and a.detector_params.corner_refinement == "edges"
+    frames = approach()[:4]
+    first = [a.observe(p, q, 0.0, t) for p, q, t in frames]
+    second = [b.observe(p, q, 0.0, t) for p, q, t in frames]   # the same run on the shared renderer
+    assert [[(i, x.translation.tolist()) for i, x in f] for f in first] == \
+        [[(i, x.translation.tolist()) for i, x in f] for f in second]
+    assert all(sorted(i for i, _ in f) == sorted(STATION.marker_ids) for f in first)
 
 
 def test_a_bad_mode_is_named():

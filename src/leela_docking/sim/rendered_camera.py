@@ -1,6 +1,6 @@
 """The rendered camera in one process: the simulator's renderer (sim/render.py) and the real
 marker detector (marker_detection.py) frame by frame, for the lockstep world of bench/verify
-(``--camera rendered``). No ROS.
+(``--camera rendered``: a ``lockstep.CameraSource``). No ROS.
 
 What it returns per frame is what the ROS pair ``camera_renderer`` -> ``marker_detector`` puts
 on /ar_pose_marker (``marker_detection.published_markers``, the one conversion both use). Modes:
@@ -21,20 +21,23 @@ Frames: ``map_T_camera`` is the camera optical frame (REP-103) in the map, the t
 i.e. with its mount error as camera_renderer composes it (base pose, mount, ``mount_error``);
 the poses returned are camera_T_marker (msg/ArMarker.msg's marker frame). Seconds, metres.
 Runs on the calling thread; set OpenCV to one thread (``marker_detection.set_threads(1)``) as the
-nodes do, for a worker of one core.
+nodes do, for a worker of one core. ``RenderedCamera.from_package`` builds the one the ROS
+simulation runs (the package's config files), sharing one renderer per process.
 """
 from __future__ import annotations
 
 import time
-from typing import Callable, Iterable, List, NamedTuple, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
+from ..config import dataclass_from_params, package_file
 from ..geometry import Transform3D
-from ..marker_detection import (CameraModel, DetectorParams, FrameResult, MarkerDetector,
-                                PublishedMarker, image_to_gray, published_markers)
+from ..marker_detection import (DETECTOR_CHECKS, CameraModel, DetectorParams, FrameResult,
+                                MarkerDetector, PublishedMarker, image_to_gray, published_markers)
 from ..station import Station, StationDatabase
-from .render import CameraInfo, CameraRenderer, RenderParams
+from .lockstep import CameraSource
+from .render import RENDER_CHECKS, RENDER_MOVED, CameraInfo, CameraRenderer, RenderParams
 
 MODES = ("fast", "gray", "bgr")
 
@@ -49,7 +52,12 @@ class FrameTiming(NamedTuple):
     search: str                           # the detector's search (FrameResult.search)
 
 
-class RenderedCamera:
+# One renderer per scene, camera and parameters in this process (RenderedCamera.from_package):
+# its textures and lens maps take seconds to build and never change.
+_RENDERERS: Dict[Any, CameraRenderer] = {}
+
+
+class RenderedCamera(CameraSource):
     """The station markers the camera reports, frame by frame (see the module docstring).
 
     ``stations``: a StationDatabase or Stations; ``camera_info``: the calibration the frames are
@@ -57,12 +65,17 @@ class RenderedCamera:
     a given generator state; the scene's textures come from ``render_params.seed``, as in the
     ROS simulation). Building one costs about a second (textures, lens maps), and the face
     textures are built the first time a distance needs them (about 6 s in all, the finest for
-    the last 20 cm): build one per worker, ``reset`` starts a new run on it.
+    the last 20 cm): build one per worker, ``reset`` starts a new run on it, or pass
+    ``renderer``, a CameraRenderer of the same stations, camera and parameters, to share (the
+    noise stays each camera's own; not from two threads at once).
     """
+
+    uses_previous_frame = True      # the motion blur: the camera an exposure earlier
 
     def __init__(self, stations: Union[StationDatabase, Iterable[Station]], camera_info: CameraInfo,
                  render_params: Optional[RenderParams] = None, detector_params: Optional[DetectorParams] = None,
-                 rng: Optional[np.random.Generator] = None, mode: str = "fast"):
+                 rng: Optional[np.random.Generator] = None, mode: str = "fast",
+                 renderer: Optional[CameraRenderer] = None):
         if mode not in MODES:
             raise ValueError(f"mode: must be one of {list(MODES)}, got {mode!r}")
         self.mode = mode
@@ -70,7 +83,8 @@ class RenderedCamera:
         self.camera_info = camera_info
         self.render_params = render_params if render_params is not None else RenderParams()
         self.detector_params = detector_params if detector_params is not None else DetectorParams()
-        self.renderer = CameraRenderer(camera_info, self.stations.stations, self.render_params)
+        self.renderer = renderer if renderer is not None else \
+            CameraRenderer(camera_info, self.stations.stations, self.render_params)
         self.detector = MarkerDetector(self.stations, self.detector_params)
         # What marker_detector makes of the camera_info message camera_renderer publishes.
         self.camera = CameraModel.from_camera_info(camera_info.K, camera_info.D, camera_info.distortion_model,
@@ -78,25 +92,57 @@ class RenderedCamera:
         self.last_result: Optional[FrameResult] = None
         self.last_published: List[PublishedMarker] = []
         self.last_timing: Optional[FrameTiming] = None
+        # This camera's noise (the renderer's own seed unless ``rng``): handed to the renderer for
+        # each frame, so that cameras sharing one renderer do not share their noise.
+        self.noise_rng = np.random.default_rng(self.render_params.seed + 1)
         self.reset(rng)
+
+    @classmethod
+    def from_package(cls, stations: Union[StationDatabase, Iterable[Station]],
+                     rng: Optional[np.random.Generator] = None, mode: str = "fast") -> "RenderedCamera":
+        """The camera of the ROS simulation (camera:=rendered): config/camera_info.yaml, the
+        render parameters of config/camera_renderer.yaml and the detector parameters of
+        config/marker_detector.yaml, checked as the nodes check them (ConfigError naming the
+        parameter). The renderer is built once per process for the same stations and shared."""
+        import yaml  # PyYAML ships with ROS; imported here so the module loads without it
+
+        def section(name: str, *keys: str) -> Dict[str, Any]:
+            with open(package_file("config", name)) as f:
+                data = yaml.safe_load(f) or {}
+            for key in keys:
+                data = data.get(key) or {}
+            return data
+        info = CameraInfo.from_yaml_file(package_file("config", "camera_info.yaml"))
+        render_params = dataclass_from_params(RenderParams, section("camera_renderer.yaml", "camera_renderer", "render"),
+                                              "camera_renderer/render/", RENDER_CHECKS, moved=RENDER_MOVED)
+        detector_params = dataclass_from_params(DetectorParams, section("marker_detector.yaml", "detector"),
+                                                "marker_detector/detector/", DETECTOR_CHECKS)
+        database = stations if isinstance(stations, StationDatabase) else StationDatabase(stations)
+        key = (database.stations, info, repr(render_params))
+        if key not in _RENDERERS:
+            _RENDERERS[key] = CameraRenderer(info, database.stations, render_params)
+        return cls(database, info, render_params, detector_params, rng, mode, renderer=_RENDERERS[key])
 
     def reset(self, rng: Optional[np.random.Generator] = None) -> None:
         """A new run: the detector forgets what it tracked; with ``rng``, the noise is drawn from
         a generator seeded from it (else it goes on)."""
         self.detector.reset()
         if rng is not None:
-            self.renderer.rng = np.random.default_rng(int(rng.integers(0, 2 ** 63 - 1)))
+            self.noise_rng = np.random.default_rng(int(rng.integers(0, 2 ** 63 - 1)))
         self.last_result = None
         self.last_published = []
         self.last_timing = None
 
     def observe(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D],
-                stamp: float) -> List[Tuple[int, Transform3D]]:
+                angular_speed: float, stamp: float) -> List[Tuple[int, Transform3D]]:
         """One frame taken at ``stamp`` (s) from ``map_T_camera``; ``previous_map_T_camera`` is
         the camera an exposure (``render_params.exposure_time``) earlier, for the motion blur, or
-        None (no blur; camera_renderer's first frames). Returns (marker id, camera_T_marker) of
-        every marker published for the frame (``last_published`` adds the confidence)."""
+        None (no blur; camera_renderer's first frames). ``angular_speed`` (rad/s) is not used:
+        the blur is rendered from the two poses (it is CameraSource's, for the fake camera).
+        Returns (marker id, camera_T_marker) of every marker published for the frame
+        (``last_published`` adds the confidence)."""
         r, det = self.renderer, self.detector
+        r.rng = self.noise_rng
         info = self.camera_info
         t0 = time.perf_counter()
         full_renders = 0
