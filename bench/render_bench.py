@@ -13,7 +13,7 @@ Cameras (RenderedCamera), each on every frame, interleaved so that the machine's
 all alike, one OpenCV thread:
 
 - fast: grey frames, only the region the detector searches (a whole frame when it searches the
-  whole frame: every 15th frame, or when nothing is tracked);
+  whole frame: every 15th frame, or when nothing is tracked; none when no marker can be seen);
 - whole grey: the same grey frames rendered whole (the fast path's exactness reference);
 - nodes: BGR frames as camera_renderer renders them (bgr8) made grey as marker_detector does
   (``image_to_gray``): the ROS simulation's images, the "before" way of the rendered camera;
@@ -127,6 +127,7 @@ def main(argv=None) -> int:
     detect = {n: np.full((args.repeats, len(frames)), np.inf) for n in CAMERAS}
     area = np.zeros(len(frames))
     full_renders = np.zeros(len(frames), int)
+    skipped = np.zeros(len(frames), bool)
     outputs: Dict[str, List] = {}
     same_runs = True
     for run in range(args.repeats):
@@ -143,6 +144,7 @@ def main(argv=None) -> int:
             x0, y0, x1, y1 = cameras["fast"].last_timing.rendered
             area[k] = (x1 - x0) * (y1 - y0) / float(info.width * info.height)
             full_renders[k] = cameras["fast"].last_timing.full_renders
+            skipped[k] = cameras["fast"].last_timing.rendered == (0, 0, 0, 0)
         if run == 0:
             outputs = out
         else:
@@ -181,7 +183,8 @@ def main(argv=None) -> int:
               f"{cell(tot, render[n] + detect[n])} {rtf[n]:8.2f}")
     print(f"fast path: {int(full_renders.sum())} of {len(frames)} frames rendered whole "
           f"({int((full_renders > 1).sum())} twice: region, then the whole frame the detector asked for), "
-          f"{100 * area.mean():.0f} % of the pixels on average")
+          f"{int(skipped.sum())} not at all (no marker could be seen), {100 * area.mean():.0f} % of the pixels "
+          f"on average")
 
     ok = same_runs
     print(f"\nchecks (run 1): the runs gave the same detections: {'yes' if same_runs else 'NO'}")

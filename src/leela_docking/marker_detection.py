@@ -776,6 +776,19 @@ class MarkerDetector:
             return self._roi
         return None
 
+    def nothing_to_see(self, width: int, height: int) -> FrameResult:
+        """What ``process`` gives for a ``width`` x ``height`` frame without any station marker
+        in it, and the same change of the tracking (the track is lost), with no image: for a
+        renderer that knows no marker is in view. (``process`` could still find a marker in the
+        background of such an image: a false detection, never seen in our tests.)"""
+        if self._image_size != (width, height):
+            self._image_size = (width, height)
+            self._roi = None
+        search = ("roi+" if self.planned_roi() is not None else "") + "full"
+        self._roi = None
+        self._since_full = 0
+        return FrameResult([], [], search, {})
+
     def process(self, gray: np.ndarray, camera: CameraModel, stamp: float = 0.0,
                 full_frame: Optional[Callable[[], np.ndarray]] = None) -> FrameResult:
         """Detect, reject, solve and track in one grey frame taken at ``stamp`` (s).

@@ -448,6 +448,22 @@ def test_planned_roi_is_what_the_next_frame_reads_and_full_frame_is_asked_for_th
         fresh().process(frames[0], CAMERA, full_frame=lambda: frames[0][:100])
 
 
+def test_nothing_to_see_is_process_on_a_frame_without_markers():
+    blank = render(view(0.9, 10.0, yaw_offset_deg=90.0))          # the face out of view
+    for tracked in (False, True):
+        told, shown = fresh(), fresh()
+        if tracked:
+            for det in (told, shown):
+                det.process(render(view(0.9, 10.0)), CAMERA, 0.0)
+            assert told.planned_roi() is not None
+        expected = shown.process(blank, CAMERA, 0.1)
+        got = told.nothing_to_see(WIDTH, HEIGHT)
+        assert (got.markers, got.stations, got.search) == (expected.markers, expected.stations, expected.search)
+        assert told.planned_roi() == shown.planned_roi() is None
+        again = render(view(0.9, 10.0))
+        assert told.process(again, CAMERA, 0.2).search == shown.process(again, CAMERA, 0.2).search
+
+
 def test_published_markers_are_the_reported_poses_with_a_confidence():
     truth = view(0.8, 15.0)
     params = DetectorParams()

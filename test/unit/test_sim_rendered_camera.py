@@ -92,7 +92,28 @@ def test_nothing_when_looking_away(cameras):
     away = camera_of_robot(robot_in_front(0.8, yaw_offset=math.pi))
     for k in range(3):
         assert cam.observe(away, away, 0.0, k / RATE) == []
+        assert cam.last_timing.rendered == (0, 0, 0, 0)      # no marker can be seen: not rendered
     assert cam.detector.planned_roi() is None
+
+
+def test_frames_without_a_marker_in_view_are_skipped_and_change_nothing(cameras):
+    """Turning from looking away to the station: "fast" skips the frames where no marker can be
+    seen and detects as "gray", which renders and searches every one of them, frame by frame."""
+    fast, gray = cameras["fast"], cameras["gray"]
+    for cam in (fast, gray):
+        cam.reset(np.random.default_rng(11))
+    skipped = 0
+    # 52 deg away, turning in at 0.84 rad/s, then 6 deg away at 0.14 rad/s (Fig 6.10: sharp).
+    turn = [(0.9 - 0.06 * k, 0.06) for k in range(7)] + [(0.1 - 0.01 * k, 0.01) for k in range(9)]
+    for k, (yaw, step) in enumerate(turn):
+        robot = robot_in_front(0.8, 0.05, yaw)
+        now = camera_of_robot(robot)
+        before = camera_of_robot(Pose2D(robot.x, robot.y, robot.yaw + step * EXPOSURE * RATE))
+        a, b = fast.observe(now, before, 0.0, k / RATE), gray.observe(now, before, 0.0, k / RATE)
+        assert [(i, t.translation.tolist()) for i, t in a] == [(i, t.translation.tolist()) for i, t in b]
+        assert fast.last_result.search == gray.last_result.search
+        skipped += fast.last_timing.rendered == (0, 0, 0, 0)
+    assert skipped >= 3 and len(a) == 3
 
 
 def test_the_same_seed_gives_the_same_frames(cameras):

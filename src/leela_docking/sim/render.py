@@ -662,9 +662,9 @@ class CameraRenderer:
         px, _ = cv2.projectPoints(np.asarray(points, np.float64).reshape(-1, 1, 3), rvec, tvec, self.K, self.D)
         return px.reshape(-1, 2)
 
-    def marker_corners(self, map_T_camera: Transform3D) -> Dict[int, np.ndarray]:
-        """Marker id -> (4, 2) px corners (detector order) of every marker in front of the camera
-        with all four corners inside the image."""
+    def marker_corners(self, map_T_camera: Transform3D, margin: float = 0.0) -> Dict[int, np.ndarray]:
+        """Marker id -> (4, 2) px corners (detector order) of every marker in front of the camera,
+        facing it, with all four corners inside the image grown by ``margin`` px."""
         camera_T_map = map_T_camera.inverse()
         out = {}
         for st in self.stations:
@@ -675,7 +675,8 @@ class CameraRenderer:
                 if np.any(cam[:, 2] <= NEAR) or float(np.dot(normal, cam.mean(axis=0))) >= 0:
                     continue
                 px = self.project(map_T_camera, corners)
-                if np.all((px >= -0.5) & (px <= [self.camera.width - 0.5, self.camera.height - 0.5])):
+                if np.all((px >= -0.5 - margin) & (px <= [self.camera.width - 0.5 + margin,
+                                                           self.camera.height - 0.5 + margin])):
                     out[m.id] = px
         return out
 
@@ -1181,6 +1182,12 @@ class CameraRenderer:
             if float(np.min((border - a) @ inward)) < 2.5:
                 return False
         return True
+
+    def skip_frame(self) -> None:
+        """Draw a frame's random numbers without rendering it (a frame nobody looks at), so that
+        the frames after it are those they would have been."""
+        if self.noisy:
+            self._noise_offset()
 
     def _noise_offset(self) -> Tuple[int, int]:
         """This frame's place in the noise pool (row, column): two random numbers per frame."""

@@ -15,7 +15,11 @@ on /ar_pose_marker (``marker_detection.published_markers``, the one conversion b
   so only that region is rendered; when it needs more (a full search every
   ``full_search_period`` frames, or the region lost the markers) the whole frame is rendered,
   with the same noise. The region's pixels are the whole frame's, bit for bit, so the
-  detections are those of ``"gray"`` (test_sim_rendered_camera, bash bench/render).
+  detections are those of ``"gray"`` (test_sim_rendered_camera, bash bench/render). A frame in
+  which no marker can be seen (none in front of the camera and facing it with its corners in
+  the image, grown by the motion blur's length and 8 px) is not rendered at all: the detector
+  is told it found nothing (``MarkerDetector.nothing_to_see``), which is what it finds in such
+  an image, short of a false detection in the room's clutter (none in our tests).
 
 Frames: ``map_T_camera`` is the camera optical frame (REP-103) in the map, the true camera,
 i.e. with its mount error as camera_renderer composes it (base pose, mount, ``mount_error``);
@@ -26,6 +30,7 @@ simulation runs (the package's config files), sharing one renderer per process.
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple, Union
 
@@ -148,6 +153,14 @@ class RenderedCamera(CameraSource):
         full_renders = 0
         full_frame: Optional[Callable[[], np.ndarray]] = None   # the whole frame, if the detector asks
         inside_s = 0.0          # s, a whole frame rendered while the detector runs
+        if self.mode == "fast" and not self._markers_may_be_seen(map_T_camera, previous_map_T_camera):
+            r.skip_frame()                                # its noise drawn all the same
+            t1 = time.perf_counter()
+            result = det.nothing_to_see(info.width, info.height)
+            self.last_result, self.last_published = result, []
+            self.last_timing = FrameTiming(1e3 * (t1 - t0), 1e3 * (time.perf_counter() - t1), (0, 0, 0, 0), 0,
+                                           result.search)
+            return []
         if self.mode == "bgr":
             bgr = r.render(map_T_camera, previous_map_T_camera)
             gray = image_to_gray("bgr8", info.width, info.height, 3 * info.width, bgr)
@@ -180,3 +193,14 @@ class RenderedCamera(CameraSource):
         self.last_published = published_markers(result, self.detector_params.max_reprojection_error)
         self.last_timing = FrameTiming(1e3 * render_s, 1e3 * detect_s, r.last_window, full_renders, result.search)
         return [(m.marker_id, m.camera_T_marker) for m in self.last_published]
+
+    def _markers_may_be_seen(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D]) -> bool:
+        """Whether some marker is in front of the camera and facing it with all its corners in
+        the image grown by the blur's length (the blurred marker lies between its two places)
+        and 8 px (the detector drops a marker with a corner within ``border_margin`` of the
+        border, and it finds none that is cut)."""
+        r = self.renderer
+        motion = (0.0, 0.0)
+        if self.render_params.exposure_time > 0 and previous_map_T_camera is not None:
+            motion = r.image_motion(map_T_camera, previous_map_T_camera)
+        return bool(r.marker_corners(map_T_camera, margin=math.hypot(*motion) + 8.0))
