@@ -10,7 +10,7 @@ the pure object, or something outside it took part in the decision.
 from __future__ import annotations
 
 import json
-from typing import IO, Any, Callable, Dict, Iterable, List, Optional
+from typing import IO, Any, Callable, Dict, Iterable, List
 
 import numpy as np
 

@@ -35,11 +35,11 @@ import numpy as np
 from ..docking import DockingOutput
 from ..errors import DockingCommand, DockingResult, DockingState
 from ..geometry import Pose2D, Transform3D, wrap_angle
-from ..safety import BOTH_ZONES, LidarMount, LidarSafetyCore
+from ..safety import BOTH_ZONES, LidarMount, LidarSafetyCore, station_pose_3d
 from ..session import DockingSession, MarkerDetection
 from ..station import Station
 from ..watchdog import CommandWatchdog, WatchdogParams
-from .camera_model import CameraParams, mount_error, observe_markers
+from .camera_model import CameraParams, observe_markers
 from .lidar import LaserMount, circle_segments
 from .navigation_standin import GoalDriver, NavigationParams
 from .simulator import Simulator
@@ -143,9 +143,7 @@ class _Episodes:
 
 def pose3d(pose: Pose2D) -> Transform3D:
     """A floor pose as a 3D transform (z = 0)."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    return Transform3D(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
-                       np.array([pose.x, pose.y, 0.0]))
+    return station_pose_3d(pose.x, pose.y, pose.yaw)
 
 
 class _Periodic:
@@ -219,7 +217,6 @@ class LockstepWorld:
         self._driver: Optional[GoalDriver] = None      # the move_base stand-in's goal, if any
         self._docking = False                          # a docking goal owns the mux
         self.last_output: Optional[DockingOutput] = None
-        self.obstacle_code = BOTH_ZONES
         self.path: List[List[float]] = []
         self._path_next = math.inf
         self._crossing: Optional[Tuple[float, Pose2D, float]] = None  # (start, origin, direction)
@@ -342,13 +339,11 @@ class LockstepWorld:
                                               scan.angle_increment, scan.range_min, scan.range_max,
                                               self.safety_mount, map_T_lidar)
                 if verdict.code is not None:
-                    self.obstacle_code = verdict.code
                     self.session.on_obstacle(self.now, verdict.code)
             self._deliver_later(t.scan_latency, deliver)
         # lidarSafety's silence timer (at the scan rate here): 3 while no usable scan arrived
         # for scan_timeout.
         if self.safety.silent(now):
-            self.obstacle_code = BOTH_ZONES
             self.session.on_obstacle(now, BOTH_ZONES)
 
     # -- a person crossing the path -------------------------------------------------------------
@@ -439,11 +434,6 @@ class LockstepWorld:
     def alignment(self, station: Station, robot_connector_x: float):
         """The plates' alignment to ``station`` from the ground truth (world.connector_alignment)."""
         return connector_alignment(station, self.sim.truth, robot_connector_x)
-
-
-def camera_mount(params: CameraParams, rng: np.random.Generator) -> Transform3D:
-    """The run's camera mount error (one draw, as fake_marker makes it at start)."""
-    return mount_error(params, rng)
 
 
 def seeds(seed: int, names: Iterable[str]) -> dict:

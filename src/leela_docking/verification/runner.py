@@ -19,8 +19,7 @@ import math
 import os
 import time
 import traceback
-from dataclasses import fields
-from typing import Any, Callable, Dict, Iterable, Iterator, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Tuple
 
 from ..config import dataclass_from_params
 from ..errors import ConfigError, DockingCommand, DockingResult
@@ -28,7 +27,7 @@ from ..geometry import Pose2D
 from ..safety import LidarSafetyCore, LidarSafetyParams
 from ..session import DockingSession, read_core_params
 from ..session_log import SessionRecorder
-from ..sim.camera_model import CameraParams, mount_error
+from ..sim.camera_model import mount_error
 from ..robot_model import load_robot_geometry
 from ..sim.lidar import check_lidar_params
 from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
