@@ -37,7 +37,7 @@ def observation_from_camera(marker_id: int, base_T_camera: Transform3D,
     Returns None when the pose is not finite or the marker's normal is (nearly) vertical, so no
     planar heading can be read from it.
     """
-    if not (np.all(np.isfinite(camera_T_marker.rotation)) and np.all(np.isfinite(camera_T_marker.translation))):
+    if not (np.isfinite(camera_T_marker.rotation).all() and np.isfinite(camera_T_marker.translation).all()):
         return None
     base_T_marker = base_T_camera.compose(camera_T_marker)
     normal = base_T_marker.rotation[:, 2]
@@ -70,19 +70,21 @@ def estimate_station_in_base(station: Station,
     if not pairs:
         return None
     # Marker centres in the station frame (face plane, x = 0) and as observed in base_link.
-    model = np.array([[0.0, m.y] for m, _ in pairs])
-    seen = np.array([[o.x, o.y] for _, o in pairs])
+    model_y = [m.y for m, _ in pairs]
+    seen_x, seen_y = [o.x for _, o in pairs], [o.y for _, o in pairs]
     yaws = [o.normal_yaw for _, o in pairs]
     weights = [1.0] * len(pairs)
     if len(pairs) >= 2:
-        baseline = float(model[:, 1].max() - model[:, 1].min())
+        baseline = max(model_y) - min(model_y)
         if baseline > 1e-3:
-            yaws.append(rigid_fit_2d(model, seen).yaw)
+            model = np.array([[0.0, y] for y in model_y])
+            yaws.append(rigid_fit_2d(model, np.column_stack([seen_x, seen_y])).yaw)
             # A 0.1 m baseline fits heading several times better than one marker's normal.
             weights.append(4.0 * len(pairs) * baseline / 0.1)
     yaw = circular_mean(yaws, weights)
     c, s = math.cos(yaw), math.sin(yaw)
-    cm, co = model.mean(axis=0), seen.mean(axis=0)
+    n = len(pairs)
+    cm, co = (0.0, sum(model_y) / n), (sum(seen_x) / n, sum(seen_y) / n)
     base_T_station = Pose2D(co[0] - (c * cm[0] - s * cm[1]), co[1] - (s * cm[0] + c * cm[1]), yaw)
     ids = tuple(sorted(m.id for m, _ in pairs))
     return StationEstimate(base_T_station, ids, station.centre_marker_id in ids)

@@ -175,26 +175,35 @@ def scan_problem(n_ranges: int, angle_min: float, angle_max: float, angle_increm
     return None
 
 
+def beam_bins(n: int, angle_min: float, angle_increment: float, mount: LidarMount) -> np.ndarray:
+    """Bin index of each of the ``n`` beams of a scan (beam ``j`` at ``angle_min + j *
+    angle_increment`` in the lidar frame)."""
+    return bin_of(mount.to_base(angle_min + angle_increment * np.arange(n)))
+
+
 def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
-             range_min: float, range_max: float, mount: LidarMount = LidarMount()) -> Resampled:
+             range_min: float, range_max: float, mount: LidarMount = LidarMount(),
+             bins: Optional[np.ndarray] = None) -> Resampled:
     """Resample one scan's readings to the 360 base_link-direction bins (REP-117 semantics).
 
     Beam ``j`` points at ``angle_min + j * angle_increment`` in the lidar frame. Per reading:
     finite in [range_min, range_max]: a return at that range; +inf or finite above range_max: no
     return within range (free); -inf: an object too close to measure, taken as range 0 so it is
-    inside every zone (fail safe); NaN or finite below range_min: invalid, ignored.
+    inside every zone (fail safe); NaN or finite below range_min: invalid, ignored. ``bins``: the
+    beams' ``beam_bins``, when the caller has them.
     """
     r = np.asarray(ranges, dtype=float)
-    theta = angle_min + angle_increment * np.arange(r.size)
     with np.errstate(invalid="ignore"):
         measured = (r >= range_min) & (r <= range_max)           # False for NaN
         free = (r == np.inf) | (r > range_max)
         too_close = r == -np.inf
     usable = measured | free | too_close
-    bins = bin_of(mount.to_base(theta))
+    if bins is None:
+        bins = beam_bins(r.size, angle_min, angle_increment, mount)
     nearest = np.full(N_BINS, np.inf)
     hits = measured | too_close                 # free readings leave their bin at inf
-    np.minimum.at(nearest, bins[hits], np.where(too_close, 0.0, r)[hits])
+    if hits.any():
+        np.minimum.at(nearest, bins[hits], np.where(too_close, 0.0, r)[hits])
     covered = np.count_nonzero(np.bincount(bins[usable], minlength=N_BINS))
     return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - covered))
 
@@ -207,21 +216,40 @@ class ZoneClassifier:
         self.undock = undock
         self.dock_limits = bin_limits(dock)
         self.undock_limits = bin_limits(undock)
+        self._bins: dict = {}      # (n, angle_min, angle_increment, mount) -> beam_bins
 
     def classify(self, nearest: np.ndarray) -> int:
         """Code of the 360 nearest ranges: a bit per zone with a reading nearer than its limit."""
         code = NO_OBSTACLE
-        if np.any(nearest < self.dock_limits):
+        if (nearest < self.dock_limits).any():
             code |= DOCK_ZONE
-        if np.any(nearest < self.undock_limits):
+        if (nearest < self.undock_limits).any():
             code |= UNDOCK_ZONE
         return code
 
     def classify_scan(self, ranges: Sequence[float], angle_min: float, angle_increment: float,
                       range_min: float, range_max: float,
                       mount: LidarMount = LidarMount()) -> Tuple[int, Resampled]:
-        resampled = resample(ranges, angle_min, angle_increment, range_min, range_max, mount)
+        r = np.asarray(ranges, dtype=float)
+        bins, _ = self._beam_bins(r.size, angle_min, angle_increment, mount)
+        resampled = resample(r, angle_min, angle_increment, range_min, range_max, mount, bins)
         return self.classify(resampled.nearest), resampled
+
+    def _beam_bins(self, n: int, angle_min: float, angle_increment: float,
+                   mount: LidarMount) -> Tuple[np.ndarray, int]:
+        """``beam_bins`` of a scan's shape and how many bins they leave empty, cached."""
+        key = (n, angle_min, angle_increment, mount)
+        known = self._bins.get(key)
+        if known is None:
+            if len(self._bins) > 64:        # scans of ever new shapes: keep the cache small
+                self._bins.clear()
+            bins = beam_bins(n, angle_min, angle_increment, mount)
+            known = self._bins[key] = (bins, int(N_BINS - np.count_nonzero(np.bincount(bins, minlength=N_BINS))))
+        return known
+
+    def all_free(self, n: int, angle_min: float, angle_increment: float, mount: LidarMount) -> Resampled:
+        """``resample`` of a scan of ``n`` readings that are all +inf."""
+        return Resampled(np.full(N_BINS, np.inf), n, self._beam_bins(n, angle_min, angle_increment, mount)[1])
 
 
 class StationBox(NamedTuple):
@@ -266,20 +294,30 @@ def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transfo
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
     finite = np.all(np.isfinite(points), axis=1)
+    inside[finite] = _in_stations_finite(points[finite], stations, margin, inverted)
+    return inside
+
+
+def _in_stations_finite(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
+                        margin: float, inverted: bool) -> np.ndarray:
+    """``in_stations`` for finite ``points`` (n, 3)."""
+    inside = np.zeros(len(points), dtype=bool)
     for box, pose in stations:
         station_T_lidar = pose if inverted else pose.inverse()
-        local = points[finite] @ station_T_lidar.rotation.T + station_T_lidar.translation
-        inside[finite] |= box.distance(local[:, 0], local[:, 1]) <= margin
+        local = points @ station_T_lidar.rotation.T + station_T_lidar.translation
+        inside |= box.distance(local[:, 0], local[:, 1]) <= margin
     return inside
 
 
 def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: float,
                   range_min: float, range_max: float,
                   stations: Sequence[Tuple[StationBox, Transform3D]], margin: float,
-                  inverted: bool = False) -> MaskResult:
+                  inverted: bool = False, reach_of=None) -> MaskResult:
     """The scan's readings with every return inside a station body inflated by ``margin`` set
     to +inf (no return, free). Only returns (finite, in [range_min, range_max]) are masked: NaN,
-    +-inf and out-of-range readings keep their meaning (-inf still flags both zones)."""
+    +-inf and out-of-range readings keep their meaning (-inf still flags both zones).
+    ``reach_of(stations)``, if given, is each station box's floor distance (m) from the lidar:
+    stations out of every return's reach are then skipped."""
     r = np.array(ranges, dtype=float)
     if not stations or r.size == 0:
         return MaskResult(r, 0)
@@ -287,10 +325,20 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
         returns = np.flatnonzero((r >= range_min) & (r <= range_max))
     if returns.size == 0:
         return MaskResult(r, 0)
-    theta = angle_min + angle_increment * returns
     values = r[returns]
-    points = np.column_stack([values * np.cos(theta), values * np.sin(theta), np.zeros(returns.size)])
-    hide = returns[in_stations(points, stations, margin, inverted)]
+    if reach_of is not None:
+        # A station farther from the lidar than the farthest return plus the margin cannot hold
+        # a return: leave it out (exact: a return is within its range of the lidar, and the
+        # boxes are prisms, so its floor distance is too).
+        farthest = float(values.max()) + margin + 1e-6
+        stations = [pair for pair, reach in zip(stations, reach_of(stations)) if reach <= farthest]
+        if not stations:
+            return MaskResult(r, 0)
+    theta = angle_min + angle_increment * returns
+    points = np.zeros((returns.size, 3))
+    points[:, 0] = values * np.cos(theta)
+    points[:, 1] = values * np.sin(theta)
+    hide = returns[_in_stations_finite(points, stations, margin, inverted)]
     r[hide] = np.inf
     return MaskResult(r, int(hide.size))
 
@@ -393,6 +441,17 @@ class ScanVerdict(NamedTuple):
     resampled: Optional[Resampled]
 
 
+def _lidar_reach(stations: Sequence[Tuple[StationBox, Transform3D]]) -> list:
+    """Floor distance (m) of each box from the lidar, its pose given as station_T_lidar."""
+    reach = []
+    for box, pose in stations:
+        x, y = float(pose.translation[0]), float(pose.translation[1])
+        dx = max(box.x_min - x, x - box.x_max, 0.0)
+        dy = max(box.y_min - y, y - box.y_max, 0.0)
+        reach.append(math.hypot(dx, dy))
+    return reach
+
+
 class LidarSafetyCore:
     """lidarSafety between ROS messages: check, mask, classify one scan; silence over time.
 
@@ -417,11 +476,21 @@ class LidarSafetyCore:
             self.monitor.reject(problem)
             return ScanVerdict(None, problem, -1, None)
         masked = -1
+        ranges = np.asarray(ranges, dtype=float)
+        if ranges.size and ranges.min() == math.inf:
+            # Every reading +inf (no NaN either): nothing to mask, every beam free.
+            self.monitor.accept(now)
+            return ScanVerdict(NO_OBSTACLE, "", 0 if self.stations and map_T_lidar is not None else -1,
+                               self.classifier.all_free(ranges.size, angle_min, angle_increment, mount))
         if self.stations and map_T_lidar is not None:
-            boxes = [(box, station_T_map.compose(map_T_lidar)) for box, station_T_map in self._station_T_map]
-            result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
-                                   self.p.station_mask_margin, inverted=True)
-            ranges, masked = result.ranges, result.masked
+            masked = 0
+            with np.errstate(invalid="ignore"):
+                has_returns = bool(((ranges >= range_min) & (ranges <= range_max)).any())
+            if has_returns:
+                boxes = [(box, station_T_map.compose(map_T_lidar)) for box, station_T_map in self._station_T_map]
+                result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
+                                       self.p.station_mask_margin, inverted=True, reach_of=_lidar_reach)
+                ranges, masked = result.ranges, result.masked
         code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
                                                         range_min, range_max, mount)
         if resampled.usable_beams == 0:

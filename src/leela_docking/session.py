@@ -207,13 +207,13 @@ class DockingSession:
                     reject("unknown_id", d.marker_id, "no station has this id")
                 continue  # another station's marker: not ours to use
             t = d.camera_T_marker.translation
-            if not (np.all(np.isfinite(d.camera_T_marker.rotation)) and np.all(np.isfinite(t))):
+            if not (np.isfinite(d.camera_T_marker.rotation).all() and np.isfinite(t).all()):
                 reject("not_finite", d.marker_id, "pose not finite")
                 continue
             if t[2] <= 0.0:
                 reject("behind_camera", d.marker_id, f"behind the camera (z = {t[2]:.3g} m)")
                 continue
-            distance = float(np.linalg.norm(t))
+            distance = math.hypot(t[0], t[1], t[2])
             if distance > self.max_marker_range:
                 reject("out_of_range", d.marker_id, f"{distance:.3g} m away, beyond the {self.max_marker_range:.2f} m "
                        f"detection range of {self.station.marker_size * 1e3:.0f} mm markers")

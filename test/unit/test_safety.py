@@ -707,3 +707,32 @@ def test_wrong_parameters_are_named(values, name):
     with pytest.raises(ConfigError) as error:
         LidarSafetyParams.from_params(values, prefix="/lidarSafety/")
     assert error.value.name == name
+
+
+# -- the core's shortcuts give what the general path gives --------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sampled_from([INF, 0.3, 0.6, 2.0, 5.0, -INF, NAN]), min_size=10, max_size=40),
+       st.floats(0.0, 1.5), st.floats(-1.2, 1.2), st.floats(-math.pi, math.pi), st.booleans())
+def test_the_core_judges_a_scan_as_its_parts_do(choices, x, y, yaw, all_free):
+    """LidarSafetyCore.on_scan (cached bins, the all-free shortcut, stations culled by reach)
+    against mask_stations on every station and resample computed afresh."""
+    from leela_docking.safety import LidarSafetyCore, LidarSafetyParams
+    from leela_docking.station import StationDatabase
+    stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..",
+                                                           "config", "stations.yaml"))
+    core = LidarSafetyCore(LidarSafetyParams(), stations, 0.0)
+    n = 361
+    ranges = np.full(n, INF) if all_free else np.resize(np.array(choices), n)
+    scan = dict(angle_min=-math.pi, angle_increment=2 * math.pi / (n - 1), range_min=0.15, range_max=12.0)
+    map_T_lidar = pose3(x, y, yaw)
+    verdict = core.on_scan(1.0, ranges, scan["angle_min"], math.pi, scan["angle_increment"],
+                           scan["range_min"], scan["range_max"], LidarMount(), map_T_lidar)
+    boxes = [(StationBox(*s.body()), station_pose_3d(*s.pose).inverse().compose(map_T_lidar))
+             for s in stations]
+    expected_mask = mask_stations(ranges, stations=boxes, margin=LidarSafetyParams().station_mask_margin,
+                                  inverted=True, **scan)
+    expected = resample(expected_mask.ranges, **scan)
+    assert verdict.masked == expected_mask.masked
+    assert np.array_equal(verdict.resampled.nearest, expected.nearest)
+    assert verdict.resampled[1:] == expected[1:]
+    assert verdict.code == LEELA.classify(expected.nearest)

@@ -296,3 +296,28 @@ def test_parameter_checks():
     with pytest.raises(ConfigError, match="l/room_max_x': is no longer a parameter: .*config/rooms.yaml"):
         dataclass_from_params(LidarParams, {"room_max_x": 2.66}, "l/", LIDAR_CHECKS, LIDAR_MOVED)
     check_lidar_params(LidarParams())
+
+
+# -- the horizon (the lockstep world casts only what lidarSafety's zones can see) ---------------
+@pytest.mark.parametrize("pose", [Pose2D(0.5, -0.5, 0.3), Pose2D(-0.7, 0.6, 2.0),    # near walls
+                                  Pose2D(1.0, -0.5, -1.0)])                        # open floor
+@pytest.mark.parametrize("horizon", [0.3, 0.6, 1.2])
+def test_a_horizon_keeps_the_draws_and_every_reading_within_it(pose, horizon):
+    world = LidarWorld(np.vstack([ROOM, circle_segments(0.9, -0.1, 0.06)]))
+    params = LidarParams()
+    full_lidar, near_lidar = SimulatedLidar(params, rng(4)), SimulatedLidar(params, rng(4))
+    mount = LaserMount.planar(0.05, 0.0)
+    for _ in range(3):     # the next scans too: the same random stream
+        full = full_lidar.scan(world, pose, mount)
+        near = near_lidar.scan(world, pose, mount, horizon=horizon)
+        assert len(full.ranges) == len(near.ranges)
+        within = np.abs(full.ranges) <= horizon - 0.05     # noise: a few mm
+        assert np.array_equal(full.ranges[within], near.ranges[within])
+        assert np.all(np.isposinf(near.ranges[np.abs(full.ranges) > horizon + 0.05]))
+    assert full_lidar.rng.random() == near_lidar.rng.random()
+
+
+def test_nothing_within_the_horizon_reads_plus_inf_everywhere():
+    scan = SimulatedLidar(LidarParams(), rng(2)).scan(LidarWorld(ROOM), Pose2D(1.0, -0.5, 0.0),
+                                                     LaserMount.planar(), horizon=0.5)
+    assert np.all(np.isposinf(scan.ranges)) and len(scan.ranges) >= LidarParams().beams_min

@@ -221,6 +221,12 @@ class Battery:
         ``charger_enabled`` (None: unchanged); the reading at ``now`` with the new inputs.
         Contact ending, or the charger being disabled, ends the charge session: the next
         one starts again in constant current. ValueError if ``now`` is before the last call."""
+        self.advance(now, contact, charger_enabled)
+        return self.reading()
+
+    def advance(self, now: float, contact: Optional[bool] = None,
+                charger_enabled: Optional[bool] = None) -> None:
+        """``update`` without the reading (for a caller that reads it less often)."""
         self._advance(now)
         was = self.delivering
         if contact is not None:
@@ -230,7 +236,6 @@ class Battery:
         if not self.delivering or not was:
             self.floating = False
         self._settle_phase()
-        return self.reading()
 
     def set_soc(self, now: float, soc: float) -> BatteryReading:
         """Put the state of charge at ``soc`` (0..1) from ``now`` on (tests, fault injection)."""

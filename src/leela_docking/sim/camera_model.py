@@ -235,10 +235,14 @@ class _StationGeometry(NamedTuple):
 
 
 _GEOMETRY: dict = {}
+_BY_OBJECT: dict = {}     # id(station) -> (station, geometry): Stations are frozen
 
 
 def _station_geometry(station: Station) -> _StationGeometry:
     """The station's markers in the map, computed once per station (and pose)."""
+    known = _BY_OBJECT.get(id(station))
+    if known is not None and known[0] is station:
+        return known[1]
     key = (station.name, tuple(station.pose), station.marker_size,
            tuple((m.id, m.y, m.z) for m in station.markers))
     g = _GEOMETRY.get(key)
@@ -252,4 +256,7 @@ def _station_geometry(station: Station) -> _StationGeometry:
         g = _GEOMETRY[key] = _StationGeometry(
             tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
             np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
+    if len(_BY_OBJECT) > 256:
+        _BY_OBJECT.clear()
+    _BY_OBJECT[id(station)] = (station, g)
     return g

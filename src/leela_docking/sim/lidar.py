@@ -152,13 +152,74 @@ LIDAR_MOVED = {"station_width": body_home("face_width"), "station_depth": body_h
                "room_max_y": ROOM_HOME}
 
 
+class SegmentGeometry:
+    """Segments (M, 4: x0, y0, x1, y1, map, m) with what every cast and distance needs of them
+    computed once, as the rows of one (6, M) array: their starts ``x0``, ``y0``, direction
+    vectors ``ex``, ``ey``, squared lengths (1 where a segment is a point) and lengths."""
+
+    __slots__ = ("cols",)
+
+    def __init__(self, cols: np.ndarray):
+        self.cols = cols
+
+    @staticmethod
+    def of(segments: np.ndarray) -> "SegmentGeometry":
+        segments = np.asarray(segments, dtype=float).reshape(-1, 4)
+        ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+        length2 = ex * ex + ey * ey
+        return SegmentGeometry(np.array([segments[:, 0], segments[:, 1], ex, ey,
+                                         np.where(length2 > 0.0, length2, 1.0), np.hypot(ex, ey)]))
+
+    def __len__(self) -> int:
+        return self.cols.shape[1]
+
+    def select(self, keep: np.ndarray) -> "SegmentGeometry":
+        """The segments where ``keep`` (a boolean mask) is True."""
+        return SegmentGeometry(self.cols[:, keep])
+
+    def distance(self, point: Sequence[float]) -> np.ndarray:
+        """Distance (m) from ``point`` (x, y) to each segment."""
+        start_x, start_y, ex, ey, length2, _ = self.cols
+        x0, y0 = start_x - point[0], start_y - point[1]
+        u = np.clip(-(x0 * ex + y0 * ey) / length2, 0.0, 1.0)
+        return np.hypot(x0 + u * ex, y0 + u * ey)
+
+    def cast(self, origin: Sequence[float], angles: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """``cast`` against these segments."""
+        angles = np.asarray(angles, dtype=float)
+        n, m = len(angles), len(self)
+        if m == 0:
+            return np.full(angles.shape, INF), np.zeros(angles.shape)
+        # Segments along axis 0 (M, 1), rays along axis 1 (1, N): numpy is fastest this way round.
+        cols = self.cols[:, :, None]
+        ex, ey = cols[2], cols[3]
+        c, s = np.cos(angles)[None, :], np.sin(angles)[None, :]           # ray directions
+        px, py = cols[0] - origin[0], cols[1] - origin[1]                  # segment starts
+        # origin + t d = start + u e: t = (w x e) / (d x e), u = (w x d) / (d x e), w = start - origin.
+        denom = c * ey - s * ex                                            # (M, N)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # A ray parallel to a segment (denom 0) gets an infinite or NaN u: never a hit.
+            t = (px * ey - py * ex) / denom
+            u = (px * s - py * c) / denom
+            t[~((t > 0.0) & (u >= 0.0) & (u <= 1.0))] = INF
+        if m == 1:
+            nearest = np.zeros(n, dtype=np.intp)
+            ranges = t[0]
+        else:
+            nearest = t.argmin(axis=0)
+            ranges = t[nearest, np.arange(n)]
+        cos_incidence = np.abs(denom[nearest, np.arange(n)]) / self.cols[5][nearest]
+        cos_incidence[~np.isfinite(ranges)] = 0.0
+        return ranges, cos_incidence
+
+
 class LidarWorld:
     """Fixed segments plus named run-time obstacles, all in the map (m)."""
 
     def __init__(self, fixed: np.ndarray):
         self.fixed = np.asarray(fixed, dtype=float).reshape(-1, 4)
         self.dynamic: Dict[str, np.ndarray] = {}
-        self._all: Optional[np.ndarray] = None
+        self._all: Optional[SegmentGeometry] = None
 
     @staticmethod
     def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]],
@@ -188,19 +249,20 @@ class LidarWorld:
         self._all = None
 
     @property
-    def segments(self) -> np.ndarray:
+    def geometry(self) -> SegmentGeometry:
+        """All segments (fixed and run-time) with their precomputed geometry."""
         if self._all is None:
-            self._all = np.vstack([self.fixed] + list(self.dynamic.values()))
+            self._all = SegmentGeometry.of(self.segments)
         return self._all
+
+    @property
+    def segments(self) -> np.ndarray:
+        return np.vstack([self.fixed] + list(self.dynamic.values()))
 
 
 def segment_distance(point: Sequence[float], segments: np.ndarray) -> np.ndarray:
     """Distance (m) from ``point`` (x, y) to each segment (M, 4: x0, y0, x1, y1)."""
-    x0, y0 = segments[:, 0] - point[0], segments[:, 1] - point[1]
-    ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
-    length2 = ex * ex + ey * ey
-    u = np.clip(-(x0 * ex + y0 * ey) / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
-    return np.hypot(x0 + u * ex, y0 + u * ey)
+    return SegmentGeometry.of(segments).distance(point)
 
 
 def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
@@ -211,29 +273,7 @@ def cast(origin: Sequence[float], angles: np.ndarray, segments: np.ndarray
     angle there (|ray . segment normal|; 0 where nothing is hit). A ray along a segment or
     starting on one does not hit it (t > 0 strictly).
     """
-    angles = np.asarray(angles, dtype=float)
-    if len(segments) == 0:
-        return np.full(angles.shape, INF), np.zeros(angles.shape)
-    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]           # ray directions (N, 1)
-    px, py = segments[:, 0] - origin[0], segments[:, 1] - origin[1]   # segment starts (M,)
-    ex, ey = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
-    # origin + t d = start + u e: t = (w x e) / (d x e), u = (w x d) / (d x e), w = start - origin.
-    denom = c * ey - s * ex                                            # (N, M)
-    parallel = denom == 0.0
-    inverse = 1.0 / np.where(parallel, 1.0, denom)
-    t = (px * ey - py * ex) * inverse
-    u = (px * s - py * c) * inverse
-    t = np.where((t > 0.0) & (u >= 0.0) & (u <= 1.0) & ~parallel, t, INF)
-    if t.shape[1] == 1:
-        nearest = np.zeros(len(angles), dtype=np.intp)
-        ranges = t[:, 0]
-    else:
-        nearest = t.argmin(axis=1)
-        ranges = np.take_along_axis(t, nearest[:, None], axis=1)[:, 0]
-    hit = np.isfinite(ranges)
-    cos_incidence = np.where(hit, np.abs(np.take_along_axis(denom, nearest[:, None], axis=1)[:, 0])
-                             / np.hypot(ex, ey)[nearest], 0.0)
-    return ranges, cos_incidence
+    return SegmentGeometry.of(segments).cast(origin, angles)
 
 
 # -- the lidar's mounting ---------------------------------------------------------------------------
@@ -300,15 +340,24 @@ class SimulatedLidar:
         p = self.p
         n = int(beams if beams is not None else self.rng.integers(p.beams_min, p.beams_max + 1))
         increment = 2.0 * math.pi / (n - 1)
-        nominal = -math.pi + increment * np.arange(n)
-        true_angles = nominal + self.rng.normal(0.0, math.radians(p.angle_jitter_deg), n) \
-            if p.angle_jitter_deg > 0 else nominal
+        jitter = self.rng.normal(0.0, math.radians(p.angle_jitter_deg), n) if p.angle_jitter_deg > 0 else 0.0
         ox, oy = map_T_base.transform_point(mount.x, mount.y)
-        directions = map_T_base.yaw + mount.base_directions(true_angles)
-        segments = world.segments
+        segments = world.geometry
         if horizon is not None:
-            segments = segments[segment_distance((ox, oy), segments) <= horizon]
-        true_ranges, cos_incidence = cast((ox, oy), directions, segments)
+            segments = segments.select(segments.distance((ox, oy)) <= horizon)
+            if len(segments) == 0:
+                # Nothing within reach: every reading is +inf whatever the noise. The same random
+                # draws as below are made, so that the next scans stay the same.
+                self.rng.normal(0.0, 1.0, n)
+                self.rng.random(n)
+                self.rng.random(n)
+                return LidarScan(-math.pi, math.pi, increment, np.full(n, INF), np.zeros(n),
+                                 p.range_min, p.range_max)
+        true_angles = -math.pi + increment * np.arange(n) + jitter
+        directions = map_T_base.yaw + mount.base_directions(true_angles)
+        true_ranges, cos_incidence = segments.cast((ox, oy), directions)
+        if horizon is not None:
+            true_ranges[true_ranges > horizon] = INF      # a far part of a near wall: left out too
         sigma = p.range_noise + p.range_noise_fraction * np.where(np.isfinite(true_ranges),
                                                                    true_ranges, 0.0)
         noise = self.rng.normal(0.0, 1.0, n) * sigma

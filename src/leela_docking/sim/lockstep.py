@@ -188,10 +188,11 @@ class LockstepWorld:
         self.safety_mount = LidarMount.from_quaternion(laser_mount.translation, laser_mount.quaternion())
         self.base_T_laser = laser_mount
         self.safety = safety
-        # Beyond this (m) no lidar return can fall in a zone: cast the scans that far only.
+        # Beyond this (m) from the lidar no return can fall in a zone: cast the scans that far
+        # only. The farthest zone corner, plus 0.1 m for the bins' over-reach (range x 1 deg, < 1
+        # cm here), the range noise (about 3 mm at 0.5 m) and the beams' angle jitter.
         zones = (safety.p.dock_zone(), safety.p.undock_zone())
-        self.scan_horizon = (max(math.hypot(max(z[0], z[2]), z[1]) for z in zones)
-                             + math.hypot(self.laser_mount.x, self.laser_mount.y) + 0.5)
+        self.scan_horizon = max(math.hypot(max(z[0], z[2]), z[1]) for z in zones) + 0.1
         self.navigation = navigation
         self.timing = timing
         self.faults = faults

@@ -49,8 +49,9 @@ class Simulator:
         self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
         self.battery = Battery(battery, self.time)
         self.charger_enabled = bool(charger_enabled)
-        self.battery_reading: BatteryReading = self.battery.update(self.time, self.endstop,
-                                                                   self.charger_enabled)
+        self._touching: Optional[Station] = None
+        self._touching_pose: Optional[Pose2D] = None
+        self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
     def set_command(self, v: float, w: float) -> None:
         """The motor board's input: kept until the next call. ValueError if not finite."""
@@ -59,7 +60,7 @@ class Simulator:
     def set_charger_enabled(self, enabled: bool) -> None:
         """Whether the station's charger delivers while the endstop is closed (from now on)."""
         self.charger_enabled = bool(enabled)
-        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
+        self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
     def teleport(self, pose: Pose2D) -> None:
         """Put the robot at ``pose`` (map), standing still, with the last command forgotten.
@@ -68,7 +69,7 @@ class Simulator:
         self.truth = pose
         self.odom = pose
         self.blocked = False
-        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
+        self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
     def step(self, dt: float) -> None:
         """Advance the physics by ``dt`` (s)."""
@@ -84,7 +85,12 @@ class Simulator:
             self.odom = integrate(self.odom, v, w, dt)
         self.truth = allowed
         self.time += dt
-        self.battery_reading = self.battery.update(self.time, self.endstop, self.charger_enabled)
+        self.battery.advance(self.time, self.endstop, self.charger_enabled)
+
+    @property
+    def battery_reading(self) -> BatteryReading:
+        """The battery now (as of the last step, teleport or charger change)."""
+        return self.battery.reading()
 
     def scan(self, mount: LaserMount) -> LidarScan:
         """One lidar scan from the ground truth, the lidar mounted at ``mount`` (base_T_laser)."""
@@ -102,4 +108,12 @@ class Simulator:
     @property
     def endstop(self) -> bool:
         """True while the plates touch a station's plates, aligned within its tolerances."""
-        return touching_station(self.stations, self.truth, self.world) is not None
+        return self.touching is not None
+
+    @property
+    def touching(self) -> Optional[Station]:
+        """The station whose plates the robot's touch (closing the endstop), or None."""
+        if self._touching_pose is not self.truth:        # computed once per pose
+            self._touching = touching_station(self.stations, self.truth, self.world)
+            self._touching_pose = self.truth
+        return self._touching

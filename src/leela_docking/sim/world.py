@@ -69,7 +69,8 @@ def _far_from(station: Station, pose: Pose2D, params: WorldParams) -> bool:
     """True when the robot's plates cannot reach the station's face from ``pose`` (a cheap
     bound, so that the exact tests run only near a station)."""
     reach = abs(params.robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
-    return math.hypot(pose.x - station.pose.x, pose.y - station.pose.y) > reach
+    dx, dy = pose.x - station.pose.x, pose.y - station.pose.y
+    return dx * dx + dy * dy > reach * reach
 
 
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
