@@ -144,11 +144,17 @@ def rigid_fit_2d(model: np.ndarray, observed: np.ndarray) -> Pose2D:
     observed = np.asarray(observed, dtype=float)
     if model.shape != observed.shape or model.ndim != 2 or model.shape[1] != 2 or len(model) < 2:
         raise ValueError("rigid_fit_2d needs two (N, 2) arrays with N >= 2")
-    cm, co = model.mean(axis=0), observed.mean(axis=0)
-    a, b = model - cm, observed - co
+    # Plain floats: N is a few markers, where numpy's per-call cost is all there is.
+    mx, my = model[:, 0].tolist(), model[:, 1].tolist()
+    ox, oy = observed[:, 0].tolist(), observed[:, 1].tolist()
+    n = len(mx)
+    cm = (sum(mx) / n, sum(my) / n)
+    co = (sum(ox) / n, sum(oy) / n)
+    ax, ay = [v - cm[0] for v in mx], [v - cm[1] for v in my]
+    bx, by = [v - co[0] for v in ox], [v - co[1] for v in oy]
     # The optimal rotation angle maximises sum(b . R a): atan2 of the cross and dot sums.
-    cross = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
-    dot = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
+    cross = sum(ax[i] * by[i] - ay[i] * bx[i] for i in range(n))
+    dot = sum(ax[i] * bx[i] + ay[i] * by[i] for i in range(n))
     yaw = math.atan2(cross, dot)
     c, s = math.cos(yaw), math.sin(yaw)
     tx = co[0] - (c * cm[0] - s * cm[1])

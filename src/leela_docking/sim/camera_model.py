@@ -134,7 +134,7 @@ def add_noise(camera_T_marker: Transform3D, params: CameraParams,
               rng: np.random.Generator) -> Transform3D:
     """The true pose with gaussian position noise (growing with d^2, mostly along the view ray)
     and gaussian rotation noise about the marker's own axes (growing with d)."""
-    tx, ty, tz = (float(v) for v in camera_T_marker.translation)
+    tx, ty, tz = camera_T_marker.translation.tolist()
     d = math.sqrt(tx * tx + ty * ty + tz * tz)
     ax, ay, az = tx / d, ty / d, tz / d
     # Two unit vectors across the view ray.
@@ -201,11 +201,15 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
             distance = math.sqrt(x * x + y * y + z * z)
             if z <= 0.0 or not g.d_min <= distance <= g.d_max * range_scale:
                 continue
-            rotation = R @ g.rotations[i]                                 # camera_R_marker
-            (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation.tolist()
             # The view angle: the marker's normal (its z axis) against the ray to the camera.
+            nx, ny, nz = g.normal_list[i]
+            m02 = r00 * nx + r01 * ny + r02 * nz
+            m12 = r10 * nx + r11 * ny + r12 * nz
+            m22 = r20 * nx + r21 * ny + r22 * nz
             if -(m02 * x + m12 * y + m22 * z) / distance < cos_view_min:
                 continue
+            rotation = R @ g.rotations[i]                                 # camera_R_marker
+            (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation.tolist()
             corners = g.corner_list if params.require_all_corners else ((0.0, 0.0),)
             inside = True
             for u, v in corners:         # marker-frame (u, v, 0) -> camera frame
@@ -228,6 +232,7 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
 class _StationGeometry(NamedTuple):
     ids: Tuple[int, ...]
     centre_list: tuple         # (x, y, z) of each marker centre in the map
+    normal_list: tuple         # (x, y, z) of each marker's normal (its z axis) in the map
     rotations: np.ndarray      # (M, 3, 3) map_R_marker
     corner_list: tuple         # (u, v) of the four corners in the marker frame
     d_min: float
@@ -255,6 +260,7 @@ def _station_geometry(station: Station) -> _StationGeometry:
         d_min, d_max = detection_range(station.marker_size)
         g = _GEOMETRY[key] = _StationGeometry(
             tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
+            tuple(tuple(p.rotation[:, 2].tolist()) for p in poses),
             np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
     if len(_BY_OBJECT) > 256:
         _BY_OBJECT.clear()
