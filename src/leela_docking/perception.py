@@ -37,14 +37,20 @@ def observation_from_camera(marker_id: int, base_T_camera: Transform3D,
     Returns None when the pose is not finite or the marker's normal is (nearly) vertical, so no
     planar heading can be read from it.
     """
-    if not (np.isfinite(camera_T_marker.rotation).all() and np.isfinite(camera_T_marker.translation).all()):
+    rotation, translation = camera_T_marker.rotation.tolist(), camera_T_marker.translation.tolist()
+    if not is_finite(*rotation[0], *rotation[1], *rotation[2], *translation):
         return None
-    base_T_marker = base_T_camera.compose(camera_T_marker)
-    normal = base_T_marker.rotation[:, 2]
-    if math.hypot(normal[0], normal[1]) < 0.3:  # normal more than ~73 deg from the floor plane
+    # base_T_marker = base_T_camera * camera_T_marker, its x, y and z axis only (plain floats: a
+    # frame has a few markers).
+    (b00, b01, b02), (b10, b11, b12) = base_T_camera.rotation[:2].tolist()
+    nx, ny, nz = rotation[0][2], rotation[1][2], rotation[2][2]
+    normal_x, normal_y = b00 * nx + b01 * ny + b02 * nz, b10 * nx + b11 * ny + b12 * nz
+    if math.hypot(normal_x, normal_y) < 0.3:  # normal more than ~73 deg from the floor plane
         return None
-    p = base_T_marker.translation
-    return MarkerObservation(marker_id, float(p[0]), float(p[1]), math.atan2(normal[1], normal[0]))
+    tx, ty, tz = translation
+    bx, by = base_T_camera.translation[:2].tolist()
+    return MarkerObservation(marker_id, b00 * tx + b01 * ty + b02 * tz + bx,
+                             b10 * tx + b11 * ty + b12 * tz + by, math.atan2(normal_y, normal_x))
 
 
 class StationEstimate(NamedTuple):

@@ -152,7 +152,10 @@ def add_noise(camera_T_marker: Transform3D, params: CameraParams,
                         tz + az * na + b3 * n1_ + e3 * n2_])
     rotation = camera_T_marker.rotation
     if s_rot > 0.0:
-        rotation = rotation @ np.array(_rotation_rows(z[3] * s_rot, z[4] * s_rot, z[5] * s_rot))
+        # rotation @ the noise rotation, in plain floats (numpy's per-call cost dominates 3x3)
+        noise = _rotation_rows(z[3] * s_rot, z[4] * s_rot, z[5] * s_rot)
+        rotation = np.array([[r0 * noise[0][j] + r1 * noise[1][j] + r2 * noise[2][j] for j in range(3)]
+                             for r0, r1, r2 in rotation.tolist()])
     return Transform3D(rotation, noisy_t)
 
 
