@@ -28,10 +28,18 @@ rate_window: 5.0               # s over which diagnostics count detections per s
 
 # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
 # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
-# marker in view; "3a" an arc to T tangent to the normal; "3b" as 3a with T as far out as possible.
+# marker in view; "3a" an arc to T tangent to the normal; "3b" as 3a with T as far out as possible;
+# "graceful" (not the thesis'): the smooth control law below, arriving along the normal.
 guidance: "2a"
 target_tolerance: 0.05         # m, 2a-3b: this near the target point T starts the final leg
 guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction and centre marker
+# guidance graceful: the smooth control law of Park and Kuipers (ICRA 2011), as Nav2's graceful
+# controller and opennav_docking use it, with their default gains.
+graceful_k_phi: 3.0            # 1, weight of the target's orientation in the reference heading
+graceful_k_delta: 2.0          # 1, gain of the heading toward the reference heading
+graceful_beta: 0.4             # 1, how fast the speed falls with the path's curvature ...
+graceful_lambda: 2.0           # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
+graceful_final_distance: 0.10  # m before the mating point: the final leg straight at the centre marker
 # The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
 # URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
 # the test loop do; setting robot_connector_x here stops the node with that message.

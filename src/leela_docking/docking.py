@@ -28,7 +28,7 @@ from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, Do
                      NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
                      StationNotFoundError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
-from .guidance import VARIANTS, distance_to_mating, make_guidance
+from .guidance import VARIANTS, GracefulParams, distance_to_mating, make_guidance
 from .robot_model import CONNECTOR_X_HOME, RobotGeometry, default_connector_x
 from .station import Station
 
@@ -48,6 +48,11 @@ class DockingParams:
     guidance: str = "2a"                  # guidance variant, one of guidance.VARIANTS
     target_tolerance: float = 0.05        # m, variants 2a-3b: this near T starts the final leg
     guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle driving direction vs centre marker
+    graceful_k_phi: float = 3.0           # 1, graceful: weight of the target's orientation
+    graceful_k_delta: float = 2.0         # 1, graceful: gain toward the reference heading
+    graceful_beta: float = 0.4            # 1, graceful: speed fall with curvature ...
+    graceful_lambda: float = 2.0          # 1, graceful: ... and its sharpness
+    graceful_final_distance: float = 0.10  # m, graceful: final leg from this far before mating
     # m, robot contact plates ahead of base_link: not a parameter, the URDF's connector_joint
     # (robot_model; from_params takes it from the robot geometry it is given)
     robot_connector_x: float = field(default_factory=default_connector_x)
@@ -90,7 +95,9 @@ class DockingParams:
     def from_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None) -> "DockingParams":
         """The state machine's parameters from ``source``; ``robot_connector_x`` from ``robot``
         (default: the package's URDF), never from ``source``."""
-        positive_fields = ("target_tolerance", "guidance_view_angle", "search_angular_speed", "search_turns", "search_timeout",
+        positive_fields = ("target_tolerance", "guidance_view_angle", "graceful_k_phi",
+                           "graceful_k_delta", "graceful_beta", "graceful_lambda",
+                           "graceful_final_distance", "search_angular_speed", "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
@@ -111,6 +118,11 @@ class DockingParams:
             source = dict(source, guidance=str(source["guidance"]))  # YAML reads `guidance: 1` as int
         params = dataclass_from_params(DockingParams, source, prefix, checks, MOVED_PARAMETERS)
         return replace(params, robot_connector_x=robot.connector_x) if robot is not None else params
+
+    def graceful_params(self) -> GracefulParams:
+        return GracefulParams(self.graceful_k_phi, self.graceful_k_delta, self.graceful_beta,
+                              self.graceful_lambda, self.graceful_final_distance, self.cruise_speed,
+                              self.min_speed, self.max_angular_speed)
 
     def heading_params(self) -> HeadingControllerParams:
         return HeadingControllerParams(self.cruise_speed, self.min_speed, self.slowdown_distance,
@@ -166,7 +178,7 @@ class DockingStateMachine:
         self.station = station
         self.mating_pose = station.mating_pose(params.robot_connector_x)
         self.guidance = make_guidance(params.guidance, station.target_distance, params.target_tolerance,
-                                      params.guidance_view_angle)
+                                      params.guidance_view_angle, params.graceful_params())
         self.heading_params = params.heading_params()
         self.limiter = VelocityLimiter(max(params.cruise_speed, params.undock_speed, params.mating_speed),
                                        max(params.max_angular_speed, params.search_angular_speed),
@@ -397,7 +409,7 @@ class DockingStateMachine:
             return self._mating(inputs)
         aim = self.guidance.aim(robot, self.mating_pose)
         return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
-                               curvature=aim.curvature)
+                               speed=p.cruise_speed * aim.speed_factor, curvature=aim.curvature)
 
     def _mating(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params

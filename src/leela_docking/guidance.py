@@ -10,11 +10,16 @@ control.py turns it into velocities.
 - 2b: as 2a with T as far from the station as still lets the camera keep the centre marker.
 - 3a: an arc to T, tangent to the normal at T, so no turn in place is needed there; then as 1.
 - 3b: as 3a with T as far as possible.
+- graceful (not the thesis'): Park and Kuipers' smooth control law ("A Smooth Control Law for
+  Graceful Motion of Differential Wheeled Mobile Robots in 2D Environment", ICRA 2011; the law
+  of Nav2's graceful controller and opennav_docking) to a point on the normal
+  ``final_distance`` before the mating point, arriving along the normal; then as 1.
 Thesis results on the real robot: 1 only on the normal; 2a robust; 2b unstable; 3a < 50 %; 3b ~25 %.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple, Optional, Tuple
 
 from .errors import ConfigError
@@ -26,6 +31,7 @@ class Aim(NamedTuple):
     distance: float           # m still to drive to the mating point (along the path)
     phase: str                # which leg of the variant is active, for logs and feedback
     curvature: float = 0.0    # 1/m, signed (+ left), of the path to follow now (arcs)
+    speed_factor: float = 1.0  # 0..1: the cruise speed times this (slower on sharp curves)
 
 
 def _aim_at(robot: Pose2D, x: float, y: float, distance: float, phase: str) -> Aim:
@@ -142,15 +148,80 @@ class TargetPoint:
         return _aim_at(robot, t, 0.0, remaining, "target_point")
 
 
-VARIANTS = ("1", "2a", "2b", "3a", "3b")
+@dataclass(frozen=True)
+class GracefulParams:
+    """Gains of the smooth control law (opennav_docking's defaults) and where it hands over."""
+
+    k_phi: float = 3.0            # 1, weight of the target's orientation in the reference heading
+    k_delta: float = 2.0          # 1, gain of the heading toward the reference heading
+    beta: float = 0.4             # 1, how fast the speed falls with the curvature ...
+    lam: float = 2.0              # 1, ... and how sharply: v = v_max / (1 + beta |k|^lambda)
+    final_distance: float = 0.10  # m before the mating point where the final leg starts
+    cruise_speed: float = 0.10    # m/s, the approach's top speed (DockingParams'), ...
+    min_speed: float = 0.03       # m/s, ... its slowest (unless the turn rate needs less) ...
+    max_angular_speed: float = 0.5  # rad/s, ... and turn rate: slower where the path curves more
+
+
+def graceful_curvature(robot: Pose2D, target: Pose2D, k_phi: float, k_delta: float) -> Tuple[float, float]:
+    """(curvature 1/m, signed + left; distance m) of the smooth control law from ``robot`` to
+    ``target`` (one frame), in egocentric polar coordinates: ``r`` the distance, ``phi`` the
+    target's heading and ``delta`` the robot's, both from the line of sight robot -> target.
+    The robot turns its heading toward ``atan(-k_phi phi)`` off the line of sight (a path that
+    arrives with the target's heading), at rate ``k_delta``."""
+    dx, dy = target.x - robot.x, target.y - robot.y
+    r = math.hypot(dx, dy)
+    if r < 1e-9:
+        return 0.0, 0.0
+    line_of_sight = math.atan2(dy, dx)
+    phi = wrap_angle(target.yaw - line_of_sight)
+    delta = wrap_angle(robot.yaw - line_of_sight)
+    turn = k_delta * (delta - math.atan(-k_phi * phi))
+    feedback = (1.0 + k_phi / (1.0 + (k_phi * phi) ** 2)) * math.sin(delta)
+    return -(turn + feedback) / r, r
+
+
+class Graceful:
+    """The smooth control law to a point ``final_distance`` before the mating point on the
+    normal, arriving facing the station; then the final leg straight at the centre marker (for
+    good, as in 2a) once within ``target_tolerance`` of the point. A robot nearer the face than
+    the point, off the normal, curves out and back onto the normal first."""
+
+    name = "graceful"
+
+    def __init__(self, params: GracefulParams, target_tolerance: float):
+        self.p = params
+        self.target_tolerance = target_tolerance
+        self.reset()
+
+    def reset(self) -> None:
+        self._final = False
+
+    def aim(self, robot: Pose2D, mating: Pose2D) -> Aim:
+        p = self.p
+        target = Pose2D(mating.x + p.final_distance, 0.0, math.pi)
+        if not self._final and robot.distance_to(target.x, 0.0) <= self.target_tolerance:
+            self._final = True
+        if self._final:
+            return _final_leg(robot, mating)
+        curvature, r = graceful_curvature(robot, target, p.k_phi, p.k_delta)
+        speed = max(min(p.min_speed, p.cruise_speed), p.cruise_speed / (1.0 + p.beta * abs(curvature) ** p.lam))
+        if abs(curvature) * speed > p.max_angular_speed:
+            speed = p.max_angular_speed / abs(curvature)     # slower still: keep to the curve
+        speed_factor = speed / p.cruise_speed
+        return Aim(0.0, r + p.final_distance, "graceful", curvature, speed_factor)
+
+
+VARIANTS = ("1", "2a", "2b", "3a", "3b", "graceful")
 
 
 def make_guidance(variant: str, target_distance: float, target_tolerance: float,
-                  view_angle: float = 0.4):
+                  view_angle: float = 0.4, graceful: GracefulParams = GracefulParams()):
     """The guidance law named ``variant`` (one of VARIANTS)."""
     variant = str(variant)
     if variant == "1":
         return StraightAtCentreMarker()
+    if variant == "graceful":
+        return Graceful(graceful, target_tolerance)
     if variant in VARIANTS:
         return TargetPoint(variant, target_distance, target_tolerance, view_angle)
     raise ConfigError("guidance", f"must be one of {list(VARIANTS)}, got {variant!r}")

@@ -5,7 +5,8 @@ from hypothesis import assume, given, strategies as st
 
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.guidance import TargetPoint, VARIANTS, arc_to_target, make_guidance
+from leela_docking.guidance import (GracefulParams, TargetPoint, VARIANTS, arc_to_target, graceful_curvature,
+                                   make_guidance)
 
 MATING = Pose2D(0.18, 0.0, math.pi)
 
@@ -70,9 +71,59 @@ def test_arc_variant_feeds_curvature_forward():
 def test_unknown_variant():
     with pytest.raises(ConfigError, match="guidance"):
         make_guidance("4", 0.45, 0.05)
-    assert VARIANTS == ("1", "2a", "2b", "3a", "3b")
+    assert VARIANTS == ("1", "2a", "2b", "3a", "3b", "graceful")
 
 
 def test_arc_that_loses_the_marker_anyway_takes_the_nearest_target():
     # Far off the normal the arc's first heading points away from the station at any T.
     assert TargetPoint("3b", 0.30, 0.05, view_angle=0.35).place_target(Pose2D(0.9, 0.25, math.pi)) == 0.30
+
+
+# -- graceful: the smooth control law --------------------------------------------------------------
+def test_graceful_on_the_normal_drives_straight():
+    curvature, r = graceful_curvature(Pose2D(0.9, 0.0, math.pi), Pose2D(0.28, 0.0, math.pi), 3.0, 2.0)
+    assert curvature == pytest.approx(0.0, abs=1e-12) and r == pytest.approx(0.62)
+
+
+def test_graceful_turns_toward_the_normal_from_either_side():
+    target = Pose2D(0.28, 0.0, math.pi)
+    left = graceful_curvature(Pose2D(1.0, 0.3, math.pi), target, 3.0, 2.0)[0]
+    right = graceful_curvature(Pose2D(1.0, -0.3, math.pi), target, 3.0, 2.0)[0]
+    # Heading pi at y > 0: turning left (+) points the robot toward -y, the normal.
+    assert left > 0.0 and right == pytest.approx(-left)
+
+
+def drive(guidance, start, dt=0.05, limit=60.0):
+    """An ideal unicycle following the guidance with the docking defaults' heading control until
+    the final leg starts; the pose there (or None if it never starts)."""
+    from leela_docking.control import heading_control
+    from leela_docking.docking import DockingParams
+    from leela_docking.sim.diff_drive import integrate
+    p = DockingParams()
+    params, robot = p.heading_params(), start
+    for _ in range(int(limit / dt)):
+        aim = guidance.aim(robot, MATING)
+        if aim.phase == "centre_marker":
+            return robot
+        cmd = heading_control(aim.heading_error, aim.distance, params, speed=p.cruise_speed * aim.speed_factor,
+                              curvature=aim.curvature)
+        robot = integrate(robot, cmd.linear, cmd.angular, dt)
+    return None
+
+
+@pytest.mark.parametrize("distance", [0.6, 0.8, 1.1, 1.5])
+@pytest.mark.parametrize("off_normal_deg", [-60, -30, 0, 30, 60])
+@pytest.mark.parametrize("heading_off_deg", [-30, 0, 30])
+def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_normal_deg, heading_off_deg):
+    """Most of the wide suite's funnel (0.6-1.5 m from the face, +-60 deg off the normal, heading
+    +-30 deg from facing the station): the final leg starts on the normal, facing the station.
+    Nearer the face off the normal there is no room to turn onto it: that needs a back-off."""
+    a = math.radians(off_normal_deg)
+    x, y = distance * math.cos(a), distance * math.sin(a)
+    facing = math.atan2(-y, -x)
+    g = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams())
+    end = drive(g, Pose2D(x, y, wrap_angle(facing + math.radians(heading_off_deg))))
+    assert end is not None, "the final leg never started"
+    assert abs(end.y) < 0.02                           # m off the normal
+    assert abs(wrap_angle(end.yaw - math.pi)) < math.radians(8)
+    assert end.x == pytest.approx(MATING.x + GracefulParams().final_distance, abs=0.06)
