@@ -14,6 +14,7 @@ session_log: ""                # file for every docking-session input and output
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
+estimate_max_age: 30.0         # s without a detection after which the station estimate is dropped
 
 # Inputs are fresh or unsafe (ages on the ROS clock, from the message's arrival).
 obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
@@ -47,7 +48,10 @@ search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detec
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
 search_timeout: 100.0          # s of searching before STATION_NOT_FOUND
 centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
-markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST
+markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST ...
+blind_time: 0.0                # s, ... unless the approach may go on blind (on the odometry-carried
+blind_distance: 0.0            # m   estimate) this long and this far; 0: the thesis' rule
+reacquire_timeout: 0.0         # s of turning toward the estimated station before MARKERS_LOST (0: none)
 docking_timeout: 90.0          # s for the approach -> DOCKING_TIMEOUT
 mating_start_distance: 0.06    # m before contact where the approach turns into MATING
 mating_speed: 0.04             # m/s, forward speed while mating

@@ -60,7 +60,11 @@ class DockingParams:
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
     search_timeout: float = 100.0         # s of searching before STATION_NOT_FOUND
     centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen this long
-    markers_lost_timeout: float = 1.5     # s without any station marker -> MARKERS_LOST
+    markers_lost_timeout: float = 1.5     # s without any station marker -> MARKERS_LOST ...
+    blind_time: float = 0.0               # s, ... unless the approach may go on blind this long on
+    blind_distance: float = 0.0           # m, ... the odometry-carried estimate and this far (0: the thesis)
+    reacquire_timeout: float = 0.0        # s of turning toward the estimated station before
+                                          #   MARKERS_LOST (0: none, the thesis)
     docking_timeout: float = 90.0         # s for the approach to the mating start
     mating_start_distance: float = 0.06   # m before contact where the approach becomes MATING
     mating_speed: float = 0.04            # m/s forward while mating
@@ -107,6 +111,8 @@ class DockingParams:
                            "undock_docked_distance")
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
+                       "blind_time": non_negative, "blind_distance": non_negative,
+                       "reacquire_timeout": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
                        "contact_debounce": non_negative, "charging_current_threshold": non_negative,
                        "charging_voltage_threshold": non_negative,
@@ -226,6 +232,10 @@ class DockingStateMachine:
         self._debouncing = False                         # endstop closed, not yet counted
         self._halt = False                               # this period's stop is immediate
         self._endstop_unknown_since: Optional[float] = None
+        self._blind_seen = -math.inf                     # last_marker_seen the blind leg counts from
+        self._blind_path = 0.0                           # m driven since then (odometry)
+        self._blind_last_pose: Optional[Pose2D] = None
+        self._reacquire_since: Optional[float] = None    # re-acquire turn started
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
@@ -397,10 +407,48 @@ class DockingStateMachine:
             raise StationNotFoundError(f"centre marker not seen in {p.search_timeout:g} s of searching")
         return Twist2D(0.0, p.search_angular_speed)
 
+    def _blind(self, inputs: DockingInputs) -> Optional[Twist2D]:
+        """None while the approach may go on: markers seen within ``markers_lost_timeout``, or a
+        blind leg on the odometry-carried estimate within ``blind_time`` and ``blind_distance``.
+        Beyond, the re-acquire turn toward where the station should be (``reacquire_timeout``),
+        then MarkersLostError."""
+        p = self.params
+        if inputs.station_pose is None:
+            raise MarkersLostError("no station estimate: the station was never seen")
+        pose = inputs.odom_pose
+        if inputs.last_marker_seen != self._blind_seen:     # a new detection: no longer blind
+            self._blind_seen = inputs.last_marker_seen
+            self._blind_path = 0.0
+            self._reacquire_since = None
+        elif self._blind_last_pose is not None:
+            self._blind_path += math.hypot(pose.x - self._blind_last_pose.x, pose.y - self._blind_last_pose.y)
+        self._blind_last_pose = pose
+        blind_for = inputs.now - inputs.last_marker_seen
+        if blind_for <= p.markers_lost_timeout or (blind_for <= p.blind_time
+                                                   and self._blind_path <= p.blind_distance):
+            return None
+        lost = f"no station marker seen for more than {p.markers_lost_timeout} s"
+        if p.blind_time > 0.0:
+            lost += (f" ({blind_for:.1f} s and {self._blind_path:.2f} m blind; limits {p.blind_time:g} s, "
+                     f"{p.blind_distance:g} m)")
+        if p.reacquire_timeout <= 0.0:
+            raise MarkersLostError(lost)
+        if self._reacquire_since is None:
+            self._reacquire_since = inputs.now
+        if inputs.now - self._reacquire_since > p.reacquire_timeout:
+            raise MarkersLostError(f"{lost}, and a {p.reacquire_timeout:g} s re-acquire turn toward the "
+                                   f"estimated station found nothing")
+        # Turn in place toward the station's centre, as estimated, at the searching rate.
+        robot = inputs.station_pose
+        error = wrap_angle(robot.bearing_to(0.0, 0.0) - robot.yaw)
+        self._notice = f"markers lost: turning {math.degrees(error):.0f} deg toward the estimated station"
+        return Twist2D(0.0, max(-p.search_angular_speed, min(p.search_angular_speed, p.heading_gain * error)))
+
     def _docking(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
-        if inputs.now - inputs.last_marker_seen > p.markers_lost_timeout or inputs.station_pose is None:
-            raise MarkersLostError(f"no station marker seen for more than {p.markers_lost_timeout} s")
+        turn = self._blind(inputs)
+        if turn is not None:
+            return turn
         if self._active_time > p.docking_timeout:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose

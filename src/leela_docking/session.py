@@ -60,6 +60,7 @@ class SessionParams:
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
     tracker_reset_angle: float = 0.35     # rad, likewise for its heading
+    estimate_max_age: float = 30.0        # s without a detection after which the station estimate is dropped
     odometry_history: float = 3.0         # s of odometry kept to place camera frames in time
     marker_stamp_tolerance: float = 0.5   # s a detection may lie outside the odometry history
     marker_range_per_size: float = 80.0   # detection range / marker side (50 mm -> 4.0 m; Table 6.3: 2.5 m)
@@ -282,7 +283,10 @@ class DockingSession:
 
     # -- goals -------------------------------------------------------------------------------
     def start(self, command: int, now: float) -> None:
+        """Begin a goal, from a clean station estimate: what the camera saw before the goal (the
+        robot may have been carried, teleported or relocalised since) is not used."""
         self.machine.start(command, now)
+        self.tracker.reset()
 
     def cancel(self, result: DockingResult = DockingResult.PREEMPTED, message: str = "goal cancelled") -> DockingOutput:
         return self.machine.cancel(result, message)
@@ -296,6 +300,8 @@ class DockingSession:
         p = self.params
         latest = self.odometry.latest
         odom_stamp, odom_pose = latest if latest else (-math.inf, None)
+        if self.tracker.odom_T_station is not None and now - self.tracker.last_seen > p.estimate_max_age:
+            self.tracker.reset()        # odometry drift makes an estimate this old worthless
         station_pose = self.tracker.station_T_base(odom_pose) if odom_pose is not None else None
         if self.obstacle.fresh(now, p.obstacle_max_age):
             obstacle, note = self.obstacle.value, ""
