@@ -468,3 +468,72 @@ def test_a_closed_endstop_stops_a_searching_turn_at_once():
     drive_until(w, lambda o: o.command.angular >= w.params.search_angular_speed)
     w.endstop = True
     assert w.step().command == Twist2D()
+
+
+# -- blind legs and the re-acquire turn (issue 9) -------------------------------------------------
+def test_a_blind_leg_within_its_limits_goes_on_to_dock():
+    """The markers leave the view mid-approach: on the odometry-carried estimate the robot drives
+    on (up to blind_time and blind_distance) and docks once they are back."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), blind_time=10.0, blind_distance=1.0)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION and w.robot.x < 0.9)
+    w.visible = False
+    drive_until(w, lambda o: w.now > 3.0 * w.params.markers_lost_timeout + 1.0)   # well past 1.5 s
+    assert w.sm.result is None and w.robot.x < 0.7          # still approaching, blind
+    w.visible = True
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+@pytest.mark.parametrize("limit", ["blind_time", "blind_distance"])
+def test_a_blind_leg_past_its_limit_is_markers_lost_without_a_re_acquire_turn(limit):
+    kw = dict(blind_time=20.0, blind_distance=2.0)
+    kw[limit] = {"blind_time": 3.0, "blind_distance": 0.2}[limit]
+    w = World(robot=Pose2D(1.2, 0.0, math.pi), **kw)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    w.visible = False
+    start, lost_at = w.robot, w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.MARKERS_LOST and "blind" in out.message
+    if limit == "blind_time":
+        assert 3.0 <= w.now - lost_at <= 3.0 + 2 * DT
+    else:
+        assert 0.2 <= start.distance_to(w.robot.x, w.robot.y) <= 0.2 + 0.1 * DT + 0.01
+
+
+def test_the_re_acquire_turn_faces_the_estimated_station_and_finds_it():
+    """Blind too long: the robot turns in place toward where the estimate puts the station, sees
+    it again and docks."""
+    w = World(robot=Pose2D(0.9, 0.1, math.pi), reacquire_timeout=30.0)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    w.robot = Pose2D(w.robot.x, w.robot.y, w.robot.yaw + math.radians(70))   # a bump
+    w.visible = False                                                           # and a blackout
+    drive_until(w, lambda o: "turning" in o.notice)
+    for _ in range(5):                  # past the ramp from the approach's own turn rate
+        out = w.step()
+    toward = wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)
+    assert "turning" in out.notice and out.command.linear == 0.0
+    assert 0.0 < abs(out.command.angular) <= w.params.search_angular_speed + 1e-9
+    assert math.copysign(1.0, out.command.angular) == math.copysign(1.0, toward)
+    turned_at = w.robot
+    drive_until(w, lambda o: abs(wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)) < 0.05)
+    assert w.robot.distance_to(turned_at.x, turned_at.y) < 0.02     # in place
+    w.visible = True
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+def test_a_re_acquire_turn_that_finds_nothing_is_markers_lost_and_says_so():
+    w = World(robot=Pose2D(0.9, 0.0, math.pi), reacquire_timeout=4.0)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    w.visible = False
+    lost_at = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.MARKERS_LOST and "re-acquire turn" in out.message
+    timeout = w.params.markers_lost_timeout + 4.0
+    assert timeout <= w.now - lost_at <= timeout + 2 * DT
+
+
+@pytest.mark.parametrize("name, value", [("blind_time", -1.0), ("blind_distance", float("inf")),
+                                         ("reacquire_timeout", -0.5), ("graceful_k_phi", 0.0),
+                                         ("graceful_lambda", -2.0), ("graceful_final_distance", 0.0)])
+def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
+    with pytest.raises(ConfigError, match=name):
+        DockingParams.from_params({name: value})

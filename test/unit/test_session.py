@@ -232,3 +232,24 @@ def test_an_unknown_endstop_comes_with_its_reason():
     s.on_battery(11.0, math.nan, present=False)
     i = s.inputs(11.1)
     assert i.endstop is None and "present=False" in i.endstop_note
+
+
+def test_a_new_goal_starts_from_a_clean_station_estimate():
+    """What the camera saw before the goal (the robot may have been carried or teleported since)
+    is not used: the estimate comes back with the first detection of the goal."""
+    s = fed()
+    s.on_markers(10.0, 10.0, detections(APPROACH))
+    assert s.inputs(10.0).station_pose is not None
+    s.start(0, 10.0)
+    assert s.inputs(10.0).station_pose is None and s.inputs(10.0).last_marker_seen == -math.inf
+    s.on_markers(10.02, 10.0, detections(APPROACH))
+    assert s.inputs(10.02).station_pose.x == pytest.approx(0.80, abs=1e-6)
+
+
+def test_an_estimate_older_than_its_maximum_age_is_dropped():
+    s = fed(estimate_max_age=5.0)
+    s.on_markers(10.0, 10.0, detections(APPROACH))
+    for k in range(1, 300):                    # odometry goes on, the camera sees nothing
+        s.on_odometry(10.0 + k / 50.0, APPROACH)
+    assert s.inputs(14.9).station_pose is not None
+    assert s.inputs(15.1).station_pose is None and s.tracker.odom_T_station is None
