@@ -56,6 +56,11 @@ docking_timeout: 90.0          # s for the approach -> DOCKING_TIMEOUT
 mating_start_distance: 0.06    # m before contact where the approach turns into MATING
 mating_speed: 0.04             # m/s, forward speed while mating
 mating_timeout: 15.0           # s of mating without contact -> back off, MATING_TIMEOUT
+max_retries: 0                 # re-approaches after a bad alignment at the mating start or a mating
+                               #   timeout, before a failure is reported (0: none, the thesis)
+precontact_margin: 0.8         # 1: mating starts only if the plates are predicted within this share
+                               #   of the station's contact tolerances (else a retry, if any is left)
+retry_distance: 0.30           # m from the mating point the robot backs off to before it retries
 undock_distance: 0.50          # m to drive back when undocking
 undock_speed: 0.10             # m/s, backward speed
 undock_timeout: 20.0           # s for the undock distance -> UNDOCK_TIMEOUT

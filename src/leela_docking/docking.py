@@ -69,6 +69,11 @@ class DockingParams:
     mating_start_distance: float = 0.06   # m before contact where the approach becomes MATING
     mating_speed: float = 0.04            # m/s forward while mating
     mating_timeout: float = 15.0          # s of mating before the back-off and MATING_TIMEOUT
+    max_retries: int = 0                  # re-approaches after a bad alignment or a mating timeout
+                                          #   before a failure is reported (0: none, the thesis)
+    precontact_margin: float = 0.8        # 1, mating starts only if the predicted plates' offset is
+                                          #   within this share of the station's contact tolerances
+    retry_distance: float = 0.30          # m from the mating point the robot backs off to, to retry
     undock_distance: float = 0.50         # m to drive back when undocking
     undock_speed: float = 0.10            # m/s backward
     undock_timeout: float = 20.0          # s for the undock distance
@@ -112,6 +117,8 @@ class DockingParams:
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
+                       "max_retries": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
+                       "retry_distance": positive,
                        "reacquire_timeout": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
                        "contact_debounce": non_negative, "charging_current_threshold": non_negative,
@@ -167,6 +174,7 @@ class DockingOutput(NamedTuple):
     waiting_for_obstacle: bool
     distance_to_mating_point: float       # m, NaN while unknown
     notice: str = ""                      # something the operator should know (an ignored contact)
+    retries: int = 0                      # re-approaches in this goal so far
 
 
 class DockingStateMachine:
@@ -193,6 +201,7 @@ class DockingStateMachine:
         self.result: Optional[DockingResult] = None
         self.message = ""
         self.ignored_contacts = 0          # endstop closures ignored as implausible, since start-up
+        self.retries = 0                   # re-approaches in the current goal
         self._pending_failure: Optional[DockingError] = None
         self._notice = ""
 
@@ -207,6 +216,7 @@ class DockingStateMachine:
         self._undock_checked = False
         self.limiter.stop()
         self.guidance.reset()
+        self.retries = 0
         self._last_now = now
         self._enter(DockingState.SEARCHING_STATION if command == DockingCommand.DOCK
                     else DockingState.UNDOCKING)
@@ -236,6 +246,7 @@ class DockingStateMachine:
         self._blind_path = 0.0                           # m driven since then (odometry)
         self._blind_last_pose: Optional[Pose2D] = None
         self._reacquire_since: Optional[float] = None    # re-acquire turn started
+        self._backing_off = False                        # DOCKING: backing off for a retry
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
@@ -318,6 +329,10 @@ class DockingStateMachine:
             self._halt = False
             command = handler(inputs)
         except DockingError as error:
+            if (self.state == DockingState.MATING and isinstance(error, MatingTimeoutError)
+                    and self.retries < self.params.max_retries and inputs.station_pose is not None):
+                self._retry(f"{error}: backing off to try again")
+                return self._output(self.limiter.stop(), False, inputs.station_pose)
             if self.state == DockingState.MATING and isinstance(error, MatingTimeoutError):
                 # Back off: move_base cannot plan out of the tight spot in front of the station.
                 self._pending_failure = error
@@ -377,7 +392,7 @@ class DockingStateMachine:
                              f"undock_when_not_docked to drive back anyway")
 
     def _blocked_by_obstacle(self, inputs: DockingInputs) -> bool:
-        zone = UNDOCK_ZONE if self.state == DockingState.UNDOCKING else DOCK_ZONE
+        zone = UNDOCK_ZONE if self.state == DockingState.UNDOCKING or self._backing_off else DOCK_ZONE
         if not inputs.obstacle & zone:
             self._obstacle_since = None
             return False
@@ -446,6 +461,10 @@ class DockingStateMachine:
 
     def _docking(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
+        if self._backing_off and inputs.station_pose is not None:
+            # Straight back on the estimate (odometry carries it: the markers may be too near to
+            # be seen just off the face).
+            return self._back_off(inputs.station_pose)
         turn = self._blind(inputs)
         if turn is not None:
             return turn
@@ -453,11 +472,54 @@ class DockingStateMachine:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose
         if distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance:
+            misaligned = self.misalignment(robot)
+            if misaligned and self.retries < p.max_retries:
+                self._retry(f"{misaligned} at the mating start: backing off to try again")
+                return STOP
             self._enter(DockingState.MATING)
             return self._mating(inputs)
         aim = self.guidance.aim(robot, self.mating_pose)
         return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
                                speed=p.cruise_speed * aim.speed_factor, curvature=aim.curvature)
+
+    def misalignment(self, station_pose: Pose2D) -> str:
+        """Why the plates would meet out of the station's contact tolerances (times
+        ``precontact_margin``), predicted from ``station_pose`` (station_T_base) driving straight
+        on to the face; "" when they would meet within them."""
+        p, s = self.params, self.station
+        x = p.robot_connector_x
+        heading_error = wrap_angle(station_pose.yaw - math.pi)
+        plates_x = station_pose.x + x * math.cos(station_pose.yaw)
+        plates_y = station_pose.y + x * math.sin(station_pose.yaw)
+        # Straight on along the heading until the plates reach the face (station x = offset).
+        to_go = max(0.0, plates_x - s.connector_offset)
+        lateral = plates_y - to_go * math.tan(heading_error) if abs(heading_error) < 1.2 else math.inf
+        if abs(lateral) > p.precontact_margin * s.contact_lateral_tolerance:
+            return f"plates predicted {lateral * 1e3:.0f} mm off the station's at contact"
+        if abs(heading_error) > p.precontact_margin * s.contact_yaw_tolerance:
+            return f"heading {math.degrees(heading_error):.1f} deg off facing the station"
+        return ""
+
+    def _retry(self, why: str) -> None:
+        """Back off to ``retry_distance`` from the mating point and approach again."""
+        self.retries += 1
+        self._enter(DockingState.DOCKING_STATION)
+        self._backing_off = True
+        self.guidance.reset()
+        self._notice = f"retry {self.retries} of {self.params.max_retries}: {why}"
+
+    def _back_off(self, robot: Pose2D) -> Twist2D:
+        """Straight back (holding the heading) until ``retry_distance`` from the mating point,
+        within ``undock_timeout``."""
+        p = self.params
+        if self._active_time > p.undock_timeout:
+            raise UndockTimeoutError(f"retry {self.retries}: the back-off to {p.retry_distance:g} m from "
+                                     f"the mating point took more than {p.undock_timeout:g} s")
+        if distance_to_mating(robot, self.mating_pose) >= p.retry_distance:
+            self._backing_off = False
+            return STOP
+        self._notice = f"retry {self.retries} of {p.max_retries}: backing off"
+        return Twist2D(-p.undock_speed, 0.0)
 
     def _mating(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
@@ -510,4 +572,5 @@ class DockingStateMachine:
     def _output(self, command: Twist2D, waiting: bool, station_pose: Optional[Pose2D]) -> DockingOutput:
         distance = (distance_to_mating(station_pose, self.mating_pose) if station_pose is not None
                     else math.nan)
-        return DockingOutput(command, self.state, self.result, self.message, waiting, distance, self._notice)
+        return DockingOutput(command, self.state, self.result, self.message, waiting, distance, self._notice,
+                             self.retries)

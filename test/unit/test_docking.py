@@ -537,3 +537,80 @@ def test_a_re_acquire_turn_that_finds_nothing_is_markers_lost_and_says_so():
 def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
     with pytest.raises(ConfigError, match=name):
         DockingParams.from_params({name: value})
+
+
+# -- the pre-contact check and retries (issue 9) -----------------------------------------------------
+def test_misalignment_is_predicted_along_the_heading():
+    sm = DockingStateMachine(DockingParams(), STATION)
+    mating = STATION.mating_pose(sm.params.robot_connector_x)
+    assert sm.misalignment(mating) == ""
+    assert "mm off" in sm.misalignment(Pose2D(mating.x + 0.05, 0.03, math.pi))       # beside the plates
+    # On the plates' line now, but heading 3 deg off: 5 cm on, they are 2.6 mm off; 0.5 m on, 26.
+    assert sm.misalignment(Pose2D(mating.x + 0.05, 0.0, math.pi + math.radians(3))) == ""
+    assert "mm off" in sm.misalignment(Pose2D(mating.x + 0.50, 0.0, math.pi + math.radians(3)))
+    # Plates on the line, turned 7 deg (the tolerance is 8, times the margin 0.8).
+    e, cx = math.radians(7), sm.params.robot_connector_x
+    turned = Pose2D(mating.x + 0.005 + cx * (1 - math.cos(e)), cx * math.sin(e), math.pi + e)
+    assert "deg off" in sm.misalignment(turned)
+
+
+class RailWorld(World):
+    """A robot that cannot leave a line 30 mm beside the station's normal (while ``rail``)."""
+
+    rail = True
+
+    def step(self):
+        out = super().step()
+        if self.rail:
+            self.robot = Pose2D(self.robot.x, 0.03, self.robot.yaw)
+        return out
+
+
+MATING_X = STATION.mating_pose(DockingParams().robot_connector_x).x
+
+
+def test_a_bad_alignment_at_the_mating_start_backs_off_and_retries():
+    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi), max_retries=2)
+    w.sm.start(0, 0.0)
+    out = drive_until(w, lambda o: o.retries == 1)
+    assert out.state == DockingState.DOCKING_STATION and "retry 1 of 2" in out.notice
+    assert "off" in out.notice and "at the mating start" in out.notice
+    backing = drive_until(w, lambda o: o.command.linear < 0)
+    assert "backing off" in backing.notice
+    w.rail = False                      # free again: the second approach lines up
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.SUCCESS and out.retries == 1
+    retry_at = next(i for i, o in enumerate(w.commands) if o.retries == 1)
+    far = max(o.distance_to_mating_point for o in w.commands[retry_at:])
+    assert far >= w.params.retry_distance - 0.01         # backed off to the re-approach point
+
+
+def test_retries_are_limited_then_the_mating_goes_on_as_before():
+    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi), max_retries=2)
+    out = w.run(0)
+    assert out.result == DockingResult.MATING_TIMEOUT and out.retries == 2
+    states = [o.state for o in w.commands]
+    assert DockingState.MATING in states and DockingState.UNDOCKING in states   # the thesis' end
+
+
+def test_without_retries_the_thesis_mating_is_unchanged():
+    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi))      # max_retries 0
+    out = w.run(0)
+    assert out.result == DockingResult.MATING_TIMEOUT and all(o.retries == 0 for o in w.commands)
+
+
+def test_a_mating_timeout_with_retries_left_approaches_again():
+    w = World(max_retries=1, mating_timeout=3.0)
+    w.contact_x = -1.0
+    w.sm.start(0, 0.0)
+    out = drive_until(w, lambda o: o.retries == 1)
+    assert "no endstop contact" in out.notice and out.state == DockingState.DOCKING_STATION
+    w.contact_x = STATION.mating_pose(w.params.robot_connector_x).x     # the face is there now
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+@pytest.mark.parametrize("name, value", [("max_retries", -1), ("max_retries", 1.5),
+                                         ("precontact_margin", 0.0), ("retry_distance", 0.0)])
+def test_retry_parameters_are_refused_by_name(name, value):
+    with pytest.raises(ConfigError, match=name):
+        DockingParams.from_params({name: value})
