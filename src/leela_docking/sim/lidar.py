@@ -248,12 +248,31 @@ class LidarWorld:
         self.dynamic.clear()
         self._all = None
 
+    NEAR_CELL = 0.05    # m, the grid of ``near``'s cache
+
     @property
     def geometry(self) -> SegmentGeometry:
         """All segments (fixed and run-time) with their precomputed geometry."""
         if self._all is None:
             self._all = SegmentGeometry.of(self.segments)
+            self._near: Dict[Tuple[int, int, float], SegmentGeometry] = {}
         return self._all
+
+    def near(self, x: float, y: float, horizon: float) -> SegmentGeometry:
+        """The segments within ``horizon`` (m) of (x, y), and possibly a few a little farther
+        (within ``horizon`` of some point of the same ``NEAR_CELL`` square): cached per square.
+        A cast against them gives the same ranges within ``horizon`` as one against all."""
+        geometry = self.geometry
+        cell = self.NEAR_CELL
+        key = (math.floor(x / cell), math.floor(y / cell), horizon)
+        found = self._near.get(key)
+        if found is None:
+            if len(self._near) > 4096:
+                self._near.clear()
+            centre = ((key[0] + 0.5) * cell, (key[1] + 0.5) * cell)
+            found = self._near[key] = geometry.select(
+                geometry.distance(centre) <= horizon + cell * math.sqrt(0.5) + 1e-9)
+        return found
 
     @property
     def segments(self) -> np.ndarray:
@@ -344,7 +363,7 @@ class SimulatedLidar:
         ox, oy = map_T_base.transform_point(mount.x, mount.y)
         segments = world.geometry
         if horizon is not None:
-            segments = segments.select(segments.distance((ox, oy)) <= horizon)
+            segments = world.near(ox, oy, horizon)
             if len(segments) == 0:
                 # Nothing within reach: every reading is +inf whatever the noise. The same random
                 # draws as below are made, so that the next scans stay the same.

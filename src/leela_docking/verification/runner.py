@@ -15,6 +15,7 @@ the report's runs.jsonl).
 from __future__ import annotations
 
 import concurrent.futures
+import gc
 import math
 import os
 import time
@@ -153,7 +154,19 @@ def _blank_record(config: Mapping[str, Any]) -> Dict[str, Any]:
 
 
 def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT, session_log=None) -> Dict[str, Any]:
-    """Run one configuration; its record (never raises). ``session_log``: see ``build_world``."""
+    """Run one configuration; its record (never raises). ``session_log``: see ``build_world``.
+    Python's cyclic garbage collector pauses during the run (a run makes millions of short-lived
+    objects and no long-lived cycles; reference counting frees them) and resumes after it."""
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _run_one(config, wall_limit, session_log)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _run_one(config: Mapping[str, Any], wall_limit: float, session_log) -> Dict[str, Any]:
     record = _blank_record(config)
     started = time.perf_counter()
     world = None
