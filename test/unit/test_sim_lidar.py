@@ -321,3 +321,19 @@ def test_nothing_within_the_horizon_reads_plus_inf_everywhere():
     scan = SimulatedLidar(LidarParams(), rng(2)).scan(LidarWorld(ROOM), Pose2D(1.0, -0.5, 0.0),
                                                      LaserMount.planar(), horizon=0.5)
     assert np.all(np.isposinf(scan.ranges)) and len(scan.ranges) >= LidarParams().beams_min
+
+
+def test_near_holds_every_segment_within_the_horizon_and_follows_new_obstacles():
+    world = LidarWorld(ROOM)
+    g = np.random.default_rng(5)
+    for x, y in g.uniform([-0.9, -1.9], [2.9, 0.9], size=(200, 2)):
+        near = world.near(x, y, 0.6)
+        exact = world.geometry.select(world.geometry.distance((x, y)) <= 0.6)
+        kept = {tuple(c) for c in near.cols.T.tolist()}
+        assert {tuple(c) for c in exact.cols.T.tolist()} <= kept
+        assert np.all(near.distance((x, y)) <= 0.6 + LidarWorld.NEAR_CELL)
+    assert len(world.near(1.0, -0.5, 0.6)) == 0                   # the middle of the room
+    world.set_obstacle("person", circle_segments(1.3, -0.5, 0.06))
+    assert len(world.near(1.0, -0.5, 0.6)) == 12                  # the cache follows the world
+    world.remove_obstacle("person")
+    assert len(world.near(1.0, -0.5, 0.6)) == 0
