@@ -97,10 +97,11 @@ class DiffDrive:
         """Advance the motors by ``dt`` (s). Returns (v, w) of the motors (what the encoders see)
         and (v, w) executed by the body (motors plus slip noise)."""
         p = self.params
-        self.v = self._follow(self.v, self.command[0], p.max_linear_speed,
-                              p.max_linear_acceleration, dt)
-        self.w = self._follow(self.w, self.command[1], p.max_angular_speed,
-                              p.max_angular_acceleration, dt)
+        if self.v != self.command[0] or self.w != self.command[1]:
+            self.v = self._follow(self.v, self.command[0], p.max_linear_speed,
+                                  p.max_linear_acceleration, dt)
+            self.w = self._follow(self.w, self.command[1], p.max_angular_speed,
+                                  p.max_angular_acceleration, dt)
         sigma_v = p.linear_noise * abs(self.v)
         sigma_w = p.angular_noise * abs(self.w) + p.angular_noise_per_speed * abs(self.v)
         v_exec = self.v + (self.rng.normal(0.0, sigma_v) if sigma_v > 0.0 else 0.0)

@@ -65,12 +65,21 @@ def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: floa
             and abs(a.yaw_error_rad) <= station.contact_yaw_tolerance)
 
 
+_REACH2: dict = {}      # (id(station), robot_connector_x) -> (station, squared reach)
+
+
 def _far_from(station: Station, pose: Pose2D, params: WorldParams) -> bool:
     """True when the robot's plates cannot reach the station's face from ``pose`` (a cheap
     bound, so that the exact tests run only near a station)."""
-    reach = abs(params.robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
+    key = (id(station), params.robot_connector_x)
+    known = _REACH2.get(key)
+    if known is None or known[0] is not station:        # Stations are frozen: once per station
+        reach = abs(params.robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
+        if len(_REACH2) > 256:
+            _REACH2.clear()
+        known = _REACH2[key] = (station, reach * reach)
     dx, dy = pose.x - station.pose.x, pose.y - station.pose.y
-    return dx * dx + dy * dy > reach * reach
+    return dx * dx + dy * dy > known[1]
 
 
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,
