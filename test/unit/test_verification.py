@@ -342,3 +342,27 @@ def test_a_run_that_kills_its_worker_loses_only_itself():
     assert sorted(records) == ["t-00000", "t-00001", "t-00002"]
     assert records["t-00001"]["failure"] == "harness_error" and "worker" in records["t-00001"]["message"]
     assert records["t-00000"]["success"] and records["t-00002"]["success"]
+
+
+def test_guidance_table_runs_every_variant_and_behaviour_on_the_same_runs(tmp_path):
+    from leela_docking.verification import guidance_table
+    rows = guidance_table.compare(1, 1, variants=("2a", "graceful"), suite_names=("wide",), progress=lambda m: None)
+    assert [(r["variant"], r["behaviour"]) for r in rows] == [("2a", "thesis"), ("2a", "extended"),
+                                                            ("graceful", "thesis"), ("graceful", "extended")]
+    configs = [guidance_table.configs_for("wide", 1, v, o)[0] for v in ("2a", "graceful")
+               for o in guidance_table.BEHAVIOURS.values()]
+    assert len({tuple(c["start"]) for c in configs}) == 1 and len({c["seed"] for c in configs}) == 1
+    assert configs[1]["docking"]["max_retries"] == guidance_table.EXTENDED["max_retries"]
+    assert "max_retries" not in configs[0]["docking"] and configs[2]["docking"]["guidance"] == "graceful"
+    text = guidance_table.markdown(rows, 1, "bash bench/guidance_table --runs 1")
+    assert text.count("\n| 2a |") == 2 and "robust" in text and "not in the thesis" in text
+    line = guidance_table.result_line(rows[3])
+    assert line.startswith("RESULT variant=graceful behaviour=extended suite=wide runs=1 success=")
+    guidance_table.plot(rows, str(tmp_path / "table.png"))
+    assert (tmp_path / "table.png").stat().st_size > 10000
+
+
+def test_guidance_table_refuses_an_unknown_variant():
+    from leela_docking.verification import guidance_table
+    with pytest.raises(SystemExit):
+        guidance_table.main(["--variants", "2a,4", "--runs", "1"])
