@@ -329,11 +329,10 @@ class DockingStateMachine:
             self._halt = False
             command = handler(inputs)
         except DockingError as error:
-            if (self.state == DockingState.MATING and isinstance(error, MatingTimeoutError)
-                    and self.retries < self.params.max_retries and inputs.station_pose is not None):
-                self._retry(f"{error}: backing off to try again")
-                return self._output(self.limiter.stop(), False, inputs.station_pose)
             if self.state == DockingState.MATING and isinstance(error, MatingTimeoutError):
+                if self.retries < self.params.max_retries and inputs.station_pose is not None:
+                    self._retry(f"{error}: backing off to try again")
+                    return self._output(self.limiter.stop(), False, inputs.station_pose)
                 # Back off: move_base cannot plan out of the tight spot in front of the station.
                 self._pending_failure = error
                 self._undock_checked = True
@@ -480,7 +479,7 @@ class DockingStateMachine:
             return self._mating(inputs)
         aim = self.guidance.aim(robot, self.mating_pose)
         return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
-                               speed=p.cruise_speed * aim.speed_factor, curvature=aim.curvature)
+                               speed=aim.speed, curvature=aim.curvature)
 
     def misalignment(self, station_pose: Pose2D) -> str:
         """Why the plates would meet out of the station's contact tolerances (times

@@ -138,7 +138,8 @@ class Transform3D(NamedTuple):
 def rigid_fit_2d(model: np.ndarray, observed: np.ndarray) -> Pose2D:
     """Least-squares rigid transform ``T`` with ``observed ≈ T(model)`` (2D Kabsch/Umeyama).
 
-    ``model`` and ``observed`` are (N, 2) arrays of corresponding points, N >= 2.
+    ``model`` and ``observed`` are (N, 2) arrays (or sequences of pairs) of corresponding
+    points, N >= 2.
     """
     model = np.asarray(model, dtype=float)
     observed = np.asarray(observed, dtype=float)

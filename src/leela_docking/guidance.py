@@ -31,7 +31,7 @@ class Aim(NamedTuple):
     distance: float           # m still to drive to the mating point (along the path)
     phase: str                # which leg of the variant is active, for logs and feedback
     curvature: float = 0.0    # 1/m, signed (+ left), of the path to follow now (arcs)
-    speed_factor: float = 1.0  # 0..1: the cruise speed times this (slower on sharp curves)
+    speed: Optional[float] = None  # m/s to drive at now (None: the cruise speed)
 
 
 def _aim_at(robot: Pose2D, x: float, y: float, distance: float, phase: str) -> Aim:
@@ -207,8 +207,7 @@ class Graceful:
         speed = max(min(p.min_speed, p.cruise_speed), p.cruise_speed / (1.0 + p.beta * abs(curvature) ** p.lam))
         if abs(curvature) * speed > p.max_angular_speed:
             speed = p.max_angular_speed / abs(curvature)     # slower still: keep to the curve
-        speed_factor = speed / p.cruise_speed
-        return Aim(0.0, r + p.final_distance, "graceful", curvature, speed_factor)
+        return Aim(0.0, r + p.final_distance, "graceful", curvature, speed)
 
 
 VARIANTS = ("1", "2a", "2b", "3a", "3b", "graceful")

@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 from typing import List, NamedTuple, Optional, Sequence, Tuple
 
-import numpy as np
 
 from .geometry import Pose2D, Transform3D, circular_mean, is_finite, rigid_fit_2d, wrap_angle
 from .station import Station
@@ -83,8 +82,7 @@ def estimate_station_in_base(station: Station,
     if len(pairs) >= 2:
         baseline = max(model_y) - min(model_y)
         if baseline > 1e-3:
-            model = np.array([[0.0, y] for y in model_y])
-            yaws.append(rigid_fit_2d(model, np.column_stack([seen_x, seen_y])).yaw)
+            yaws.append(rigid_fit_2d([(0.0, y) for y in model_y], list(zip(seen_x, seen_y))).yaw)
             # A 0.1 m baseline fits heading several times better than one marker's normal.
             weights.append(4.0 * len(pairs) * baseline / 0.1)
     yaw = circular_mean(yaws, weights)

@@ -309,15 +309,19 @@ def _in_stations_finite(points: np.ndarray, stations: Sequence[Tuple[StationBox,
     return inside
 
 
+def _floor_distance(box: StationBox, station_T_lidar: Transform3D) -> float:
+    """Floor distance (m) of the lidar from ``box`` (plain floats)."""
+    x, y = float(station_T_lidar.translation[0]), float(station_T_lidar.translation[1])
+    return math.hypot(max(box.x_min - x, x - box.x_max, 0.0), max(box.y_min - y, y - box.y_max, 0.0))
+
+
 def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: float,
                   range_min: float, range_max: float,
                   stations: Sequence[Tuple[StationBox, Transform3D]], margin: float,
-                  inverted: bool = False, reach_of=None) -> MaskResult:
+                  inverted: bool = False) -> MaskResult:
     """The scan's readings with every return inside a station body inflated by ``margin`` set
     to +inf (no return, free). Only returns (finite, in [range_min, range_max]) are masked: NaN,
-    +-inf and out-of-range readings keep their meaning (-inf still flags both zones).
-    ``reach_of(stations)``, if given, is each station box's floor distance (m) from the lidar:
-    stations out of every return's reach are then skipped."""
+    +-inf and out-of-range readings keep their meaning (-inf still flags both zones)."""
     r = np.array(ranges, dtype=float)
     if not stations or r.size == 0:
         return MaskResult(r, 0)
@@ -326,19 +330,19 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
     if returns.size == 0:
         return MaskResult(r, 0)
     values = r[returns]
-    if reach_of is not None:
-        # A station farther from the lidar than the farthest return plus the margin cannot hold
-        # a return: leave it out (exact: a return is within its range of the lidar, and the
-        # boxes are prisms, so its floor distance is too).
-        farthest = float(values.max()) + margin + 1e-6
-        stations = [pair for pair, reach in zip(stations, reach_of(stations)) if reach <= farthest]
-        if not stations:
-            return MaskResult(r, 0)
+    # station_T_lidar of each box; a box farther from the lidar than the farthest return plus
+    # the margin cannot hold a return: left out (exact: a return is within its range of the
+    # lidar, and the boxes are prisms, so its floor distance is too).
+    farthest = float(values.max()) + margin + 1e-6
+    stations = [(box, pose if inverted else pose.inverse()) for box, pose in stations]
+    stations = [(box, pose) for box, pose in stations if _floor_distance(box, pose) <= farthest]
+    if not stations:
+        return MaskResult(r, 0)
     theta = angle_min + angle_increment * returns
     points = np.zeros((returns.size, 3))
     points[:, 0] = values * np.cos(theta)
     points[:, 1] = values * np.sin(theta)
-    hide = returns[_in_stations_finite(points, stations, margin, inverted)]
+    hide = returns[_in_stations_finite(points, stations, margin, inverted=True)]
     r[hide] = np.inf
     return MaskResult(r, int(hide.size))
 
@@ -441,17 +445,6 @@ class ScanVerdict(NamedTuple):
     resampled: Optional[Resampled]
 
 
-def _lidar_reach(stations: Sequence[Tuple[StationBox, Transform3D]]) -> list:
-    """Floor distance (m) of each box from the lidar, its pose given as station_T_lidar."""
-    reach = []
-    for box, pose in stations:
-        x, y = float(pose.translation[0]), float(pose.translation[1])
-        dx = max(box.x_min - x, x - box.x_max, 0.0)
-        dy = max(box.y_min - y, y - box.y_max, 0.0)
-        reach.append(math.hypot(dx, dy))
-    return reach
-
-
 class LidarSafetyCore:
     """lidarSafety between ROS messages: check, mask, classify one scan; silence over time.
 
@@ -489,7 +482,7 @@ class LidarSafetyCore:
             if has_returns:
                 boxes = [(box, station_T_map.compose(map_T_lidar)) for box, station_T_map in self._station_T_map]
                 result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
-                                       self.p.station_mask_margin, inverted=True, reach_of=_lidar_reach)
+                                       self.p.station_mask_margin, inverted=True)
                 ranges, masked = result.ranges, result.masked
         code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
                                                         range_min, range_max, mount)

@@ -176,6 +176,25 @@ class Station:
         return station
 
 
+class PerStation:
+    """Values computed once per Station object (Stations are frozen, so a value computed from
+    one stays right), by ``compute(station, *extra)``; at most ``size`` kept."""
+
+    def __init__(self, compute, size: int = 256):
+        self.compute = compute
+        self.size = size
+        self._known: Dict[tuple, Tuple[Any, Any]] = {}
+
+    def __call__(self, station: "Station", *extra):
+        key = (id(station),) + extra
+        known = self._known.get(key)
+        if known is None or known[0] is not station:      # an id reused by a new object
+            if len(self._known) > self.size:
+                self._known.clear()
+            known = self._known[key] = (station, self.compute(station, *extra))
+        return known[1]
+
+
 class StationDatabase:
     """All configured stations; marker ids are unique across stations."""
 

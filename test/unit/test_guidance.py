@@ -105,7 +105,7 @@ def drive(guidance, start, dt=0.05, limit=60.0):
         aim = guidance.aim(robot, MATING)
         if aim.phase == "centre_marker":
             return robot
-        cmd = heading_control(aim.heading_error, aim.distance, params, speed=p.cruise_speed * aim.speed_factor,
+        cmd = heading_control(aim.heading_error, aim.distance, params, speed=aim.speed,
                               curvature=aim.curvature)
         robot = integrate(robot, cmd.linear, cmd.angular, dt)
     return None

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..config import in_range, non_negative, positive, probability
 from ..geometry import Transform3D
-from ..station import Station, StationMarker
+from ..station import PerStation, Station, StationMarker
 
 # Thesis Table 6.3 (Alvar): marker side (m) -> detection range d_min, d_max (m).
 DETECTION_RANGE_TABLE: Tuple[Tuple[float, float, float], ...] = (
@@ -243,14 +243,10 @@ class _StationGeometry(NamedTuple):
 
 
 _GEOMETRY: dict = {}
-_BY_OBJECT: dict = {}     # id(station) -> (station, geometry): Stations are frozen
 
 
-def _station_geometry(station: Station) -> _StationGeometry:
+def _geometry_of(station: Station) -> _StationGeometry:
     """The station's markers in the map, computed once per station (and pose)."""
-    known = _BY_OBJECT.get(id(station))
-    if known is not None and known[0] is station:
-        return known[1]
     key = (station.name, tuple(station.pose), station.marker_size,
            tuple((m.id, m.y, m.z) for m in station.markers))
     g = _GEOMETRY.get(key)
@@ -265,7 +261,7 @@ def _station_geometry(station: Station) -> _StationGeometry:
             tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
             tuple(tuple(p.rotation[:, 2].tolist()) for p in poses),
             np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
-    if len(_BY_OBJECT) > 256:
-        _BY_OBJECT.clear()
-    _BY_OBJECT[id(station)] = (station, g)
     return g
+
+
+_station_geometry = PerStation(_geometry_of)      # without even the key's cost per frame

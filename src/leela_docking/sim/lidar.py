@@ -220,6 +220,7 @@ class LidarWorld:
         self.fixed = np.asarray(fixed, dtype=float).reshape(-1, 4)
         self.dynamic: Dict[str, np.ndarray] = {}
         self._all: Optional[SegmentGeometry] = None
+        self._near: Dict[Tuple[int, int, float], SegmentGeometry] = {}   # ``near``'s, for _all
 
     @staticmethod
     def from_params(p: LidarParams, stations: Iterable[Union[Station, Pose2D]],
@@ -255,7 +256,7 @@ class LidarWorld:
         """All segments (fixed and run-time) with their precomputed geometry."""
         if self._all is None:
             self._all = SegmentGeometry.of(self.segments)
-            self._near: Dict[Tuple[int, int, float], SegmentGeometry] = {}
+            self._near.clear()
         return self._all
 
     def near(self, x: float, y: float, horizon: float) -> SegmentGeometry:

@@ -112,7 +112,7 @@ class Simulator:
 
     @property
     def touching(self) -> Optional[Station]:
-        """The station whose plates the robot's touch (closing the endstop), or None."""
+        """The station whose plates the robot's plates touch (closing the endstop), or None."""
         if self._touching_pose is not self.truth:        # computed once per pose
             self._touching = touching_station(self.stations, self.truth, self.world)
             self._touching_pose = self.truth

@@ -18,7 +18,7 @@ from typing import Iterable, NamedTuple, Optional, Tuple
 from ..config import positive
 from ..geometry import Pose2D, wrap_angle
 from ..robot_model import CONNECTOR_X_HOME, default_connector_x
-from ..station import Station, body_home
+from ..station import PerStation, Station, body_home
 
 
 @dataclass
@@ -65,21 +65,19 @@ def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: floa
             and abs(a.yaw_error_rad) <= station.contact_yaw_tolerance)
 
 
-_REACH2: dict = {}      # (id(station), robot_connector_x) -> (station, squared reach)
+def _squared_reach(station: Station, robot_connector_x: float) -> float:
+    reach = abs(robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
+    return reach * reach
+
+
+_SQUARED_REACH = PerStation(_squared_reach)
 
 
 def _far_from(station: Station, pose: Pose2D, params: WorldParams) -> bool:
     """True when the robot's plates cannot reach the station's face from ``pose`` (a cheap
     bound, so that the exact tests run only near a station)."""
-    key = (id(station), params.robot_connector_x)
-    known = _REACH2.get(key)
-    if known is None or known[0] is not station:        # Stations are frozen: once per station
-        reach = abs(params.robot_connector_x) + station.face_width + abs(station.connector_offset) + 0.1
-        if len(_REACH2) > 256:
-            _REACH2.clear()
-        known = _REACH2[key] = (station, reach * reach)
     dx, dy = pose.x - station.pose.x, pose.y - station.pose.y
-    return dx * dx + dy * dy > known[1]
+    return dx * dx + dy * dy > _SQUARED_REACH(station, params.robot_connector_x)
 
 
 def block_at_face(station: Station, previous: Pose2D, proposed: Pose2D,

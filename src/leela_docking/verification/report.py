@@ -15,6 +15,8 @@ from typing import Any, Dict, Iterable, List, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import ConfigError
+
 Z95 = 1.959963984540054     # two-sided 95 % normal quantile
 
 
@@ -144,7 +146,7 @@ def _station_outline(ax, records: Sequence[Mapping[str, Any]] = ()) -> None:
         try:
             station = package_files()["stations"].get(name)
             face_width, depth = station.face_width, station.depth
-        except Exception:  # noqa: BLE001 - a record of a station this package does not know
+        except ConfigError:             # a record of a station this package does not know
             pass
     ax.fill([0, 0, -depth, -depth], [-face_width / 2, face_width / 2, face_width / 2, -face_width / 2],
             color="0.6", zorder=1)
