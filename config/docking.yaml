@@ -30,8 +30,10 @@ rate_window: 5.0               # s over which diagnostics count detections per s
 # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
 # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
 # marker in view; "3a" an arc to T tangent to the normal; "3b" as 3a with T as far out as possible;
-# "graceful" (not the thesis'): the smooth control law below, arriving along the normal.
-guidance: "2a"
+# "graceful" (not the thesis'; the default, chosen by docs/guidance_comparison.md): the smooth
+# control law below, arriving along the normal. The thesis' variants keep their thesis behaviour
+# with blind_time, blind_distance, reacquire_timeout and max_retries at 0.
+guidance: "graceful"
 target_tolerance: 0.05         # m, 2a-3b: this near the target point T starts the final leg
 guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction and centre marker
 # guidance graceful: the smooth control law of Park and Kuipers (ICRA 2011), as Nav2's graceful
@@ -40,7 +42,8 @@ graceful_k_phi: 3.0            # 1, weight of the target's orientation in the re
 graceful_k_delta: 2.0          # 1, gain of the heading toward the reference heading
 graceful_beta: 0.4             # 1, how fast the speed falls with the path's curvature ...
 graceful_lambda: 2.0           # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
-graceful_final_distance: 0.10  # m before the mating point: the final leg straight at the centre marker
+graceful_final_distance: 0.10  # m before the mating point: the staging point on the normal ...
+graceful_handover_distance: 0.12  # m, ... this near which the final leg straight at the centre marker starts
 # The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
 # URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
 # the test loop do; setting robot_connector_x here stops the node with that message.
@@ -49,17 +52,19 @@ search_turns: 2.0              # full turns before STATION_NOT_FOUND
 search_timeout: 100.0          # s of searching before STATION_NOT_FOUND
 centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
 markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST ...
-blind_time: 0.0                # s, ... unless the approach may go on blind (on the odometry-carried
-blind_distance: 0.0            # m   estimate) this long and this far; 0: the thesis' rule
-reacquire_timeout: 0.0         # s of turning toward the estimated station before MARKERS_LOST (0: none)
+blind_time: 8.0                # s, ... unless the approach may go on blind (on the odometry-carried
+blind_distance: 1.0            # m   estimate) this long and this far; 0: the thesis' rule
+reacquire_timeout: 10.0        # s of turning toward the estimated station before MARKERS_LOST (0: none)
 docking_timeout: 90.0          # s for the approach -> DOCKING_TIMEOUT
 mating_start_distance: 0.06    # m before contact where the approach turns into MATING
 mating_speed: 0.04             # m/s, forward speed while mating
 mating_timeout: 15.0           # s of mating without contact -> back off, MATING_TIMEOUT
-max_retries: 0                 # re-approaches after a bad alignment at the mating start or a mating
+max_retries: 2                 # re-approaches after a bad alignment at the mating start or a mating
                                #   timeout, before a failure is reported (0: none, the thesis)
 precontact_margin: 0.8         # 1: mating starts only if the plates are predicted within this share
-                               #   of the station's contact tolerances (else a retry, if any is left)
+                               #   of the station's contact tolerances (else a retry, if any is left) ...
+precontact_yaw: 0.02           # rad, ... and the heading within this (0: precontact_margin x the
+                               #   station's contact_yaw_tolerance)
 retry_distance: 0.30           # m from the mating point the robot backs off to before it retries
 undock_distance: 0.50          # m to drive back when undocking
 undock_speed: 0.10             # m/s, backward speed

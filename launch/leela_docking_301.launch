@@ -9,7 +9,10 @@
 <launch>
   <arg name="station" default="room301"/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
-  <arg name="guidance" default="2a"/>
+  <arg name="guidance" default="graceful"/>
+  <!-- true: the thesis' behaviour (config/docking_thesis.yaml: no blind legs, re-acquire turn or
+       retries); with guidance:=2a the system the thesis measured. -->
+  <arg name="thesis_behaviour" default="false"/>
   <arg name="map_file" default="$(find leela_docking)/config/map/room301.yaml"/>
   <!-- Docked in room301's station: base_link 0.18 m in front of the face, facing it. -->
   <arg name="initial_x" default="0.04"/>
@@ -80,6 +83,7 @@
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
     <arg name="connector_port" value="/dev/usbDock"/>
   </include>
 </launch>

@@ -24,7 +24,10 @@
   <!-- time: stand charge_time; full: until battery_state says full (config/testing.yaml) -->
   <arg name="charge_until" default="time"/>
   <arg name="initial_soc" default=""/>          <!-- battery at start, 0..1; empty: simulation.yaml's -->
-  <arg name="guidance" default="2a"/>
+  <arg name="guidance" default="graceful"/>
+  <!-- true: the thesis' behaviour (config/docking_thesis.yaml: no blind legs, re-acquire turn or
+       retries); with guidance:=2a the system the thesis measured. -->
+  <arg name="thesis_behaviour" default="false"/>
   <arg name="camera" default="fake"/>           <!-- fake: fake_marker; rendered: images + marker_detector -->
   <!-- Rendering 1280x720 images at 14 Hz takes most of a core: the rendered camera runs slower. -->
   <arg name="real_time_factor" default="$(eval 4.0 if camera == 'fake' else 1.0)"/>
@@ -53,6 +56,7 @@
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>
     <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
     <arg name="docking_params" value="$(arg docking_params)"/>
     <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
     <arg name="lidar" value="true"/>

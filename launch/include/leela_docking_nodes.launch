@@ -10,7 +10,10 @@
 <launch>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
-  <arg name="guidance" default="2a"/>
+  <arg name="guidance" default="graceful"/>
+  <!-- true: the thesis' behaviour (config/docking_thesis.yaml: no blind legs, re-acquire turn or
+       retries); with guidance:=2a the system the thesis measured. -->
+  <arg name="thesis_behaviour" default="false"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
   <arg name="watchdog_params" default="$(find leela_docking)/config/cmd_vel_watchdog.yaml"/>
   <!-- lidarSafety reads `scan`; without a lidar it reports an obstacle (fail safe), so a setup
@@ -33,6 +36,7 @@
 
   <node pkg="leela_docking" type="leela_docking_core" name="leela_docking_core" output="screen">
     <rosparam command="load" file="$(arg docking_params)"/>
+    <rosparam command="load" file="$(find leela_docking)/config/docking_thesis.yaml" if="$(arg thesis_behaviour)"/>
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="station" value="$(arg station)"/>
     <param name="guidance" value="$(arg guidance)"/>

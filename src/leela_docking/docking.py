@@ -45,7 +45,7 @@ MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME}
 class DockingParams:
     """Parameters of the state machine. Units: m, s, rad, m/s, rad/s. Defaults: config/docking.yaml."""
 
-    guidance: str = "2a"                  # guidance variant, one of guidance.VARIANTS
+    guidance: str = "graceful"            # guidance variant, one of guidance.VARIANTS
     target_tolerance: float = 0.05        # m, variants 2a-3b: this near T starts the final leg
     guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle driving direction vs centre marker
     graceful_k_phi: float = 3.0           # 1, graceful: weight of the target's orientation
@@ -53,6 +53,7 @@ class DockingParams:
     graceful_beta: float = 0.4            # 1, graceful: speed fall with curvature ...
     graceful_lambda: float = 2.0          # 1, graceful: ... and its sharpness
     graceful_final_distance: float = 0.10  # m, graceful: final leg from this far before mating
+    graceful_handover_distance: float = 0.12  # m, graceful: this near the staging point the final leg starts
     # m, robot contact plates ahead of base_link: not a parameter, the URDF's connector_joint
     # (robot_model; from_params takes it from the robot geometry it is given)
     robot_connector_x: float = field(default_factory=default_connector_x)
@@ -61,18 +62,20 @@ class DockingParams:
     search_timeout: float = 100.0         # s of searching before STATION_NOT_FOUND
     centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen this long
     markers_lost_timeout: float = 1.5     # s without any station marker -> MARKERS_LOST ...
-    blind_time: float = 0.0               # s, ... unless the approach may go on blind this long on
-    blind_distance: float = 0.0           # m, ... the odometry-carried estimate and this far (0: the thesis)
-    reacquire_timeout: float = 0.0        # s of turning toward the estimated station before
+    blind_time: float = 8.0               # s, ... unless the approach may go on blind this long on
+    blind_distance: float = 1.0           # m, ... the odometry-carried estimate and this far (0: the thesis)
+    reacquire_timeout: float = 10.0       # s of turning toward the estimated station before
                                           #   MARKERS_LOST (0: none, the thesis)
     docking_timeout: float = 90.0         # s for the approach to the mating start
     mating_start_distance: float = 0.06   # m before contact where the approach becomes MATING
     mating_speed: float = 0.04            # m/s forward while mating
     mating_timeout: float = 15.0          # s of mating before the back-off and MATING_TIMEOUT
-    max_retries: int = 0                  # re-approaches after a bad alignment or a mating timeout
+    max_retries: int = 2                  # re-approaches after a bad alignment or a mating timeout
                                           #   before a failure is reported (0: none, the thesis)
     precontact_margin: float = 0.8        # 1, mating starts only if the predicted plates' offset is
                                           #   within this share of the station's contact tolerances
+    precontact_yaw: float = 0.02          # rad, mating starts only if the predicted heading error is
+                                          #   within this (0: precontact_margin x the station's tolerance)
     retry_distance: float = 0.30          # m from the mating point the robot backs off to, to retry
     undock_distance: float = 0.50         # m to drive back when undocking
     undock_speed: float = 0.10            # m/s backward
@@ -106,7 +109,7 @@ class DockingParams:
         (default: the package's URDF), never from ``source``."""
         positive_fields = ("target_tolerance", "guidance_view_angle", "graceful_k_phi",
                            "graceful_k_delta", "graceful_beta", "graceful_lambda",
-                           "graceful_final_distance", "search_angular_speed", "search_turns", "search_timeout",
+                           "graceful_final_distance", "graceful_handover_distance", "search_angular_speed", "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
@@ -117,7 +120,7 @@ class DockingParams:
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
-                       "max_retries": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
+                       "max_retries": non_negative, "precontact_yaw": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
                        "retry_distance": positive,
                        "reacquire_timeout": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
@@ -134,7 +137,8 @@ class DockingParams:
 
     def graceful_params(self) -> GracefulParams:
         return GracefulParams(self.graceful_k_phi, self.graceful_k_delta, self.graceful_beta,
-                              self.graceful_lambda, self.graceful_final_distance, self.cruise_speed,
+                              self.graceful_lambda, self.graceful_final_distance,
+                              self.graceful_handover_distance, self.cruise_speed,
                               self.min_speed, self.max_angular_speed)
 
     def heading_params(self) -> HeadingControllerParams:
@@ -247,6 +251,7 @@ class DockingStateMachine:
         self._blind_last_pose: Optional[Pose2D] = None
         self._reacquire_since: Optional[float] = None    # re-acquire turn started
         self._backing_off = False                        # DOCKING: backing off for a retry
+        self._back_off_from: Optional[Pose2D] = None     # odom pose the back-off started at
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
@@ -254,12 +259,15 @@ class DockingStateMachine:
         self.state = DockingState.IDLE
 
     # -- contact ---------------------------------------------------------------------------
+    def _plates(self, station_pose: Pose2D) -> Tuple[float, float]:
+        """(x, y) m of the robot's contact plates in the station frame."""
+        x = self.params.robot_connector_x
+        return station_pose.x + x * math.cos(station_pose.yaw), station_pose.y + x * math.sin(station_pose.yaw)
+
     def contact_offset(self, station_pose: Pose2D) -> Tuple[float, float]:
         """(m, rad): distance of the robot's plates from the station's, and the heading error
         from facing the station, for the robot at ``station_pose`` (station_T_base)."""
-        x = self.params.robot_connector_x
-        cx = station_pose.x + x * math.cos(station_pose.yaw)
-        cy = station_pose.y + x * math.sin(station_pose.yaw)
+        cx, cy = self._plates(station_pose)
         return (math.hypot(cx - self.station.connector_offset, cy),
                 abs(wrap_angle(station_pose.yaw - math.pi)))
 
@@ -463,14 +471,15 @@ class DockingStateMachine:
         if self._backing_off and inputs.station_pose is not None:
             # Straight back on the estimate (odometry carries it: the markers may be too near to
             # be seen just off the face).
-            return self._back_off(inputs.station_pose)
+            return self._back_off(inputs.station_pose, inputs.odom_pose)
         turn = self._blind(inputs)
         if turn is not None:
             return turn
         if self._active_time > p.docking_timeout:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose
-        if distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance:
+        if (distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance
+                and abs(self._plates(robot)[1]) <= p.contact_tolerance):   # not beside the face
             misaligned = self.misalignment(robot)
             if misaligned and self.retries < p.max_retries:
                 self._retry(f"{misaligned} at the mating start: backing off to try again")
@@ -486,16 +495,14 @@ class DockingStateMachine:
         ``precontact_margin``), predicted from ``station_pose`` (station_T_base) driving straight
         on to the face; "" when they would meet within them."""
         p, s = self.params, self.station
-        x = p.robot_connector_x
         heading_error = wrap_angle(station_pose.yaw - math.pi)
-        plates_x = station_pose.x + x * math.cos(station_pose.yaw)
-        plates_y = station_pose.y + x * math.sin(station_pose.yaw)
+        plates_x, plates_y = self._plates(station_pose)
         # Straight on along the heading until the plates reach the face (station x = offset).
         to_go = max(0.0, plates_x - s.connector_offset)
         lateral = plates_y - to_go * math.tan(heading_error) if abs(heading_error) < 1.2 else math.inf
         if abs(lateral) > p.precontact_margin * s.contact_lateral_tolerance:
             return f"plates predicted {lateral * 1e3:.0f} mm off the station's at contact"
-        if abs(heading_error) > p.precontact_margin * s.contact_yaw_tolerance:
+        if abs(heading_error) > (p.precontact_yaw or p.precontact_margin * s.contact_yaw_tolerance):
             return f"heading {math.degrees(heading_error):.1f} deg off facing the station"
         return ""
 
@@ -507,14 +514,17 @@ class DockingStateMachine:
         self.guidance.reset()
         self._notice = f"retry {self.retries} of {self.params.max_retries}: {why}"
 
-    def _back_off(self, robot: Pose2D) -> Twist2D:
-        """Straight back (holding the heading) until ``retry_distance`` from the mating point,
-        within ``undock_timeout``."""
+    def _back_off(self, robot: Pose2D, odom: Pose2D) -> Twist2D:
+        """Straight back (holding the heading) until ``retry_distance`` from the mating point or
+        that far driven, within ``undock_timeout``."""
         p = self.params
         if self._active_time > p.undock_timeout:
             raise UndockTimeoutError(f"retry {self.retries}: the back-off to {p.retry_distance:g} m from "
                                      f"the mating point took more than {p.undock_timeout:g} s")
-        if distance_to_mating(robot, self.mating_pose) >= p.retry_distance:
+        if self._back_off_from is None:
+            self._back_off_from = odom
+        if (distance_to_mating(robot, self.mating_pose) >= p.retry_distance
+                or self._back_off_from.distance_to(odom.x, odom.y) >= p.retry_distance):
             self._backing_off = False
             return STOP
         self._notice = f"retry {self.retries} of {p.max_retries}: backing off"
@@ -541,7 +551,8 @@ class DockingStateMachine:
             raise MarkersLostError("mating without a station estimate: contact lost and no marker seen")
         aim = self.guidance.aim(robot, self.mating_pose)
         # Keep the heading but never turn in place here: the plates are centimetres from the face.
-        command = heading_control(aim.heading_error, math.inf, self.heading_params, speed=p.mating_speed)
+        command = heading_control(aim.heading_error, math.inf, self.heading_params, speed=p.mating_speed,
+                                  curvature=aim.curvature)
         return Twist2D(p.mating_speed, command.angular)
 
     def _undocking(self, inputs: DockingInputs) -> Optional[Twist2D]:

@@ -156,7 +156,8 @@ class GracefulParams:
     k_delta: float = 2.0          # 1, gain of the heading toward the reference heading
     beta: float = 0.4             # 1, how fast the speed falls with the curvature ...
     lam: float = 2.0              # 1, ... and how sharply: v = v_max / (1 + beta |k|^lambda)
-    final_distance: float = 0.10  # m before the mating point where the final leg starts
+    final_distance: float = 0.10  # m before the mating point: the staging point on the normal ...
+    handover_distance: float = 0.12  # m, ... this near which the final leg starts
     cruise_speed: float = 0.10    # m/s, the approach's top speed (DockingParams'), ...
     min_speed: float = 0.03       # m/s, ... its slowest (unless the turn rate needs less) ...
     max_angular_speed: float = 0.5  # rad/s, ... and turn rate: slower where the path curves more
@@ -180,17 +181,24 @@ def graceful_curvature(robot: Pose2D, target: Pose2D, k_phi: float, k_delta: flo
     return -(turn + feedback) / r, r
 
 
+HANDOVER_HEADING = 0.35   # rad: the final leg starts only this near facing the station
+
+
 class Graceful:
-    """The smooth control law to a point ``final_distance`` before the mating point on the
-    normal, arriving facing the station; then the final leg straight at the centre marker (for
-    good, as in 2a) once within ``target_tolerance`` of the point. A robot nearer the face than
-    the point, off the normal, curves out and back onto the normal first."""
+    """The smooth control law to a staging point ``final_distance`` before the mating point on
+    the normal, arriving facing the station; then, for good (as in 2a), the final leg straight at
+    the centre marker: once within ``handover_distance`` of the staging point (or past it, within
+    that of the normal) and within HANDOVER_HEADING of facing the station.
+
+    The law's curvature grows as 1/distance near its target, so that noise in the station
+    estimate would swerve the robot there: the handover comes first, a few centimetres out. A
+    robot nearer the face than the staging point, off the normal, curves out and back first.
+    """
 
     name = "graceful"
 
-    def __init__(self, params: GracefulParams, target_tolerance: float):
+    def __init__(self, params: GracefulParams):
         self.p = params
-        self.target_tolerance = target_tolerance
         self.reset()
 
     def reset(self) -> None:
@@ -198,12 +206,15 @@ class Graceful:
 
     def aim(self, robot: Pose2D, mating: Pose2D) -> Aim:
         p = self.p
-        target = Pose2D(mating.x + p.final_distance, 0.0, math.pi)
-        if not self._final and robot.distance_to(target.x, 0.0) <= self.target_tolerance:
+        staging = Pose2D(mating.x + p.final_distance, 0.0, math.pi)
+        if not self._final and _angle_between(robot.yaw, math.pi) <= HANDOVER_HEADING and (
+                robot.distance_to(staging.x, 0.0) <= p.handover_distance
+                or (robot.x <= staging.x and abs(robot.y) <= p.handover_distance)):
             self._final = True
         if self._final:
             return _final_leg(robot, mating)
-        curvature, r = graceful_curvature(robot, target, p.k_phi, p.k_delta)
+        curvature, r = graceful_curvature(robot, staging, p.k_phi, p.k_delta)
+        # v = cruise / (1 + beta |k|^lambda), never below min_speed unless the turn rate needs it.
         speed = max(min(p.min_speed, p.cruise_speed), p.cruise_speed / (1.0 + p.beta * abs(curvature) ** p.lam))
         if abs(curvature) * speed > p.max_angular_speed:
             speed = p.max_angular_speed / abs(curvature)     # slower still: keep to the curve
@@ -220,7 +231,7 @@ def make_guidance(variant: str, target_distance: float, target_tolerance: float,
     if variant == "1":
         return StraightAtCentreMarker()
     if variant == "graceful":
-        return Graceful(graceful, target_tolerance)
+        return Graceful(graceful)
     if variant in VARIANTS:
         return TargetPoint(variant, target_distance, target_tolerance, view_angle)
     raise ConfigError("guidance", f"must be one of {list(VARIANTS)}, got {variant!r}")

@@ -3,6 +3,7 @@ import math
 import os
 
 import pytest
+import yaml
 
 from leela_docking.control import Twist2D
 from leela_docking.docking import DockingInputs, DockingParams, DockingStateMachine
@@ -12,6 +13,10 @@ from leela_docking.station import StationDatabase
 
 STATION = StationDatabase.from_yaml_file(
     os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")).get("room301")
+# The thesis' behaviour (no blind legs, re-acquire turn or retries), as the launch arg
+# thesis_behaviour:=true loads it over the defaults.
+with open(os.path.join(os.path.dirname(__file__), "..", "..", "config", "docking_thesis.yaml")) as _f:
+    THESIS = yaml.safe_load(_f)
 DT = 0.1
 ODOM_T_STATION = Pose2D(1.0, -2.0, 0.4)   # arbitrary: the machine must not care where odom is
 
@@ -167,7 +172,7 @@ def test_search_time_limit_when_the_robot_cannot_turn():
 
 
 def test_markers_lost_mid_approach_abort():
-    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), **THESIS)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION and w.robot.x < 0.9)
     w.visible = False
     lost_at = w.now
@@ -216,7 +221,7 @@ def test_zones_are_per_direction():
 
 
 def test_endstop_that_never_closes_backs_off_and_fails():
-    w = World()
+    w = World(**THESIS)
     w.contact_x = -1.0          # no face: the robot drives on and never touches
     out = w.run(0)
     assert out.result == DockingResult.MATING_TIMEOUT
@@ -227,7 +232,7 @@ def test_endstop_that_never_closes_backs_off_and_fails():
 
 
 def test_failed_back_off_reports_both():
-    w = World(undock_timeout=3.0)
+    w = World(undock_timeout=3.0, **THESIS)
     w.contact_x = -1.0
     w.sm.start(0, 0.0)
     drive_until(w, lambda o: o.state == DockingState.UNDOCKING)
@@ -485,7 +490,7 @@ def test_a_blind_leg_within_its_limits_goes_on_to_dock():
 
 @pytest.mark.parametrize("limit", ["blind_time", "blind_distance"])
 def test_a_blind_leg_past_its_limit_is_markers_lost_without_a_re_acquire_turn(limit):
-    kw = dict(blind_time=20.0, blind_distance=2.0)
+    kw = dict(blind_time=20.0, blind_distance=2.0, reacquire_timeout=0.0)
     kw[limit] = {"blind_time": 3.0, "blind_distance": 0.2}[limit]
     w = World(robot=Pose2D(1.2, 0.0, math.pi), **kw)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
@@ -521,7 +526,7 @@ def test_the_re_acquire_turn_faces_the_estimated_station_and_finds_it():
 
 
 def test_a_re_acquire_turn_that_finds_nothing_is_markers_lost_and_says_so():
-    w = World(robot=Pose2D(0.9, 0.0, math.pi), reacquire_timeout=4.0)
+    w = World(robot=Pose2D(0.9, 0.0, math.pi), reacquire_timeout=4.0, blind_time=0.0, blind_distance=0.0)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
     w.visible = False
     lost_at = w.now
@@ -533,7 +538,9 @@ def test_a_re_acquire_turn_that_finds_nothing_is_markers_lost_and_says_so():
 
 @pytest.mark.parametrize("name, value", [("blind_time", -1.0), ("blind_distance", float("inf")),
                                          ("reacquire_timeout", -0.5), ("graceful_k_phi", 0.0),
-                                         ("graceful_lambda", -2.0), ("graceful_final_distance", 0.0)])
+                                         ("graceful_lambda", -2.0), ("graceful_final_distance", 0.0),
+                                         ("graceful_handover_distance", 0.0), ("precontact_yaw", -0.01),
+                                         ("precontact_yaw", float("nan"))])
 def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
     with pytest.raises(ConfigError, match=name):
         DockingParams.from_params({name: value})
@@ -541,7 +548,7 @@ def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
 
 # -- the pre-contact check and retries (issue 9) -----------------------------------------------------
 def test_misalignment_is_predicted_along_the_heading():
-    sm = DockingStateMachine(DockingParams(), STATION)
+    sm = DockingStateMachine(DockingParams(precontact_yaw=0.0), STATION)   # the station's tolerance
     mating = STATION.mating_pose(sm.params.robot_connector_x)
     assert sm.misalignment(mating) == ""
     assert "mm off" in sm.misalignment(Pose2D(mating.x + 0.05, 0.03, math.pi))       # beside the plates
@@ -552,6 +559,13 @@ def test_misalignment_is_predicted_along_the_heading():
     e, cx = math.radians(7), sm.params.robot_connector_x
     turned = Pose2D(mating.x + 0.005 + cx * (1 - math.cos(e)), cx * math.sin(e), math.pi + e)
     assert "deg off" in sm.misalignment(turned)
+
+
+def test_precontact_yaw_sets_the_heading_limit_of_the_mating_start():
+    sm = DockingStateMachine(DockingParams(precontact_yaw=math.radians(1.0)), STATION)
+    mating = STATION.mating_pose(sm.params.robot_connector_x)
+    assert sm.misalignment(Pose2D(mating.x + 0.05, 0.0, math.pi + math.radians(0.8))) == ""
+    assert "deg off" in sm.misalignment(Pose2D(mating.x + 0.05, 0.0, math.pi + math.radians(1.3)))
 
 
 class RailWorld(World):
@@ -586,7 +600,7 @@ def test_a_bad_alignment_at_the_mating_start_backs_off_and_retries():
 
 
 def test_retries_are_limited_then_the_mating_goes_on_as_before():
-    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi), max_retries=2)
+    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi), max_retries=2, guidance="2a")
     out = w.run(0)
     assert out.result == DockingResult.MATING_TIMEOUT and out.retries == 2
     states = [o.state for o in w.commands]
@@ -594,9 +608,34 @@ def test_retries_are_limited_then_the_mating_goes_on_as_before():
 
 
 def test_without_retries_the_thesis_mating_is_unchanged():
-    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi))      # max_retries 0
+    w = RailWorld(robot=Pose2D(MATING_X + 0.12, 0.03, math.pi), guidance="2a", **THESIS)
     out = w.run(0)
     assert out.result == DockingResult.MATING_TIMEOUT and all(o.retries == 0 for o in w.commands)
+
+
+def test_beside_the_face_within_the_mating_start_distance_is_no_mating_start():
+    """A start beside the station, as near the face as the mating start: its plates are far from
+    the station's, so the approach goes on (graceful curves out and back) instead of mating."""
+    w = World(robot=Pose2D(MATING_X + 0.03, 0.30, math.pi + math.radians(60)), max_retries=0)
+    w.sm.start(0, 0.0)
+    for _ in range(40):
+        assert w.step().state != DockingState.MATING
+
+
+def test_a_back_off_ends_after_the_retry_distance_driven():
+    """Backing off along a heading well off the normal: it ends once retry_distance is driven,
+    even though the distance to the mating point grew less than that."""
+    e = 0.6                                        # rad off facing the station: misaligned
+    cx = DockingParams().robot_connector_x
+    w = World(robot=Pose2D(MATING_X + 0.04, cx * math.sin(e), math.pi + e), max_retries=1)
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.retries == 1)
+    start = w.robot
+    drive_until(w, lambda o: o.command.linear < 0)
+    drive_until(w, lambda o: o.command.linear >= 0 and "backing off" not in o.notice)
+    driven = start.distance_to(w.robot.x, w.robot.y)
+    assert w.params.retry_distance - 0.02 <= driven <= w.params.retry_distance + 0.05
+    assert w.robot.x - MATING_X < w.params.retry_distance
 
 
 def test_a_mating_timeout_with_retries_left_approaches_again():

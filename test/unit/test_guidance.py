@@ -5,7 +5,7 @@ from hypothesis import assume, given, strategies as st
 
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.guidance import (GracefulParams, TargetPoint, VARIANTS, arc_to_target, graceful_curvature,
+from leela_docking.guidance import (HANDOVER_HEADING, GracefulParams, TargetPoint, VARIANTS, arc_to_target, graceful_curvature,
                                    make_guidance)
 
 MATING = Pose2D(0.18, 0.0, math.pi)
@@ -94,21 +94,24 @@ def test_graceful_turns_toward_the_normal_from_either_side():
 
 
 def drive(guidance, start, dt=0.05, limit=60.0):
-    """An ideal unicycle following the guidance with the docking defaults' heading control until
-    the final leg starts; the pose there (or None if it never starts)."""
+    """An ideal unicycle following the guidance with the docking defaults' heading control up to
+    the mating start: (the pose where the final leg started, the pose at the mating start);
+    None for one never reached."""
     from leela_docking.control import heading_control
     from leela_docking.docking import DockingParams
     from leela_docking.sim.diff_drive import integrate
     p = DockingParams()
-    params, robot = p.heading_params(), start
+    params, robot, handover = p.heading_params(), start, None
     for _ in range(int(limit / dt)):
+        if robot.x - MATING.x <= p.mating_start_distance:
+            return handover, robot
         aim = guidance.aim(robot, MATING)
-        if aim.phase == "centre_marker":
-            return robot
-        cmd = heading_control(aim.heading_error, aim.distance, params, speed=aim.speed,
-                              curvature=aim.curvature)
+        if aim.phase == "centre_marker" and handover is None:
+            handover = robot
+        cmd = heading_control(aim.heading_error, aim.distance - p.mating_start_distance, params,
+                              speed=aim.speed, curvature=aim.curvature)
         robot = integrate(robot, cmd.linear, cmd.angular, dt)
-    return None
+    return handover, None
 
 
 @pytest.mark.parametrize("distance", [0.6, 0.8, 1.1, 1.5])
@@ -116,14 +119,19 @@ def drive(guidance, start, dt=0.05, limit=60.0):
 @pytest.mark.parametrize("heading_off_deg", [-30, 0, 30])
 def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_normal_deg, heading_off_deg):
     """Most of the wide suite's funnel (0.6-1.5 m from the face, +-60 deg off the normal, heading
-    +-30 deg from facing the station): the final leg starts on the normal, facing the station.
-    Nearer the face off the normal there is no room to turn onto it: that needs a back-off."""
+    +-30 deg from facing the station): the final leg starts near the staging point, roughly
+    facing the station, and the robot reaches the mating start with its plates on the normal and
+    facing the station."""
     a = math.radians(off_normal_deg)
     x, y = distance * math.cos(a), distance * math.sin(a)
     facing = math.atan2(-y, -x)
-    g = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams())
-    end = drive(g, Pose2D(x, y, wrap_angle(facing + math.radians(heading_off_deg))))
-    assert end is not None, "the final leg never started"
-    assert abs(end.y) < 0.02                           # m off the normal
-    assert abs(wrap_angle(end.yaw - math.pi)) < math.radians(8)
-    assert end.x == pytest.approx(MATING.x + GracefulParams().final_distance, abs=0.06)
+    params = GracefulParams()
+    g = make_guidance("graceful", 0.45, 0.05, graceful=params)
+    handover, end = drive(g, Pose2D(x, y, wrap_angle(facing + math.radians(heading_off_deg))))
+    assert handover is not None, "the final leg never started"
+    assert handover.distance_to(MATING.x + params.final_distance, 0.0) <= params.handover_distance + 0.01
+    assert abs(wrap_angle(handover.yaw - math.pi)) <= HANDOVER_HEADING
+    assert end is not None, "the mating start was never reached"
+    plates_y = end.y + 0.18 * math.sin(end.yaw)
+    assert abs(plates_y) < 0.002                        # m off the normal
+    assert abs(wrap_angle(end.yaw - math.pi)) < math.radians(1.0)

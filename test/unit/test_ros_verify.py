@@ -15,6 +15,9 @@ def test_a_dock_run_through_the_ros_graph_ends_as_in_the_lockstep_world(tmp_path
         {"name": "g", "station": "room301", "start": {
             "distance": {"uniform": [0.8, 0.9]}, "bearing_deg": 0.0, "heading_deg": 0.0}}]}, "r", STATIONS)
     config = suites.draw_runs(suite, 1, STATIONS)[0]
+    # No retries: one approach each, so that the dock times compare (a retry adds ~10 s, and
+    # whether a borderline heading triggers one differs with the ROS graph's timing).
+    config["docking"] = dict(config["docking"], max_retries=0)
     lockstep = runner.run_one(config)
     ros = ros_runner.ros_run(config, timeout=240.0, keep=str(tmp_path))
     assert lockstep["success"], lockstep["message"]

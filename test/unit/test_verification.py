@@ -5,6 +5,7 @@ import json
 import math
 import os
 
+import numpy as np
 import pytest
 
 from leela_docking.geometry import Pose2D
@@ -101,6 +102,41 @@ def test_wide_starts_lie_in_the_suite_distribution():
             away += 1
             assert abs(abs(off) - math.pi) <= math.radians(30) + 1e-6
     assert 0.04 < away / len(configs) < 0.17            # 10 % facing away (binomial, n = 300)
+
+
+def test_dock_starts_clear_the_walls_and_the_other_stations():
+    """The wide suite's far starts reach Station 2's back: those are drawn again, the others kept."""
+    from leela_docking.robot_model import load_robot_geometry
+    from leela_docking.room import load_room
+    room, radius = load_room(), load_robot_geometry().radius
+    others = [s for s in STATIONS if s.name != "room301"]
+    suite = suites.load_suite("wide", STATIONS)
+    configs = suites.draw_runs(suite, 1000, STATIONS)
+    redrawn = 0
+    for c in configs:
+        assert suites.start_clearance(Pose2D(*c["start"]), others, room) >= radius
+        rng = np.random.default_rng(np.random.SeedSequence([suite["seed"], c["index"]]))
+        first = suites.start_pose(STATION.pose, suite["groups"][0]["start"], rng)
+        if [round(v, 6) for v in first] != c["start"]:
+            redrawn += 1
+            assert suites.start_clearance(first, others, room) < radius
+    assert 0 < redrawn < 50
+
+
+def test_start_clearance_is_negative_inside_a_station_body():
+    middle = STATIONS.get("room301_middle")
+    x0, x1, y0, y1 = middle.body()
+    inside = Pose2D(*middle.pose.transform_point(0.5 * (x0 + x1), 0.5 * (y0 + y1)), 0.0)
+    assert suites.start_clearance(inside, [middle], None) < 0.0
+    beside = Pose2D(*middle.pose.transform_point(x1 + 0.3, 0.5 * (y0 + y1)), 0.0)
+    assert suites.start_clearance(beside, [middle], None) == pytest.approx(0.3)
+
+
+def test_a_start_that_is_never_clear_is_refused_by_name():
+    middle = STATIONS.get("room301_middle")
+    start = {"distance": 0.0, "bearing_deg": 0.0, "heading_deg": 0.0, "facing_away": 0.0}
+    with pytest.raises(suites.SuiteError, match="groups.g.start"):
+        suites.clear_start(middle.pose, start, np.random.default_rng(1), [middle], None, 0.2, "groups.g.start")
 
 
 # -- one run ---------------------------------------------------------------------------------------
@@ -353,7 +389,7 @@ def test_guidance_table_runs_every_variant_and_behaviour_on_the_same_runs(tmp_pa
                for o in guidance_table.BEHAVIOURS.values()]
     assert len({tuple(c["start"]) for c in configs}) == 1 and len({c["seed"] for c in configs}) == 1
     assert configs[1]["docking"]["max_retries"] == guidance_table.EXTENDED["max_retries"]
-    assert "max_retries" not in configs[0]["docking"] and configs[2]["docking"]["guidance"] == "graceful"
+    assert configs[0]["docking"]["max_retries"] == 0 and configs[2]["docking"]["guidance"] == "graceful"
     text = guidance_table.markdown(rows, 1, "bash bench/guidance_table --runs 1")
     assert text.count("\n| 2a |") == 2 and "robust" in text and "not in the thesis" in text
     line = guidance_table.result_line(rows[3])

@@ -2,8 +2,8 @@
 
 Every variant of ``guidance.VARIANTS`` runs the same runs of the ``thesis``, ``wide`` and
 ``faults`` suites twice: once as the thesis ran it (no blind legs, no re-acquire turn, no
-retries: config/docking.yaml's defaults for those) and once with the behaviours added beyond the
-thesis (``EXTENDED``). The table gives, per variant, behaviour set and suite, the success rate
+retries: config/docking_thesis.yaml) and once with the behaviours added beyond the thesis
+(``EXTENDED``: config/docking.yaml's defaults since issue 9). The table gives, per variant, behaviour set and suite, the success rate
 with its Wilson 95 % interval, the failure classes, the errors at contact and the dock time,
 beside the thesis' own verdict on the real robot; a bar plot shows the success rates.
 
@@ -27,9 +27,11 @@ SUITES = ("thesis", "wide", "faults")
 # The thesis' verdicts on the real robot (7.3.3): what each variant did there.
 THESIS_VERDICT = {"1": "only on the normal", "2a": "robust (the thesis' choice)", "2b": "unstable",
                   "3a": "< 50 %", "3b": "~25 %", "graceful": "not in the thesis"}
-# The behaviours beyond the thesis (issue 9), as one set of config/docking.yaml overrides.
-EXTENDED = {"blind_time": 8.0, "blind_distance": 1.0, "reacquire_timeout": 10.0, "max_retries": 2}
-BEHAVIOURS = {"thesis": {}, "extended": EXTENDED}
+# The thesis' behaviour (config/docking_thesis.yaml, over config/docking.yaml) and the behaviours
+# beyond it (issue 9: config/docking.yaml's own values of the same parameters).
+THESIS_BEHAVIOUR = runner.package_files()["docking_thesis"]
+EXTENDED = {name: runner.package_files()["docking"][name] for name in THESIS_BEHAVIOUR}
+BEHAVIOURS = {"thesis": THESIS_BEHAVIOUR, "extended": EXTENDED}
 DEFAULT_OUT = os.path.normpath(os.path.join(runner.CONFIG_DIR, "..", "docs"))
 
 

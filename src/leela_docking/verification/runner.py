@@ -59,6 +59,7 @@ def package_files() -> Dict[str, Any]:
     if not _CACHE:
         _CACHE["stations"] = StationDatabase.from_yaml_file(os.path.join(CONFIG_DIR, "stations.yaml"))
         _CACHE["docking"] = _yaml("docking.yaml")
+        _CACHE["docking_thesis"] = _yaml("docking_thesis.yaml")   # the thesis' behaviour, over it
         _CACHE["simulation"] = _yaml("simulation.yaml")
         _CACHE["lidar_safety"] = _yaml("lidar_safety.yaml")
     return _CACHE

@@ -274,6 +274,34 @@ def start_pose(station_pose: Pose2D, start: Mapping[str, Any], rng: np.random.Ge
     return station_pose.compose(Pose2D(x, y, yaw))
 
 
+START_DRAWS = 100   # draws of a dock start before the suite is refused: no clear pose found
+
+
+def start_clearance(pose: Pose2D, stations, room) -> float:
+    """Distance (m) from base_link at ``pose`` to the nearest wall of ``room`` (None: no walls)
+    or body of ``stations``; negative inside one."""
+    clearance = room.clearance(pose.x, pose.y) if room is not None else math.inf
+    for station in stations:
+        x, y = station.pose.inverse().transform_point(pose.x, pose.y)
+        x0, x1, y0, y1 = station.body()
+        dx, dy = max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)
+        inside = -min(x - x0, x1 - x, y - y0, y1 - y)
+        clearance = min(clearance, math.hypot(dx, dy) if dx > 0.0 or dy > 0.0 else inside)
+    return clearance
+
+
+def clear_start(station: Pose2D, start: Mapping[str, Any], rng: np.random.Generator, others, room,
+                radius: float, where: str) -> Pose2D:
+    """``start_pose`` drawn again until the robot (a circle of ``radius`` around base_link)
+    clears every wall and the body of every station in ``others``: a start inside another
+    station is no test. (The docking station's own distribution says how near it starts.)"""
+    for _ in range(START_DRAWS):
+        pose = start_pose(station, start, rng)
+        if start_clearance(pose, others, room) >= radius:
+            return pose
+    raise SuiteError(where, f"no start clear of the walls and stations in {START_DRAWS} draws")
+
+
 def run_id(suite_name: str, index: int) -> str:
     return f"{suite_name}-{index:05d}"
 
@@ -283,6 +311,9 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
     """The configurations of runs ``first`` .. ``first + runs - 1`` of ``suite``."""
     if camera not in CAMERAS:
         raise SuiteError("camera", f"must be one of {list(CAMERAS)}, got {camera!r}")
+    from ..robot_model import load_robot_geometry
+    from ..room import load_room
+    room, radius = load_room(), load_robot_geometry().radius
     configs = []
     groups = groups_of_runs(suite, first + runs)
     for index in range(first, first + runs):
@@ -293,7 +324,9 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
             points = group["far_points"]
             start = Pose2D(*points[int(rng.integers(len(points)))])
         else:
-            start = start_pose(station.pose, group["start"], rng)
+            others = [s for s in stations if s.name != station.name]
+            start = clear_start(station.pose, group["start"], rng, others, room, radius,
+                                f"groups.{group['name']}.start")
         docking = dict(suite["docking"])
         if guidance is not None:
             docking["guidance"] = str(guidance)
