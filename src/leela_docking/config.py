@@ -210,3 +210,15 @@ def reject_moved(source: Mapping[str, Any], moved: Mapping[str, str], prefix: st
     for name in sorted(moved):
         if name in source:
             raise ConfigError(prefix + name, f"is no longer a parameter: {moved[name]}")
+
+
+def read_pose2d(value, name: str) -> "Pose2D":
+    """A pose stored as the list ``[x, y, yaw]`` (m, m, rad) in a parameter ``name``;
+    ConfigError naming it for anything else (a missing value, a wrong length, a NaN)."""
+    from .geometry import Pose2D
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ConfigError(name, f"must be [x, y, yaw], got {value!r}")
+    for v in value:
+        if isinstance(v, bool) or finite(v):
+            raise ConfigError(name, f"must be [x, y, yaw] of finite numbers, got {value!r}")
+    return Pose2D(float(value[0]), float(value[1]), float(value[2]))

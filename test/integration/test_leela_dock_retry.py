@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """rostest node (leela_dock_retry.test): with fake_move_base aborting its first goal, the
 leela_dock client (run here as a child process) retries the attempt, moves to the approach point
-with a second move_base goal and ends docked, exit code 0."""
+with a second move_base goal and ends docked, exit code 0. Then leela_undock with
+return_to_start undocks and move_base brings the robot back to where leela_dock started."""
+import math
 import os
 import subprocess
 import sys
@@ -18,22 +20,25 @@ from leela_docking.msg import leela_dockingActionGoal
 
 class LeelaDockRetry(Scenario):
 
-    def test_leela_dock_retries_after_move_base_failure(self):
+    def run_client(self, name, *args):
+        node = roslib.packages.find_node("leela_docking", name)
+        self.assertTrue(node, f"{name} executable not found")
+        # Wall-time guard only (the client's own limits are in sim time).
+        process = subprocess.run([node[0], f"__name:={name}", *args], env=os.environ.copy(),
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=150.0)
+        print(process.stdout)
+        return process
+
+    def test_leela_dock_retries_after_move_base_failure_and_leela_undock_returns_to_the_start(self):
         w = self.world
         self.assertEqual(rospy.get_param("/fake_move_base/fail_first_goals"), 1)
         move_base_goals = Recorder("/move_base/goal", MoveBaseActionGoal)
         move_base_results = Recorder("/move_base/result", MoveBaseActionResult, lambda m: m.status.status)
         docking_goals = Recorder("/leela_docking/goal", leela_dockingActionGoal,
                                  lambda m: m.goal.docking_command)
-        self.start_at(Pose2D(1.5, -0.2, 0.5))  # 1 m off the approach point, facing away
-        node = roslib.packages.find_node("leela_docking", "leela_dock")
-        self.assertTrue(node, "leela_dock executable not found")
-        # Wall-time guard only (the client's own limits are in sim time): 5 attempts would be
-        # far more than this test needs.
-        process = subprocess.run([node[0], "__name:=leela_dock", "_attempts:=3"], env=os.environ.copy(),
-                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                 timeout=150.0)
-        print(process.stdout)
+        start = Pose2D(1.5, -0.2, 0.5)          # 1 m off the approach point, facing away
+        self.start_at(start)
+        process = self.run_client("leela_dock", "_attempts:=3")
         self.assertEqual(process.returncode, 0, "leela_dock did not dock:\n" + process.stdout[-3000:])
         # leela_dock has exited, seconds after it sent its last goal: wait for the messages to
         # be here (not for time to pass), then check that there were no more than these.
@@ -46,6 +51,30 @@ class LeelaDockRetry(Scenario):
         self.assert_docked()
         self.assert_still()
         self.assert_mux_released()
+        saved = rospy.get_param("/leela_docking/dock_start_pose")
+        self.assertLess(math.hypot(saved[0] - start.x, saved[1] - start.y), 0.01, f"saved {saved}")
+
+        process = self.run_client("leela_undock", "_return_to_start:=true")
+        self.assertEqual(process.returncode, 0, "leela_undock did not return:\n" + process.stdout[-3000:])
+        self.assertTrue(w.delivered(lambda: len(move_base_goals.since()) >= 3), "no move_base goal to the start")
+        self.assertEqual([c for _, c in docking_goals.since()], [0, 2], "expected a dock and an undock goal")
+        self.assert_still()
+        end = w.pose()
+        # fake_move_base aims off its goal like move_base (4 cm, 2 deg sigma per axis).
+        self.assertLess(math.hypot(end.x - start.x, end.y - start.y), 0.2, f"ended at {end}, not at {start}")
+        self.assertLess(abs(math.remainder(end.yaw - start.yaw, 2 * math.pi)), 0.2, f"ended at {end}")
+        self.assertFalse(w.endstop.latest)
+        self.assert_mux_released()
+
+    def test_leela_undock_refuses_a_bad_start_pose_by_name(self):
+        rospy.set_param("/leela_docking/dock_start_pose", [1.0, "x"])
+        try:
+            self.start_at(self.world.mating_pose())
+            process = self.run_client("leela_undock", "_return_to_start:=true")
+        finally:
+            rospy.delete_param("/leela_docking/dock_start_pose")
+        self.assertEqual(process.returncode, 1)
+        self.assertIn("dock_start_pose", process.stdout)
 
 
 if __name__ == "__main__":

@@ -8,8 +8,9 @@ import pytest
 
 from leela_docking.config import (all_of, at_least, dataclass_from_params, finite, greater_than,
                                   in_range, non_negative, one_of, positive, probability,
-                                  reject_moved)
+                                  read_pose2d, reject_moved)
 from leela_docking.errors import ConfigError
+from leela_docking.geometry import Pose2D
 
 SRC = os.path.join(os.path.dirname(__file__), "..", "..", "src", "leela_docking")
 
@@ -79,3 +80,14 @@ def test_no_module_writes_its_own_copy_of_a_check():
                         if copies.search(line):
                             found.append(f"{os.path.relpath(path, SRC)}:{number}: {line.strip()}")
     assert not found, "\n".join(found)
+
+
+@pytest.mark.parametrize("value", [None, [1.0, 2.0], [1.0, 2.0, 3.0, 4.0], [1.0, "x", 0.0],
+                                   [1.0, float("nan"), 0.0], [True, 0.0, 0.0], "1 2 3"])
+def test_a_stored_pose_that_is_not_three_finite_numbers_is_refused_by_name(value):
+    with pytest.raises(ConfigError, match="dock_start_pose"):
+        read_pose2d(value, "/leela_docking/dock_start_pose")
+
+
+def test_a_stored_pose_reads_as_x_y_yaw():
+    assert read_pose2d([1, -0.5, 3.0], "p") == Pose2D(1.0, -0.5, 3.0)

@@ -14,7 +14,7 @@ from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 
 from ..errors import DockingCommand, DockingResult
 from ..geometry import Pose2D
-from .conversions import pose_from_pose2d
+from .conversions import pose2d_from_transform, pose_from_pose2d
 
 STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
 
@@ -142,6 +142,17 @@ def dock_attempt(move_base: actionlib.SimpleActionClient, docking: actionlib.Sim
     if not reached.ok:
         return reached
     return docking_goal(docking, DockingCommand.DOCK, docking_timeout)
+
+
+# Where leela_dock found the robot before its first goal (map frame, [x, y, yaw]): leela_undock
+# ~return_to_start drives back there (the thesis' proposal).
+DOCK_START_PARAM = "/leela_docking/dock_start_pose"
+
+
+def robot_map_pose(buffer, frame: str = "map", base_frame: str = "base_link", timeout: float = 2.0) -> Pose2D:
+    """The robot's pose in ``frame`` from tf (a tf2_ros.Buffer); raises tf2_ros exceptions."""
+    transform = buffer.lookup_transform(frame, base_frame, rospy.Time(0), rospy.Duration(timeout))
+    return pose2d_from_transform(transform.transform)
 
 
 def move_base_client(timeout: float) -> actionlib.SimpleActionClient:
