@@ -49,7 +49,10 @@ graceful_handover_distance: 0.12  # m, ... this near which the final leg straigh
 # the test loop do; setting robot_connector_x here stops the node with that message.
 search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detection degrades above)
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
-search_timeout: 100.0          # s of searching before STATION_NOT_FOUND
+search_timeout: 120.0          # s of searching before STATION_NOT_FOUND (2 turns with their pauses: ~100 s)
+search_step: 0.5               # rad turned between two pauses of the search ...
+search_pause: 0.6              # s standing still: the real detector misses far, oblique markers in the
+                               #   motion blur of the turn (0: a steady turn, the thesis)
 centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
 markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST ...
 blind_time: 8.0                # s, ... unless the approach may go on blind (on the odometry-carried

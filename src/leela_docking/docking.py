@@ -59,7 +59,10 @@ class DockingParams:
     robot_connector_x: float = field(default_factory=default_connector_x)
     search_angular_speed: float = 0.15    # rad/s, turn rate while searching (<= 0.15, SPEC 3)
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
-    search_timeout: float = 100.0         # s of searching before STATION_NOT_FOUND
+    search_timeout: float = 120.0         # s of searching before STATION_NOT_FOUND
+    search_step: float = 0.5              # rad turned between the search's pauses ...
+    search_pause: float = 0.6             # s, ... standing still: motion blur hides far, oblique
+                                          #   markers from the real detector (0: a steady turn, the thesis)
     centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen this long
     markers_lost_timeout: float = 1.5     # s without any station marker -> MARKERS_LOST ...
     blind_time: float = 8.0               # s, ... unless the approach may go on blind this long on
@@ -110,7 +113,7 @@ class DockingParams:
         positive_fields = ("target_tolerance", "guidance_view_angle", "graceful_k_phi",
                            "graceful_k_delta", "graceful_beta", "graceful_lambda",
                            "graceful_final_distance", "graceful_handover_distance", "search_angular_speed", "search_turns", "search_timeout",
-                           "centre_marker_max_age", "markers_lost_timeout", "docking_timeout",
+                           "centre_marker_max_age", "markers_lost_timeout", "docking_timeout", "search_step",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
                            "heading_gain", "max_angular_speed", "turn_in_place_error",
@@ -118,7 +121,7 @@ class DockingParams:
                            "contact_heading_tolerance", "endstop_wait_timeout", "charge_timeout",
                            "undock_docked_distance")
         checks = {name: positive for name in positive_fields}
-        checks.update({"robot_connector_x": non_negative, "mating_start_distance": non_negative,
+        checks.update({"robot_connector_x": non_negative, "search_pause": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
                        "max_retries": non_negative, "precontact_yaw": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
                        "retry_distance": positive,
@@ -239,6 +242,8 @@ class DockingStateMachine:
         self._active_time = 0.0          # time spent moving in this state
         self._obstacle_since: Optional[float] = None
         self._turned = 0.0               # searching: |yaw| turned, rad
+        self._step_from = 0.0            # searching: _turned when the current step began
+        self._pause_until: Optional[float] = None   # searching: standing still until then
         self._last_yaw: Optional[float] = None
         self._undock_start: Optional[Pose2D] = None
         self._contact_at: Optional[float] = None        # time contact counted (charge check runs)
@@ -427,6 +432,13 @@ class DockingStateMachine:
             raise StationNotFoundError(f"centre marker not seen in {p.search_turns:g} turns")
         if self._active_time > p.search_timeout:
             raise StationNotFoundError(f"centre marker not seen in {p.search_timeout:g} s of searching")
+        if p.search_pause > 0.0:         # stop and look after every search_step
+            if self._pause_until is None and self._turned - self._step_from >= p.search_step:
+                self._pause_until = inputs.now + p.search_pause
+            if self._pause_until is not None:
+                if inputs.now < self._pause_until:
+                    return STOP
+                self._pause_until, self._step_from = None, self._turned
         return Twist2D(0.0, p.search_angular_speed)
 
     def _blind(self, inputs: DockingInputs) -> Optional[Twist2D]:

@@ -146,11 +146,38 @@ def test_commands_respect_speed_and_acceleration_limits():
 
 
 def test_station_out_of_view_is_found_by_rotation():
-    w = World(robot=Pose2D(0.8, 0.0, math.pi + 2.0))
+    w = World(robot=Pose2D(0.8, 0.0, math.pi + 2.0), **THESIS)     # a steady turn
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
     assert all(0 < o.command.angular <= 0.15 and o.command.linear == 0 for o in w.commands[1:-1])
     assert w.faces_station()
     assert w.run(0).result == DockingResult.SUCCESS
+
+
+def test_the_search_stops_and_looks_after_every_step():
+    """Turn search_step, stand search_pause, turn again: two full turns, then STATION_NOT_FOUND."""
+    w = World()
+    w.visible = False
+    p = w.params
+    out = w.run(0)
+    assert out.result == DockingResult.STATION_NOT_FOUND and "2 turns" in out.message
+    turning = [abs(o.command.angular) > 1e-9 for o in w.commands]
+    steps, pauses, turned, still = [], [], 0.0, 0
+    for moving, o in zip(turning, w.commands):
+        if moving:
+            if still and steps:             # not the start period
+                pauses.append(still * DT)
+            still = 0
+            turned += abs(o.command.angular) * DT
+        else:
+            if turned:
+                steps.append(turned)
+            turned = 0.0
+            still += 1
+    assert len(steps) >= 20 and len(pauses) >= 20
+    assert all(step <= p.search_step + p.search_angular_speed * DT + 1e-9 for step in steps)
+    assert all(pause >= p.search_pause - DT - 1e-9 for pause in pauses)
+    assert max(abs(o.command.angular) for o in w.commands) <= p.search_angular_speed + 1e-9
+    assert all(o.command.linear == 0.0 for o in w.commands)
 
 
 def test_no_station_fails_after_two_turns():
@@ -540,6 +567,7 @@ def test_a_re_acquire_turn_that_finds_nothing_is_markers_lost_and_says_so():
                                          ("reacquire_timeout", -0.5), ("graceful_k_phi", 0.0),
                                          ("graceful_lambda", -2.0), ("graceful_final_distance", 0.0),
                                          ("graceful_handover_distance", 0.0), ("precontact_yaw", -0.01),
+                                         ("search_step", 0.0), ("search_pause", -1.0),
                                          ("precontact_yaw", float("nan"))])
 def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
     with pytest.raises(ConfigError, match=name):
