@@ -35,6 +35,7 @@ from .station import Station
 # Bits of /obstacle_detected (thesis table 7.1): 1 dock zone, 2 undock zone, 3 both.
 DOCK_ZONE = 1
 UNDOCK_ZONE = 2
+BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distance driven at most
 UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
 
 # Former parameters of leela_docking_core, and where their values live now.
@@ -490,14 +491,18 @@ class DockingStateMachine:
         if self._active_time > p.docking_timeout:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose
-        if (distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance
-                and abs(self._plates(robot)[1]) <= p.contact_tolerance):   # not beside the face
-            misaligned = self.misalignment(robot)
+        if distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance:
+            plates_y = self._plates(robot)[1]
+            beside = abs(plates_y) > p.contact_tolerance     # at the face's depth, but beside it
+            misaligned = (f"plates {plates_y:+.2f} m beside the station's" if beside
+                          else self.misalignment(robot))
             if misaligned and self.retries < p.max_retries:
                 self._retry(f"{misaligned} at the mating start: backing off to try again")
                 return STOP
-            self._enter(DockingState.MATING)
-            return self._mating(inputs)
+            if not beside:
+                self._enter(DockingState.MATING)
+                return self._mating(inputs)
+            # Beside the face with no retry left: never mate here; the guidance goes on.
         aim = self.guidance.aim(robot, self.mating_pose)
         return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
                                speed=aim.speed, curvature=aim.curvature)
@@ -527,8 +532,8 @@ class DockingStateMachine:
         self._notice = f"retry {self.retries} of {self.params.max_retries}: {why}"
 
     def _back_off(self, robot: Pose2D, odom: Pose2D) -> Twist2D:
-        """Straight back (holding the heading) until ``retry_distance`` from the mating point or
-        that far driven, within ``undock_timeout``."""
+        """Straight back (holding the heading) until ``retry_distance`` from the mating point, or
+        BACK_OFF_LIMIT times that driven (backing off at an angle), within ``undock_timeout``."""
         p = self.params
         if self._active_time > p.undock_timeout:
             raise UndockTimeoutError(f"retry {self.retries}: the back-off to {p.retry_distance:g} m from "
@@ -536,7 +541,7 @@ class DockingStateMachine:
         if self._back_off_from is None:
             self._back_off_from = odom
         if (distance_to_mating(robot, self.mating_pose) >= p.retry_distance
-                or self._back_off_from.distance_to(odom.x, odom.y) >= p.retry_distance):
+                or self._back_off_from.distance_to(odom.x, odom.y) >= BACK_OFF_LIMIT * p.retry_distance):
             self._backing_off = False
             return STOP
         self._notice = f"retry {self.retries} of {p.max_retries}: backing off"

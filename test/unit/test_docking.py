@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from leela_docking.control import Twist2D
-from leela_docking.docking import DockingInputs, DockingParams, DockingStateMachine
+from leela_docking.docking import BACK_OFF_LIMIT, DockingInputs, DockingParams, DockingStateMachine
 from leela_docking.errors import ConfigError, DockingResult, DockingState, InvalidCommandError
 from leela_docking.geometry import Pose2D, wrap_angle
 from leela_docking.station import StationDatabase
@@ -650,20 +650,31 @@ def test_beside_the_face_within_the_mating_start_distance_is_no_mating_start():
         assert w.step().state != DockingState.MATING
 
 
-def test_a_back_off_ends_after_the_retry_distance_driven():
-    """Backing off along a heading well off the normal: it ends once retry_distance is driven,
-    even though the distance to the mating point grew less than that."""
-    e = 0.6                                        # rad off facing the station: misaligned
+@pytest.mark.parametrize("heading_off, capped", [(0.6, False), (1.2, True)])
+def test_a_back_off_ends_at_the_retry_distance_or_twice_that_driven(heading_off, capped):
+    """Backing off along a heading off the normal: it ends at retry_distance from the mating
+    point, or once BACK_OFF_LIMIT times that is driven (nearly along the face it never gets
+    there)."""
+    class WideCamera(World):       # sees the station at any bearing
+        def faces_station(self):
+            return True
+
     cx = DockingParams().robot_connector_x
-    w = World(robot=Pose2D(MATING_X + 0.04, cx * math.sin(e), math.pi + e), max_retries=1)
+    w = WideCamera(robot=Pose2D(MATING_X + 0.04, cx * math.sin(heading_off), math.pi + heading_off),
+                   max_retries=1)
     w.sm.start(0, 0.0)
     drive_until(w, lambda o: o.retries == 1)
     start = w.robot
     drive_until(w, lambda o: o.command.linear < 0)
     drive_until(w, lambda o: o.command.linear >= 0 and "backing off" not in o.notice)
     driven = start.distance_to(w.robot.x, w.robot.y)
-    assert w.params.retry_distance - 0.02 <= driven <= w.params.retry_distance + 0.05
-    assert w.robot.x - MATING_X < w.params.retry_distance
+    limit = BACK_OFF_LIMIT * w.params.retry_distance
+    if capped:
+        assert limit - 0.02 <= driven <= limit + 0.05
+        assert w.robot.x - MATING_X < w.params.retry_distance
+    else:
+        assert driven < limit
+        assert w.params.retry_distance <= w.robot.x - MATING_X <= w.params.retry_distance + 0.05
 
 
 def test_a_mating_timeout_with_retries_left_approaches_again():
