@@ -57,7 +57,7 @@ class TestingRecords(unittest.TestCase):
             self.assertEqual((r["source"], r["suite"], r["group"]), ("ros", "thesis", "station1_B"))
             self.assertEqual(r["alignment_source"], "ground_truth")
             self.assertEqual(r["config"]["start"], [1.6, 0.4, 0.0])
-            self.assertEqual(r["config"]["docking"], {"guidance": "2a"})
+            self.assertEqual(r["config"]["docking"], {"guidance": "graceful"})   # the core's default
             far = Pose2D(1.6, 0.4, 0.0).relative_to(self.station.pose)
             for a, b in zip(r["start_station_frame"], far):
                 self.assertAlmostEqual(a, b, places=3)
