@@ -4,10 +4,12 @@
 # checked at start-up; a wrong or misspelt one stops the node with its name.
 
 # stations_file: set by the launch file (default: this package's config/stations.yaml)
-image_topic: /cv_camera/image_raw          # sensor_msgs/Image (cv_camera, thesis 7.2)
-camera_info_topic: /cv_camera/camera_info  # sensor_msgs/CameraInfo (calibration, thesis 6.1.2)
-output_topic: /ar_pose_marker              # leela_docking/ArMarkers, what fake_marker also publishes
-camera_frame: ""                  # frame_id of the output; "" = the image's header.frame_id
+# Topics are relative: under a robot's namespace (robot:=leela2) they are /leela2/cv_camera/...
+image_topic: cv_camera/image_raw          # sensor_msgs/Image (cv_camera, thesis 7.2)
+camera_info_topic: cv_camera/camera_info  # sensor_msgs/CameraInfo (calibration, thesis 6.1.2)
+output_topic: ar_pose_marker              # leela_docking/ArMarkers, what fake_marker also publishes
+camera_frame: ""                  # frame_id of the output; "" = the image's header.frame_id (else put
+                                  #   under the robot's tf_prefix, as the tf frames below)
 station_frame_prefix: station_    # tf child frame = prefix + station name + suffix,
 station_frame_suffix: _detected   #   e.g. station_room301_detected, parent = the camera frame
 publish_tf: true

@@ -16,6 +16,10 @@
      far_points:="[[x, y, yaw], ...]" for another room or station. The records' alignment at
      contact is the docking core's station estimate (there is no ground truth on the robot). -->
 <launch>
+  <!-- The robot's namespace and tf prefix (several robots on one ROS master): every node below
+       runs in /<robot>/ and the robot's frames are <robot>/base_link, ...; map and the stations
+       stay shared. Empty: the root namespace and unprefixed frames, as on a single robot. -->
+  <arg name="robot" default=""/>
   <arg name="station" default="room301"/>       <!-- Station 1 (set 1); room301_middle: Station 2 (set 2) -->
   <!-- all the station's far points in config/rooms.yaml, one at random per cycle (set 2: D, E, F),
        or only its first (set 1: B) -->
@@ -32,18 +36,21 @@
   <arg name="group" default="$(eval 'station2_DEF' if station == 'room301_middle' else 'station1_B')"/>  <!-- thesis suite's groups -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
 
-  <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch">
-    <arg name="triple" value="$(arg triple)"/>
-    <arg name="far_points" value="$(arg far_points)"/>
-    <arg name="cycles" value="$(arg cycles)"/>
-    <arg name="charge_time" value="$(arg charge_time)"/>
-    <arg name="charge_until" value="$(arg charge_until)"/>
-    <arg name="seed" value="$(arg seed)"/>
-    <arg name="results_file" value="$(arg summary_file)"/>
-    <arg name="results_jsonl" value="$(arg results_file)"/>
-    <arg name="record_source" value="robot"/>
-    <arg name="record_group" value="$(arg group)"/>
-    <arg name="stations_file" value="$(arg stations_file)"/>
-    <arg name="station" value="$(arg station)"/>
-  </include>
+  <group ns="$(eval robot or '/')">
+    <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
+    <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch">
+      <arg name="triple" value="$(arg triple)"/>
+      <arg name="far_points" value="$(arg far_points)"/>
+      <arg name="cycles" value="$(arg cycles)"/>
+      <arg name="charge_time" value="$(arg charge_time)"/>
+      <arg name="charge_until" value="$(arg charge_until)"/>
+      <arg name="seed" value="$(arg seed)"/>
+      <arg name="results_file" value="$(arg summary_file)"/>
+      <arg name="results_jsonl" value="$(arg results_file)"/>
+      <arg name="record_source" value="robot"/>
+      <arg name="record_group" value="$(arg group)"/>
+      <arg name="stations_file" value="$(arg stations_file)"/>
+      <arg name="station" value="$(arg station)"/>
+    </include>
+  </group>
 </launch>

@@ -5,7 +5,10 @@
      .launch (or any action client) afterwards.
        roslaunch leela_docking leela_docking_301.launch
      The robot's own motor driver and odometry nodes (thesis: leela_USB, odometry) come from the
-     robot's driver package: set driver_pkg (and the node types) to yours. -->
+     robot's driver package: set driver_pkg (and the node types) to yours.
+     Several robots on one ROS master (README: Several robots): robot:=leela2 runs every node in
+     /leela2/ with the frames leela2/base_link, leela2/odom, ... (tf_prefix), and map:=false leaves
+     the one map_server of the site (launch/leela_docking_site.launch) to serve /map. -->
 <launch>
   <arg name="station" default="room301"/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
@@ -22,6 +25,12 @@
   <arg name="motor_driver_type" default="leela_USB"/>
   <arg name="odometry_type" default="odometry"/>
   <arg name="camera_device" default="0"/>
+  <arg name="robot" default=""/>                <!-- namespace and tf prefix; empty: none -->
+  <arg name="map" default="true"/>              <!-- run map_server (false: the site's /map) -->
+  <arg name="frame_prefix" value="$(eval robot + '/' if robot else '')"/>
+
+  <group ns="$(eval robot or '/')">
+  <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
 
   <!-- Robot model: base_link, laser, camera_link, camera_optical_frame, connector_link. -->
   <param name="robot_description" textfile="$(find leela_docking)/config/leela.urdf"/>
@@ -39,37 +48,52 @@
   <node pkg="rplidar_ros" type="rplidarNode" name="rplidarNode" output="screen">
     <param name="serial_port" value="/dev/usbLidar"/>
     <param name="serial_baudrate" value="115200"/>
-    <param name="frame_id" value="laser"/>
+    <param name="frame_id" value="$(arg frame_prefix)laser"/>
     <param name="inverted" value="false"/>
     <param name="angle_compensate" value="true"/>
   </node>
 
   <!-- Map, localization and planning. amcl publishes map -> odom. move_base drives through the
        mux input cmd_vel_nav, so the docking core can take the motors over. -->
-  <node pkg="map_server" type="map_server" name="map_view" args="$(arg map_file)"/>
+  <!-- /map is shared by every robot of the site (absolute), so amcl and move_base read it there. -->
+  <node pkg="map_server" type="map_server" name="map_view" args="$(arg map_file)" if="$(arg map)">
+    <remap from="map" to="/map"/>
+    <remap from="map_metadata" to="/map_metadata"/>
+    <remap from="static_map" to="/static_map"/>
+  </node>
   <node pkg="amcl" type="amcl" name="amcl" output="screen">
+    <remap from="map" to="/map"/>
+    <remap from="static_map" to="/static_map"/>
     <rosparam command="load" file="$(find leela_docking)/config/navigation/amcl.yaml"/>
+    <param name="odom_frame_id" value="$(arg frame_prefix)odom"/>
+    <param name="base_frame_id" value="$(arg frame_prefix)base_link"/>
     <param name="initial_pose_x" value="$(arg initial_x)"/>
     <param name="initial_pose_y" value="$(arg initial_y)"/>
     <param name="initial_pose_a" value="$(arg initial_a)"/>
   </node>
   <node pkg="move_base" type="move_base" name="move_base" output="screen">
     <remap from="cmd_vel" to="cmd_vel_nav"/>
+    <remap from="map" to="/map"/>
     <rosparam command="load" file="$(find leela_docking)/config/navigation/move_base.yaml"/>
     <rosparam command="load" ns="global_costmap" file="$(find leela_docking)/config/navigation/costmap_common.yaml"/>
     <rosparam command="load" ns="local_costmap" file="$(find leela_docking)/config/navigation/costmap_common.yaml"/>
     <rosparam command="load" file="$(find leela_docking)/config/navigation/global_costmap.yaml"/>
     <rosparam command="load" file="$(find leela_docking)/config/navigation/local_costmap.yaml"/>
+    <param name="global_costmap/robot_base_frame" value="$(arg frame_prefix)base_link"/>
+    <param name="local_costmap/robot_base_frame" value="$(arg frame_prefix)base_link"/>
+    <param name="local_costmap/global_frame" value="$(arg frame_prefix)odom"/>
+    <param name="global_costmap/scan/sensor_frame" value="$(arg frame_prefix)laser"/>
+    <param name="local_costmap/scan/sensor_frame" value="$(arg frame_prefix)laser"/>
   </node>
 
   <!-- USB webcam, 1280x720 at the thesis' 14 Hz, calibration config/camera_info.yaml; the marker
-       detector (OpenCV; the thesis used ar_track_alvar) publishes /ar_pose_marker. -->
+       detector (OpenCV; the thesis used ar_track_alvar) publishes ar_pose_marker. -->
   <node pkg="cv_camera" type="cv_camera_node" name="cv_camera" output="screen">
     <param name="device_id" value="$(arg camera_device)"/>
     <param name="image_width" value="1280"/>
     <param name="image_height" value="720"/>
     <param name="rate" value="14.0"/>
-    <param name="frame_id" value="camera_optical_frame"/>
+    <param name="frame_id" value="$(arg frame_prefix)camera_optical_frame"/>
     <param name="camera_info_url" value="file://$(find leela_docking)/config/camera_info.yaml"/>
   </node>
   <node pkg="leela_docking" type="marker_detector" name="marker_detector" output="screen">
@@ -86,4 +110,5 @@
     <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
     <arg name="connector_port" value="/dev/usbDock"/>
   </include>
+  </group>
 </launch>

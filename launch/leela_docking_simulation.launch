@@ -36,48 +36,54 @@
   <arg name="results_jsonl" default=""/>        <!-- JSON lines: each cycle as a bench/verify record -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
+  <!-- The robot's namespace and tf prefix: the simulated robot and its nodes run in /<robot>/,
+       its frames are <robot>/base_link, ... (as on a robot started with robot:=<robot>). -->
+  <arg name="robot" default=""/>
 
   <param name="use_sim_time" value="true"/>
 
-  <include file="$(find leela_docking)/launch/include/simulation_world.launch">
-    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
-    <arg name="seed" value="$(arg seed)"/>
-    <arg name="x" value="$(arg x)"/>
-    <arg name="y" value="$(arg y)"/>
-    <arg name="yaw" value="$(arg yaw)"/>
-    <arg name="params_file" value="$(arg params_file)"/>
-    <arg name="initial_soc" value="$(arg initial_soc)"/>
-    <arg name="stations_file" value="$(arg stations_file)"/>
-    <arg name="initial_station" value="$(arg station)"/>
-    <arg name="camera" value="$(arg camera)"/>
-  </include>
+  <group ns="$(eval robot or '/')">
+    <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
+    <include file="$(find leela_docking)/launch/include/simulation_world.launch">
+      <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+      <arg name="seed" value="$(arg seed)"/>
+      <arg name="x" value="$(arg x)"/>
+      <arg name="y" value="$(arg y)"/>
+      <arg name="yaw" value="$(arg yaw)"/>
+      <arg name="params_file" value="$(arg params_file)"/>
+      <arg name="initial_soc" value="$(arg initial_soc)"/>
+      <arg name="stations_file" value="$(arg stations_file)"/>
+      <arg name="initial_station" value="$(arg station)"/>
+      <arg name="camera" value="$(arg camera)"/>
+    </include>
 
-  <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
-    <arg name="stations_file" value="$(arg stations_file)"/>
-    <arg name="station" value="$(arg station)"/>
-    <arg name="guidance" value="$(arg guidance)"/>
-    <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
-    <arg name="docking_params" value="$(arg docking_params)"/>
-    <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
-    <arg name="lidar" value="true"/>
-    <arg name="connector" value="false"/>
-  </include>
+    <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
+      <arg name="stations_file" value="$(arg stations_file)"/>
+      <arg name="station" value="$(arg station)"/>
+      <arg name="guidance" value="$(arg guidance)"/>
+      <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
+      <arg name="docking_params" value="$(arg docking_params)"/>
+      <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
+      <arg name="lidar" value="true"/>
+      <arg name="connector" value="false"/>
+    </include>
 
-  <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
-  <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
-    <arg name="triple" value="$(arg triple)"/>
-    <arg name="far_points" value="$(arg far_points)"/>
-    <arg name="cycles" value="$(arg cycles)"/>
-    <arg name="mode" value="$(arg mode)"/>
-    <arg name="charge_time" value="$(arg charge_time)"/>
-    <arg name="charge_until" value="$(arg charge_until)"/>
-    <arg name="seed" value="$(arg seed)"/>
-    <arg name="results_file" value="$(arg results_file)"/>
-    <arg name="results_jsonl" value="$(arg results_jsonl)"/>
-    <arg name="record_source" value="ros"/>
-    <arg name="stations_file" value="$(arg stations_file)"/>
-    <arg name="station" value="$(arg station)"/>
-  </include>
+    <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
+    <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
+      <arg name="triple" value="$(arg triple)"/>
+      <arg name="far_points" value="$(arg far_points)"/>
+      <arg name="cycles" value="$(arg cycles)"/>
+      <arg name="mode" value="$(arg mode)"/>
+      <arg name="charge_time" value="$(arg charge_time)"/>
+      <arg name="charge_until" value="$(arg charge_until)"/>
+      <arg name="seed" value="$(arg seed)"/>
+      <arg name="results_file" value="$(arg results_file)"/>
+      <arg name="results_jsonl" value="$(arg results_jsonl)"/>
+      <arg name="record_source" value="ros"/>
+      <arg name="stations_file" value="$(arg stations_file)"/>
+      <arg name="station" value="$(arg station)"/>
+    </include>
+  </group>
 
   <node pkg="rviz" type="rviz" name="rviz" if="$(arg rviz)"
         args="-d $(find leela_docking)/config/leela_docking.rviz"/>

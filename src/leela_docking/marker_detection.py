@@ -207,10 +207,10 @@ DETECTOR_CHECKS = {
 class MarkerDetectorNodeParams:
     """Topics and frames of nodes/marker_detector (its private namespace)."""
 
-    image_topic: str = "/cv_camera/image_raw"
-    camera_info_topic: str = "/cv_camera/camera_info"
-    output_topic: str = "/ar_pose_marker"
-    camera_frame: str = ""            # "" = the image's header.frame_id
+    image_topic: str = "cv_camera/image_raw"       # relative: the robot's namespace
+    camera_info_topic: str = "cv_camera/camera_info"
+    output_topic: str = "ar_pose_marker"
+    camera_frame: str = ""            # "" = the image's header.frame_id; else under the tf prefix
     station_frame_prefix: str = "station_"
     station_frame_suffix: str = "_detected"
     publish_tf: bool = True

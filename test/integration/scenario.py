@@ -43,7 +43,7 @@ from leela_docking.ros.params import default_stations_file, load_robot_geometry_
 from leela_docking.sim.world import ConnectorAlignment, connector_alignment
 from leela_docking.station import StationDatabase
 
-NAV_INPUT = "/cmd_vel_nav"
+NAV_INPUT = "cmd_vel_nav"
 STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
 # Wall seconds a message about something that already happened may take to arrive: a limit for
 # never-arriving messages, not a measurement (they take milliseconds on an idle machine).
@@ -110,26 +110,29 @@ class World:
     def __init__(self, action_timeout: float = 60.0):
         stations_file = rospy.get_param("~stations_file", "") or default_stations_file()
         self.stations = StationDatabase.from_yaml_file(stations_file)
-        self.station = self.stations.get(rospy.get_param("/leela_docking_core/station", "room301"))
+        self.station = self.stations.get(rospy.get_param("leela_docking_core/station", "room301"))
         self.connector_x = load_robot_geometry_param().connector_x   # the URDF, as the core
-        self.undock_distance = float(rospy.get_param("/leela_docking_core/undock_distance", 0.5))
-        self.rtf = float(rospy.get_param("/leela_simulator/real_time_factor", 1.0))
-        self.truth = Recorder("/base_pose_ground_truth", Odometry, lambda m: pose2d_from_pose(m.pose.pose),
+        self.undock_distance = float(rospy.get_param("leela_docking_core/undock_distance", 0.5))
+        self.rtf = float(rospy.get_param("leela_simulator/real_time_factor", 1.0))
+        self.truth = Recorder("base_pose_ground_truth", Odometry, lambda m: pose2d_from_pose(m.pose.pose),
                               stamped=True)
-        self.odom = Recorder("/odom", Odometry, lambda m: pose2d_from_pose(m.pose.pose), stamped=True)
-        self.markers = Recorder("/ar_pose_marker", ArMarkers, lambda m: len(m.markers), stamped=True)
+        self.odom = Recorder("odom", Odometry, lambda m: pose2d_from_pose(m.pose.pose), stamped=True)
+        self.markers = Recorder("ar_pose_marker", ArMarkers, lambda m: len(m.markers), stamped=True)
         # Every control step of the current goal (cleared by send_goal); large queue: counted.
-        self.steps = Recorder("/leela_docking/feedback", leela_dockingActionFeedback, _step, stamped=True,
+        self.steps = Recorder("leela_docking/feedback", leela_dockingActionFeedback, _step, stamped=True,
                               queue_size=1000)
-        self.cmd_vel = Recorder("/cmd_vel", Twist, _twist)
-        self.cmd_docking = Recorder("/cmd_vel_docking", Twist, _twist)
-        self.selected = Recorder("/mux_cmdvel/selected", String, lambda m: m.data)
-        self.endstop = Recorder("/dock_endstop", Bool, lambda m: m.data)
-        self.state = Recorder("/docking_state", Int32, lambda m: m.data)
-        self.set_pose_pub = rospy.Publisher("/simulator/set_pose", Pose2DMsg, queue_size=5)
+        self.cmd_vel = Recorder("cmd_vel", Twist, _twist)
+        self.cmd_docking = Recorder("cmd_vel_docking", Twist, _twist)
+        self.selected = Recorder("mux_cmdvel/selected", String, lambda m: m.data)
+        self.nav_input = rospy.resolve_name(NAV_INPUT)   # as the mux names it in `selected`
+        self.endstop = Recorder("dock_endstop", Bool, lambda m: m.data)
+        self.state = Recorder("docking_state", Int32, lambda m: m.data)
+        self.set_pose_pub = rospy.Publisher("simulator/set_pose", Pose2DMsg, queue_size=5)
         self.obstacle = 0
-        self.obstacle_pub = rospy.Publisher("/obstacle_detected", UInt8, queue_size=5)
-        self.obstacle_timer = rospy.Timer(rospy.Duration(0.05), self._publish_obstacle)
+        self.obstacle_pub = rospy.Publisher("obstacle_detected", UInt8, queue_size=5)
+        # The tests stand in for lidarSafety, unless the launch runs it (~publish_obstacle false).
+        self.obstacle_timer = (rospy.Timer(rospy.Duration(0.05), self._publish_obstacle)
+                               if rospy.get_param("~publish_obstacle", True) else None)
         self.feedback: List[Tuple[float, object]] = []
         self.client = actionlib.SimpleActionClient("leela_docking", leela_dockingAction)
         deadline = time.monotonic() + action_timeout
@@ -327,8 +330,8 @@ class Scenario(unittest.TestCase):
         """The mux is back on the navigation input (the core hands it back before it sends the
         goal's result: only the message has to arrive)."""
         w = self.world
-        self.assertTrue(w.delivered(lambda: w.selected.latest == NAV_INPUT),
-                        f"mux_cmdvel selects {w.selected.latest!r}, not {NAV_INPUT}")
+        self.assertTrue(w.delivered(lambda: w.selected.latest == w.nav_input),
+                        f"mux_cmdvel selects {w.selected.latest!r}, not {w.nav_input}")
 
     # -- during the goal ----------------------------------------------------------------
     def wait_for_state(self, state: int, timeout: float, min_distance: float = math.inf) -> None:

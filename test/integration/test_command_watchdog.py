@@ -184,9 +184,9 @@ class WatchdogScenario(Scenario):
         cmd_vel_nav, and teleop there moves the robot: the dead input masks nothing."""
         w = self.world
         release_after = rospy.get_param("/cmd_vel_watchdog/release_after")
-        self.assertTrue(w.wait(lambda: w.selected.latest == NAV_INPUT, release_after + 3.0),
+        self.assertTrue(w.wait(lambda: w.selected.latest == w.nav_input, release_after + 3.0),
                         f"the mux still selects {w.selected.latest!r}")
-        handed = next(t for t, v in w.selected.since(t_fault) if v == NAV_INPUT)
+        handed = next(t for t, v in w.selected.since(t_fault) if v == w.nav_input)
         self.assertGreaterEqual(handed - t_fault, release_after - 0.1, "handed back too early")
         start = w.pose()
         self.teleop.start(0.0, 0.3, duration=1.5)
@@ -235,7 +235,7 @@ class CommandWatchdogFaults(WatchdogScenario):
         self.assert_stays_stopped(t_zero)
         self.assertTrue(w.wait(lambda: node_pid("/mux_cmdvel") not in (None, old), 30.0),
                         "mux_cmdvel did not respawn")
-        self.assertTrue(w.wait(lambda: w.selected.latest == NAV_INPUT, 10.0),
+        self.assertTrue(w.wait(lambda: w.selected.latest == w.nav_input, 10.0),
                         "the respawned mux does not select cmd_vel_nav")
         # The core notices that its input is no longer selected: no false success later.
         self.assert_result(10.0, GoalStatus.ABORTED, DockingResult.MUX_UNAVAILABLE)

@@ -148,7 +148,7 @@ class DockingScenarios(Scenario):
         self.assertLess(max(abs(p.yaw - start.yaw) for p in poses), 1e-3, "the robot turned")
         self.assertEqual([c for _, c in w.cmd_vel.since(t0) + w.cmd_docking.since(t0) if c != (0.0, 0.0)],
                          [], "a non-zero command was sent")
-        self.assertEqual({s for _, s in w.selected.since(t0)} - {NAV_INPUT}, set(),
+        self.assertEqual({s for _, s in w.selected.since(t0)} - {w.nav_input}, set(),
                          "the mux was switched")
         self.assert_mux_released()
 

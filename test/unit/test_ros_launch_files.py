@@ -55,8 +55,34 @@ def test_robot_bringup_uses_the_udev_names_and_the_mux():
     assert nodes["mux_cmdvel"].args.split()[:3] == ["cmd_vel_mux", "cmd_vel_nav", "cmd_vel_docking"]
     assert param(config, "/cv_camera/image_width") == 1280 and param(config, "/cv_camera/image_height") == 720
     assert param(config, "/cv_camera/camera_info_url").endswith("config/camera_info.yaml")
-    assert param(config, "/marker_detector/image_topic") == "/cv_camera/image_raw"
+    assert param(config, "/marker_detector/image_topic") == "cv_camera/image_raw"   # relative: the robot's
     assert param(config, "/leela_docking_core/station") == "room301"
+
+
+@pytest.mark.parametrize("name", ["leela_docking_301.launch", "leela_docking_simulation.launch",
+                                  "leela_Dock.launch", "leela_Undock.launch", "leela_Docking_testing.launch"])
+def test_robot_arg_namespaces_every_node_and_sets_the_tf_prefix(name):
+    config, nodes = load(name, "robot:=leela2", "headless:=true") if "simulation" in name else load(name, "robot:=leela2")
+    assert nodes and all(n.namespace == "/leela2/" for n in nodes.values()), \
+        {n.name: n.namespace for n in nodes.values() if n.namespace != "/leela2/"}
+    assert param(config, "/leela2/tf_prefix") == "leela2"
+    _, plain = load(name, "headless:=true") if "simulation" in name else load(name)
+    assert all(n.namespace == "/" for n in plain.values())
+
+
+def test_robot_bringup_under_a_namespace_prefixes_the_drivers_frames_and_shares_the_map():
+    config, nodes = load("leela_docking_301.launch", "robot:=leela2")
+    assert param(config, "/leela2/rplidarNode/frame_id") == "leela2/laser"
+    assert param(config, "/leela2/cv_camera/frame_id") == "leela2/camera_optical_frame"
+    assert param(config, "/leela2/amcl/base_frame_id") == "leela2/base_link"
+    assert param(config, "/leela2/amcl/odom_frame_id") == "leela2/odom"
+    assert param(config, "/leela2/amcl/global_frame_id") == "map"
+    assert param(config, "/leela2/move_base/local_costmap/global_frame") == "leela2/odom"
+    assert param(config, "/leela2/move_base/global_costmap/robot_base_frame") == "leela2/base_link"
+    for node in ("amcl", "move_base", "map_view"):
+        assert ["map", "/map"] in [list(r) for r in nodes[node].remap_args], node
+    _, without_map = load("leela_docking_301.launch", "robot:=leela2", "map:=false")
+    assert "map_view" not in without_map
 
 
 def test_robot_starts_docked_where_the_station_says():

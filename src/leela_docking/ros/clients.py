@@ -145,8 +145,9 @@ def dock_attempt(move_base: actionlib.SimpleActionClient, docking: actionlib.Sim
 
 
 # Where leela_dock found the robot before its first goal (map frame, [x, y, yaw]): leela_undock
-# ~return_to_start drives back there (the thesis' proposal).
-DOCK_START_PARAM = "/leela_docking/dock_start_pose"
+# ~return_to_start drives back there (the thesis' proposal). Relative: each robot's namespace
+# has its own (/leela2/leela_docking/dock_start_pose).
+DOCK_START_PARAM = "leela_docking/dock_start_pose"
 
 
 def robot_map_pose(buffer, frame: str = "map", base_frame: str = "base_link", timeout: float = 2.0) -> Pose2D:

@@ -7,6 +7,7 @@ and stops with exit code 1 instead of running on a wrong value.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 from typing import Any, Callable, Dict, Iterable, Mapping, Optional
 
@@ -14,6 +15,7 @@ import rospy
 
 from ..config import dataclass_from_params, package_file
 from ..errors import ConfigError
+from ..frames import prefixed_frame
 
 
 def param_dict(namespace: str = "~") -> Dict[str, Any]:
@@ -34,19 +36,38 @@ def stop_node(error: Exception) -> None:
     sys.exit(1)
 
 
+def tf_prefix() -> str:
+    """The robot's tf prefix: the ``tf_prefix`` parameter found up the node's namespace (as
+    robot_state_publisher reads it), "" when there is none."""
+    name = rospy.search_param("tf_prefix")
+    value = rospy.get_param(name, "") if name else ""
+    if not isinstance(value, str):
+        stop_node(ConfigError(name, f"must be a string (the robot's frame prefix), got {value!r}"))
+    return value.strip("/")
+
+
+def robot_frame(frame: str) -> str:
+    """``frame`` (a robot frame: base_link, odom, a sensor's) under this node's tf prefix."""
+    return prefixed_frame(tf_prefix(), frame)
+
+
 def load_dataclass(cls, namespace: str = "~",
                    checks: Optional[Mapping[str, Callable[[Any], Optional[str]]]] = None,
-                   exclude: Iterable[str] = (), moved: Optional[Mapping[str, str]] = None):
+                   exclude: Iterable[str] = (), moved: Optional[Mapping[str, str]] = None,
+                   robot_frames: Iterable[str] = ()):
     """Build ``cls`` from the parameters under ``namespace``; keys in ``exclude`` (other
     sub-namespaces or parameters read elsewhere) are skipped, every other unknown key is an
     error, and so is a key of ``moved`` (a former parameter: the error says where its value lives
-    now). Stops the node on a ConfigError."""
+    now). The fields named in ``robot_frames`` (the robot's own frames, not map's) are put under
+    the tf prefix (``tf_prefix``). Stops the node on a ConfigError."""
     try:
         source = {k: v for k, v in param_dict(namespace).items() if k not in set(exclude)}
         prefix = rospy.resolve_name(namespace).rstrip("/") + "/"
-        return dataclass_from_params(cls, source, prefix=prefix, checks=checks, moved=moved)
+        params = dataclass_from_params(cls, source, prefix=prefix, checks=checks, moved=moved)
     except ConfigError as error:
         stop_node(error)
+    frames = {f: robot_frame(getattr(params, f)) for f in robot_frames}
+    return dataclasses.replace(params, **frames) if frames else params
 
 
 def run_or_stop(function: Callable[[], Any]) -> Any:
