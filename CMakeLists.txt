@@ -16,6 +16,15 @@ add_message_files(
   FILES
   ArMarker.msg
   ArMarkers.msg
+  StationReservation.msg
+  StationReservations.msg
+)
+
+add_service_files(
+  FILES
+  ReserveStation.srv
+  SetStationEnabled.srv
+  StationLease.srv
 )
 
 add_action_files(
@@ -50,6 +59,7 @@ catkin_install_python(
     nodes/dock_connector_emulator
     nodes/lidarSubscriber
     nodes/cmd_vel_watchdog
+    nodes/station_manager
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

@@ -11,6 +11,11 @@ camera_tf_timeout: 1.0         # s to wait for the camera mount transform
 diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
 session_log: ""                # file for every docking-session input and output, as JSON lines, to
                                #   replay them into the pure core (leela_docking.session_log); "" = off
+# The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
+# UNDOCK that leaves it, the core renews the robot's reservation (README: Several robots).
+robot_name: ""                 # the robot's name there; "" = its tf_prefix, else "leela"
+station_manager: /station_manager  # the manager's namespace; "" = keep no reservation
+lease_renew_period: 2.0        # s between renewals (well inside the manager's lease_timeout)
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading

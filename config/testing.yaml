@@ -20,6 +20,9 @@ full_voltage: 13.4             # V, battery voltage at or above which ...
 full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
+station_manager: ""            # "" = dock at station every cycle; else the station manager's namespace
+                               #   (/station_manager): each cycle reserves the best free station
+robot_name: ""                 # the robot's name there; "" = its tf_prefix, else "leela"
 # The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
 server_timeout: 60.0           # s to wait for move_base and leela_docking
 move_base_timeout: 120.0       # s per move_base goal

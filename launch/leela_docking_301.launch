@@ -27,7 +27,15 @@
   <arg name="camera_device" default="0"/>
   <arg name="robot" default=""/>                <!-- namespace and tf prefix; empty: none -->
   <arg name="map" default="true"/>              <!-- run map_server (false: the site's /map) -->
+  <!-- run the station manager for this robot alone (false: the site's, leela_docking_site.launch) -->
+  <arg name="station_manager" default="$(arg map)"/>
   <arg name="frame_prefix" value="$(eval robot + '/' if robot else '')"/>
+
+  <include file="$(find leela_docking)/launch/station_manager.launch" if="$(arg station_manager)">
+    <arg name="robots" value="$(eval '[' + (robot or 'leela') + ']')"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="map_file" value="$(arg map_file)"/>
+  </include>
 
   <group ns="$(eval robot or '/')">
   <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>

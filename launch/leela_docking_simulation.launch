@@ -42,6 +42,14 @@
 
   <param name="use_sim_time" value="true"/>
 
+  <!-- The site's station manager (leela_Dock.launch without x, y, a asks it), on room 301's map. -->
+  <include file="$(find leela_docking)/launch/station_manager.launch">
+    <arg name="robots" value="$(eval '[' + (robot or 'leela') + ']')"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+    <arg name="map_file" value="$(find leela_docking)/config/map/room301.yaml"/>
+    <arg name="save_state" value="false"/>      <!-- a simulation starts afresh -->
+  </include>
+
   <group ns="$(eval robot or '/')">
     <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
     <include file="$(find leela_docking)/launch/include/simulation_world.launch">

@@ -160,7 +160,7 @@ fi
 # What the build depends on: manifests, interface files, the node and test lists, the paths.
 shopt -s nullglob
 inputs=("$REPO/package.xml" "$REPO/CMakeLists.txt" "$REPO/setup.py"
-        "$REPO"/msg/*.msg "$REPO"/action/*.action)
+        "$REPO"/msg/*.msg "$REPO"/srv/*.srv "$REPO"/action/*.action)
 lists="$(cd "$REPO" && ls -1 nodes test/integration 2>/dev/null || true)"
 shopt -u nullglob
 want="$( { hash_of "${inputs[@]}"; echo "$lists"; echo "$REPO $VENV"; } | sha256sum | cut -d' ' -f1)"

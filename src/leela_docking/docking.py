@@ -197,21 +197,28 @@ class DockingStateMachine:
 
     def __init__(self, params: DockingParams, station: Station):
         self.params = params
-        self.station = station
-        self.mating_pose = station.mating_pose(params.robot_connector_x)
-        self.guidance = make_guidance(params.guidance, station.target_distance, params.target_tolerance,
-                                      params.guidance_view_angle, params.graceful_params())
+        self.state = DockingState.IDLE
+        self.set_station(station)
         self.heading_params = params.heading_params()
         self.limiter = VelocityLimiter(max(params.cruise_speed, params.undock_speed, params.mating_speed),
                                        max(params.max_angular_speed, params.search_angular_speed),
                                        params.max_linear_accel, params.max_angular_accel)
-        self.state = DockingState.IDLE
         self.result: Optional[DockingResult] = None
         self.message = ""
         self.ignored_contacts = 0          # endstop closures ignored as implausible, since start-up
         self.retries = 0                   # re-approaches in the current goal
         self._pending_failure: Optional[DockingError] = None
         self._notice = ""
+
+    def set_station(self, station: Station) -> None:
+        """Dock to ``station`` from the next goal on (between goals only)."""
+        if self.active:
+            raise RuntimeError("the station can change only between goals")
+        p = self.params
+        self.station = station
+        self.mating_pose = station.mating_pose(p.robot_connector_x)
+        self.guidance = make_guidance(p.guidance, station.target_distance, p.target_tolerance,
+                                      p.guidance_view_angle, p.graceful_params())
 
     # -- goal life cycle -------------------------------------------------------------------
     def start(self, command: int, now: float) -> None:

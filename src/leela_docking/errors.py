@@ -29,7 +29,7 @@ class DockingResult(IntEnum):
     """Result ``docking_result`` values: 0 success, each other value one named failure."""
 
     SUCCESS = 0
-    INVALID_COMMAND = 1      # the goal's docking_command is neither DOCK nor UNDOCK
+    INVALID_COMMAND = 1      # the goal's docking_command is neither DOCK nor UNDOCK, or its station unknown
     STATION_NOT_FOUND = 2    # two search turns or the search time limit without the centre marker
     MARKERS_LOST = 3         # every station marker out of sight for longer than allowed mid-approach
     OBSTACLE_TIMEOUT = 4     # an obstacle stayed in the active lidar zone past the wait limit

@@ -28,7 +28,7 @@ import numpy as np
 
 from .config import dataclass_from_params, in_range, positive, reject_unknown
 from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
-from .errors import DockingResult, DockingState
+from .errors import ConfigError, DockingResult, DockingState, InvalidCommandError
 from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
@@ -51,6 +51,9 @@ class CoreNodeParams:
     camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
     diagnostic_period: float = 1.0        # s between diagnostics messages
     session_log: str = ""                 # file to write every session input and output to ("" = none)
+    robot_name: str = ""                  # the robot's name at the station manager ("" = its tf_prefix, else "leela")
+    station_manager: str = "/station_manager"  # the manager's namespace ("" = no reservations kept)
+    lease_renew_period: float = 2.0       # s between renewals of the reserved station's lease
 
 
 @dataclass
@@ -81,7 +84,8 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
     reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
     node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in node_keys}, prefix,
                                  {"control_rate": positive, "mux_timeout": positive,
-                                  "camera_tf_timeout": positive, "diagnostic_period": positive})
+                                  "camera_tf_timeout": positive, "diagnostic_period": positive,
+                                  "lease_renew_period": positive})
     session = dataclass_from_params(
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
         dict({name: positive for name in SessionParams.__dataclass_fields__},
@@ -136,13 +140,13 @@ class DockingSession:
     def __init__(self, machine_params: DockingParams, params: SessionParams, station: Station,
                  stations: Optional[StationDatabase] = None):
         self.params = params
-        self.station = station
         self.stations = stations or StationDatabase([station])
         self.machine = DockingStateMachine(machine_params, station)
+        self.station = station
+        self.max_marker_range = station.marker_size * params.marker_range_per_size
         self.tracker = StationTracker(TrackerParams(params.tracker_smoothing, params.tracker_reset_distance,
                                                     params.tracker_reset_angle))
         self.odometry = PoseHistory(horizon=params.odometry_history)
-        self.max_marker_range = station.marker_size * params.marker_range_per_size
         self.obstacle = _Reading(0)
         self.endstop = _Reading(False)
         self.battery = _Reading((math.nan, math.nan))  # (A into the battery, V); NaN when not present
@@ -282,9 +286,20 @@ class DockingSession:
         return ""
 
     # -- goals -------------------------------------------------------------------------------
-    def start(self, command: int, now: float) -> None:
+    def start(self, command: int, now: float, station: str = "") -> None:
         """Begin a goal, from a clean station estimate: what the camera saw before the goal (the
-        robot may have been carried, teleported or relocalised since) is not used."""
+        robot may have been carried, teleported or relocalised since) is not used. ``station``
+        (a name in the database) is the one to dock to from now on; "" keeps the current one.
+        Raises InvalidCommandError for an unknown command or station."""
+        if station and station != self.station.name:
+            try:
+                chosen = self.stations.get(station)
+            except ConfigError:
+                raise InvalidCommandError(f"station '{station}' is not in the stations file "
+                                          f"(have {sorted(s.name for s in self.stations)})")
+            self.machine.set_station(chosen)
+            self.station = chosen
+            self.max_marker_range = chosen.marker_size * self.params.marker_range_per_size
         self.machine.start(command, now)
         self.tracker.reset()
 

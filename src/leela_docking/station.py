@@ -195,8 +195,43 @@ class PerStation:
         return known[1]
 
 
+# Two stations' bodies (or faces) nearer than this (m) touch.
+TOUCH_TOLERANCE = 1e-6
+
+
+def _outline(station: Station, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+    """(4, 2) map corners of the station-frame rectangle [x0, x1] x [y0, y1] (a segment if flat)."""
+    return np.array([station.pose.transform_point(x, y) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))])
+
+
+def _separation(a: np.ndarray, b: np.ndarray, axes: Iterable[np.ndarray]) -> float:
+    """The widest gap (m) between the projections of the point sets ``a`` and ``b`` on ``axes``
+    (separating axes): > 0 when the convex shapes are apart, <= 0 when they overlap or touch."""
+    gap = -math.inf
+    for axis in axes:
+        pa, pb = a @ axis, b @ axis
+        gap = max(gap, pb.min() - pa.max(), pa.min() - pb.max())
+    return gap
+
+
+def check_apart(a: Station, b: Station) -> None:
+    """ConfigError naming both stations when their faces overlap or their bodies (``body``)
+    overlap or touch (closer than TOUCH_TOLERANCE)."""
+    # A rectangle's edge normals, which for a face (a segment) are its normal and its direction.
+    axes = [np.array(v) for s in (a, b) for v in ((math.cos(s.pose.yaw), math.sin(s.pose.yaw)),
+                                                  (-math.sin(s.pose.yaw), math.cos(s.pose.yaw)))]
+    faces = [_outline(s, 0.0, 0.0, -s.face_width / 2.0, s.face_width / 2.0) for s in (a, b)]
+    if _separation(faces[0], faces[1], axes) <= TOUCH_TOLERANCE:
+        raise ConfigError(f"stations.{b.name}.pose", f"puts the face of station '{b.name}' onto "
+                          f"the face of station '{a.name}' (they overlap or touch)")
+    if _separation(_outline(a, *a.body()), _outline(b, *b.body()), axes) <= TOUCH_TOLERANCE:
+        raise ConfigError(f"stations.{b.name}.pose", f"puts the body of station '{b.name}' onto "
+                          f"the body of station '{a.name}' (they overlap or touch)")
+
+
 class StationDatabase:
-    """All configured stations; marker ids are unique across stations."""
+    """All configured stations; marker ids are unique across stations, and no two stations'
+    bodies overlap or touch (``check_apart``)."""
 
     def __init__(self, stations: Iterable[Station]):
         self.stations: Tuple[Station, ...] = tuple(stations)
@@ -214,6 +249,9 @@ class StationDatabase:
                                       f"marker id {m.id} is also used by station "
                                       f"'{self._by_marker[m.id].name}'")
                 self._by_marker[m.id] = s
+        for i, s in enumerate(self.stations):
+            for other in self.stations[:i]:
+                check_apart(other, s)
 
     @staticmethod
     def from_dict(data: Mapping[str, Any]) -> "StationDatabase":

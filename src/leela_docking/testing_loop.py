@@ -55,6 +55,10 @@ class TestingParams:
     seed: int = 0                      # random choice of far point
     stations_file: str = ""
     station: str = "room301"
+    # "" = dock at `station` every cycle; else the station manager's namespace: at the far point
+    # each cycle reserves the best free station there for `robot_name` ("" = the tf_prefix)
+    station_manager: str = ""
+    robot_name: str = ""
     # m, for the alignment at contact: not a parameter (TESTING_MOVED), the URDF's connector_joint
     robot_connector_x: float = field(default_factory=default_connector_x)
     server_timeout: float = 60.0       # s

@@ -38,7 +38,9 @@ class LeelaDockRetry(Scenario):
                                  lambda m: m.goal.docking_command)
         start = Pose2D(1.5, -0.2, 0.5)          # 1 m off the approach point, facing away
         self.start_at(start)
-        process = self.run_client("leela_dock", "_attempts:=3")
+        # The thesis' way: the approach point given (without it leela_dock asks a station manager).
+        a = w.approach_pose()
+        process = self.run_client("leela_dock", "_attempts:=3", f"_x:={a.x}", f"_y:={a.y}", f"_a:={a.yaw}")
         self.assertEqual(process.returncode, 0, "leela_dock did not dock:\n" + process.stdout[-3000:])
         # leela_dock has exited, seconds after it sent its last goal: wait for the messages to
         # be here (not for time to pass), then check that there were no more than these.

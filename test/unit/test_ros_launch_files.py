@@ -41,6 +41,7 @@ def test_robot_bringup_starts_every_node_of_thesis_7_3_2():
         "move_base": ("move_base", "move_base"),
         "cv_camera": ("cv_camera", "cv_camera_node"),
         "marker_detector": ("leela_docking", "marker_detector"),
+        "station_manager": ("leela_docking", "station_manager"),
     }
     assert {name: (n.package, n.type) for name, n in nodes.items()} == expected
     assert "/use_sim_time" not in config.params or param(config, "/use_sim_time") is False
@@ -63,9 +64,13 @@ def test_robot_bringup_uses_the_udev_names_and_the_mux():
                                   "leela_Dock.launch", "leela_Undock.launch", "leela_Docking_testing.launch"])
 def test_robot_arg_namespaces_every_node_and_sets_the_tf_prefix(name):
     config, nodes = load(name, "robot:=leela2", "headless:=true") if "simulation" in name else load(name, "robot:=leela2")
-    assert nodes and all(n.namespace == "/leela2/" for n in nodes.values()), \
-        {n.name: n.namespace for n in nodes.values() if n.namespace != "/leela2/"}
+    robot_nodes = {k: n for k, n in nodes.items() if k != "station_manager"}   # the site's, shared
+    assert robot_nodes and all(n.namespace == "/leela2/" for n in robot_nodes.values()), \
+        {n.name: n.namespace for n in robot_nodes.values() if n.namespace != "/leela2/"}
     assert param(config, "/leela2/tf_prefix") == "leela2"
+    if "station_manager" in nodes:
+        assert nodes["station_manager"].namespace == "/"
+        assert param(config, "/station_manager/robots") == ["leela2"]
     _, plain = load(name, "headless:=true") if "simulation" in name else load(name)
     assert all(n.namespace == "/" for n in plain.values())
 
@@ -144,6 +149,10 @@ def test_dock_client_parameters():
     config, nodes = load("leela_Dock.launch", "x:=1.0", "y:=2.0", "a:=0.5")
     assert (param(config, "/leela_dock/x"), param(config, "/leela_dock/y"), param(config, "/leela_dock/a")) == (1.0, 2.0, 0.5)
     assert param(config, "/leela_dock/attempts") == 5
+    # Without an approach point leela_dock asks the station manager: no x, y, a are set.
+    config, _ = load("leela_Dock.launch", "station:=room301_middle")
+    assert not {"/leela_dock/x", "/leela_dock/y", "/leela_dock/a"} & set(config.params)
+    assert param(config, "/leela_dock/station") == "room301_middle"
     _, nodes = load("leela_Undock.launch")
     assert set(nodes) == {"leela_undock"}
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from leela_docking.docking import DockingParams
-from leela_docking.errors import ConfigError, DockingCommand, DockingResult, DockingState
+from leela_docking.errors import ConfigError, DockingCommand, DockingError, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, Transform3D
 from leela_docking.session import DockingSession, MarkerDetection, SessionParams, read_core_params
 from leela_docking.station import StationDatabase
@@ -253,3 +253,37 @@ def test_an_estimate_older_than_its_maximum_age_is_dropped():
         s.on_odometry(10.0 + k / 50.0, APPROACH)
     assert s.inputs(14.9).station_pose is not None
     assert s.inputs(15.1).station_pose is None and s.tracker.odom_T_station is None
+
+
+def test_a_goal_names_the_station_to_dock_to():
+    """A goal's station (issue 10: the station manager's choice) replaces the current one from that
+    goal on: its markers feed the estimate, the other station's are ignored; "" keeps it."""
+    middle = STATIONS.get("room301_middle")
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0, "room301_middle")
+    assert s.station is middle and s.machine.station is middle
+    assert s.machine.mating_pose == middle.mating_pose(s.machine.params.robot_connector_x)
+    s.on_markers(10.02, 10.0, detections(APPROACH))          # room301's ids 0, 1, 2: not ours now
+    assert s.inputs(10.02).station_pose is None
+    s.cancel()
+    s.start(DockingCommand.DOCK, 11.0, "")
+    assert s.station is middle
+    s.cancel()
+    s.start(DockingCommand.DOCK, 12.0, "room301")
+    assert s.station is STATION
+
+
+def test_a_goal_for_an_unknown_station_is_an_invalid_command_and_changes_nothing():
+    s = fed()
+    with pytest.raises(DockingError) as raised:
+        s.start(DockingCommand.DOCK, 10.0, "room999")
+    assert raised.value.result == DockingResult.INVALID_COMMAND
+    assert "room999" in str(raised.value) and "room301_middle" in str(raised.value)
+    assert s.station is STATION and not s.active
+
+
+def test_the_station_changes_only_between_goals():
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0)
+    with pytest.raises(RuntimeError):
+        s.machine.set_station(STATIONS.get("room301_middle"))

@@ -99,10 +99,11 @@ def wait_while_server_alive(client: actionlib.SimpleActionClient, timeout: float
 
 
 def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: float,
-                 silence_timeout: float = 3.0) -> Outcome:
-    """Send one leela_docking goal and wait for its result code (or the server's death)."""
+                 silence_timeout: float = 3.0, station: str = "") -> Outcome:
+    """Send one leela_docking goal (for ``station``, "" = the core's current one) and wait for its
+    result code (or the server's death)."""
     from leela_docking.msg import leela_dockingGoal  # generated at build time
-    client.send_goal(leela_dockingGoal(docking_command=command))
+    client.send_goal(leela_dockingGoal(docking_command=command, station=station))
     ended = wait_while_server_alive(client, timeout, silence_timeout)
     if ended:
         client.cancel_goal()
@@ -136,12 +137,13 @@ def judge_docking_result(command: int, status: int, result) -> Outcome:
 
 
 def dock_attempt(move_base: actionlib.SimpleActionClient, docking: actionlib.SimpleActionClient,
-                 approach: Pose2D, move_base_timeout: float, docking_timeout: float) -> Outcome:
+                 approach: Pose2D, move_base_timeout: float, docking_timeout: float,
+                 station: str = "", frame: str = "map") -> Outcome:
     """One attempt of leela_dock: move_base to the approach point, then the dock goal."""
-    reached = move_base_to(move_base, approach, move_base_timeout)
+    reached = move_base_to(move_base, approach, move_base_timeout, frame=frame)
     if not reached.ok:
         return reached
-    return docking_goal(docking, DockingCommand.DOCK, docking_timeout)
+    return docking_goal(docking, DockingCommand.DOCK, docking_timeout, station=station)
 
 
 # Where leela_dock found the robot before its first goal (map frame, [x, y, yaw]): leela_undock

@@ -51,6 +51,12 @@ def robot_frame(frame: str) -> str:
     return prefixed_frame(tf_prefix(), frame)
 
 
+def robot_name(given: str = "") -> str:
+    """The robot's name at the station manager: ``given``, else its tf prefix, else "leela"."""
+    from .station_manager_client import DEFAULT_ROBOT_NAME
+    return given or tf_prefix() or DEFAULT_ROBOT_NAME
+
+
 def load_dataclass(cls, namespace: str = "~",
                    checks: Optional[Mapping[str, Callable[[Any], Optional[str]]]] = None,
                    exclude: Iterable[str] = (), moved: Optional[Mapping[str, str]] = None,
