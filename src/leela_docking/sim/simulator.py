@@ -13,10 +13,14 @@ change the motor noise of a seed.
 The battery (``battery.py``) charges while the endstop is closed and the station's charger is
 enabled (``set_charger_enabled``: a test's "contact without charge"), and feeds the robot's
 load otherwise; it is stepped with the physics, on the simulated clock.
+
+``step`` is ``propose`` (the motors, the motion the faces allow) then ``commit``: in between, the
+fleet (``fleet.py``) checks several robots' proposals against each other's bodies and ``hold``s
+the blocked ones.
 """
 from __future__ import annotations
 
-from typing import Iterable, Optional
+from typing import Iterable, NamedTuple, Optional
 
 import numpy as np
 
@@ -27,6 +31,15 @@ from .battery import Battery, BatteryParams, BatteryReading
 from .diff_drive import DiffDrive, MotorParams, integrate
 from .lidar import LaserMount, LidarParams, LidarScan, LidarWorld, SimulatedLidar
 from .world import WorldParams, block_at_faces, touching_station
+
+
+class Motion(NamedTuple):
+    """One step's proposal (``Simulator.propose``)."""
+
+    v: float            # m/s, the motors' linear velocity: what the encoders count
+    w: float            # rad/s, the motors' angular velocity
+    pose: Pose2D        # map_T_base the body would reach, the station faces applied
+    blocked: bool       # a station face stopped part of the motion
 
 
 class Simulator:
@@ -72,18 +85,43 @@ class Simulator:
         self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
     def step(self, dt: float) -> None:
-        """Advance the physics by ``dt`` (s)."""
+        """Advance the physics by ``dt`` (s): ``commit(propose(dt), dt)``."""
+        self.commit(self.propose(dt), dt)
+
+    def propose(self, dt: float) -> Motion:
+        """The first half of a step of ``dt`` (s): the motors advance (drawing the slip noise)
+        and the body's motion is proposed, the station faces applied. Follow it with exactly one
+        ``commit`` (or ``hold``) of the same ``dt``; nothing else has changed yet."""
         v, w, v_exec, w_exec = self.drive.step(dt)
         proposed = integrate(self.truth, v_exec, w_exec, dt)
-        allowed, self.blocked = block_at_faces(self.stations, self.truth, proposed, self.world)
+        allowed, blocked = block_at_faces(self.stations, self.truth, proposed, self.world)
+        return Motion(v, w, allowed, blocked)
+
+    def commit(self, motion: Motion, dt: float) -> None:
+        """The second half of a step: the body moves to ``motion.pose``, odometry integrates
+        the motors (or, blocked by a face, counts what the body moved), the clock and the
+        battery advance by ``dt`` (s)."""
+        allowed = motion.pose
+        self.blocked = motion.blocked
         if self.blocked:
             # The wheels stall against the face: the encoders count only what the body moved.
             moved = allowed.relative_to(self.truth)
             self.odom = self.odom.compose(moved)
             self.drive.stall(moved.x / dt)
         else:
-            self.odom = integrate(self.odom, v, w, dt)
+            self.odom = integrate(self.odom, motion.v, motion.w, dt)
         self.truth = allowed
+        self.time += dt
+        self.battery.advance(self.time, self.endstop, self.charger_enabled)
+
+    def hold(self, dt: float) -> None:
+        """The second half of a step whose whole motion is blocked (by another robot's body,
+        ``fleet.py``) instead of ``commit``: the body stays, both wheels stall (the motors'
+        v and w drop to 0), odometry counts nothing; the clock and the battery advance by
+        ``dt`` (s)."""
+        self.blocked = True
+        self.drive.stall(0.0)
+        self.drive.w = 0.0
         self.time += dt
         self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
