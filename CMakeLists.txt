@@ -60,6 +60,7 @@ catkin_install_python(
     nodes/lidarSubscriber
     nodes/cmd_vel_watchdog
     nodes/station_manager
+    nodes/leela_docking_fleet_report
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

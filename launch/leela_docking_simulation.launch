@@ -39,60 +39,83 @@
   <!-- The robot's namespace and tf prefix: the simulated robot and its nodes run in /<robot>/,
        its frames are <robot>/base_link, ... (as on a robot started with robot:=<robot>). -->
   <arg name="robot" default=""/>
+  <!-- 1, or 2: two robots (leela1 at room301, leela2 at room301_middle) in one room, one simulator,
+       one station manager (include/simulation_fleet.launch); robot, x, y, yaw, station, triple,
+       far_points, mode and results_jsonl are then the fleet file's own. -->
+  <arg name="robots" default="1"/>
 
   <param name="use_sim_time" value="true"/>
 
-  <!-- The site's station manager (leela_Dock.launch without x, y, a asks it), on room 301's map. -->
-  <include file="$(find leela_docking)/launch/station_manager.launch">
-    <arg name="robots" value="$(eval '[' + (robot or 'leela') + ']')"/>
-    <arg name="stations_file" value="$(arg stations_file)"/>
-    <arg name="map_file" value="$(find leela_docking)/config/map/room301.yaml"/>
-    <arg name="save_state" value="false"/>      <!-- a simulation starts afresh -->
-  </include>
-
-  <group ns="$(eval robot or '/')">
-    <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
-    <include file="$(find leela_docking)/launch/include/simulation_world.launch">
-      <arg name="real_time_factor" value="$(arg real_time_factor)"/>
-      <arg name="seed" value="$(arg seed)"/>
-      <arg name="x" value="$(arg x)"/>
-      <arg name="y" value="$(arg y)"/>
-      <arg name="yaw" value="$(arg yaw)"/>
-      <arg name="params_file" value="$(arg params_file)"/>
-      <arg name="initial_soc" value="$(arg initial_soc)"/>
+  <group if="$(eval int(robots) == 1)">
+    <!-- The site's station manager (leela_Dock.launch without x, y, a asks it), on room 301's map. -->
+    <include file="$(find leela_docking)/launch/station_manager.launch">
+      <arg name="robots" value="$(eval '[' + (robot or 'leela') + ']')"/>
       <arg name="stations_file" value="$(arg stations_file)"/>
-      <arg name="initial_station" value="$(arg station)"/>
-      <arg name="camera" value="$(arg camera)"/>
+      <arg name="map_file" value="$(find leela_docking)/config/map/room301.yaml"/>
+      <arg name="save_state" value="false"/>      <!-- a simulation starts afresh -->
     </include>
 
-    <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
-      <arg name="stations_file" value="$(arg stations_file)"/>
-      <arg name="station" value="$(arg station)"/>
-      <arg name="guidance" value="$(arg guidance)"/>
-      <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
-      <arg name="docking_params" value="$(arg docking_params)"/>
-      <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
-      <arg name="lidar" value="true"/>
-      <arg name="connector" value="false"/>
-    </include>
+    <group ns="$(eval robot or '/')">
+      <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
+      <include file="$(find leela_docking)/launch/include/simulation_world.launch">
+        <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+        <arg name="seed" value="$(arg seed)"/>
+        <arg name="x" value="$(arg x)"/>
+        <arg name="y" value="$(arg y)"/>
+        <arg name="yaw" value="$(arg yaw)"/>
+        <arg name="params_file" value="$(arg params_file)"/>
+        <arg name="initial_soc" value="$(arg initial_soc)"/>
+        <arg name="stations_file" value="$(arg stations_file)"/>
+        <arg name="initial_station" value="$(arg station)"/>
+        <arg name="camera" value="$(arg camera)"/>
+      </include>
 
-    <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
-    <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
-      <arg name="triple" value="$(arg triple)"/>
-      <arg name="far_points" value="$(arg far_points)"/>
-      <arg name="cycles" value="$(arg cycles)"/>
-      <arg name="mode" value="$(arg mode)"/>
-      <arg name="charge_time" value="$(arg charge_time)"/>
-      <arg name="charge_until" value="$(arg charge_until)"/>
-      <arg name="seed" value="$(arg seed)"/>
-      <arg name="results_file" value="$(arg results_file)"/>
-      <arg name="results_jsonl" value="$(arg results_jsonl)"/>
-      <arg name="record_source" value="ros"/>
-      <arg name="stations_file" value="$(arg stations_file)"/>
-      <arg name="station" value="$(arg station)"/>
-    </include>
+      <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
+        <arg name="stations_file" value="$(arg stations_file)"/>
+        <arg name="station" value="$(arg station)"/>
+        <arg name="guidance" value="$(arg guidance)"/>
+        <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
+        <arg name="docking_params" value="$(arg docking_params)"/>
+        <!-- lidarSafety reads the simulated lidar; the simulator publishes dock_endstop itself. -->
+        <arg name="lidar" value="true"/>
+        <arg name="connector" value="false"/>
+      </include>
+
+      <!-- The test loop, as on the robot (leela_Docking_testing.launch); its records say "ros". -->
+      <include file="$(find leela_docking)/launch/include/leela_docking_testing.launch" if="$(arg testing)">
+        <arg name="triple" value="$(arg triple)"/>
+        <arg name="far_points" value="$(arg far_points)"/>
+        <arg name="cycles" value="$(arg cycles)"/>
+        <arg name="mode" value="$(arg mode)"/>
+        <arg name="charge_time" value="$(arg charge_time)"/>
+        <arg name="charge_until" value="$(arg charge_until)"/>
+        <arg name="seed" value="$(arg seed)"/>
+        <arg name="results_file" value="$(arg results_file)"/>
+        <arg name="results_jsonl" value="$(arg results_jsonl)"/>
+        <arg name="record_source" value="ros"/>
+        <arg name="stations_file" value="$(arg stations_file)"/>
+        <arg name="station" value="$(arg station)"/>
+      </include>
+    </group>
   </group>
 
-  <node pkg="rviz" type="rviz" name="rviz" if="$(arg rviz)"
+  <!-- Two robots, leela1 and leela2, each reserving its station through the station manager. -->
+  <include file="$(find leela_docking)/launch/include/simulation_fleet.launch" if="$(eval int(robots) == 2)">
+    <arg name="cycles" value="$(arg cycles)"/>
+    <arg name="results_file" value="$(arg results_file)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="camera" value="$(arg camera)"/>
+    <arg name="guidance" value="$(arg guidance)"/>
+    <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
+    <arg name="charge_time" value="$(arg charge_time)"/>
+    <arg name="params_file" value="$(arg params_file)"/>
+    <arg name="docking_params" value="$(arg docking_params)"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+  </include>
+
+  <node pkg="rviz" type="rviz" name="rviz" if="$(eval rviz and int(robots) == 1)"
         args="-d $(find leela_docking)/config/leela_docking.rviz"/>
+  <node pkg="rviz" type="rviz" name="rviz" if="$(eval rviz and int(robots) == 2)"
+        args="-d $(find leela_docking)/config/leela_docking_fleet.rviz"/>
 </launch>

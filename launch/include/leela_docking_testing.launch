@@ -5,7 +5,9 @@
      leela_docking_testing_triple; Station 2's are the thesis' D, E, F),
      cycles, charge step, and its results: results_file (a JSON summary of every cycle) and
      results_jsonl (each cycle appended as a bench/verify record, for bench/verify compare).
-     The node is required: the launch ends when it has run its cycles. -->
+     The node is required: the launch ends when it has run its cycles (required:=false for one
+     robot of several: include/simulation_fleet.launch). station_manager: reserve each cycle's
+     station there (several robots) instead of docking at station. -->
 <launch>
   <arg name="triple" default="false"/>
   <!-- [[x, y, yaw], ...] in the map (m, rad), replaces the far point(s) of triple -->
@@ -24,9 +26,11 @@
   <!-- the records' group: the thesis suite's (config/verification/thesis.yaml) -->
   <arg name="record_group" default="$(eval 'station2_DEF' if station == 'room301_middle' else 'station1_B')"/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
+  <arg name="station_manager" default=""/>
+  <arg name="required" default="true"/>
 
   <node pkg="leela_docking" type="leela_docking_testing" name="leela_docking_testing" output="screen"
-        required="true">
+        required="$(arg required)">
     <rosparam command="load" file="$(find leela_docking)/config/testing.yaml"/>
     <!-- The station's far points in the room (config/rooms.yaml): its first, or all of them
          with triple; far_points replaces them. -->
@@ -43,5 +47,6 @@
     <param name="record_group" value="$(arg record_group)"/>
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="station" value="$(arg station)"/>
+    <param name="station_manager" value="$(arg station_manager)"/>
   </node>
 </launch>

@@ -19,13 +19,17 @@
   <arg name="camera" default="fake"/>
   <!-- Where fake_move_base publishes: the mux input by default; /cmd_vel for a mux-less test. -->
   <arg name="nav_cmd_vel" default="cmd_vel_nav"/>
+  <!-- false: the robot's part only (model, camera, move_base stand-in): a simulator of several
+       robots runs elsewhere (include/simulation_fleet.launch). -->
+  <arg name="simulator" default="true"/>
 
   <!-- One file for the three nodes: its top-level keys are their private namespaces. -->
   <rosparam command="load" file="$(arg params_file)"/>
   <param name="robot_description" textfile="$(find leela_docking)/config/leela.urdf"/>
   <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
 
-  <node pkg="leela_docking" type="leela_simulator" name="leela_simulator" output="screen" required="true">
+  <node pkg="leela_docking" type="leela_simulator" name="leela_simulator" output="screen" required="true"
+        if="$(arg simulator)">
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="seed" value="$(arg seed)"/>

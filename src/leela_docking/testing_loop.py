@@ -232,9 +232,10 @@ def charge_text(record: Dict[str, Any]) -> str:
     return text
 
 
-def cycle_line(n: int, total, record: Dict[str, Any]) -> str:
-    """The line printed after each cycle."""
-    line = f"cycle {n}/{total}: dock={_goal_text(record, 'dock')}"
+def cycle_line(n: int, total, record: Dict[str, Any], robot: str = "") -> str:
+    """The line printed after each cycle (``robot``: the robot's name, one of several)."""
+    who = f" {robot} at {record['station']}" if robot and record.get("station") else ""
+    line = f"cycle {n}/{total}{who}: dock={_goal_text(record, 'dock')}"
     if "lateral_mm" in record:
         line += f" lateral_mm={record['lateral_mm']:+.1f} yaw_deg={record['yaw_deg']:+.2f}"
         if record.get("alignment_source") == "station_estimate":
@@ -248,15 +249,26 @@ def cycle_line(n: int, total, record: Dict[str, Any]) -> str:
     return line
 
 
-def summary(cycles: List[Dict[str, Any]]) -> str:
-    """``RESULT docked=K/N lateral_mm_median=X yaw_deg_median=Y`` (medians of |values|)."""
+def _docked_figures(cycles: Sequence[Mapping[str, Any]]) -> str:
     docked = [c for c in cycles if c["docked"]]
     lateral = [abs(c["lateral_mm"]) for c in docked if "lateral_mm" in c]
     yaw = [abs(c["yaw_deg"]) for c in docked if "yaw_deg" in c]
     med = (lambda v: f"{statistics.median(v):.1f}" if v else "nan")
     med_yaw = (lambda v: f"{statistics.median(v):.2f}" if v else "nan")
-    return (f"RESULT docked={len(docked)}/{len(cycles)} lateral_mm_median={med(lateral)} "
-            f"yaw_deg_median={med_yaw(yaw)}")
+    return f"docked={len(docked)}/{len(cycles)} lateral_mm_median={med(lateral)} yaw_deg_median={med_yaw(yaw)}"
+
+
+def summary(cycles: List[Dict[str, Any]], robot: str = "") -> str:
+    """``RESULT docked=K/N lateral_mm_median=X yaw_deg_median=Y`` (medians of |values|), with
+    ``robot=NAME`` first for a robot of several."""
+    return "RESULT " + (f"robot={robot} " if robot else "") + _docked_figures(cycles)
+
+
+def fleet_summary(cycles_by_robot: Mapping[str, Sequence[Mapping[str, Any]]], collisions: int) -> str:
+    """``RESULT robots=R docked=K/N lateral_mm_median=X yaw_deg_median=Y collisions=C``: every
+    robot's cycles together, and the collisions between robots the simulator counted."""
+    every = [c for cycles in cycles_by_robot.values() for c in cycles]
+    return f"RESULT robots={len(cycles_by_robot)} {_docked_figures(every)} collisions={collisions}"
 
 
 # -- the verifier's record ----------------------------------------------------------------------

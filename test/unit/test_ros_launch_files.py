@@ -232,3 +232,36 @@ def test_every_launch_file_loads(name):
     args = ("headless:=true",) if "simulation" in name else ()
     _, nodes = load(name, *args)
     assert nodes
+
+
+def test_the_site_runs_each_robot_on_its_machine_in_its_namespace():
+    config, _ = load("leela_docking_site.launch", "robot1_address:=10.0.0.11", "robot2_address:=10.0.0.12")
+    where = {(n.namespace, n.name): n.machine_name for n in config.nodes}
+    assert where[("/", "map_server")] == where[("/", "station_manager")] == "site"
+    for robot in ("leela1", "leela2"):
+        mine = {name for (ns, name), machine in where.items() if ns == f"/{robot}/"}
+        assert {"leela_docking_core", "amcl", "move_base", "marker_detector", "dock_connector"} <= mine
+        assert all(machine == robot for (ns, _), machine in where.items() if ns == f"/{robot}/")
+        assert param(config, f"/{robot}/tf_prefix") == robot
+        assert param(config, f"/{robot}/amcl/base_frame_id") == f"{robot}/base_link"
+    assert config.machines["leela1"].address == "10.0.0.11" and config.machines["leela2"].address == "10.0.0.12"
+    assert not any(ns == "/" and name == "map_view" for ns, name in where)      # one map_server, the site's
+    assert param(config, "/station_manager/robots") == ["leela1", "leela2"]
+    assert param(config, "/leela2/leela_docking_core/station") == "room301_middle"
+
+
+def test_two_robot_simulation_is_the_site_layout_on_localhost():
+    config, nodes = load("leela_docking_simulation.launch", "robots:=2", "headless:=true")
+    where = {(n.namespace, n.name): n.machine_name for n in config.nodes}
+    assert where[("/", "leela_simulator")] == "site" and where[("/", "station_manager")] == "site"
+    for robot in ("leela1", "leela2"):
+        assert where[(f"/{robot}/", "leela_docking_core")] == robot
+        assert config.machines[robot].address == "localhost"
+        assert param(config, f"/{robot}/leela_docking_testing/station_manager") == "/station_manager"
+        assert nodes_named(config, robot, "leela_docking_testing").required is False
+    assert [r["name"] for r in param(config, "/leela_simulator/robots")] == ["leela1", "leela2"]
+    assert param(config, "/leela_docking_fleet_report/robots") == ["leela1", "leela2"]
+
+
+def nodes_named(config, robot, name):
+    return next(n for n in config.nodes if n.namespace == f"/{robot}/" and n.name == name)

@@ -86,3 +86,27 @@ def test_the_battery_section_passes_the_checks_across_its_fields(config):
     params = dataclass_from_params(BatteryParams, section, prefix="leela_simulator/battery/",
                                    checks=BATTERY_CHECKS)
     assert check_battery_params(params) is None
+
+
+def test_robot_starts_of_several_robots():
+    import math
+    import os
+    from leela_docking.geometry import Pose2D
+    from leela_docking.sim.node_params import robot_starts
+    from leela_docking.station import StationDatabase
+    stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
+                                                           "stations.yaml"))
+    starts = robot_starts([{"name": "leela1", "station": "room301"},
+                           {"name": "leela2", "station": "room301_middle", "x": 3.0, "yaw": 0.5}], stations)
+    assert list(starts) == ["leela1", "leela2"]
+    assert starts["leela1"] == stations.get("room301").approach_pose()
+    c = stations.get("room301_middle").approach_pose()
+    assert starts["leela2"] == Pose2D(3.0, c.y, 0.5)
+    assert list(robot_starts([{"name": "a"}], stations)["a"]) == list(stations.stations[0].approach_pose())
+    for bad, where in (([{"name": "a"}, {"name": "a"}], "robots[1].name"), ([{"name": ""}], "robots[0].name"),
+                       ([{"name": "a", "station": "nope"}], "robots[0].station"),
+                       ([{"name": "a", "x": math.nan}], "robots[0].x"), ([{"name": "a", "z": 1}], "robots[0]"),
+                       ("leela1", "robots"), ([["a"]], "robots[0]")):
+        with pytest.raises(ConfigError) as raised:
+            robot_starts(bad, stations)
+        assert where in str(raised.value)

@@ -21,7 +21,7 @@ from leela_docking.verification.records import check_record
 from leela_docking.sim.battery import SupplyStatus
 from leela_docking.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
                                         TestingParams, battery_full, cycle_line,
-                                        estimate_alignment, summary, verifier_record)
+                                        estimate_alignment, fleet_summary, summary, verifier_record)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
@@ -273,3 +273,13 @@ def test_the_dock_result_of_a_failed_dock_is_kept():
     r = verifier_record(context(), cycle(failed_step="dock", docked=False, dock_result=8, undock_result=None),
                         None, None, [], 1.0, 1.0)
     assert (r["result"], r["result_name"], r["failure"]) == (8, "PREEMPTED", "PREEMPTED")
+
+
+def test_a_robot_of_several_is_named_and_the_fleet_line_adds_every_cycle_and_the_collisions():
+    one = [{"docked": True, "lateral_mm": -2.0, "yaw_deg": 0.4}, {"docked": False}]
+    two = [{"docked": True, "lateral_mm": 4.0, "yaw_deg": -0.2}]
+    assert summary(one, robot="leela1") == "RESULT robot=leela1 docked=1/2 lateral_mm_median=2.0 yaw_deg_median=0.40"
+    assert cycle_line(1, 2, dict(one[1], station="room301", dock_result=3), robot="leela1").startswith(
+        "cycle 1/2 leela1 at room301: dock=")
+    assert fleet_summary({"leela1": one, "leela2": two}, 3) == (
+        "RESULT robots=2 docked=2/3 lateral_mm_median=3.0 yaw_deg_median=0.30 collisions=3")

@@ -33,3 +33,21 @@ def test_plot_of_a_results_file(tmp_path):
     results["cycles"] = [{"cycle": 1, "docked": False}]   # cycles but no path at all: an error
     src.write_text(json.dumps(results))
     assert main([str(src)]) == 1
+
+
+def test_plot_of_a_two_robot_run_shows_the_room(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    from leela_docking.analysis.trajectories import main
+    middle = StationDatabase.from_yaml_file(CONFIG).get("room301_middle")
+    paths = {s.name: [list(s.pose.compose(Pose2D(x, 0.0, math.pi))) for x in (0.8, 0.4, 0.2)]
+             for s in (STATION, middle)}
+    results = {"cycles": [{"robot": "leela1", "docked": True, "path": paths["room301"]},
+                          {"robot": "leela2", "docked": True, "path": paths["room301_middle"]},
+                          {"robot": "leela2", "docked": False}],
+               "summary": "RESULT robots=2 docked=2/3", "collisions": 0,
+               "robots": {"leela1": {"meta": {"stations_file": CONFIG}}, "leela2": {"meta": {}}}}
+    src = tmp_path / "fleet.json"
+    src.write_text(json.dumps(results))
+    assert main([str(src)]) == 0
+    assert "2 docking paths of 2 robots" in capsys.readouterr().out
+    assert (tmp_path / "fleet.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,6 +1,7 @@
 """Top-down plot of the docking paths of a simulation run (the results JSON of
 leela_docking_testing), in the station frame, with the approach point, the target T of guidance
-2a and the mating point.
+2a and the mating point; for a run of several robots (leela_docking_fleet_report's JSON) every
+robot's paths in the room, coloured by robot, with the stations and the walls.
 
     python3 -m leela_docking.analysis.trajectories RESULTS.json [--out PNG] [--stations-file F]
 """
@@ -64,6 +65,49 @@ def plot_docking_paths(cycles: Sequence[dict], station: Station, robot_connector
     return drawn
 
 
+def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room, collisions: int,
+                     path: str) -> int:
+    """Every robot's docking paths (``cycle["robot"]``, ``cycle["path"]``: map poses) in the map,
+    with the stations' bodies and the room's walls; a PNG at ``path``. How many paths were drawn."""
+    from ..room import body_corners
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 7.0))
+    colours = {}
+    drawn = 0
+    for c in cycles:
+        points = c.get("path") or []
+        if not points:
+            continue
+        robot = c.get("robot", "?")
+        colour = colours.setdefault(robot, f"C{len(colours)}")
+        xs, ys = [p[0] for p in points], [p[1] for p in points]
+        first = robot not in [t.get_label() for t in ax.lines]
+        ax.plot(xs, ys, lw=1.1, alpha=0.85, color=colour, ls="-" if c.get("docked") else "--",
+                label=robot if first else None)
+        ax.plot(xs[0], ys[0], "o", ms=3, color=colour)
+        drawn += 1
+    for s in stations:
+        corners = body_corners(s)
+        ax.fill([p[0] for p in corners], [p[1] for p in corners], color="0.6")
+        a = s.approach_pose()
+        ax.plot(a.x, a.y, "s", ms=5, color="0.3")
+        ax.annotate(s.name, (s.pose.x, s.pose.y), textcoords="offset points", xytext=(4, 8), fontsize=8)
+    if room is not None:
+        w = room
+        ax.plot([w.min_x, w.max_x, w.max_x, w.min_x, w.min_x], [w.min_y, w.min_y, w.max_y, w.max_y, w.min_y],
+                color="k", lw=1.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("map x [m]")
+    ax.set_ylabel("map y [m]")
+    ax.set_title(f"Docking paths of {len(colours)} robots ({drawn} docks, dashed: failed; "
+                 f"{collisions} collisions)")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return drawn
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", help="results JSON written by leela_docking_testing (results_file)")
@@ -72,10 +116,17 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     with open(args.results) as f:
         results = json.load(f)
+    out = args.out or os.path.splitext(args.results)[0] + ".png"
+    if "robots" in results:          # several robots: the room
+        from ..room import load_room
+        meta = next(iter(results["robots"].values())).get("meta", {})
+        stations = StationDatabase.from_yaml_file(meta.get("stations_file") or args.stations_file)
+        drawn = plot_fleet_paths(results["cycles"], stations, load_room(), results.get("collisions", 0), out)
+        print(f"trajectories: {drawn} docking paths of {len(results['robots'])} robots in {out}")
+        return 0 if drawn or not results["cycles"] else 1
     meta = results.get("meta", {})
     station = StationDatabase.from_yaml_file(meta.get("stations_file") or args.stations_file).get(
         meta.get("station", "room301"))
-    out = args.out or os.path.splitext(args.results)[0] + ".png"
     drawn = plot_docking_paths(results["cycles"], station, meta.get("robot_connector_x") or default_connector_x(), out)
     print(f"trajectories: {drawn} docking paths in {out}")
     return 0 if drawn or not results["cycles"] else 1

@@ -6,9 +6,14 @@ sub-namespaces (motor, world, lidar, camera, navigation) into the model dataclas
 """
 from __future__ import annotations
 
+import math
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
 
 from ..config import at_least, in_range, non_negative, positive
+from ..errors import ConfigError
+from ..geometry import Pose2D
 from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
@@ -38,6 +43,44 @@ class SimulatorNodeParams:
     battery_frame: str = "base_link" # frame_id of battery_state (as dock_connector's)
     charger_enabled: bool = True     # the station's charger delivers at contact (at start;
                                      #   the topic simulator/charger_enabled changes it)
+
+
+ROBOT_KEYS = ("name", "station", "x", "y", "yaw")
+
+
+def robot_starts(entries: Sequence[Mapping[str, Any]], stations, prefix: str = "robots") -> "OrderedDict[str, Pose2D]":
+    """The simulator's ``~robots`` (several robots in one world): each ``{name, station, x, y,
+    yaw}``, starting at ``station``'s approach point (default: the first station) or at x, y, yaw
+    (m, rad, map) where given; name -> start, in order. ConfigError naming the entry."""
+    if not isinstance(entries, (list, tuple)):
+        raise ConfigError(prefix, f"must be a list of {{name, station, x, y, yaw}}, got {entries!r}")
+    starts: "OrderedDict[str, Pose2D]" = OrderedDict()
+    for i, entry in enumerate(entries):
+        where = f"{prefix}[{i}]"
+        if not isinstance(entry, Mapping):
+            raise ConfigError(where, f"must be a mapping {{name, station, x, y, yaw}}, got {entry!r}")
+        unknown = sorted(set(entry) - set(ROBOT_KEYS))
+        if unknown:
+            raise ConfigError(where, f"unknown keys {unknown} (have {list(ROBOT_KEYS)})")
+        name = entry.get("name")
+        if not isinstance(name, str) or not name or "/" in name.strip("/"):
+            raise ConfigError(where + ".name", f"must be a robot name (a namespace), got {name!r}")
+        if name in starts:
+            raise ConfigError(where + ".name", f"'{name}' is listed twice")
+        station_name = entry.get("station", "")
+        try:
+            station = stations.get(station_name) if station_name else stations.stations[0]
+        except ConfigError as error:
+            raise ConfigError(where + ".station", str(error).split(": ", 1)[-1])
+        pose = list(station.approach_pose())
+        for k, key in enumerate(("x", "y", "yaw")):
+            if key in entry:
+                value = entry[key]
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                    raise ConfigError(f"{where}.{key}", f"must be a finite number, got {value!r}")
+                pose[k] = float(value)
+        starts[name] = Pose2D(*pose)
+    return starts
 
 
 SIMULATOR_CHECKS = {
