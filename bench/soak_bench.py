@@ -30,6 +30,8 @@ import time
 import xmlrpc.client
 from typing import Dict, List, Optional, Tuple
 
+from ros_xmlrpc import ros_call  # bench/ros_xmlrpc.py, beside this script
+
 from leela_docking.analysis import soak
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -38,27 +40,9 @@ TESTING_NODE = "/leela_docking_testing"
 MAX_ERROR_LINES = 20
 
 
-class _Transport(xmlrpc.client.Transport):
-    """XML-RPC with a time limit, so a hung node cannot hang the bench."""
-
-    def __init__(self, timeout: float):
-        super().__init__()
-        self._timeout = timeout
-
-    def make_connection(self, host):
-        conn = super().make_connection(host)
-        conn.timeout = self._timeout
-        return conn
-
-
 def call(uri: str, method: str, *args, timeout: float = 5.0):
-    """One XML-RPC call on a fresh connection that is closed after it (no connection stays open
-    in the measured process)."""
-    with xmlrpc.client.ServerProxy(uri, transport=_Transport(timeout)) as proxy:
-        code, msg, value = getattr(proxy, method)(CALLER, *args)
-    if code != 1:
-        raise RuntimeError(f"{method}: {msg}")
-    return value
+    """One XML-RPC call to ``uri`` as this bench (ros_xmlrpc.ros_call)."""
+    return ros_call(uri, method, CALLER, *args, timeout=timeout)
 
 
 class Sampler:

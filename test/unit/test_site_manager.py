@@ -77,3 +77,24 @@ def test_stations_disabled_by_parameter_are_never_granted():
                                                       (["a", "a"], True, False), ("a", True, False), ([""], True, False)])
 def test_name_lists(value, allow_empty, ok):
     assert (name_list(allow_empty)(value) is None) == ok
+
+
+def test_station_manager_yaml_is_valid_and_equals_the_code_defaults():
+    yaml = pytest.importorskip("yaml")
+    from dataclasses import asdict
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.site.manager import STATION_MANAGER_CHECKS
+    with open(os.path.join(CONFIG, "station_manager.yaml")) as f:
+        values = yaml.safe_load(f)
+    params = dataclass_from_params(StationManagerParams, values, prefix="m/", checks=STATION_MANAGER_CHECKS)
+    assert asdict(params) == asdict(StationManagerParams())
+
+
+@pytest.mark.parametrize("name, value", [("lease_timeout", 0.0), ("robots", []), ("robots", ["a", "a"]),
+                                         ("disabled", "room301"), ("planning_resolution", -0.1)])
+def test_a_bad_station_manager_parameter_is_named(name, value):
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.errors import ConfigError
+    from leela_docking.site.manager import STATION_MANAGER_CHECKS
+    with pytest.raises(ConfigError, match=f"m/{name}"):
+        dataclass_from_params(StationManagerParams, {name: value}, prefix="m/", checks=STATION_MANAGER_CHECKS)

@@ -68,7 +68,9 @@ class Reservation:
 
 
 class SiteManager:
-    """Stations, robots and leases of one site; time (s) is an argument."""
+    """Stations, robots and leases of one site; time (s) is an argument. Safe to call from
+    several threads: the leases hold their own lock, the path search reads only the map (which
+    is replaced, never changed), so requests do not wait for each other's searches."""
 
     def __init__(self, stations: StationDatabase, params: StationManagerParams, robot_radius: float):
         self.stations = stations
@@ -94,6 +96,7 @@ class SiteManager:
 
     def reserve(self, robot: str, pose: Pose2D, now: float, station: str = "") -> Reservation:
         """The best free station for ``robot`` at ``pose``, or ``station``; ReservationError."""
+        self.reservations.lease_of(robot)          # UNKNOWN_ROBOT before any path search
         if not is_finite(pose.x, pose.y, pose.yaw):
             raise ReservationError(ReservationCode.INVALID_REQUEST, f"robot '{robot}': pose {tuple(pose)} is not finite")
         distances = self.distances(pose)

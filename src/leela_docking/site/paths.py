@@ -7,6 +7,7 @@ metres in the map frame.
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 import os
@@ -211,12 +212,8 @@ def path_lengths(grid: OccupancyGrid, start_xy: Sequence[float], goals_xy: Seque
     lengths = [math.inf] * len(goals)
     if grid.cell_of(*start) is None:
         return lengths
-    cells = grid.cells
-    obstacle = cells >= occupied_threshold
-    hard = obstacle if unknown_free else obstacle | (cells == UNKNOWN)
-    blocked = hard | _inflate(obstacle, robot_radius / grid.resolution)
     k = max(1, int(math.floor(planning_resolution / grid.resolution + 1e-9)))
-    blocked, hard = _coarsen(blocked, k), _coarsen(hard, k)
+    blocked, hard = _planning_masks(grid, robot_radius, occupied_threshold, unknown_free, k)
     step = k * grid.resolution
 
     def coarse_cell(x: float, y: float) -> Optional[Tuple[int, int]]:
@@ -241,6 +238,21 @@ def path_lengths(grid: OccupancyGrid, start_xy: Sequence[float], goals_xy: Seque
         for i in targets[cell]:
             lengths[i] = length * step
     return lengths
+
+
+@functools.lru_cache(maxsize=4)
+def _planning_masks(grid: OccupancyGrid, robot_radius: float, occupied_threshold: int, unknown_free: bool,
+                    k: int) -> Tuple[np.ndarray, np.ndarray]:
+    """(blocked, hard) planning cells of ``grid``: computed once per grid and robot (a grid is
+    immutable and hashed by identity), not at every request. Read-only arrays."""
+    cells = grid.cells
+    obstacle = cells >= occupied_threshold
+    hard = obstacle if unknown_free else obstacle | (cells == UNKNOWN)
+    blocked = hard | _inflate(obstacle, robot_radius / grid.resolution)
+    blocked, hard = _coarsen(blocked, k), _coarsen(hard, k)
+    blocked.flags.writeable = False
+    hard.flags.writeable = False
+    return blocked, hard
 
 
 def _inflate(obstacle: np.ndarray, radius_cells: float) -> np.ndarray:
