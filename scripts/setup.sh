@@ -31,7 +31,7 @@ mkdir -p "$LOGS"
 APT_PACKAGES=(
   catkin catkin-lint python3-catkin-pkg ros-core-python-dev
   python3-rospy python3-actionlib python3-actionlib-msgs libactionlib-msgs-dev
-  python3-tf2-ros python3-tf2-geometry-msgs
+  python3-tf2-ros
   python3-rostest python3-roslaunch python3-rosmaster python3-rostopic python3-rosnode
   python3-rosparam python3-rosunit
   topic-tools python3-topic-tools

@@ -65,14 +65,11 @@ ObstacleTimeoutError = _error_class(DockingResult.OBSTACLE_TIMEOUT)
 DockingTimeoutError = _error_class(DockingResult.DOCKING_TIMEOUT)
 MatingTimeoutError = _error_class(DockingResult.MATING_TIMEOUT)
 UndockTimeoutError = _error_class(DockingResult.UNDOCK_TIMEOUT)
-PreemptedError = _error_class(DockingResult.PREEMPTED)
 OdometryLostError = _error_class(DockingResult.ODOMETRY_LOST)
 MuxUnavailableError = _error_class(DockingResult.MUX_UNAVAILABLE)
 NotChargingError = _error_class(DockingResult.NOT_CHARGING)
 ConnectorUnavailableError = _error_class(DockingResult.CONNECTOR_UNAVAILABLE)
 NotDockedError = _error_class(DockingResult.NOT_DOCKED)
-
-ERROR_FOR_RESULT = {cls.result: cls for cls in DockingError.__subclasses__()}
 
 
 class ConfigError(ValueError):
