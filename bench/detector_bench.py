@@ -1,6 +1,6 @@
 """bench/detector's measurement (run it through ``bash bench/detector``; see that file).
 
-Frames: ``--sequences`` drive-ins rendered by the simulator's camera (sim/render.py, the
+Frames: ``--sequences`` drive-ins rendered by the simulator's camera (sim/render, the
 defaults of config/camera_renderer.yaml, config/camera_info.yaml: 1280x720 with distortion,
 noise, vignetting, motion blur over the 20 ms exposure), each a level camera driving at
 ``--speed`` m/s at 14 Hz from 1.0 m to 0.3 m in front of the station's centre marker, starting
@@ -38,8 +38,10 @@ import numpy as np
 
 import cv2
 from leela_docking.analysis import scene, stats
-from leela_docking.marker_detection import DetectorParams, MarkerDetector
-from leela_docking.sim.render import CameraInfo, CameraRenderer, RenderParams
+from leela_docking.camera.detector import DetectorParams, MarkerDetector
+from leela_docking.camera.model import CameraModel
+from leela_docking.sim.render.params import RenderParams
+from leela_docking.sim.render.renderer import CameraRenderer
 from leela_docking.station import StationDatabase
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -131,10 +133,8 @@ def main(argv=None) -> int:
     db = StationDatabase.from_yaml_file(os.path.join(REPO, "config", "stations.yaml"))
     station = scene.at_origin(db.stations[0])
     stations = StationDatabase([station])
-    info = CameraInfo.from_yaml_file(os.path.join(REPO, "config", "camera_info.yaml"))
-    from leela_docking.analysis.sweeps import camera_model
-    camera = camera_model(info)
-    renderer = CameraRenderer(info, [station], RenderParams(dictionary=DICTIONARY))
+    camera = CameraModel.from_yaml_file(os.path.join(REPO, "config", "camera_info.yaml"))
+    renderer = CameraRenderer(camera, [station], RenderParams(dictionary=DICTIONARY))
     params = DetectorParams(dictionary=DICTIONARY)
     import dataclasses
     detectors = {

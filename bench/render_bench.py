@@ -50,9 +50,11 @@ import numpy as np
 import cv2
 from leela_docking.analysis import scene
 from leela_docking.geometry import Transform3D
-from leela_docking.marker_detection import rotation_angle, set_threads
-from leela_docking.sim.camera_model import map_T_marker
-from leela_docking.sim.render import CameraInfo, RenderParams, map_T_station3d
+from leela_docking.camera.detector import set_threads
+from leela_docking.camera.model import CameraModel
+from leela_docking.camera.pnp import rotation_angle
+from leela_docking.sim.camera_model import map_T_marker, map_T_station3d
+from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.rendered_camera import RenderedCamera
 from leela_docking.station import StationDatabase
 
@@ -113,11 +115,11 @@ def main(argv=None) -> int:
 
     db = StationDatabase.from_yaml_file(os.path.join(REPO, "config", "stations.yaml"))
     station = db.stations[0]
-    info = CameraInfo.from_yaml_file(os.path.join(REPO, "config", "camera_info.yaml"))
+    camera = CameraModel.from_yaml_file(os.path.join(REPO, "config", "camera_info.yaml"))
     frames, pose = camera_path(station, args.speed)
     exposure = RenderParams().exposure_time
     seeds = {"fast": args.seed, "whole grey": args.seed, "nodes": args.seed, "nodes, other noise": args.seed + 1000}
-    cameras = {name: RenderedCamera(db, info, RenderParams(), rng=np.random.default_rng(seeds[name]), mode=MODES[name])
+    cameras = {name: RenderedCamera(db, camera, RenderParams(), rng=np.random.default_rng(seeds[name]), mode=MODES[name])
                for name in CAMERAS}
     print(f"bench/render: {len(frames)} frames at 14 Hz ({len(frames) / RATE:.1f} s): search turn at 1.5 m, then "
           f"1.5 -> 0.2 m at {args.speed} m/s; 1280x720, one thread (OpenCV {cv2.__version__}), {args.repeats} runs",
@@ -142,7 +144,7 @@ def main(argv=None) -> int:
                 render[name][run, k] = cam.last_timing.render_ms
                 detect[name][run, k] = cam.last_timing.detect_ms
             x0, y0, x1, y1 = cameras["fast"].last_timing.rendered
-            area[k] = (x1 - x0) * (y1 - y0) / float(info.width * info.height)
+            area[k] = (x1 - x0) * (y1 - y0) / float(camera.width * camera.height)
             full_renders[k] = cameras["fast"].last_timing.full_renders
             skipped[k] = cameras["fast"].last_timing.rendered == (0, 0, 0, 0)
         if run == 0:

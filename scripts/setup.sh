@@ -43,6 +43,7 @@ APT_PACKAGES=(
   ros-message-generation ros-message-runtime python3-genpy python3-genmsg
   ros-robot-state-publisher
   python3-venv python3-pip python3-yaml
+  poppler-utils
   cmake make g++ util-linux coreutils
 )
 

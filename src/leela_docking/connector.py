@@ -15,16 +15,19 @@ bit 3 unused, bits 4-7 error states. U and I are raw 10-bit ADC readings (0..102
 
 Contents: the codec (``encode_request``, ``encode_response``), a resynchronising byte-stream
 parser (``FrameParser``), the ADC scaling (``AdcScaling``), the node's parameters
-(``ConnectorParams``) and its polling / silence / reconnect policy (``ConnectorMonitor``, time
-passed in). No rospy, no pyserial: the emulator and the unit tests use the same code as the node.
+(``ConnectorParams``), its polling / silence / reconnect policy (``ConnectorMonitor``, time
+passed in) and its sensor_msgs/BatteryState status and health (``ConnectorMonitor.supply``). No
+rospy, no pyserial: the emulator and the unit tests use the same code as the node.
 """
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 from .config import at_least, in_range, non_negative, one_of, positive
+from .errors import DockingState
 
 START_BYTE = 0x05
 REQUEST_SIZE = 4             # bytes of a request frame
@@ -259,7 +262,25 @@ ADC_CHECKS = {
 
 # -- the node's parameters and policy --------------------------------------------------------
 
-FAST_POLL_STATES = (2, 3)  # DockingState.DOCKING_STATION, MATING (docking_state topic values)
+FAST_POLL_STATES = (DockingState.DOCKING_STATION, DockingState.MATING)
+
+
+class SupplyStatus(enum.IntEnum):
+    """The power_supply_status values of sensor_msgs/BatteryState (same numbers)."""
+
+    UNKNOWN = 0
+    CHARGING = 1
+    DISCHARGING = 2
+    NOT_CHARGING = 3
+    FULL = 4
+
+
+class SupplyHealth(enum.IntEnum):
+    """The power_supply_health values of sensor_msgs/BatteryState the node reports (same numbers)."""
+
+    UNKNOWN = 0
+    GOOD = 1
+    UNSPEC_FAILURE = 5
 
 
 @dataclass
@@ -343,7 +364,7 @@ class ConnectorMonitor:
         self.p = params
         self.scaling = params.scaling()
         self.counts = MonitorCounts()
-        self.docking_state = 0
+        self.docking_state = int(DockingState.IDLE)   # the docking_state topic's value
         self.connected = False
         self.ever_connected = False
         self.last_frame: Optional[Response] = None
@@ -427,3 +448,18 @@ class ConnectorMonitor:
     def charging(self, reading: Reading) -> bool:
         return (reading.fresh and reading.contact
                 and reading.current > self.p.charging_current_threshold)
+
+    def supply(self, reading: Reading) -> Tuple[SupplyStatus, SupplyHealth]:
+        """BatteryState's power_supply_status and power_supply_health for ``reading``: both
+        UNKNOWN while it is not fresh; CHARGING (``charging``), NOT_CHARGING (contact, no
+        charge) or DISCHARGING (no contact); health UNSPEC_FAILURE while the connector reports
+        error bits, else GOOD."""
+        if not reading.fresh:
+            return SupplyStatus.UNKNOWN, SupplyHealth.UNKNOWN
+        if self.charging(reading):
+            status = SupplyStatus.CHARGING
+        elif reading.contact:
+            status = SupplyStatus.NOT_CHARGING
+        else:
+            status = SupplyStatus.DISCHARGING
+        return status, SupplyHealth.UNSPEC_FAILURE if reading.status.errors else SupplyHealth.GOOD

@@ -13,10 +13,11 @@ default) and, only if ``relay_gates_charging`` (off by default: the thesis' firm
 the relay, the plates are wired to the battery through its fuse), the relay bits are non-zero
 (closed).
 
-Injected faults (the next N answers with a wrong checksum, a wrong Len, or truncated; silence)
-and the request statistics are kept here too, so the emulator node only moves bytes between its
-pseudo-terminal, its control socket and this object. Time ``now`` is in seconds of any monotonic
-clock (the emulator: time.monotonic, the serial line runs in wall time).
+Injected faults (the next N answers with a wrong checksum, a wrong Len, or truncated; silence;
+noise bytes; how long an unplugged device stays away) and the request statistics are kept here
+too, so the emulator node only moves bytes between its pseudo-terminal, its control socket and
+this object. Time ``now`` is in seconds of any monotonic clock (the emulator: time.monotonic,
+the serial line runs in wall time).
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ from typing import Any, Dict, Optional
 from . import connector
 from .sim.battery import Battery, BatteryParams, BatteryReading
 
-# Control commands this object handles (the emulator adds "noise" and "unplug").
+# Control commands this object handles (the emulator adds "noise" and "unplug", which act on its
+# pseudo-terminal: ``Firmware.noise`` and ``unplug_seconds`` read their arguments).
 COMMANDS = ("set", "model", "bad_checksum", "bad_length", "truncate", "silence", "stats",
             "reset_stats")
 
@@ -36,6 +38,11 @@ def checked_int(value, low, high, name) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
         raise ValueError(f"{name} must be an integer in {low}..{high}, got {value!r}")
     return value
+
+
+def unplug_seconds(args: Dict[str, Any]) -> float:
+    """How long (s, >= 0) the ``unplug`` command ``args`` keeps the device away: ``seconds``, 2."""
+    return max(0.0, float(args.get("seconds", 2.0)))
 
 
 def _number(value, name) -> float:
@@ -204,9 +211,13 @@ class Firmware:
         self.responses += 1
         return bytes(frame)
 
-    def noise(self, n: int) -> bytes:
-        """``n`` random bytes; start bytes and plausible Len values make the parser's
+    def noise(self, args: Dict[str, Any]) -> bytes:
+        """The bytes the ``noise`` command ``args`` writes: its ``data`` as given, else ``bytes``
+        (32) random ones, in which start bytes and plausible Len values make the parser's
         resynchronisation work hard."""
+        if "data" in args:
+            return bytes(args["data"])
+        n = checked_int(args.get("bytes", 32), 0, 1 << 20, "bytes")
         pool = [connector.START_BYTE, connector.RESPONSE_LEN, connector.CONTACT_BIT]
         return bytes(self.rng.choice(pool) if self.rng.random() < 0.4 else self.rng.randrange(256)
                      for _ in range(n))

@@ -30,11 +30,9 @@ from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, Do
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, GracefulParams, distance_to_mating, make_guidance
 from .robot_model import CONNECTOR_X_HOME, RobotGeometry, default_connector_x
+from .safety import DOCK_ZONE, UNDOCK_ZONE
 from .station import Station
 
-# Bits of /obstacle_detected (thesis table 7.1): 1 dock zone, 2 undock zone, 3 both.
-DOCK_ZONE = 1
-UNDOCK_ZONE = 2
 BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distance driven at most
 UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
 
@@ -207,6 +205,7 @@ class DockingStateMachine:
         self.message = ""
         self.ignored_contacts = 0          # endstop closures ignored as implausible, since start-up
         self.retries = 0                   # re-approaches in the current goal
+        self.guidance_leg = ""             # the guidance's active leg (Aim.phase), "" before it steers
         self._pending_failure: Optional[DockingError] = None
         self._notice = ""
 
@@ -232,6 +231,7 @@ class DockingStateMachine:
         self.limiter.stop()
         self.guidance.reset()
         self.retries = 0
+        self.guidance_leg = ""
         self._last_now = now
         self._enter(DockingState.SEARCHING_STATION if command == DockingCommand.DOCK
                     else DockingState.UNDOCKING)
@@ -511,6 +511,7 @@ class DockingStateMachine:
                 return self._mating(inputs)
             # Beside the face with no retry left: never mate here; the guidance goes on.
         aim = self.guidance.aim(robot, self.mating_pose)
+        self.guidance_leg = aim.phase
         return heading_control(aim.heading_error, aim.distance - p.mating_start_distance, self.heading_params,
                                speed=aim.speed, curvature=aim.curvature)
 
@@ -574,6 +575,7 @@ class DockingStateMachine:
         if robot is None:  # contact was counted on the endstop alone, then the plates parted
             raise MarkersLostError("mating without a station estimate: contact lost and no marker seen")
         aim = self.guidance.aim(robot, self.mating_pose)
+        self.guidance_leg = aim.phase
         # Keep the heading but never turn in place here: the plates are centimetres from the face.
         command = heading_control(aim.heading_error, math.inf, self.heading_params, speed=p.mating_speed,
                                   curvature=aim.curvature)

@@ -29,7 +29,7 @@ from .geometry import Pose2D, wrap_angle
 class Aim(NamedTuple):
     heading_error: float      # desired heading - current heading, rad, wrapped
     distance: float           # m still to drive to the mating point (along the path)
-    phase: str                # which leg of the variant is active, for logs and feedback
+    phase: str                # which leg of the variant is active (the core's diagnostics show it)
     curvature: float = 0.0    # 1/m, signed (+ left), of the path to follow now (arcs)
     speed: Optional[float] = None  # m/s to drive at now (None: the cruise speed)
 

@@ -11,17 +11,14 @@ floor, and the note to print at 100 %.
         [--page A4] [--orientation auto] [--dpi 600] [--out-dir DIR] [--formats pdf,png]
 
 Layout (``layout_sheet``) is pure geometry in millimetres on the page (origin top-left, x right,
-y down) and needs neither ROS nor OpenCV; the marker patterns come from
-``cv2.aruco.generateImageMarker`` (``marker_pattern``), i.e. the images the detector expects with
-``official_apriltag_images: false``. Both outputs are written here without extra dependencies:
-
-- PDF (``pdf_bytes``): one vector page, each marker one filled path of its black modules (exact
-  mm, no resampling, no seams), text in the standard Helvetica fonts, and the viewer preference
-  ``/PrintScaling /None`` so print dialogs default to actual size.
-- PNG (``rasterise`` + ``png_bytes``): the same page, every rectangle rasterised by its exact area
-  coverage, 8-bit grey, with the DPI in the pHYs chunk (printing at that DPI gives the true size).
-  Text through matplotlib's FreeType (Liberation Sans, Helvetica's metrics, when installed, else
-  DejaVu Sans), or OpenCV's Hershey font without matplotlib.
+y down) and needs neither ROS nor OpenCV (text widths come from matplotlib's font metrics); the
+marker patterns come from ``cv2.aruco.generateImageMarker`` (``marker_pattern``), i.e. the images
+the detector expects with ``official_apriltag_images: false``. Matplotlib draws both files from one
+figure the size of the page whose axes spans it in page millimetres (``pdf_bytes``, ``png_bytes``):
+each marker one filled path of its black modules (exact mm, no seams), text in DejaVu Sans (shipped
+with matplotlib, so every machine sets the same widths), the PDF page exactly the page with the
+text embedded as TrueType, the PNG at the requested DPI, stored in its pHYs chunk (printing at
+that DPI gives the true size).
 
 A sheet that does not fit the page in either orientation is an error naming the page (no tiling:
 one sheet keeps the markers' relative placement exact).
@@ -29,14 +26,20 @@ one sheet keeps the markers' relative placement exact).
 from __future__ import annotations
 
 import argparse
-import math
+import io
 import os
 import re
-import struct
 import sys
-import zlib
 from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+
+import matplotlib
+import matplotlib.style
+from matplotlib import font_manager
+from matplotlib.figure import Figure
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path
+from matplotlib.textpath import text_to_path
 
 from .config import package_file
 from .errors import ConfigError
@@ -50,21 +53,6 @@ PAGE_SIZES = {"A3": (297.0, 420.0), "A4": (210.0, 297.0), "A5": (148.0, 210.0),
               "LETTER": (215.9, 279.4), "LEGAL": (215.9, 355.6)}
 
 DEFAULT_STATIONS_FILE = package_file("config", "stations.yaml")
-
-# Advance widths (1/1000 em) of ASCII 32..126 in the standard PDF fonts (Adobe AFM files).
-_HELVETICA = (
-    278, 278, 355, 556, 556, 889, 667, 222, 333, 333, 389, 584, 278, 333, 278, 278, 556, 556, 556,
-    556, 556, 556, 556, 556, 556, 556, 278, 278, 584, 584, 584, 556, 1015, 667, 667, 722, 722, 667,
-    611, 778, 722, 278, 500, 667, 556, 833, 722, 778, 667, 778, 722, 667, 611, 722, 667, 944, 667,
-    667, 611, 278, 278, 278, 469, 556, 222, 556, 556, 500, 556, 556, 278, 556, 556, 222, 222, 500,
-    222, 833, 556, 556, 556, 556, 333, 500, 278, 556, 500, 722, 500, 500, 500, 334, 260, 334, 584)
-_HELVETICA_BOLD = (
-    278, 333, 474, 556, 556, 889, 722, 278, 333, 333, 389, 584, 278, 333, 278, 278, 556, 556, 556,
-    556, 556, 556, 556, 556, 556, 556, 333, 333, 584, 584, 584, 611, 975, 722, 722, 722, 722, 667,
-    611, 778, 722, 278, 556, 722, 611, 833, 722, 778, 667, 778, 722, 667, 611, 722, 667, 944, 667,
-    667, 611, 333, 278, 333, 584, 556, 278, 556, 611, 556, 611, 556, 333, 611, 611, 278, 278, 556,
-    278, 889, 611, 611, 611, 611, 389, 556, 333, 611, 556, 778, 556, 556, 500, 389, 280, 389, 584)
-CAP_HEIGHT = 0.718   # Helvetica cap height, em
 
 
 class SheetError(ValueError):
@@ -157,10 +145,17 @@ def fmt_mm(v: float) -> str:
     return "0" if s in ("-0", "") else s
 
 
+def _font(bold: bool, size: float) -> font_manager.FontProperties:
+    """matplotlib's own DejaVu Sans (bold) of ``size`` (points, or any unit text_width reads)."""
+    name = "DejaVuSans-Bold.ttf" if bold else "DejaVuSans.ttf"
+    return font_manager.FontProperties(fname=os.path.join(matplotlib.get_data_path(), "fonts", "ttf", name),
+                                       size=size)
+
+
 def text_width(text: str, size: float, bold: bool = False) -> float:
-    """Width (mm) of ``text`` in Helvetica (bold) of ``size`` mm (non-ASCII counts as '?')."""
-    widths = _HELVETICA_BOLD if bold else _HELVETICA
-    return sum(widths[(ord(c) if 32 <= ord(c) <= 126 else 63) - 32] for c in text) * size / 1000.0
+    """Advance width (mm) of ``text`` in the sheet's font, (bold) DejaVu Sans of em ``size`` mm,
+    unhinted (as both files set it)."""
+    return text_to_path.get_text_width_height_descent(text, _font(bold, size), ismath=False)[0]
 
 
 def marker_rects(black: Sequence[Sequence[bool]], left: float, top: float, size: float) -> Tuple[Rect, ...]:
@@ -219,8 +214,9 @@ def _station_texts(station: Station, params: SheetParams, left_to_right) -> Dict
     }
 
 
-# Font sizes (em, mm) and vertical steps of the layout.
-_TITLE, _NOTE, _LABEL, _BODY, _FOOT = 5.0, 3.6, 4.2, 3.2, 2.5
+# Font sizes (em, mm; DejaVu Sans, its lines no longer than Helvetica's of 5, 3.6, 4.2, 3.2, 2.5 mm
+# so the same stations fit the same pages) and vertical steps of the layout.
+_TITLE, _NOTE, _LABEL, _BODY, _FOOT = 4.1, 2.95, 3.45, 2.75, 2.2
 _LEADING = 1.65
 
 
@@ -252,15 +248,16 @@ def layout_sheet(station: Station, patterns: Mapping[int, Sequence[Sequence[bool
     ext = p.cut_gap + max(p.cut_length, p.tick_length)     # marks around the strip
     texts = _station_texts(station, p, left_to_right)
 
-    # Vertical stack, relative to the top of the content (mm).
-    y_title = CAP_HEIGHT * _TITLE
+    # Vertical stack, relative to the top of the content (mm); cap: the font's cap height, em.
+    cap = text_to_path.get_text_width_height_descent("H", _font(False, 1.0), ismath=False)[1]
+    y_title = cap * _TITLE
     y_note = y_title + _NOTE * _LEADING
-    y_label = y_note + 7.0 + CAP_HEIGHT * _LABEL
+    y_label = y_note + 7.0 + cap * _LABEL
     y_strip = y_label + 1.5 + ext
-    y_height = y_strip + strip_h + ext + 3.5 + CAP_HEIGHT * _LABEL
+    y_height = y_strip + strip_h + ext + 3.5 + cap * _LABEL
     y_lines = [y_height + _BODY * _LEADING * (k + 1) + 0.8 for k in range(len(texts["lines"]))]
     y_scale = y_lines[-1] + 9.0
-    y_scale_label = y_scale + 4.0 + CAP_HEIGHT * _NOTE
+    y_scale_label = y_scale + 4.0 + cap * _NOTE
     y_scale_note = y_scale_label + _BODY * _LEADING
     y_footer = y_scale_note + 7.0
     need_h = y_footer + 1.0
@@ -363,245 +360,64 @@ def layout_sheet(station: Station, patterns: Mapping[int, Sequence[Sequence[bool
 
 
 # --------------------------------------------------------------------------------------------
-# PDF (one vector page, written directly)
+# PDF and PNG, both drawn by matplotlib at exact physical scale
 # --------------------------------------------------------------------------------------------
 
-def _num(v: float) -> str:
-    s = f"{v:.4f}".rstrip("0").rstrip(".")
-    return "0" if s in ("-0", "") else s
+# Matplotlib's defaults whatever the user's matplotlibrc says (e.g. a tight bbox would crop the
+# page), then: text embedded as TrueType (vector glyphs that stay selectable text), unhinted glyph
+# advances as text_width measures them (hinting moves 600 dpi lines' ends by up to 2 mm), and
+# rectangle edges where the layout puts them, not snapped to the pixel grid.
+_STYLE = ("default", {"pdf.fonttype": 42, "text.hinting": "no_hinting", "path.snap": False})
+_ALIGN = {"left": "left", "centre": "center", "right": "right"}
+# Figure pixels added above a whole number: matplotlib truncates the canvas to whole pixels, and
+# n / dpi * dpi can come out just below n.
+_PX_PAD = 1e-6
 
 
-def _pdf_string(text: str) -> str:
-    text = "".join(c if 32 <= ord(c) <= 126 else "?" for c in text)
-    return "(" + text.replace("\\", "\\\\").replace("(", "\\(").replace(")", "\\)") + ")"
-
-
-def pdf_content(layout: SheetLayout) -> str:
-    """The page's content stream: each shape one ``re ... f`` path, then the text (PDF points,
-    origin bottom-left)."""
-    H = layout.height
-    ops = []
+def _figure(layout: SheetLayout, width: float, height: float) -> Figure:
+    """A ``width`` x ``height`` mm figure (at least the page) whose single axes spans it in page
+    mm (origin top-left, y down, aspect equal): 1 mm of data is 1 mm on paper."""
+    fig = Figure(figsize=(width / MM_PER_INCH, height / MM_PER_INCH), facecolor="white")
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    ax.set_axis_off()
+    ax.set_xlim(0.0, width)
+    ax.set_ylim(height, 0.0)
+    ax.set_aspect("equal")
     for shape in layout.shapes:
-        ops.append(f"{_num(shape.gray)} g")
-        for x, y, w, h in shape.rects:
-            ops.append(f"{_num(x * PT_PER_MM)} {_num((H - y - h) * PT_PER_MM)} "
-                       f"{_num(w * PT_PER_MM)} {_num(h * PT_PER_MM)} re")
-        ops.append("f")
+        # One path per shape: abutting modules are filled together, without seams.
+        verts = [v for x, y, w, h in shape.rects
+                 for v in ((x, y), (x + w, y), (x + w, y + h), (x, y + h), (x, y))]
+        codes = [Path.MOVETO, Path.LINETO, Path.LINETO, Path.LINETO, Path.CLOSEPOLY] * len(shape.rects)
+        ax.add_patch(PathPatch(Path(verts, codes), facecolor=(shape.gray,) * 3, edgecolor="none",
+                               linewidth=0.0))
     for t in layout.texts:
-        w = text_width(t.text, t.size, t.bold)
-        x = t.x - {"left": 0.0, "centre": w / 2.0, "right": w}[t.align]
-        ops.append(f"{_num(t.gray)} g BT /{'F2' if t.bold else 'F1'} {_num(t.size * PT_PER_MM)} Tf "
-                   f"{_num(x * PT_PER_MM)} {_num((H - t.y) * PT_PER_MM)} Td {_pdf_string(t.text)} Tj ET")
-    return "\n".join(ops) + "\n"
+        ax.text(t.x, t.y, t.text, fontproperties=_font(t.bold, t.size * PT_PER_MM), ha=_ALIGN[t.align],
+                va="baseline", color=(t.gray,) * 3, parse_math=False)
+    return fig
 
 
 def pdf_bytes(layout: SheetLayout) -> bytes:
-    """A one-page PDF 1.4 file of ``layout`` (deterministic: no dates)."""
-    content = pdf_content(layout).encode("latin-1")
-    w, h = _num(layout.width * PT_PER_MM), _num(layout.height * PT_PER_MM)
-    title = _pdf_string(f"Docking markers of station {layout.station}")
-    objects = [
-        "<< /Type /Catalog /Pages 2 0 R /ViewerPreferences << /PrintScaling /None >> >>",
-        "<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
-        f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {w} {h}] "
-        "/Resources << /Font << /F1 5 0 R /F2 6 0 R >> >> /Contents 4 0 R >>",
-        None,   # the content stream
-        "<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica /Encoding /WinAnsiEncoding >>",
-        "<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica-Bold /Encoding /WinAnsiEncoding >>",
-        f"<< /Title {title} /Creator (leela_docking marker_sheet) >>",
-    ]
-    out = bytearray(b"%PDF-1.4\n%\xe2\xe3\xcf\xd3\n")
-    offsets = []
-    for i, obj in enumerate(objects, start=1):
-        offsets.append(len(out))
-        if obj is None:
-            body = f"<< /Length {len(content)} >>\nstream\n".encode("latin-1") + content + b"endstream"
-        else:
-            body = obj.encode("latin-1")
-        out += f"{i} 0 obj\n".encode("latin-1") + body + b"\nendobj\n"
-    xref = len(out)
-    out += f"xref\n0 {len(objects) + 1}\n0000000000 65535 f \n".encode("latin-1")
-    for off in offsets:
-        out += f"{off:010d} 00000 n \n".encode("latin-1")
-    out += (f"trailer\n<< /Size {len(objects) + 1} /Root 1 0 R /Info {len(objects)} 0 R >>\n"
-            f"startxref\n{xref}\n%%EOF\n").encode("latin-1")
-    return bytes(out)
+    """A one-page PDF of ``layout``: the page exactly (A4: 595.28 x 841.89 pt), vector paths and
+    embedded TrueType text (deterministic: no dates)."""
+    out = io.BytesIO()
+    with matplotlib.style.context(_STYLE):
+        _figure(layout, layout.width, layout.height).savefig(
+            out, format="pdf", metadata={"Title": f"Docking markers of station {layout.station}",
+                                         "Creator": "leela_docking marker_sheet", "CreationDate": None})
+    return out.getvalue()
 
 
-# --------------------------------------------------------------------------------------------
-# PNG (the same page rasterised; numpy, text via matplotlib's FreeType or OpenCV)
-# --------------------------------------------------------------------------------------------
-
-def _coverage(a: float, b: float, n: int):
-    """Pixels (edges at integers) covered by [a, b): first index and the covered fractions."""
-    import numpy as np
-    i0, i1 = max(0, int(math.floor(a))), min(n, int(math.ceil(b)))
-    if i1 <= i0:
-        return i0, np.zeros(0)
-    idx = np.arange(i0, i1, dtype=np.float64)
-    return i0, np.clip(np.minimum(b, idx + 1.0) - np.maximum(a, idx), 0.0, 1.0)
-
-
-def raster_size(layout: SheetLayout, dpi: float) -> Tuple[int, int]:
-    """(width, height) px of the page at ``dpi``."""
+def png_bytes(layout: SheetLayout, dpi: float) -> bytes:
+    """A PNG of ``layout`` at ``dpi`` (stored in its pHYs chunk): the page rounded to whole
+    pixels (A4 at 600 dpi: 4961 x 7016 px), page mm (0, 0) at the top-left pixel's corner and
+    ``dpi`` / 25.4 px per mm."""
     k = dpi / MM_PER_INCH
-    return int(round(layout.width * k)), int(round(layout.height * k))
-
-
-def rasterise(layout: SheetLayout, dpi: float = 600.0, font: str = "auto"):
-    """The page as an 8-bit grey image (rows top to bottom) at ``dpi``: each shape by the exact
-    area coverage of its rectangles (pixel edges at integer coordinates), then the text
-    (``font``: auto = matplotlib's FreeType when installed, else hershey = OpenCV's)."""
-    import numpy as np
-    k = dpi / MM_PER_INCH
-    width, height = raster_size(layout, dpi)
-    page = np.full((height, width), 255, np.uint8)
-    for shape in layout.shapes:
-        if not shape.rects:
-            continue
-        bx0 = max(0, int(math.floor(min(r[0] for r in shape.rects) * k)))
-        by0 = max(0, int(math.floor(min(r[1] for r in shape.rects) * k)))
-        bx1 = min(width, int(math.ceil(max(r[0] + r[2] for r in shape.rects) * k)))
-        by1 = min(height, int(math.ceil(max(r[1] + r[3] for r in shape.rects) * k)))
-        if bx1 <= bx0 or by1 <= by0:
-            continue
-        ink = np.zeros((by1 - by0, bx1 - bx0))
-        for x, y, w, h in shape.rects:
-            c0, cx = _coverage(x * k, (x + w) * k, width)
-            r0, cy = _coverage(y * k, (y + h) * k, height)
-            if cx.size and cy.size:
-                ink[r0 - by0:r0 - by0 + cy.size, c0 - bx0:c0 - bx0 + cx.size] += np.outer(cy, cx)
-        value = 255.0 * (1.0 - np.clip(ink, 0.0, 1.0) * (1.0 - shape.gray))
-        region = page[by0:by1, bx0:bx1]
-        np.minimum(region, np.round(value).astype(np.uint8), out=region)
-    _TextRenderer(font != "hershey", k, dpi).draw_all(page, layout.texts)
-    return page
-
-
-# Fonts with Helvetica's metrics first (so the PNG's lines are as long as the PDF's), then the
-# DejaVu Sans that ships with matplotlib.
-_PNG_FONT_FAMILIES = ("Liberation Sans", "Nimbus Sans", "Nimbus Sans L", "Arimo", "Helvetica", "Arial")
-
-
-def _font_files() -> Tuple[str, str]:
-    """(regular, bold) font files for the PNG's text."""
-    from matplotlib import font_manager
-    for family in _PNG_FONT_FAMILIES:
-        try:
-            return tuple(font_manager.findfont(font_manager.FontProperties(family=family, weight=w),
-                                               fallback_to_default=False) for w in ("normal", "bold"))
-        except ValueError:
-            continue
-    return tuple(font_manager.findfont(font_manager.FontProperties(family="DejaVu Sans", weight=w))
-                 for w in ("normal", "bold"))
-
-
-class _TextRenderer:
-    """Draws the layout's text into the page: matplotlib's FreeType (``freetype`` and matplotlib
-    installed) or else OpenCV's Hershey font. Lines of one style (size, bold) share one scale
-    factor, at most 1, that keeps every one of them within its Helvetica width in the PDF."""
-
-    def __init__(self, freetype: bool, px_per_mm: float, dpi: float):
-        self.k, self.dpi = px_per_mm, dpi
-        self.fonts = None
-        if freetype:
-            try:
-                from matplotlib import ft2font
-                regular, bold = _font_files()
-                self.fonts = {False: ft2font.FT2Font(regular), True: ft2font.FT2Font(bold)}
-            except Exception:   # noqa: BLE001 - any problem with matplotlib: OpenCV's font
-                self.fonts = None
-
-    def draw_all(self, page, texts: Sequence[Text]) -> None:
-        scale: Dict[Tuple[float, bool], float] = {}
-        for t in texts:
-            target = text_width(t.text, t.size, t.bold) * self.k
-            width = self._render(t, 1.0)[1]
-            if width > 0 and target > 0:
-                key = (t.size, t.bold)
-                scale[key] = min(scale.get(key, 1.0), target / width)
-        for t in texts:
-            alpha, width, left, top = self._render(t, scale.get((t.size, t.bold), 1.0))
-            x = t.x * self.k - {"left": 0.0, "centre": width / 2.0, "right": width}[t.align]
-            self._paste(page, alpha, int(round(x + left)), int(round(t.y * self.k + top)), t.gray)
-
-    def _render(self, t: Text, scale: float):
-        """(alpha bitmap, advance width px, bitmap left and top offsets from the pen position at
-        the baseline, px)."""
-        import numpy as np
-        if self.fonts is not None:
-            font = self.fonts[t.bold]
-            font.set_size(t.size * PT_PER_MM * scale, self.dpi)
-            font.set_text(t.text, 0.0)
-            font.draw_glyphs_to_bitmap(antialiased=True)
-            alpha = np.asarray(font.get_image())
-            xo = font.get_bitmap_offset()[0] / 64.0
-            # As matplotlib's Agg backend: the bitmap's bottom row lies `descent` below the baseline.
-            top = font.get_descent() / 64.0 + 1.0 - alpha.shape[0]
-            return alpha, font.get_width_height()[0] / 64.0, xo, top
-        import cv2
-        face = cv2.FONT_HERSHEY_DUPLEX
-        cap = CAP_HEIGHT * t.size * self.k * scale
-        thickness = max(1, int(round(cap / (12.0 if t.bold else 20.0))))
-        size = cap / cv2.getTextSize("H", face, 1.0, thickness)[0][1]
-        (w, h), base = cv2.getTextSize(t.text, face, size, thickness)
-        pad = thickness + 2
-        alpha = np.zeros((h + base + 2 * pad, w + 2 * pad), np.uint8)
-        cv2.putText(alpha, t.text, (pad, pad + h), face, size, 255, thickness, cv2.LINE_AA)
-        return alpha, float(w), -float(pad), -float(h + pad)
-
-    @staticmethod
-    def _paste(page, alpha, left: int, top: int, gray: float) -> None:
-        import numpy as np
-        h, w = alpha.shape
-        x0, y0 = max(0, left), max(0, top)
-        x1, y1 = min(page.shape[1], left + w), min(page.shape[0], top + h)
-        if x1 <= x0 or y1 <= y0:
-            return
-        a = alpha[y0 - top:y1 - top, x0 - left:x1 - left].astype(np.float64) / 255.0
-        value = np.round(255.0 * (1.0 - a * (1.0 - gray))).astype(np.uint8)
-        region = page[y0:y1, x0:x1]
-        np.minimum(region, value, out=region)
-
-
-def png_bytes(gray, dpi: float) -> bytes:
-    """An 8-bit greyscale PNG of ``gray`` (2-D uint8) with ``dpi`` in its pHYs chunk (as pixels
-    per metre, the PNG unit: 600 dpi -> 23622 px/m)."""
-    import numpy as np
-    img = np.ascontiguousarray(gray, dtype=np.uint8)
-    if img.ndim != 2 or img.size == 0:
-        raise SheetError("png_bytes needs a non-empty 2-D grey image")
-    h, w = img.shape
-    rows = np.empty((h, w + 1), np.uint8)
-    rows[:, 0] = 2                                 # filter "Up": each row minus the one above
-    rows[0, 1:] = img[0]
-    rows[1:, 1:] = img[1:] - img[:-1]              # uint8 arithmetic wraps modulo 256, as PNG wants
-
-    def chunk(tag: bytes, data: bytes) -> bytes:
-        return (struct.pack(">I", len(data)) + tag + data
-                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
-
-    ppm = int(round(dpi / (MM_PER_INCH / 1000.0)))
-    return (b"\x89PNG\r\n\x1a\n"
-            + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
-            + chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1))
-            + chunk(b"tEXt", b"Software\x00leela_docking marker_sheet")
-            + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
-            + chunk(b"IEND", b""))
-
-
-def png_dpi(data: bytes) -> Optional[float]:
-    """The DPI stored in a PNG's pHYs chunk (None without one, or when its unit is not metres)."""
-    pos = 8
-    while pos + 8 <= len(data):
-        length, tag = struct.unpack(">I4s", data[pos:pos + 8])
-        if tag == b"pHYs":
-            x, _y, unit = struct.unpack(">IIB", data[pos + 8:pos + 17])
-            return x * MM_PER_INCH / 1000.0 if unit == 1 else None
-        if tag == b"IDAT":
-            return None
-        pos += 12 + length
-    return None
+    width, height = ((round(v * k) + _PX_PAD) / k for v in (layout.width, layout.height))
+    out = io.BytesIO()
+    with matplotlib.style.context(_STYLE):
+        _figure(layout, width, height).savefig(out, format="png", dpi=dpi,
+                                               metadata={"Software": "leela_docking marker_sheet"})
+    return out.getvalue()
 
 
 # --------------------------------------------------------------------------------------------
@@ -650,7 +466,7 @@ def write_sheet(station: Station, out_dir: str, page: str = "A4", orientation: s
         paths.append(base + ".pdf")
     if "png" in formats:
         with open(base + ".png", "wb") as f:
-            f.write(png_bytes(rasterise(layout, dpi), dpi))
+            f.write(png_bytes(layout, dpi))
         paths.append(base + ".png")
     return paths
 

@@ -34,7 +34,7 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .config import dataclass_from_params, in_range, positive
-from .geometry import TWO_PI, Transform3D, rotation_from_quaternion, wrap_angle
+from .geometry import TWO_PI, Transform3D, rotation_from_quaternion
 
 N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
 BIN_WIDTH = TWO_PI / N_BINS       # rad
@@ -42,7 +42,8 @@ BIN_WIDTH = TWO_PI / N_BINS       # rad
 # on a bin boundary after floating-point rounding is still judged by a limit covering it.
 _BIN_PAD = 1e-9                   # rad
 
-# Bits of the output code (thesis table 7.1).
+# Bits of the /obstacle_detected code (thesis table 7.1), defined here, where the code is made;
+# docking reads them from here.
 NO_OBSTACLE = 0
 DOCK_ZONE = 1
 UNDOCK_ZONE = 2
@@ -55,16 +56,6 @@ class Zone(NamedTuple):
     front: float   # a: distance of the front side ahead of the lidar (+x)
     side: float    # b: distance of the left and of the right side (+-y)
     back: float    # c: distance of the back side behind the lidar (-x)
-
-    def contains(self, x: float, y: float) -> bool:
-        """Is the point (x, y), relative to the lidar along base_link's axes, strictly inside?"""
-        return -self.back < x < self.front and -self.side < y < self.side
-
-    def distance_outside(self, x: float, y: float) -> float:
-        """Euclidean distance (m) of the point (x, y) from the rectangle; 0 inside or on it."""
-        dx = max(x - self.front, -self.back - x, 0.0)
-        dy = max(abs(y) - self.side, 0.0)
-        return math.hypot(dx, dy)
 
     def corners(self) -> Tuple[Tuple[float, float], ...]:
         """Front left, back left, back right, front right (m, relative to the lidar)."""
@@ -87,11 +78,6 @@ def bin_of(angle) -> np.ndarray:
     """Bin index 0..359 of a base_link direction ``angle`` (rad; a number or an array)."""
     index = np.floor(np.asarray(angle, dtype=float) / BIN_WIDTH + 0.5).astype(np.int64)
     return np.mod(index, N_BINS)
-
-
-def bin_centre(index) -> np.ndarray:
-    """Direction (rad, in [-pi, pi)) of the centre of bin ``index``."""
-    return np.vectorize(wrap_angle, otypes=[float])(np.asarray(index, dtype=float) * BIN_WIDTH)
 
 
 def bin_limits(zone: Zone) -> np.ndarray:
@@ -139,11 +125,6 @@ class LidarMount(NamedTuple):
         """Beam angle(s) ``theta`` (rad, lidar frame) -> base_link direction(s) (rad)."""
         theta = np.asarray(theta, dtype=float)
         return self.yaw - theta if self.mirrored else self.yaw + theta
-
-    def to_lidar(self, direction):
-        """base_link direction(s) (rad) -> beam angle(s) in the lidar frame (rad)."""
-        direction = np.asarray(direction, dtype=float)
-        return self.yaw - direction if self.mirrored else direction - self.yaw
 
 
 class Resampled(NamedTuple):
@@ -276,31 +257,13 @@ class MaskResult(NamedTuple):
     masked: int
 
 
-def beam_points(ranges: Sequence[float], angle_min: float, angle_increment: float) -> np.ndarray:
-    """End points (n, 3) of the beams in the lidar frame (m; its scan plane z = 0)."""
-    r = np.asarray(ranges, dtype=float)
-    theta = angle_min + angle_increment * np.arange(r.size)
-    with np.errstate(invalid="ignore"):
-        return np.column_stack([r * np.cos(theta), r * np.sin(theta), np.zeros(r.size)])
-
-
 def in_stations(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
                 margin: float, inverted: bool = False) -> np.ndarray:
-    """Which of the ``points`` (n, 3), lidar frame, lie within ``margin`` (m, >= 0) of a station
-    body: ``stations`` pairs each box with its pose in the lidar frame (lidar_T_station; any
-    rigid 3D pose: a lidar mounted upside down or tilted is handled by the rotation). Heights are
-    ignored (the box is a prism). Non-finite points are never inside. ``inverted``: the poses
-    are station_T_lidar instead (the caller has them at hand)."""
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    inside = np.zeros(len(points), dtype=bool)
-    finite = np.all(np.isfinite(points), axis=1)
-    inside[finite] = _in_stations_finite(points[finite], stations, margin, inverted)
-    return inside
-
-
-def _in_stations_finite(points: np.ndarray, stations: Sequence[Tuple[StationBox, Transform3D]],
-                        margin: float, inverted: bool) -> np.ndarray:
-    """``in_stations`` for finite ``points`` (n, 3)."""
+    """Which of the finite ``points`` (n, 3), lidar frame, lie within ``margin`` (m, >= 0) of a
+    station body: ``stations`` pairs each box with its pose in the lidar frame (lidar_T_station;
+    any rigid 3D pose: a lidar mounted upside down or tilted is handled by the rotation). Heights
+    are ignored (the box is a prism). ``inverted``: the poses are station_T_lidar instead (the
+    caller has them at hand)."""
     inside = np.zeros(len(points), dtype=bool)
     for box, pose in stations:
         station_T_lidar = pose if inverted else pose.inverse()
@@ -342,7 +305,7 @@ def mask_stations(ranges: Sequence[float], angle_min: float, angle_increment: fl
     points = np.zeros((returns.size, 3))
     points[:, 0] = values * np.cos(theta)
     points[:, 1] = values * np.sin(theta)
-    hide = returns[_in_stations_finite(points, stations, margin, inverted=True)]
+    hide = returns[in_stations(points, stations, margin, inverted=True)]
     r[hide] = np.inf
     return MaskResult(r, int(hide.size))
 

@@ -33,6 +33,7 @@ from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
 from .robot_model import RobotGeometry
+from .safety import BOTH_ZONES
 from .station import Station, StationDatabase
 
 
@@ -180,7 +181,7 @@ class DockingSession:
         if not 0 <= code <= 3:
             self.drop("bad_obstacle_code")
             warning = f"obstacle_detected {code} is not 0..3: treated as 3 (both zones)"
-            code = 3
+            code = BOTH_ZONES
         self.obstacle.set(now, int(code))
         return warning
 
@@ -321,7 +322,7 @@ class DockingSession:
         if self.obstacle.fresh(now, p.obstacle_max_age):
             obstacle, note = self.obstacle.value, ""
         else:
-            obstacle = 3
+            obstacle = BOTH_ZONES
             note = ("no obstacle_detected received yet" if math.isinf(self.obstacle.time) else
                     f"obstacle_detected {self.obstacle.age(now):.1f} s old: both zones treated as blocked")
         max_age = p.endstop_max_age_mating if self.machine.state == DockingState.MATING else p.endstop_max_age

@@ -19,7 +19,7 @@ from .errors import DockingResult
 from .geometry import Pose2D
 from .room import Room
 from .robot_model import CONNECTOR_X_HOME, default_connector_x
-from .sim.battery import SupplyStatus
+from .connector import SupplyStatus
 from .sim.world import ConnectorAlignment, connector_alignment
 from .station import Station
 from .verification.records import RECORD_VERSION, SOURCES

@@ -22,9 +22,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import CameraInfo, Image
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "unit"))
-import test_marker_detection as synth  # noqa: E402  (the tiny renderer of the unit tests)
+import test_camera as synth  # noqa: E402  (the tiny renderer of the unit tests)
 
-from leela_docking.marker_detection import rotation_angle  # noqa: E402
+from leela_docking.camera.pnp import rotation_angle  # noqa: E402
 from leela_docking.msg import ArMarkers  # noqa: E402
 from leela_docking.ros.conversions import transform3d_from_pose  # noqa: E402
 

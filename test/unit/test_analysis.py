@@ -176,8 +176,8 @@ def test_tables_and_csv(tmp_path):
 
 def _harness(station=STATION):
     from leela_docking.analysis import sweeps
-    from leela_docking.sim.render import CameraInfo
-    return sweeps.Harness(station, CameraInfo.from_yaml_file(os.path.join(CONFIG, "camera_info.yaml")))
+    from leela_docking.camera.model import CameraModel
+    return sweeps.Harness(station, CameraModel.from_yaml_file(os.path.join(CONFIG, "camera_info.yaml")))
 
 
 @needs_cv2
@@ -222,7 +222,7 @@ def test_recorded_folder_round_trip(tmp_path):
         pose = scene.camera_view(h.station, d, 10.0 * k)
         frames.append((f"img{k}.png", h.render(pose), pose.inverse(), k / 14.0))
     folder = str(tmp_path / "rec")
-    recorded.write_folder(folder, h.camera_info, frames, os.path.join(CONFIG, "stations.yaml"))
+    recorded.write_folder(folder, h.camera, frames, os.path.join(CONFIG, "stations.yaml"))
     assert sorted(os.listdir(folder)) == ["camera_info.yaml", "img0.png", "img1.png", "img2.png",
                                           "poses.csv", "stations.yaml"]
     rs = recorded.load_folder(folder)

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 
 from leela_docking import connector as c
 from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
+from leela_docking.errors import ConfigError, DockingState
+from leela_docking.connector import SupplyStatus
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "dock_connector.yaml")
 
@@ -495,6 +496,41 @@ def test_charging_needs_contact_and_current():
     m.on_frame(frame(contact=False, current=s.current_raw(1.0)), 0.2)
     assert not m.charging(m.reading(0.2))
     assert not m.charging(m.reading(10.0))  # stale
+
+
+@pytest.mark.parametrize("contact, amperes, errors, status, health", [
+    (True, 1.0, 0, SupplyStatus.CHARGING, c.SupplyHealth.GOOD),
+    (True, 0.05, 0, SupplyStatus.NOT_CHARGING, c.SupplyHealth.GOOD),      # contact, no charge
+    (True, -0.5, 0, SupplyStatus.NOT_CHARGING, c.SupplyHealth.GOOD),
+    (False, 1.0, 0, SupplyStatus.DISCHARGING, c.SupplyHealth.GOOD),       # current without contact
+    (False, -0.5, 0, SupplyStatus.DISCHARGING, c.SupplyHealth.GOOD),
+    (True, 1.0, 0x10, SupplyStatus.CHARGING, c.SupplyHealth.UNSPEC_FAILURE),   # error bit 4
+    (False, -0.5, 0x80, SupplyStatus.DISCHARGING, c.SupplyHealth.UNSPEC_FAILURE),  # error bit 7
+    (True, 1.0, 0x0B, SupplyStatus.CHARGING, c.SupplyHealth.GOOD),        # relay and bit 3: no errors
+])
+def test_battery_state_status_and_health(contact, amperes, errors, status, health):
+    m = monitor(charging_current_threshold=0.1)
+    m.on_frame(frame(contact=contact, current=c.AdcScaling().current_raw(amperes), status_extra=errors), 0.0)
+    assert m.supply(m.reading(0.0)) == (status, health)
+
+
+def test_battery_state_is_unknown_without_fresh_data():
+    m = monitor(silence_timeout=2.5)
+    unknown = (SupplyStatus.UNKNOWN, c.SupplyHealth.UNKNOWN)
+    assert m.supply(m.reading(0.0)) == unknown                  # nothing received yet
+    m.on_frame(frame(contact=True, status_extra=0x10), 1.0)
+    assert m.supply(m.reading(1.0)) != unknown
+    assert m.supply(m.reading(3.6)) == unknown                  # silent for silence_timeout
+    m.on_frame(frame(contact=True), 4.0)
+    m.lost(4.5)
+    assert m.supply(m.reading(4.5)) == unknown                  # the port failed
+
+
+def test_polling_states_are_the_approach_states():
+    m = monitor()
+    assert m.docking_state == DockingState.IDLE and not m.fast
+    m.set_docking_state(7, 0.0)                                  # not a state: slow
+    assert not m.fast
 
 
 def test_reconnect_policy():

@@ -7,7 +7,7 @@ import random
 import pytest
 
 from leela_docking import connector as c
-from leela_docking.connector_firmware import Firmware
+from leela_docking.connector_firmware import Firmware, unplug_seconds
 from leela_docking.sim.battery import BatteryParams
 
 SCALING = c.AdcScaling()
@@ -153,21 +153,112 @@ def test_status_bits_as_before():
     assert reported(fw, 0.0).status.error_bits() == [5, 7]
 
 
-def test_injected_faults_and_silence():
+REQUEST = c.Request(0, c.encode_request())
+
+
+def answer_and_parse(fw, now=0.0):
+    """The next answer's bytes and what a fresh parser makes of them (frames, counts)."""
+    parser = c.FrameParser()
+    data = fw.answer(REQUEST, now)
+    return data, parser.feed(data), parser.counts
+
+
+def good_frame(fw, now=0.0):
+    u, i, _ = fw.readings(now)
+    return c.encode_response(fw.status, u, i)
+
+
+def test_bad_checksum_spoils_only_the_checksum_of_the_next_answers():
     fw = firmware()
+    fw.set({"contact": True}, now=0.0)
+    expected = good_frame(fw)
     fw.control({"cmd": "bad_checksum", "count": 2}, now=0.0)
-    for _ in range(2):
-        assert c.FrameParser().feed(fw.answer(c.Request(0, b""), 0.0)) == []
-    assert fw.bad_checksum == 0
+    for left in (1, 0):
+        data, frames, counts = answer_and_parse(fw)
+        assert frames == [] and counts.bad_checksum == 1
+        assert data[:-1] == expected[:-1] and data[-1] != expected[-1]
+        assert fw.bad_checksum == left
+    assert answer_and_parse(fw)[0] == expected
+
+
+def test_bad_length_sends_a_wrong_len_with_a_matching_checksum():
+    fw = firmware()
+    expected = good_frame(fw)
     fw.control({"cmd": "bad_length", "count": 1}, now=0.0)
-    assert c.FrameParser().feed(fw.answer(c.Request(0, b""), 0.0)) == []
-    fw.control({"cmd": "truncate", "count": 1}, now=0.0)
-    assert len(fw.answer(c.Request(0, b""), 0.0)) < c.RESPONSE_SIZE
+    data, frames, counts = answer_and_parse(fw)
+    assert frames == [] and counts.bad_length == 1 and counts.bad_checksum == 0
+    assert data[1] != c.RESPONSE_LEN and data[0] == c.START_BYTE and data[2:-1] == expected[2:-1]
+    assert data[-1] == c.checksum(data[:-1])
+    assert fw.bad_length == 0 and answer_and_parse(fw)[0] == expected
+
+
+def test_truncate_sends_the_start_of_the_frame_only_and_the_parser_recovers():
+    fw = firmware()
+    expected = good_frame(fw)
+    fw.control({"cmd": "truncate", "count": 3}, now=0.0)
+    parser = c.FrameParser()
+    for _ in range(3):
+        data = fw.answer(REQUEST, 0.0)
+        assert 1 <= len(data) < c.RESPONSE_SIZE and expected.startswith(data)
+        assert parser.feed(data) == []
+    assert fw.truncate == 0
+    # What comes next is read again once the parser has dropped the stubs.
+    frames = parser.feed(fw.answer(REQUEST, 0.0)) + parser.feed(fw.answer(REQUEST, 0.0))
+    assert [f.frame for f in frames][-1] == expected
+
+
+def test_one_fault_per_answer_checksum_then_length_then_truncation():
+    fw = firmware()
+    for cmd in ("truncate", "bad_length", "bad_checksum"):
+        fw.control({"cmd": cmd, "count": 1}, now=0.0)
+    counts = [answer_and_parse(fw)[2] for _ in range(3)]
+    assert (counts[0].bad_checksum, counts[1].bad_length) == (1, 1)
+    assert len(fw.answer(REQUEST, 0.0)) == c.RESPONSE_SIZE    # the truncation was the third
+    assert (fw.bad_checksum, fw.bad_length, fw.truncate) == (0, 0, 0)
+
+
+def test_silence_answers_nothing_counts_the_requests_and_keeps_the_faults():
+    fw = firmware()
+    fw.control({"cmd": "bad_checksum", "count": 1}, now=0.0)
     fw.control({"cmd": "silence", "on": True}, now=0.0)
-    assert fw.answer(c.Request(0, b""), 0.0) == b""
-    fw.control({"cmd": "silence", "on": False}, now=0.0)
-    assert len(reported(fw, 0.0).frame) == c.RESPONSE_SIZE
-    assert len(fw.noise(50)) == 50
+    assert fw.answer(REQUEST, 1.0) == b"" and fw.answer(REQUEST, 2.0) == b""
+    stats = fw.stats(2.0)
+    assert (stats["requests"], stats["responses"], stats["faults"]["silence"]) == (2, 0, True)
+    fw.control({"cmd": "silence", "on": False}, now=3.0)
+    assert answer_and_parse(fw, 3.0)[2].bad_checksum == 1    # the fault still waited its turn
+    assert len(reported(fw, 3.0).frame) == c.RESPONSE_SIZE
+
+
+@pytest.mark.parametrize("cmd", ["bad_checksum", "bad_length", "truncate"])
+@pytest.mark.parametrize("count", [-1, True, 2.5, "3"])
+def test_a_fault_count_must_be_a_whole_number(cmd, count):
+    fw = firmware()
+    with pytest.raises(ValueError, match="count"):
+        fw.control({"cmd": cmd, "count": count}, now=0.0)
+    assert fw.stats(0.0)["faults"][cmd] == 0
+
+
+def test_noise_is_the_data_given_or_random_bytes_rich_in_start_bytes():
+    fw = firmware()
+    assert fw.noise({"data": [5, 6, 4]}) == bytes([5, 6, 4])
+    assert len(fw.noise({})) == 32
+    noise = fw.noise({"bytes": 2000})
+    assert len(noise) == 2000 and noise.count(c.START_BYTE) > 2000 * 0.1
+    assert firmware().noise({"bytes": 50}) == firmware().noise({"bytes": 50})   # seeded
+    for bad in ({"bytes": -1}, {"bytes": 1.5}, {"data": [256]}):
+        with pytest.raises(ValueError):
+            fw.noise(bad)
+
+
+@pytest.mark.parametrize("args, seconds", [({}, 2.0), ({"seconds": 0.5}, 0.5),
+                                           ({"seconds": -3}, 0.0), ({"seconds": 4}, 4.0)])
+def test_unplug_keeps_the_device_away_this_long(args, seconds):
+    assert unplug_seconds(args) == seconds
+
+
+def test_unplug_refuses_what_is_not_a_number():
+    with pytest.raises(ValueError):
+        unplug_seconds({"seconds": "soon"})
 
 
 def test_stats_count_requests_and_commands_and_reset():

@@ -692,3 +692,20 @@ def test_a_mating_timeout_with_retries_left_approaches_again():
 def test_retry_parameters_are_refused_by_name(name, value):
     with pytest.raises(ConfigError, match=name):
         DockingParams.from_params({name: value})
+
+
+def test_the_machine_says_which_guidance_leg_steers():
+    """Aim.phase reaches the core's diagnostics through ``guidance_leg``: "" until the guidance
+    steers, the variant's leg while it does, "" again at the next goal."""
+    w = World(guidance="2a", robot=Pose2D(0.80, 0.1, math.pi))
+    w.sm.start(0, w.now)
+    assert w.sm.guidance_leg == ""
+    legs = set()
+    for _ in range(200):
+        w.step()
+        legs.add(w.sm.guidance_leg)
+        if w.sm.result is not None:
+            break
+    assert {"target_point", "centre_marker"} <= legs
+    w.sm.start(0, w.now)
+    assert w.sm.guidance_leg == ""

@@ -1,17 +1,20 @@
-"""The printable marker sheet: layout geometry, the PDF and PNG files, and their physical size
-measured in rendered pages (pdftoppm for the PDF, when installed) with the markers detected by
+"""The printable marker sheet: layout geometry, the PDF and PNG files read back (the PDF's page
+size, paths and text; the PNG's DPI and pixels), and their physical size measured in rendered
+pages (pdftoppm for the PDF, when installed) with the markers detected by
 cv2.aruco.ArucoDetector in the station's dictionary."""
 import copy
+import io
 import os
 import re
 import shutil
-import struct
 import subprocess
 import zlib
 
+import matplotlib
 import numpy as np
 import pytest
 import yaml
+from PIL import Image
 
 from leela_docking import marker_sheet as ms
 from leela_docking.station import StationDatabase
@@ -125,102 +128,171 @@ def test_too_small_page_is_an_error_naming_it():
 
 
 # --------------------------------------------------------------------------------------------
-# PDF and PNG files (pure)
+# PDF and PNG files (matplotlib), read back
 # --------------------------------------------------------------------------------------------
 
-def pdf_paths(data):
-    """Filled paths of the page: (grey, [(x, y, w, h) in mm from the top-left])."""
-    m = re.search(rb"/MediaBox \[0 0 ([\d.]+) ([\d.]+)\]", data)
-    height_pt = float(m.group(2))
-    stream = data[data.index(b"stream\n") + 7:data.index(b"endstream")].decode("latin-1")
-    paths, rects, gray = [], [], 0.0
-    for line in stream.splitlines():
-        parts = line.split()
-        if parts[-1] == "g" and len(parts) == 2:
-            gray = float(parts[0])
-        elif parts[-1] == "re":
-            x, y, w, h = (float(v) / ms.PT_PER_MM for v in parts[:4])
-            rects.append((x, height_pt / ms.PT_PER_MM - y - h, w, h))
-        elif parts[-1] == "f":
-            paths.append((gray, rects))
-            rects = []
-    return paths
+def pdf_page(data):
+    """The page of a PDF written by pdf_bytes: (MediaBox width, height in pt, the filled paths
+    of its content outside text objects as [(grey, [subpath bbox (x0, y0, x1, y1) in mm from the
+    top-left])] in drawing order)."""
+    box = re.search(rb"/MediaBox \[ ?0 0 ([\d.]+) ([\d.]+) ?\]", data)
+    width_pt, height_pt = float(box.group(1)), float(box.group(2))
+    contents = re.search(rb"/Contents (\d+) 0 R", data).group(1)
+    start = data.index(b"stream\n", data.index(b"\n" + contents + b" 0 obj")) + 7
+    stream = zlib.decompressobj().decompress(data[start:]).decode("latin-1")
+    stream = re.sub(r"\bBT\b.*?\bET\b", " ", stream, flags=re.S)
+    paths, subpaths, points, nums, grey = [], [], [], [], None
+
+    def close():
+        if points:
+            xs = [x / ms.PT_PER_MM for x, _ in points]
+            ys = [(height_pt - y) / ms.PT_PER_MM for _, y in points]
+            subpaths.append((min(xs), min(ys), max(xs), max(ys)))
+            points.clear()
+    for tok in stream.split():
+        try:
+            nums.append(float(tok))
+            continue
+        except ValueError:
+            pass
+        if tok == "m":
+            close()
+        if tok in ("m", "l"):
+            points.append(tuple(nums[-2:]))
+        elif tok == "re":
+            x, y, w, h = nums[-4:]
+            points.extend([(x, y), (x + w, y + h)])
+            close()
+        elif tok == "g":
+            grey = nums[-1]
+        elif tok in ("f", "f*", "n"):       # fill, or end a clipping path unpainted
+            close()
+            if tok != "n":
+                paths.append((grey, list(subpaths)))
+            subpaths.clear()
+        nums = []
+    return width_pt, height_pt, paths
 
 
-def test_pdf_is_well_formed_with_exact_marker_rectangles():
+def rect_box(rect):
+    x, y, w, h = rect
+    return (x, y, x + w, y + h)
+
+
+def test_pdf_draws_every_rectangle_of_the_layout_exactly():
     station = room301()
     layout = ms.layout_sheet(station, fake_patterns(station), "A4")
     data = ms.pdf_bytes(layout)
-    assert data.startswith(b"%PDF-1.4") and data.rstrip().endswith(b"%%EOF")
-    # Every xref entry points at its object.
-    xref = int(re.search(rb"startxref\n(\d+)", data).group(1))
-    entries = re.findall(rb"(\d{10}) 00000 n ", data[xref:])
-    for k, off in enumerate(entries, start=1):
-        assert data[int(off):].startswith(b"%d 0 obj" % k)
-    length = int(re.search(rb"/Length (\d+)", data).group(1))
-    start = data.index(b"stream\n") + 7
-    assert data[start + length:start + length + 9] == b"endstream"
-    assert b"/MediaBox [0 0 841.8898 595.2756]" in data          # A4 landscape, pt
-    assert b"/BaseFont /Helvetica " in data and b"/PrintScaling /None" in data
-    assert b"(Centre of marker 1: 170 mm above the floor) Tj" in data
-    squares = []
-    for gray, rects in pdf_paths(data):
-        x0, y0 = min(r[0] for r in rects), min(r[1] for r in rects)
-        x1, y1 = max(r[0] + r[2] for r in rects), max(r[1] + r[3] for r in rects)
-        if abs(x1 - x0 - 50.0) < 0.5 and abs(y1 - y0 - 50.0) < 0.5:
-            squares.append((x0, y0, x1 - x0, y1 - y0))
-    assert len(squares) == 3
-    for x, y, w, h in squares:
-        assert (w, h) == pytest.approx((50.0, 50.0), abs=1e-3)     # 4-decimal pt: < 0.1 um
-    centres = sorted(x + w / 2 for x, y, w, h in squares)
-    assert np.diff(centres) == pytest.approx([100.0, 100.0], abs=1e-3)
+    assert data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF")
+    width_pt, height_pt, paths = pdf_page(data)
+    assert (width_pt, height_pt) == pytest.approx((841.8898, 595.2756), abs=1e-4)      # A4 landscape
+    # The white page, then each shape as one path of its rectangles, where the layout puts them.
+    assert paths[0] == (1.0, [pytest.approx((0.0, 0.0, 297.0, 210.0), abs=1e-5)])
+    assert len(paths) == 1 + len(layout.shapes)
+    for (grey, boxes), shape in zip(paths[1:], layout.shapes):
+        assert grey == shape.gray
+        assert boxes == [pytest.approx(rect_box(r), abs=1e-5) for r in shape.rects]
+    # The physical checks, read from the file: three 50 mm squares, centres 100 mm apart.
+    squares = [(min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes),
+                max(b[3] for b in boxes)) for _, boxes in paths[1:4]]
+    for (x0, y0, x1, y1), m in zip(squares, layout.markers):
+        assert (x1 - x0, y1 - y0) == pytest.approx((50.0, 50.0), abs=1e-5)
+        assert ((x0 + x1) / 2, (y0 + y1) / 2) == pytest.approx((m.x, m.y), abs=1e-5)
+    assert np.diff([(x0 + x1) / 2 for x0, _, x1, _ in squares]) == pytest.approx([100.0, 100.0], abs=1e-5)
 
 
-def decode_png(data):
-    """A minimal decoder of what png_bytes writes (8-bit grey, filters None/Up)."""
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    pos, idat, width, height = 8, b"", 0, 0
-    while pos < len(data):
-        length, tag = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + length]
-        assert struct.unpack(">I", data[pos + 8 + length:pos + 12 + length])[0] == zlib.crc32(tag + body)
-        if tag == b"IHDR":
-            width, height, depth, colour = struct.unpack(">IIBB", body[:10])
-            assert (depth, colour) == (8, 0)
-        elif tag == b"IDAT":
-            idat += body
-        pos += 12 + length
-    rows = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(height, width + 1)
-    out = np.zeros((height, width), np.uint8)
-    for r in range(height):
-        prev = out[r - 1] if r else np.zeros(width, np.uint8)
-        assert rows[r, 0] in (0, 2)
-        out[r] = rows[r, 1:] + (prev if rows[r, 0] == 2 else 0)
-    return out
+def small_station():
+    """Two 30 mm markers 60 mm apart: fits every page size in portrait."""
+    def edit(s):
+        s["markers"] = [{"id": 0, "y": 0.03, "z": 0.17}, {"id": 1, "y": -0.03, "z": 0.17}]
+        s["marker_size"] = 0.03
+    return station_with(edit)
 
 
-def test_png_round_trip_and_dpi():
-    img = (np.arange(37 * 23).reshape(23, 37) * 7 % 256).astype(np.uint8)
-    data = ms.png_bytes(img, 600)
-    assert np.array_equal(decode_png(data), img)
-    assert ms.png_dpi(data) == pytest.approx(600.0, abs=0.01)      # 23622 px/m
-    assert ms.png_dpi(ms.png_bytes(img, 300)) == pytest.approx(300.0, abs=0.01)
+@pytest.mark.parametrize("page, orientation, size_pt", [
+    ("A4", "portrait", (595.28, 841.89)), ("A4", "landscape", (841.89, 595.28)),
+    ("A3", "portrait", (841.89, 1190.55)), ("Letter", "portrait", (612.0, 792.0)),
+    ("200x150", "landscape", (566.93, 425.20)), ("A5", "landscape", (595.28, 419.53))])
+def test_pdf_page_is_exactly_the_page(page, orientation, size_pt):
+    station = small_station()
+    layout = ms.layout_sheet(station, fake_patterns(station), page, orientation)
+    assert layout.orientation == orientation
+    width_pt, height_pt, _ = pdf_page(ms.pdf_bytes(layout))
+    assert (width_pt, height_pt) == pytest.approx(size_pt, abs=0.005)
+    assert (width_pt, height_pt) == pytest.approx((layout.width * ms.PT_PER_MM, layout.height * ms.PT_PER_MM),
+                                                  abs=1e-6)
 
 
-def test_rasterised_rectangles_have_their_exact_area():
-    pytest.importorskip("cv2")     # the text drawer needs matplotlib or OpenCV
+def test_pdf_text_is_embedded_vector_text(tmp_path):
+    station = room301()
+    layout = ms.layout_sheet(station, fake_patterns(station), "A4")
+    data = ms.pdf_bytes(layout)
+    # TrueType glyph outlines embedded (no bitmap fonts, no images), the same font for everyone.
+    assert b"/FontFile2" in data and b"DejaVuSans" in data
+    assert b"/Type3" not in data and b"/Subtype /Image" not in data
+    assert b"Docking markers of station room301" in data        # the Info title
+    if shutil.which("pdftotext") is None:
+        pytest.skip("pdftotext (poppler-utils) not installed: text content not extracted")
+    pdf = tmp_path / "sheet.pdf"
+    pdf.write_bytes(data)
+    text = subprocess.run(["pdftotext", str(pdf), "-"], check=True, capture_output=True, text=True,
+                          timeout=60).stdout
+    for t in layout.texts:
+        assert t.text in text
+
+
+def png_gray(data):
+    """A PNG's pixels as 8-bit grey (rows top to bottom)."""
+    return np.asarray(Image.open(io.BytesIO(data)).convert("L"))
+
+
+def png_dpi(data):
+    """The DPI in a PNG's pHYs chunk, as Pillow reads it."""
+    x, y = Image.open(io.BytesIO(data)).info["dpi"]
+    assert x == y
+    return x
+
+
+# At 33 dpi both sides of A4 in pixels, n / dpi * dpi, come out just below n.
+@pytest.mark.parametrize("dpi", [100.0, 300.0, 254.0, 33.0])
+def test_png_has_its_dpi_and_the_page_in_whole_pixels(dpi):
+    station = room301()
+    layout = ms.layout_sheet(station, fake_patterns(station), "A4")
+    data = ms.png_bytes(layout, dpi)
+    assert png_dpi(data) == pytest.approx(dpi, abs=0.01)
+    assert Image.open(io.BytesIO(data)).size == (round(297 / MM * dpi), round(210 / MM * dpi))
+
+
+def test_png_rectangles_have_their_exact_area_and_place():
     station = room301()
     layout = ms.layout_sheet(station, fake_patterns(station), "A4")
     dpi = 150.0
-    page = ms.rasterise(layout, dpi)
-    assert page.shape == (int(round(210 / MM * dpi)), int(round(297 / MM * dpi)))
     k = dpi / MM
-    for m in layout.markers:
+    page = png_gray(ms.png_bytes(layout, dpi))
+    assert page.shape == (round(210 / MM * dpi), round(297 / MM * dpi))
+    for shape, m in zip([s for s in layout.shapes if s.kind == "marker"], layout.markers):
         x0, x1 = int((m.x - 26) * k), int((m.x + 26) * k)
         y0, y1 = int((m.y - 26) * k), int((m.y + 26) * k)
-        ink = np.sum(255.0 - page[y0:y1, x0:x1]) / 255.0 / k ** 2     # mm^2
-        black = sum(sum(row) for row in fake_patterns(station)[m.id])
-        assert ink == pytest.approx(black * (50.0 / 8) ** 2, rel=2e-3)
+        ink = (255.0 - page[y0:y1, x0:x1]) / 255.0
+        area = sum(w * h for _, _, w, h in shape.rects)
+        assert ink.sum() / k ** 2 == pytest.approx(area, rel=1e-3)                  # mm^2
+        # The ink's centroid is the modules' (the page is neither shifted nor scaled): mm.
+        cx = sum((x + w / 2) * w * h for x, _, w, h in shape.rects) / area
+        cy = sum((y + h / 2) * w * h for _, y, w, h in shape.rects) / area
+        ys, xs = np.mgrid[y0:y1, x0:x1] + 0.5                                      # pixel centres
+        assert ((ink * xs).sum() / ink.sum() / k, (ink * ys).sum() / ink.sum() / k) == pytest.approx(
+            (cx, cy), abs=0.005)
+
+
+def test_files_do_not_depend_on_the_users_matplotlib_settings():
+    station = room301()
+    layout = ms.layout_sheet(station, fake_patterns(station), "A4")
+    png, pdf = ms.png_bytes(layout, 100.0), ms.pdf_bytes(layout)
+    with matplotlib.rc_context({"savefig.bbox": "tight", "savefig.facecolor": "red", "path.snap": True,
+                                "patch.antialiased": False, "pdf.fonttype": 3, "font.size": 30,
+                                "text.color": "blue"}):
+        assert ms.png_bytes(layout, 100.0) == png
+        assert ms.pdf_bytes(layout) == pdf
 
 
 # --------------------------------------------------------------------------------------------
@@ -291,6 +363,17 @@ def check_sheet(gray, dpi, station, layout):
     assert scale_line_mm(gray, dpi, layout) == pytest.approx(100.0, abs=0.1)
 
 
+def poppler_page(data, dpi, tmp_path):
+    """A PDF's page rendered by pdftoppm at ``dpi``, 8-bit grey."""
+    import cv2
+    (tmp_path / "sheet.pdf").write_bytes(data)
+    subprocess.run(["pdftoppm", "-r", f"{dpi:g}", "-gray", "-singlefile", str(tmp_path / "sheet.pdf"),
+                    str(tmp_path / "page")], check=True, timeout=120)
+    gray = cv2.imread(str(tmp_path / "page.pgm"), cv2.IMREAD_GRAYSCALE)
+    assert gray is not None
+    return gray
+
+
 def test_marker_pattern_is_opencvs_image():
     cv2 = pytest.importorskip("cv2")
     d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
@@ -317,7 +400,7 @@ def test_png_sheet_has_its_dpi_true_size_and_detectable_markers(sheet_files):
     png = [p for p in paths if p.endswith(".png")][0]
     with open(png, "rb") as f:
         data = f.read()
-    dpi = ms.png_dpi(data)
+    dpi = png_dpi(data)
     assert dpi == pytest.approx(600.0, abs=0.01)
     gray = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
     layout = ms.station_layout(station, "A4")
@@ -329,13 +412,10 @@ def test_png_sheet_has_its_dpi_true_size_and_detectable_markers(sheet_files):
 
 @pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="pdftoppm (poppler-utils) not installed")
 def test_pdf_sheet_rendered_by_poppler_has_true_size_and_detectable_markers(sheet_files, tmp_path):
-    import cv2
     station, paths = sheet_files
     pdf = [p for p in paths if p.endswith(".pdf")][0]
-    subprocess.run(["pdftoppm", "-r", "600", "-gray", "-singlefile", pdf, str(tmp_path / "page")],
-                   check=True, timeout=120)
-    gray = cv2.imread(str(tmp_path / "page.pgm"), cv2.IMREAD_GRAYSCALE)
-    assert gray is not None
+    with open(pdf, "rb") as f:
+        gray = poppler_page(f.read(), 600.0, tmp_path)
     assert (gray.shape[1] * MM / 600, gray.shape[0] * MM / 600) == pytest.approx((297.0, 210.0), abs=0.1)
     check_sheet(gray, 600.0, station, ms.station_layout(station, "A4"))
 
@@ -348,29 +428,36 @@ def test_command_line(tmp_path, capsys):
     assert sorted(os.listdir(out)) == ["marker_sheet_room301.pdf", "marker_sheet_room301.png"]
     assert "print at 100 %" in capsys.readouterr().out
     with open(out / "marker_sheet_room301.png", "rb") as f:
-        assert ms.png_dpi(f.read()) == pytest.approx(100.0, abs=0.01)
+        assert png_dpi(f.read()) == pytest.approx(100.0, abs=0.01)
     assert ms.main(["--stations-file", CONFIG, "--out-dir", str(out), "--page", "A5"]) == 1
     assert "does not fit page A5 (148 x 210 mm)" in capsys.readouterr().err
     assert ms.main(["--stations-file", CONFIG, "--out-dir", str(out), "--station", "nope"]) == 1
     assert "no station named 'nope'" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("font", ["auto", "hershey"])
-def test_text_is_drawn_within_its_pdf_width(font):
-    pytest.importorskip("cv2")
+@pytest.mark.parametrize("fmt", ["png", "pdf"])
+def test_text_is_drawn_within_its_layout_width(fmt, tmp_path):
     station = room301()
     layout = ms.layout_sheet(station, fake_patterns(station), "A4")
     dpi = 150.0
     k = dpi / MM
-    page = ms.rasterise(layout, dpi, font=font)
+    if fmt == "png":
+        page = png_gray(ms.png_bytes(layout, dpi))
+    elif shutil.which("pdftoppm") is None:
+        pytest.skip("pdftoppm (poppler-utils) not installed")
+    else:
+        pytest.importorskip("cv2")
+        page = poppler_page(ms.pdf_bytes(layout), dpi, tmp_path)
     for t in layout.texts:
         w = ms.text_width(t.text, t.size, t.bold)
         left = t.x - {"left": 0, "centre": w / 2, "right": w}[t.align]
+        # The line's ink, searched 5 mm either side: from its start to its end within 1 mm (the
+        # glyphs' side bearings), never more than 0.5 mm outside.
         y0, y1 = int((t.y - t.size) * k), int((t.y + 0.3 * t.size) * k)
-        inside = page[y0:y1, int((left - 0.5) * k):int((left + w + 0.5) * k)]
-        around = page[y0:y1, int((left - 5) * k):int((left + w + 5) * k)]
-        ink_inside = np.sum(255 - inside.astype(int))
-        assert ink_inside > 0 and ink_inside >= 0.98 * np.sum(255 - around.astype(int)), t.text
+        c0 = int((left - 5) * k)
+        cols = np.nonzero((page[y0:y1, c0:int((left + w + 5) * k)] < 255).any(axis=0))[0]
+        ink0, ink1 = (c0 + cols[0]) / k, (c0 + cols[-1] + 1) / k
+        assert left - 0.5 <= ink0 <= left + 1.0 and left + w - 1.0 <= ink1 <= left + w + 0.5, t.text
 
 
 def test_sheet_uses_the_station_dictionary():
@@ -382,4 +469,4 @@ def test_sheet_uses_the_station_dictionary():
     layout = ms.station_layout(station, "A4")
     assert {m.cells for m in layout.markers} == {6}             # 4x4 bits + 1-cell border
     assert any("DICT_4X4_50" in t.text for t in layout.texts)
-    check_sheet(ms.rasterise(layout, 300.0), 300.0, station, layout)
+    check_sheet(png_gray(ms.png_bytes(layout, 300.0)), 300.0, station, layout)

@@ -10,11 +10,12 @@ from hypothesis import assume, given, settings, strategies as st
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
 from leela_docking.robot_model import load_robot_geometry
+from leela_docking.geometry import wrap_angle
 from leela_docking.safety import (BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
                                   UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor,
-                                  StationBox, Zone, ZoneClassifier, beam_points, bin_centre,
-                                  bin_limits, bin_of, in_stations, mask_stations, ray_limit,
-                                  resample, scan_problem, station_pose_3d)
+                                  StationBox, Zone, ZoneClassifier, bin_limits, bin_of,
+                                  in_stations, mask_stations, ray_limit, resample, scan_problem,
+                                  station_pose_3d)
 
 DEG = math.pi / 180.0
 INF = float("inf")
@@ -26,6 +27,27 @@ LEELA = ZoneClassifier(DEFAULTS.dock_zone(), DEFAULTS.undock_zone())
 YAW_PI = LidarMount(math.pi)        # RPLidar mounted turned round, as it often is
 
 
+# -- the reference geometry the tests judge the core by ------------------------------------------
+def inside(zone, x, y):
+    """Is the point (x, y), relative to the lidar along base_link's axes, strictly inside?"""
+    return -zone.back < x < zone.front and -zone.side < y < zone.side
+
+
+def distance_outside(zone, x, y):
+    """Euclidean distance (m) of the point (x, y) from the rectangle; 0 inside or on it."""
+    return math.hypot(max(x - zone.front, -zone.back - x, 0.0), max(abs(y) - zone.side, 0.0))
+
+
+def bin_centre(index):
+    """Direction (rad, in [-pi, pi)) of the centre of bin ``index``."""
+    return wrap_angle(index * BIN_WIDTH)
+
+
+def to_lidar(mount, direction):
+    """base_link direction (rad) -> beam angle in the lidar frame (rad): LidarMount.to_base inverted."""
+    return mount.yaw - direction if mount.mirrored else direction - mount.yaw
+
+
 # -- scans built from points -------------------------------------------------------------------
 def rplidar_scan(points, mount=LidarMount(), n=357, range_min=0.15, range_max=12.0):
     """An RPLidar-A1-like scan (angle_min -pi .. angle_max pi, ``n`` beams, so the beams do not
@@ -34,7 +56,7 @@ def rplidar_scan(points, mount=LidarMount(), n=357, range_min=0.15, range_max=12
     inc = 2 * math.pi / (n - 1)
     ranges = [NAN if j % 17 == 0 else INF if j % 23 == 0 else 5.0 for j in range(n)]
     for x, y in points:
-        theta = float(mount.to_lidar(math.atan2(y, x)))
+        theta = to_lidar(mount, math.atan2(y, x))
         j = int(round((theta + math.pi) / inc)) % (n - 1)
         r = math.hypot(x, y)
         ranges[j] = min(r, ranges[j]) if not math.isnan(ranges[j]) else r
@@ -44,7 +66,7 @@ def rplidar_scan(points, mount=LidarMount(), n=357, range_min=0.15, range_max=12
 
 def single_beam_scan(x, y, mount, n, k, inc, range_min, fill):
     """A scan of ``n`` beams whose beam ``k`` points exactly at (x, y); the others ``fill``."""
-    theta = float(mount.to_lidar(math.atan2(y, x)))
+    theta = to_lidar(mount, math.atan2(y, x))
     ranges = [fill] * n
     ranges[k] = math.hypot(x, y)
     return dict(ranges=ranges, angle_min=theta - k * inc, angle_increment=inc,
@@ -86,13 +108,6 @@ def test_ray_limit_is_vectorised():
 ])
 def test_bin_of(degrees, index):
     assert int(bin_of(degrees * DEG)) == index
-
-
-def test_bin_centres_wrap_to_minus_pi_pi():
-    assert float(bin_centre(0)) == 0.0
-    assert float(bin_centre(90)) == pytest.approx(math.pi / 2)
-    assert float(bin_centre(180)) == pytest.approx(-math.pi)
-    assert float(bin_centre(359)) == pytest.approx(-DEG)
 
 
 def test_bin_limits_by_hand():
@@ -165,9 +180,9 @@ def test_mount_from_quaternions():
 
 
 @given(st.floats(-4, 4), st.booleans(), st.floats(-10, 10))
-def test_mount_to_lidar_inverts_to_base(yaw, mirrored, direction):
+def test_mount_to_base_inverts_to_lidar(yaw, mirrored, direction):
     mount = LidarMount(yaw, mirrored)
-    assert float(mount.to_base(mount.to_lidar(direction))) == pytest.approx(direction, abs=1e-9)
+    assert float(mount.to_base(to_lidar(mount, direction))) == pytest.approx(direction, abs=1e-9)
 
 
 # -- scan headers ------------------------------------------------------------------------------
@@ -261,7 +276,7 @@ def test_a_point_inside_a_zone_is_always_flagged(a, b, c, u, v, yaw, mirrored, n
     zone = Zone(a, b, c)
     x = u * (a if u > 0 else c)
     y = v * b
-    assume(zone.contains(x, y) and min(a - x, x + c, b - abs(y)) > 1e-9)
+    assume(inside(zone, x, y) and min(a - x, x + c, b - abs(y)) > 1e-9)
     assume(math.hypot(x, y) >= range_min)       # nearer than range_min the lidar cannot see it
     mount = LidarMount(yaw, mirrored)
     scan = single_beam_scan(x, y, mount, n, int(k_frac * (n - 1)), inc, range_min, fill)
@@ -282,7 +297,7 @@ def test_a_point_outside_a_zone_beyond_the_bin_width_is_never_flagged(a, b, c, x
     # rectangle by at most the chord of one bin at the point's range: range * BIN_WIDTH.
     zone = Zone(a, b, c)
     r = math.hypot(x, y)
-    assume(zone.distance_outside(x, y) > r * (BIN_WIDTH + 1e-8) + 1e-9)
+    assume(distance_outside(zone, x, y) > r * (BIN_WIDTH + 1e-8) + 1e-9)
     mount = LidarMount(yaw, mirrored)
     scan = single_beam_scan(x, y, mount, n, int(k_frac * (n - 1)), inc, 0.0, fill)
     assert code_of(scan, ZoneClassifier(zone, zone), mount) == NO_OBSTACLE
@@ -296,7 +311,7 @@ def test_flagged_exactly_when_nearer_than_the_bin_limit(a, b, c, index, s):
     # never below the ray's own exit distance (so the exact zone test is never looser).
     zone = Zone(a, b, c)
     classifier = ZoneClassifier(zone, zone)
-    centre = float(bin_centre(index))
+    centre = bin_centre(index)
     limit = classifier.dock_limits[index]
     assert limit >= float(ray_limit(zone, centre))
     r = s * limit
@@ -305,7 +320,7 @@ def test_flagged_exactly_when_nearer_than_the_bin_limit(a, b, c, index, s):
     nearest[index] = r
     assert classifier.classify(nearest) == (BOTH_ZONES if r < limit else NO_OBSTACLE)
     x, y = r * math.cos(centre), r * math.sin(centre)
-    if zone.contains(x, y):
+    if inside(zone, x, y):
         assert r < limit
 
 
@@ -352,7 +367,7 @@ def test_default_zones_cover_the_footprint_turning_circle_behind_and_beside():
     zone = DEFAULTS.dock_zone()
     for angle in np.radians(np.arange(0, 360, 1.0)):
         x, y = radius * math.cos(angle), radius * math.sin(angle)
-        assert zone.contains(x, y), (x, y)      # ahead too, now that the station is masked
+        assert inside(zone, x, y), (x, y)      # ahead too, now that the station is masked
     # Driving forward at 0.10 m/s: ~4.5 cm stopping distance (0.3 s + v^2 / 2 / 0.4) and more.
     assert DEFAULTS.aD - BODY_FRONT > 0.3 * 0.10 + 0.10 ** 2 / 2 / 0.4 + 0.10
     # The undock zone's front stays just inside the body: the face at contact is outside it.
@@ -433,9 +448,8 @@ def test_in_stations_by_hand():
         [0.13, 0.25, 0.0],          # 5 cm off the face and 5 cm beside: 7.1 cm from the corner
         [0.18, -0.255, 0.0],        # 5.5 cm beside the face's edge
         [0.45, 0.0, 0.0],           # 7 cm behind the station's back
-        [np.nan, 0.0, 0.0], [np.inf, 0.0, 0.0],
     ])
-    expected = [True, True, True, False, False, True, False, False, False]
+    expected = [True, True, True, False, False, True, False]
     assert list(in_stations(points, [(BODY, pose)], MARGIN)) == expected
     assert not in_stations(points, [], MARGIN).any()
     # Two stations: either masks. Heights do not matter (a prism).
@@ -467,13 +481,6 @@ def test_mask_only_touches_returns():
     assert out.ranges[4] == 0.10 and out.ranges[5] == 20.0
     nothing = mask_stations(stations=[], margin=MARGIN, **scan)
     assert nothing.masked == 0 and nothing.ranges[0] == 0.18
-
-
-def test_beam_points():
-    pts = beam_points([1.0, 2.0, np.inf], -math.pi / 2, math.pi / 2)
-    assert pts[0] == pytest.approx([0.0, -1.0, 0.0], abs=1e-12)
-    assert pts[1] == pytest.approx([2.0, 0.0, 0.0])
-    assert pts.shape == (3, 3)
 
 
 @pytest.mark.parametrize("degrees", [0.0, 2.0, 4.0, 5.0, -5.0, 8.0, -8.0])
@@ -599,7 +606,7 @@ def shaped_scan(points, n, angle_min, inc, mount=LidarMount()):
     """``n`` beams from ``angle_min`` by ``inc``, all +inf except the beams nearest the points."""
     ranges = [INF] * n
     for x, y in points:
-        theta = float(mount.to_lidar(math.atan2(y, x)))
+        theta = to_lidar(mount, math.atan2(y, x))
         j = int(round(((theta - angle_min) / inc))) % int(round(2 * math.pi / abs(inc)))
         if j < n:
             ranges[j] = math.hypot(x, y)
@@ -629,7 +636,7 @@ def test_every_scan_shape_gives_the_same_code(shape, mount, points, code):
     if shape.startswith("270"):
         # Only what the 270 degree scanner faces is watched: behind the lidar it is blind.
         seen = [(x, y) for x, y in points
-                if abs(math.remainder(float(mount.to_lidar(math.atan2(y, x))), 2 * math.pi)) < 135 * DEG]
+                if abs(math.remainder(to_lidar(mount, math.atan2(y, x)), 2 * math.pi)) < 135 * DEG]
         code = code_of(shaped_scan(seen, *SHAPES["from -pi"], mount), mount=mount)
     assert code_of(scan, mount=mount) == code
 

@@ -10,8 +10,11 @@ import pytest
 cv2 = pytest.importorskip("cv2")
 
 from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
-from leela_docking.sim.render import (CameraInfo, CameraRenderer, RenderParams,  # noqa: E402
-                                      check_params, marker_corners_3d, motion_kernel)
+from leela_docking.camera.model import CameraModel  # noqa: E402
+from leela_docking.sim.render.effects import motion_kernel  # noqa: E402
+from leela_docking.sim.render.params import RenderParams, check_params  # noqa: E402
+from leela_docking.sim.render.renderer import CameraRenderer  # noqa: E402
+from leela_docking.sim.render.scene import marker_corners_3d  # noqa: E402
 from leela_docking.station import Station, StationMarker  # noqa: E402
 
 CAMERA_INFO_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "camera_info.yaml")
@@ -112,12 +115,12 @@ def edge_corners(gray, corners, half=5):
 
 @pytest.fixture(scope="module")
 def ideal():
-    return CameraInfo.from_fov(1280, 720, 60.0)
+    return CameraModel.from_fov(1280, 720, 60.0)
 
 
 @pytest.fixture(scope="module")
 def webcam():
-    return CameraInfo.from_yaml_file(CAMERA_INFO_FILE)
+    return CameraModel.from_yaml_file(CAMERA_INFO_FILE)
 
 
 @pytest.fixture(scope="module")
@@ -141,8 +144,16 @@ def test_camera_info_file_is_a_720p_webcam_with_60_deg_fov(webcam):
 
 def test_bad_calibration_names_the_key():
     with pytest.raises(ValueError, match="camera_matrix"):
-        CameraInfo.from_calibration({"image_width": 1280, "image_height": 720,
+        CameraModel.from_calibration({"image_width": 1280, "image_height": 720,
                                      "camera_matrix": {"rows": 3, "cols": 3, "data": [1, 2]}})
+
+
+def test_a_camera_the_renderer_cannot_draw_is_refused():
+    k = CameraModel.from_fov(320, 180, 60.0).K
+    with pytest.raises(ValueError, match="plumb_bob"):
+        CameraRenderer(CameraModel(320, 180, k, (0.01,) * 8, "rational_polynomial"), [STATION], CLEAN)
+    with pytest.raises(ValueError, match="image size"):
+        CameraRenderer(CameraModel(0, 0, k), [STATION], CLEAN)
 
 
 def test_bad_parameter_is_named():
@@ -267,10 +278,10 @@ def test_blur_does_not_darken_the_image_border():
     """The scene goes on beyond the image border: blurred, the border pixels are what a wider
     camera sees there (not the face's transparent outside smeared in over the blur's length)."""
     params = dataclasses.replace(CLEAN, exposure_time=0.02)
-    narrow = CameraInfo.from_fov(1280, 720, 60.0)
+    narrow = CameraModel.from_fov(1280, 720, 60.0)
     k = list(narrow.K)
     k[2] += 50.0
-    wide = CameraInfo(1380, 720, tuple(k))               # the same pixels and 50 more on each side
+    wide = CameraModel(1380, 720, tuple(k))               # the same pixels and 50 more on each side
     robot = robot_on_normal(0.3, 0.3)                    # the left marker cut by the right border
     pose, previous = camera_of_robot(robot), camera_of_robot(Pose2D(robot.x, robot.y, robot.yaw - 0.02))
     a = cv2.cvtColor(CameraRenderer(narrow, [STATION], params).render(pose, previous), cv2.COLOR_BGR2GRAY)
@@ -319,11 +330,11 @@ def test_what_the_face_hides_is_skipped_not_changed(webcam):
         for gray in (False, True):
             assert np.array_equal(fast.render(pose, previous, gray=gray), slow.render(pose, previous, gray=gray))
     camera_T_map = camera_at(0.25).inverse()
-    assert fast._covers(camera_T_map, fast.faces[0], (0, 0, 1280, 720), 3)
-    assert not fast._covers(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
-    box = fast._opaque_box(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
+    assert fast.warp.covers(camera_T_map, fast.faces[0], (0, 0, 1280, 720), 3)
+    assert not fast.warp.covers(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
+    box = fast.warp.opaque_box(camera_at(0.6).inverse(), fast.faces[0], (0, 0, 1280, 720), 3)
     assert box is not None and (box[2] - box[0]) * (box[3] - box[1]) > 0.3 * 1280 * 720
-    assert fast._opaque_box(camera_at(2.0).inverse(), fast.faces[0], (0, 0, 1280, 720), 3) is None
+    assert fast.warp.opaque_box(camera_at(2.0).inverse(), fast.faces[0], (0, 0, 1280, 720), 3) is None
 
 
 def test_gray_rendering_is_the_grey_of_the_bgr_frame(webcam):
@@ -410,8 +421,8 @@ def test_the_scene_is_not_a_clean_background(webcam):
 def test_config_file_lists_the_code_defaults():
     yaml = pytest.importorskip("yaml")
     from leela_docking.config import dataclass_from_params
-    from leela_docking.sim.render import (CAMERA_RENDERER_NODE_CHECKS, RENDER_CHECKS,
-                                          CameraRendererNodeParams)
+    from leela_docking.sim.render.params import (CAMERA_RENDERER_NODE_CHECKS, RENDER_CHECKS,
+                                                 CameraRendererNodeParams)
     path = os.path.join(os.path.dirname(__file__), "..", "..", "config", "camera_renderer.yaml")
     with open(path) as f:
         section = dict(yaml.safe_load(f)["camera_renderer"])

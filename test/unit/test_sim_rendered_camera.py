@@ -10,16 +10,17 @@ import pytest
 cv2 = pytest.importorskip("cv2")
 
 from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
-from leela_docking.marker_detection import published_markers, rotation_angle  # noqa: E402
+from leela_docking.camera.detector import published_markers  # noqa: E402
+from leela_docking.camera.model import CameraModel  # noqa: E402
+from leela_docking.camera.pnp import rotation_angle  # noqa: E402
 from leela_docking.sim.camera_model import map_T_marker  # noqa: E402
-from leela_docking.sim.render import CameraInfo  # noqa: E402
 from leela_docking.sim.rendered_camera import RenderedCamera  # noqa: E402
 from leela_docking.station import StationDatabase  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
 STATION = STATIONS.get("room301")
-INFO = CameraInfo.from_yaml_file(os.path.join(CONFIG, "camera_info.yaml"))
+INFO = CameraModel.from_yaml_file(os.path.join(CONFIG, "camera_info.yaml"))
 RATE = 14.0          # Hz, camera_renderer's rate
 EXPOSURE = 0.02      # s, config/camera_renderer.yaml
 # base_link -> camera_optical_frame as in config/leela.urdf: x=0.15, z=0.17, then optical axes.
@@ -179,7 +180,7 @@ def test_from_package_is_the_ros_simulations_camera_for_the_lockstep_world():
     b = RenderedCamera.from_package(STATIONS, np.random.default_rng(9))
     assert isinstance(a, CameraSource) and a.uses_previous_frame
     assert a.renderer is b.renderer                      # built once per process
-    assert a.camera_info == INFO and a.detector_params.corner_refinement == "edges"
+    assert a.camera == INFO and a.detector_params.corner_refinement == "edges"
     frames = approach()[:4]
     first = [a.observe(p, q, 0.0, t) for p, q, t in frames]
     second = [b.observe(p, q, 0.0, t) for p, q, t in frames]   # the same run on the shared renderer

@@ -62,23 +62,28 @@ def test_lidar_safetys_mask_is_the_stations_body():
 def test_the_renderer_draws_the_stations_box_and_its_wall():
     cv2 = pytest.importorskip("cv2")
     del cv2
-    from leela_docking.sim.render import CameraInfo, CameraRenderer, FaceTexture, RenderParams
+    from leela_docking.camera.model import CameraModel
+    from leela_docking.sim.render.params import RenderParams
+    from leela_docking.sim.render.renderer import CameraRenderer
+    from leela_docking.sim.render.textures import FaceTexture
     face = FaceTexture(STATION, RenderParams(), lambda pts: np.ones(len(pts)))
     assert (face.y_left, face.y_right) == pytest.approx((-0.26, 0.26))
     assert (face.z_bottom, face.z_top) == pytest.approx((0.0, 0.27))
-    renderer = CameraRenderer(CameraInfo.from_fov(320, 180, 60.0), [STATION])
-    assert renderer.wall_poses == [STATION.wall_pose()]
+    renderer = CameraRenderer(CameraModel.from_fov(320, 180, 60.0), [STATION])
+    assert renderer.background.wall_poses == [STATION.wall_pose()]
     assert STATION.wall_pose() == pytest.approx(STATION.pose.compose(Pose2D(-0.31, 0.0, 0.0)))
     free = dataclasses.replace(STATION, wall_gap=None)
-    assert CameraRenderer(CameraInfo.from_fov(320, 180, 60.0), [free]).wall_poses == []
+    assert CameraRenderer(CameraModel.from_fov(320, 180, 60.0), [free]).background.wall_poses == []
 
 
 def test_a_free_standing_station_has_nothing_behind_it_in_the_render():
     pytest.importorskip("cv2")
-    from leela_docking.sim.render import CameraInfo, CameraRenderer, RenderParams
+    from leela_docking.camera.model import CameraModel
+    from leela_docking.sim.render.params import RenderParams
+    from leela_docking.sim.render.renderer import CameraRenderer
     clean = RenderParams(noise_sigma=0.0, shot_noise=0.0, vignetting=0.0, light_gradient_x=0.0,
                          light_gradient_y=0.0, light_gradient_z=0.0, exposure_time=0.0)
-    info = CameraInfo.from_fov(320, 180, 60.0)
+    info = CameraModel.from_fov(320, 180, 60.0)
     # A camera 1 m in front of the face at the markers' height, looking at them.
     c, s = math.cos(STATION.pose.yaw + math.pi), math.sin(STATION.pose.yaw + math.pi)
     base_r_optical = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -96,13 +101,13 @@ def test_a_free_standing_station_has_nothing_behind_it_in_the_render():
 @pytest.mark.parametrize("module, cls, moved, names", [
     ("leela_docking.sim.world", "WorldParams", "WORLD_MOVED", ["face_width"]),
     ("leela_docking.sim.lidar", "LidarParams", "LIDAR_MOVED", ["station_width", "station_depth"]),
-    ("leela_docking.sim.render", "RenderParams", "RENDER_MOVED", ["face_width", "face_height", "station_depth"]),
+    ("leela_docking.sim.render.params", "RenderParams", "RENDER_MOVED", ["face_width", "face_height", "station_depth"]),
 ])
 def test_the_former_size_parameters_are_refused_naming_the_stations_file(module, cls, moved, names):
     import importlib
     from leela_docking.config import dataclass_from_params
     from leela_docking.errors import ConfigError
-    if module.endswith("render"):
+    if module.startswith("leela_docking.sim.render"):
         pytest.importorskip("cv2")
     m = importlib.import_module(module)
     for name in names:

@@ -18,7 +18,7 @@ from leela_docking.geometry import Pose2D
 from leela_docking.sim.world import connector_alignment
 from leela_docking.station import StationDatabase
 from leela_docking.verification.records import check_record
-from leela_docking.sim.battery import SupplyStatus
+from leela_docking.connector import SupplyStatus
 from leela_docking.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
                                         TestingParams, battery_full, cycle_line,
                                         estimate_alignment, fleet_summary, summary, verifier_record)

@@ -7,7 +7,7 @@ Modules, from pure to heavy:
 - ``stats``:    errors, summary statistics, threshold search (numpy only).
 - ``scene``:    camera poses in front of a station, scaled stations (numpy only).
 - ``recorded``: the folder format of recorded images with known poses (images read with cv2).
-- ``sweeps``:   the measurements: render with sim/render.py, detect with marker_detection.py
+- ``sweeps``:   the measurements: render with sim/render, detect with camera/detector.py
                 (imports cv2).
 - ``report``:   CSV and Markdown tables (pure) and the plots (matplotlib, Agg, imported there).
 - ``accuracy``: the command line: ``python3 -m leela_docking.analysis.accuracy --help``.

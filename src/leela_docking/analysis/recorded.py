@@ -123,26 +123,16 @@ def load_folder(folder: str, station_name: Optional[str] = None,
     return RecordedSet(folder, info, station, tuple(frames))
 
 
-def camera_info_yaml(info) -> Dict[str, Any]:
-    """camera_calibration's YAML mapping of a sim.render.CameraInfo."""
-    return {"image_width": info.width, "image_height": info.height, "camera_name": info.camera_name,
-            "camera_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in info.K]},
-            "distortion_model": info.distortion_model,
-            "distortion_coefficients": {"rows": 1, "cols": len(info.D), "data": [float(v) for v in info.D]},
-            "rectification_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in info.R]},
-            "projection_matrix": {"rows": 3, "cols": 4, "data": [float(v) for v in info.P]}}
-
-
-def write_folder(folder: str, camera_info, frames: Sequence[Tuple[str, np.ndarray, Transform3D, float]],
+def write_folder(folder: str, camera, frames: Sequence[Tuple[str, np.ndarray, Transform3D, float]],
                  stations_yaml: Optional[str] = None) -> None:
     """Write a recorded folder: ``frames`` are (file name, image, camera_T_station, stamp);
-    ``camera_info`` a sim.render.CameraInfo; ``stations_yaml`` a stations file to copy in."""
+    ``camera`` a camera.model.CameraModel; ``stations_yaml`` a stations file to copy in."""
     import cv2
     import shutil
     import yaml
     os.makedirs(folder, exist_ok=True)
     with open(os.path.join(folder, CAMERA_INFO_FILE), "w") as f:
-        yaml.safe_dump(camera_info_yaml(camera_info), f, sort_keys=False)
+        yaml.safe_dump(camera.to_calibration(), f, sort_keys=False)
     for name, image, _, _ in frames:
         if not cv2.imwrite(os.path.join(folder, name), image):
             raise OSError(f"could not write {name}")
@@ -157,10 +147,10 @@ def evaluate(recorded: RecordedSet, detector_params=None, bin_width: float = 0.1
     (observations, distance points binned by the true distance every ``bin_width`` m; a bin's
     distance is the mean true distance of its frames)."""
     import cv2
-    from ..sim.render import CameraInfo
+    from ..camera.model import CameraModel
     from . import sweeps
-    info = CameraInfo.from_calibration(recorded.camera_info)
-    pair = sweeps.DetectorPair(recorded.station, sweeps.camera_model(info), detector_params)
+    camera = CameraModel.from_calibration(recorded.camera_info)
+    pair = sweeps.DetectorPair(recorded.station, camera, detector_params)
     obs = []
     last = None
     for fr in recorded.frames:

@@ -1,7 +1,7 @@
 """The measurements of the accuracy analysis on rendered images (thesis 6.1.5, 6.2.2, 6.2.3).
 
-Every image comes from the simulator's renderer (sim/render.py: noise, exposure, vignetting,
-motion blur), every detection from the real detector (marker_detection.MarkerDetector), run on
+Every image comes from the simulator's renderer (sim/render: noise, exposure, vignetting,
+motion blur), every detection from the real detector (camera.detector.MarkerDetector), run on
 each frame twice:
 
 - **single**: a detector that knows only the station's centre marker (its own IPPE_SQUARE pose,
@@ -29,9 +29,11 @@ from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
+from ..camera.detector import DetectorParams, MarkerDetector
+from ..camera.model import CameraModel
 from ..geometry import Transform3D
-from ..marker_detection import CameraModel, DetectorParams, MarkerDetector
-from ..sim.render import CameraInfo, CameraRenderer, RenderParams
+from ..sim.render.params import RenderParams
+from ..sim.render.renderer import CameraRenderer
 from ..station import Station, StationDatabase
 from . import scene, stats
 from .thesis import FRAME_RATE
@@ -66,10 +68,6 @@ class Observation(NamedTuple):
     @property
     def two_detected(self) -> bool:
         return self.markers_detected >= 2
-
-
-def camera_model(info: CameraInfo) -> CameraModel:
-    return CameraModel.from_camera_info(info.K, info.D, info.distortion_model, info.width, info.height)
 
 
 class DetectorPair:
@@ -113,7 +111,7 @@ class DetectorPair:
 class Harness:
     """The renderer and the two detectors for one station layout (see the module docstring)."""
 
-    def __init__(self, station: Station, camera: CameraInfo, render_params: Optional[RenderParams] = None,
+    def __init__(self, station: Station, camera: CameraModel, render_params: Optional[RenderParams] = None,
                  detector_params: Optional[DetectorParams] = None, frame_rate: float = FRAME_RATE):
         import dataclasses
         at_origin = scene.at_origin(station)
@@ -124,8 +122,7 @@ class Harness:
         rp = dataclasses.replace(rp, dictionary=rp.dictionary or getattr(station, "dictionary", DICTIONARY))
         dp = detector_params if detector_params is not None else DetectorParams()
         dp = dataclasses.replace(dp, dictionary=dp.dictionary or rp.dictionary)
-        self.camera_info = camera
-        self.camera = camera_model(camera)
+        self.camera = camera
         self.renderer = CameraRenderer(camera, [self.station], rp)
         self.pair = DetectorPair(self.station, self.camera, dp)
         self.centre = self.pair.centre

@@ -41,20 +41,11 @@ from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
 from ..config import in_range, non_negative, positive, probability
+from ..connector import SupplyStatus
 
 SECONDS_PER_HOUR = 3600.0
 # Keeps the charge overpotential finite at 100 % (the "+ 0.01" in the module docstring).
 FULL_MARGIN = 0.01
-
-
-class SupplyStatus(enum.IntEnum):
-    """The power_supply_status values of sensor_msgs/BatteryState (same numbers)."""
-
-    UNKNOWN = 0
-    CHARGING = 1
-    DISCHARGING = 2
-    NOT_CHARGING = 3
-    FULL = 4
 
 
 class ChargerPhase(enum.Enum):

@@ -104,12 +104,16 @@ def detection_range(marker_size: float) -> Tuple[float, float]:
     return max(0.0, d_min), max(0.0, d_max)
 
 
+def map_T_station3d(station: Station) -> Transform3D:
+    """The station frame in the map (3D; the station stands on the floor, z = 0)."""
+    c, s = math.cos(station.pose.yaw), math.sin(station.pose.yaw)
+    return Transform3D(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+                       np.array([station.pose.x, station.pose.y, 0.0]))
+
+
 def map_T_marker(station: Station, marker: StationMarker) -> Transform3D:
     """The marker frame in the map (3D; the station stands on the floor, z = 0)."""
-    c, s = math.cos(station.pose.yaw), math.sin(station.pose.yaw)
-    map_R_station = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    map_T_station = Transform3D(map_R_station, np.array([station.pose.x, station.pose.y, 0.0]))
-    return map_T_station.compose(marker.station_T_marker())
+    return map_T_station3d(station).compose(marker.station_T_marker())
 
 
 def _rotation_rows(kx: float, ky: float, kz: float):

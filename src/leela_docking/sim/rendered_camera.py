@@ -1,9 +1,9 @@
-"""The rendered camera in one process: the simulator's renderer (sim/render.py) and the real
-marker detector (marker_detection.py) frame by frame, for the lockstep world of bench/verify
+"""The rendered camera in one process: the simulator's renderer (sim/render) and the real
+marker detector (camera/detector.py) frame by frame, for the lockstep world of bench/verify
 (``--camera rendered``: a ``lockstep.CameraSource``). No ROS.
 
 What it returns per frame is what the ROS pair ``camera_renderer`` -> ``marker_detector`` puts
-on /ar_pose_marker (``marker_detection.published_markers``, the one conversion both use). Modes:
+on /ar_pose_marker (``camera.detector.published_markers``, the one conversion both use). Modes:
 
 - ``"bgr"``: exactly the nodes' images: a BGR frame (camera_renderer, encoding bgr8), made grey
   by ``image_to_gray`` (marker_detector), the detector on the whole of it;
@@ -24,7 +24,7 @@ on /ar_pose_marker (``marker_detection.published_markers``, the one conversion b
 Frames: ``map_T_camera`` is the camera optical frame (REP-103) in the map, the true camera,
 i.e. with its mount error as camera_renderer composes it (base pose, mount, ``mount_error``);
 the poses returned are camera_T_marker (msg/ArMarker.msg's marker frame). Seconds, metres.
-Runs on the calling thread; set OpenCV to one thread (``marker_detection.set_threads(1)``) as the
+Runs on the calling thread; set OpenCV to one thread (``camera.detector.set_threads(1)``) as the
 nodes do, for a worker of one core. ``RenderedCamera.from_package`` builds the one the ROS
 simulation runs (the package's config files), sharing one renderer per process.
 """
@@ -36,13 +36,16 @@ from typing import Any, Callable, Dict, Iterable, List, NamedTuple, Optional, Tu
 
 import numpy as np
 
+from ..camera.detector import (DETECTOR_CHECKS, DetectorParams, FrameResult, MarkerDetector, PublishedMarker,
+                               published_markers)
+from ..camera.images import image_to_gray
+from ..camera.model import CameraModel
 from ..config import dataclass_from_params, package_file
 from ..geometry import Transform3D
-from ..marker_detection import (DETECTOR_CHECKS, CameraModel, DetectorParams, FrameResult,
-                                MarkerDetector, PublishedMarker, image_to_gray, published_markers)
 from ..station import Station, StationDatabase
 from .lockstep import CameraSource
-from .render import RENDER_CHECKS, RENDER_MOVED, CameraInfo, CameraRenderer, RenderParams
+from .render.params import RENDER_CHECKS, RENDER_MOVED, RenderParams
+from .render.renderer import CameraRenderer
 
 MODES = ("fast", "gray", "bgr")
 
@@ -65,19 +68,19 @@ _RENDERERS: Dict[Any, CameraRenderer] = {}
 class RenderedCamera(CameraSource):
     """The station markers the camera reports, frame by frame (see the module docstring).
 
-    ``stations``: a StationDatabase or Stations; ``camera_info``: the calibration the frames are
-    rendered with and the detector is told; ``rng``: the frames' sensor noise (deterministic for
-    a given generator state; the scene's textures come from ``render_params.seed``, as in the
-    ROS simulation). Building one costs about a second (textures, lens maps), and the face
-    textures are built the first time a distance needs them (about 6 s in all, the finest for
-    the last 20 cm): build one per worker, ``reset`` starts a new run on it, or pass
-    ``renderer``, a CameraRenderer of the same stations, camera and parameters, to share (the
-    noise stays each camera's own; not from two threads at once).
+    ``stations``: a StationDatabase or Stations; ``camera``: the calibration the frames are
+    rendered with and the detector is told (camera_renderer's camera_info); ``rng``: the frames'
+    sensor noise (deterministic for a given generator state; the scene's textures come from
+    ``render_params.seed``, as in the ROS simulation). Building one costs about a second
+    (textures, lens maps), and the face textures are built the first time a distance needs them
+    (about 6 s in all, the finest for the last 20 cm): build one per worker, ``reset`` starts a
+    new run on it, or pass ``renderer``, a CameraRenderer of the same stations, camera and
+    parameters, to share (the noise stays each camera's own; not from two threads at once).
     """
 
     uses_previous_frame = True      # the motion blur: the camera an exposure earlier
 
-    def __init__(self, stations: Union[StationDatabase, Iterable[Station]], camera_info: CameraInfo,
+    def __init__(self, stations: Union[StationDatabase, Iterable[Station]], camera: CameraModel,
                  render_params: Optional[RenderParams] = None, detector_params: Optional[DetectorParams] = None,
                  rng: Optional[np.random.Generator] = None, mode: str = "fast",
                  renderer: Optional[CameraRenderer] = None):
@@ -85,15 +88,12 @@ class RenderedCamera(CameraSource):
             raise ValueError(f"mode: must be one of {list(MODES)}, got {mode!r}")
         self.mode = mode
         self.stations = stations if isinstance(stations, StationDatabase) else StationDatabase(stations)
-        self.camera_info = camera_info
+        self.camera = camera
         self.render_params = render_params if render_params is not None else RenderParams()
         self.detector_params = detector_params if detector_params is not None else DetectorParams()
         self.renderer = renderer if renderer is not None else \
-            CameraRenderer(camera_info, self.stations.stations, self.render_params)
+            CameraRenderer(camera, self.stations.stations, self.render_params)
         self.detector = MarkerDetector(self.stations, self.detector_params)
-        # What marker_detector makes of the camera_info message camera_renderer publishes.
-        self.camera = CameraModel.from_camera_info(camera_info.K, camera_info.D, camera_info.distortion_model,
-                                                   camera_info.width, camera_info.height)
         self.last_result: Optional[FrameResult] = None
         self.last_published: List[PublishedMarker] = []
         self.last_timing: Optional[FrameTiming] = None
@@ -117,16 +117,16 @@ class RenderedCamera(CameraSource):
             for key in keys:
                 data = data.get(key) or {}
             return data
-        info = CameraInfo.from_yaml_file(package_file("config", "camera_info.yaml"))
+        camera = CameraModel.from_yaml_file(package_file("config", "camera_info.yaml"))
         render_params = dataclass_from_params(RenderParams, section("camera_renderer.yaml", "camera_renderer", "render"),
                                               "camera_renderer/render/", RENDER_CHECKS, moved=RENDER_MOVED)
         detector_params = dataclass_from_params(DetectorParams, section("marker_detector.yaml", "detector"),
                                                 "marker_detector/detector/", DETECTOR_CHECKS)
         database = stations if isinstance(stations, StationDatabase) else StationDatabase(stations)
-        key = (database.stations, info, repr(render_params))
+        key = (database.stations, camera, repr(render_params))
         if key not in _RENDERERS:
-            _RENDERERS[key] = CameraRenderer(info, database.stations, render_params)
-        return cls(database, info, render_params, detector_params, rng, mode, renderer=_RENDERERS[key])
+            _RENDERERS[key] = CameraRenderer(camera, database.stations, render_params)
+        return cls(database, camera, render_params, detector_params, rng, mode, renderer=_RENDERERS[key])
 
     def reset(self, rng: Optional[np.random.Generator] = None) -> None:
         """A new run: the detector forgets what it tracked; with ``rng``, the noise is drawn from
@@ -148,7 +148,7 @@ class RenderedCamera(CameraSource):
         (``last_published`` adds the confidence)."""
         r, det = self.renderer, self.detector
         r.rng = self.noise_rng
-        info = self.camera_info
+        camera = self.camera
         t0 = time.perf_counter()
         full_renders = 0
         full_frame: Optional[Callable[[], np.ndarray]] = None   # the whole frame, if the detector asks
@@ -156,14 +156,14 @@ class RenderedCamera(CameraSource):
         if self.mode == "fast" and not self._markers_may_be_seen(map_T_camera, previous_map_T_camera):
             r.skip_frame()                                # its noise drawn all the same
             t1 = time.perf_counter()
-            result = det.nothing_to_see(info.width, info.height)
+            result = det.nothing_to_see(camera.width, camera.height)
             self.last_result, self.last_published = result, []
             self.last_timing = FrameTiming(1e3 * (t1 - t0), 1e3 * (time.perf_counter() - t1), (0, 0, 0, 0), 0,
                                            result.search)
             return []
         if self.mode == "bgr":
             bgr = r.render(map_T_camera, previous_map_T_camera)
-            gray = image_to_gray("bgr8", info.width, info.height, 3 * info.width, bgr)
+            gray = image_to_gray("bgr8", camera.width, camera.height, 3 * camera.width, bgr)
             full_renders = 1
         else:
             region = det.planned_roi() if self.mode == "fast" else None

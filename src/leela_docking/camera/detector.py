@@ -1,8 +1,9 @@
-"""Camera images -> station markers and the station's pose (the Alvar replacement, SPEC 3 and 6).
+"""Camera images -> station markers and the station's pose (the Alvar replacement, SPEC 3 and 6):
+``MarkerDetector``, its parameters, and what nodes/marker_detector publishes of a frame.
 
 Pipeline of one frame (``MarkerDetector.process``):
 
-1. ``image_to_gray``: raw ``sensor_msgs/Image`` bytes -> 8-bit grey image (no cv_bridge).
+1. ``images.image_to_gray`` (by the caller): raw ``sensor_msgs/Image`` bytes -> 8-bit grey image.
 2. Marker search with ``cv2.aruco.ArucoDetector``: in a region of interest around the last
    detection (full resolution, one threshold pass), or over the whole frame every
    ``full_search_period`` frames, when nothing was tracked, or when the ROI search found no
@@ -11,8 +12,8 @@ Pipeline of one frame (``MarkerDetector.process``):
    full resolution only when the coarse pass found nothing (small far markers, or none).
 3. Rejections (each counted in ``FrameResult.rejected``): ids of no station, markers cut by the
    image border (a corner within ``border_margin`` px of it), an id seen twice in one frame.
-4. Per marker: ``cv2.solvePnPGeneric`` with ``SOLVEPNP_IPPE_SQUARE`` gives the two planar
-   solutions; the ambiguity gate (``resolve_ambiguity``) accepts the best one only when
+4. Per marker (``pnp``): ``cv2.solvePnPGeneric`` with ``SOLVEPNP_IPPE_SQUARE`` gives the two
+   planar solutions; the ambiguity gate (``resolve_ambiguity``) accepts the best one only when
    err_best / err_second < ``ambiguity_ratio``, otherwise takes the one nearest a reference
    rotation (this frame's joint station pose, or the previous frame's), otherwise drops it.
 5. Per station with >= 2 markers: one joint ``SOLVEPNP_IPPE`` over all the markers' corners as
@@ -24,23 +25,25 @@ Frames (REP-103): ``camera_T_*`` is in the camera optical frame (z forward, x ri
 Marker frame as msg/ArMarker.msg (x right, y up for a viewer facing it, z out of the face);
 station frame as station.py (origin on the floor under the centre marker, x out of the face,
 z up). Metres, radians, pixels where named.
-
-This module is the only one of the core that imports OpenCV (cv2), so the rest stays importable
-without it.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
 import cv2
 import numpy as np
 
-from .config import at_least, in_range, non_negative, one_of, positive
-from .errors import ConfigError
-from .geometry import Transform3D
-from .station import Station, StationDatabase
+from ..config import at_least, in_range, non_negative, one_of, positive
+from ..errors import ConfigError
+from ..geometry import Transform3D
+from ..station import Station, StationDatabase
+from .corners import refine_corners_edges
+from .images import ImageError
+from .model import CameraInfoError, CameraModel
+from .pnp import (PoseCandidates, Resolution, levelled_solution, marker_object_points, reprojection_rms,
+                  resolve_ambiguity, solve_planar)
 
 DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_4X4_250", "DICT_4X4_1000",
                 "DICT_5X5_50", "DICT_5X5_100", "DICT_5X5_250", "DICT_5X5_1000",
@@ -58,108 +61,6 @@ def set_threads(n: int) -> None:
     """Limit OpenCV's worker threads (the detector is measured and sized for one core)."""
     cv2.setNumThreads(int(n))
 
-
-# --------------------------------------------------------------------------------------------
-# Image conversion (sensor_msgs/Image without cv_bridge)
-# --------------------------------------------------------------------------------------------
-
-class ImageError(ValueError):
-    """An image that cannot be used: unsupported encoding, empty, or inconsistent sizes."""
-
-
-# encoding -> bytes per pixel. sensor_msgs/image_encodings: "yuv422" is UYVY (U Y0 V Y1);
-# "yuv422_yuy2" (newer releases) and "yuyv" are YUYV (Y0 U Y1 V); "uyvy" is UYVY.
-_BYTES_PER_PIXEL = {"mono8": 1, "8UC1": 1, "mono16": 2, "16UC1": 2, "bgr8": 3, "rgb8": 3,
-                    "bgra8": 4, "rgba8": 4, "yuv422": 2, "uyvy": 2, "yuv422_yuy2": 2, "yuyv": 2}
-SUPPORTED_ENCODINGS = tuple(_BYTES_PER_PIXEL)
-
-
-def image_to_gray(encoding: str, width: int, height: int, step: int, data,
-                  is_bigendian: bool = False) -> np.ndarray:
-    """The 8-bit grey image (height x width, uint8) of raw ``sensor_msgs/Image`` fields.
-
-    ``step`` is the row length in bytes (>= width * bytes per pixel: padding is skipped).
-    ``is_bigendian`` matters for the 16-bit encodings only (mono16 keeps its high byte). For
-    YUV 4:2:2 the grey image is the Y plane itself (no colour conversion). Raises ImageError.
-    """
-    bpp = _BYTES_PER_PIXEL.get(encoding)
-    if bpp is None:
-        raise ImageError(f"unsupported encoding '{encoding}' (supported: {', '.join(SUPPORTED_ENCODINGS)})")
-    width, height, step = int(width), int(height), int(step)
-    if width <= 0 or height <= 0:
-        raise ImageError(f"empty image ({width} x {height})")
-    if step < width * bpp:
-        raise ImageError(f"step {step} B is shorter than a row ({width} px x {bpp} B)")
-    if encoding in ("yuv422", "uyvy", "yuv422_yuy2", "yuyv") and width % 2:
-        raise ImageError(f"{encoding} needs an even width, got {width}")
-    buffer = np.frombuffer(data, dtype=np.uint8) if not isinstance(data, np.ndarray) else data.reshape(-1).view(np.uint8)
-    if buffer.size < step * height:
-        raise ImageError(f"data has {buffer.size} B, {height} rows of {step} B need {step * height}")
-    rows = buffer[:step * height].reshape(height, step)[:, :width * bpp]
-    if bpp == 1:
-        return np.ascontiguousarray(rows)
-    if encoding in ("mono16", "16UC1"):
-        words = rows.reshape(height, width, 2)
-        return np.ascontiguousarray(words[:, :, 0 if is_bigendian else 1])
-    if encoding in ("yuv422", "uyvy"):
-        return np.ascontiguousarray(rows[:, 1::2])
-    if encoding in ("yuv422_yuy2", "yuyv"):
-        return np.ascontiguousarray(rows[:, 0::2])
-    pixels = np.ascontiguousarray(rows).reshape(height, width, bpp)
-    code = {"bgr8": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY,
-            "bgra8": cv2.COLOR_BGRA2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY}[encoding]
-    return cv2.cvtColor(pixels, code)
-
-
-# --------------------------------------------------------------------------------------------
-# Camera model (sensor_msgs/CameraInfo)
-# --------------------------------------------------------------------------------------------
-
-class CameraInfoError(ValueError):
-    """A camera_info that cannot be used (zero focal length, unknown distortion model...)."""
-
-
-@dataclass(frozen=True)
-class CameraModel:
-    """Intrinsics of the image the detector sees: 3x3 matrix (px), distortion (OpenCV order),
-    image size (px; 0 = not given, no check)."""
-
-    matrix: np.ndarray
-    distortion: np.ndarray
-    width: int = 0
-    height: int = 0
-
-    @staticmethod
-    def from_camera_info(K: Sequence[float], D: Sequence[float], distortion_model: str = "plumb_bob",
-                         width: int = 0, height: int = 0) -> "CameraModel":
-        """From CameraInfo's K (9, row-major), D and distortion_model. Raises CameraInfoError."""
-        k = np.asarray(K, dtype=float).reshape(-1)
-        if k.size != 9 or not np.all(np.isfinite(k)):
-            raise CameraInfoError(f"K must be 9 finite numbers, got {list(k)}")
-        m = k.reshape(3, 3)
-        if not (m[0, 0] > 0 and m[1, 1] > 0):
-            raise CameraInfoError(f"focal length must be > 0, got fx={m[0, 0]}, fy={m[1, 1]} (uncalibrated camera?)")
-        d = np.asarray(D if D is not None else (), dtype=float).reshape(-1)
-        if not np.all(np.isfinite(d)):
-            raise CameraInfoError(f"D must be finite, got {list(d)}")
-        if d.size and distortion_model not in ("plumb_bob", "rational_polynomial"):
-            raise CameraInfoError(f"distortion_model '{distortion_model}' is not supported "
-                                  "(plumb_bob, rational_polynomial)")
-        if d.size not in (0, 4, 5, 8, 12, 14):
-            raise CameraInfoError(f"D must have 0, 4, 5, 8, 12 or 14 coefficients, got {d.size}")
-        return CameraModel(m.copy(), d.copy(), int(width), int(height))
-
-    @staticmethod
-    def from_fov(width: int, height: int, horizontal_fov_deg: float) -> "CameraModel":
-        """An ideal pinhole camera with square pixels and the principal point in the centre."""
-        f = (width / 2.0) / math.tan(math.radians(horizontal_fov_deg) / 2.0)
-        return CameraModel(np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0],
-                                     [0.0, 0.0, 1.0]]), np.zeros(5), width, height)
-
-
-# --------------------------------------------------------------------------------------------
-# Parameters
-# --------------------------------------------------------------------------------------------
 
 @dataclass
 class DetectorParams:
@@ -220,360 +121,6 @@ class MarkerDetectorNodeParams:
 MARKER_DETECTOR_NODE_CHECKS = {"warn_period": positive}
 
 
-# --------------------------------------------------------------------------------------------
-# Geometry helpers
-# --------------------------------------------------------------------------------------------
-
-def marker_object_points(size: float) -> np.ndarray:
-    """The corners (4, 3) of a marker of side ``size`` (m) in the marker frame, in ArUco's order
-    (top-left, top-right, bottom-right, bottom-left as seen facing it) = IPPE_SQUARE's order."""
-    h = size / 2.0
-    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
-
-
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """The angle (rad) of the rotation between two 3x3 rotation matrices."""
-    c = (np.trace(a.T @ b) - 1.0) / 2.0
-    return math.acos(max(-1.0, min(1.0, c)))
-
-
-def _transform(rvec, tvec) -> Transform3D:
-    rotation, _ = cv2.Rodrigues(np.asarray(rvec, dtype=float).reshape(3, 1))
-    return Transform3D(rotation, np.asarray(tvec, dtype=float).reshape(3))
-
-
-def _rvec_tvec(transform: Transform3D):
-    rvec, _ = cv2.Rodrigues(np.asarray(transform.rotation, dtype=float))
-    return rvec.reshape(3, 1), np.asarray(transform.translation, dtype=float).reshape(3, 1)
-
-
-def reprojection_rms(object_points: np.ndarray, image_points: np.ndarray, camera_T_object: Transform3D,
-                     camera: CameraModel) -> float:
-    """RMS distance (px) between ``image_points`` and the projected ``object_points``."""
-    rvec, tvec = _rvec_tvec(camera_T_object)
-    projected, _ = cv2.projectPoints(object_points.reshape(-1, 1, 3), rvec, tvec, camera.matrix,
-                                     camera.distortion)
-    d = projected.reshape(-1, 2) - image_points.reshape(-1, 2)
-    return float(math.sqrt(np.mean(np.sum(d * d, axis=1))))
-
-
-class PoseCandidates(NamedTuple):
-    """The solutions of a planar PnP, best first, with their RMS reprojection errors (px)."""
-
-    poses: Tuple[Transform3D, ...]
-    errors: Tuple[float, ...]
-
-
-def solve_planar(object_points: np.ndarray, image_points: np.ndarray, camera: CameraModel,
-                 square: bool) -> Optional[PoseCandidates]:
-    """``solvePnPGeneric`` with IPPE_SQUARE (one marker, ``square``) or IPPE (coplanar points),
-    each solution refined by Levenberg-Marquardt: up to two local minima of the reprojection
-    error, best first. None when OpenCV finds none or they are behind the camera."""
-    method = cv2.SOLVEPNP_IPPE_SQUARE if square else cv2.SOLVEPNP_IPPE
-    try:
-        n, rvecs, tvecs, errors = cv2.solvePnPGeneric(
-            object_points.reshape(-1, 1, 3).astype(np.float64),
-            image_points.reshape(-1, 1, 2).astype(np.float64),
-            camera.matrix, camera.distortion, flags=method)
-    except cv2.error:
-        return None
-    if not n:
-        return None
-    found = []
-    for rvec, tvec in zip(rvecs, tvecs):
-        pose = _transform(rvec, tvec)
-        if not (np.all(np.isfinite(pose.rotation)) and np.all(np.isfinite(pose.translation))):
-            continue
-        if pose.translation[2] <= 0.0:
-            continue
-        # IPPE decomposes a homography: close to, but not at, the least-squares pose (off by
-        # several degrees for a frontal view); each solution is refined to its local minimum.
-        pose = refine_pose(object_points, image_points, camera, pose)
-        found.append((reprojection_rms(object_points, image_points, pose, camera), pose))
-    if not found:
-        # IPPE returns NaN for an exactly frontal square (a pure similarity): that view has one
-        # solution, which the iterative (homography-initialised) solver finds.
-        try:
-            ok, rvec, tvec = cv2.solvePnP(object_points.reshape(-1, 1, 3).astype(np.float64),
-                                          image_points.reshape(-1, 1, 2).astype(np.float64),
-                                          camera.matrix, camera.distortion, flags=cv2.SOLVEPNP_ITERATIVE)
-        except cv2.error:
-            ok = False
-        pose = _transform(rvec, tvec) if ok else None
-        if (pose is None or not np.all(np.isfinite(pose.rotation)) or not np.all(np.isfinite(pose.translation))
-                or pose.translation[2] <= 0.0):
-            return None
-        return PoseCandidates((pose,), (reprojection_rms(object_points, image_points, pose, camera),))
-    found.sort(key=lambda e: e[0])
-    return PoseCandidates(tuple(p for _, p in found), tuple(e for e, _ in found))
-
-
-def refine_pose(object_points: np.ndarray, image_points: np.ndarray, camera: CameraModel,
-                initial: Transform3D) -> Transform3D:
-    """Levenberg-Marquardt refinement of ``initial`` (kept when the refinement fails)."""
-    rvec, tvec = _rvec_tvec(initial)
-    try:
-        rvec, tvec = cv2.solvePnPRefineLM(object_points.reshape(-1, 1, 3).astype(np.float64),
-                                          image_points.reshape(-1, 1, 2).astype(np.float64),
-                                          camera.matrix, camera.distortion, rvec, tvec)
-    except cv2.error:
-        return initial
-    refined = _transform(rvec, tvec)
-    if not (np.all(np.isfinite(refined.rotation)) and np.all(np.isfinite(refined.translation))):
-        return initial
-    return refined
-
-
-class Resolution(NamedTuple):
-    pose: Optional[Transform3D]   # the chosen solution, None when dropped
-    ratio: float                  # err_best / err_second (0 when there was one solution)
-    how: str                      # "unique" | "ratio" | "close" | "upright" | "reference" | "ambiguous"
-                                  # (| "levelled": levelled_solution, in MarkerDetector)
-
-
-def upright_tilt(camera_R_station: np.ndarray) -> float:
-    """The angle (rad) between the station's up axis (its z; a marker's y) seen in the camera
-    optical frame and the camera's up (-y_optical): ~0 for a level camera and an upright station."""
-    return math.acos(max(-1.0, min(1.0, -float(np.asarray(camera_R_station)[1, 2]))))
-
-
-def resolve_ambiguity(candidates: PoseCandidates, ratio_limit: float, close_angle: float,
-                      reference: Optional[np.ndarray] = None,
-                      reference_angle: float = math.pi,
-                      upright_limit: Optional[float] = None) -> Resolution:
-    """Choose between the two IPPE solutions (rotations compared in the same frame).
-
-    - one solution, or err_best / err_second < ``ratio_limit``: the best ("unique", "ratio");
-    - the two rotations within ``close_angle`` (rad) of each other (a frontal view, where the
-      mirror solutions nearly coincide): the best ("close");
-    - ``upright_limit`` (rad) given, the poses being camera_T_station (station z up): when exactly
-      one solution's up axis is within ``upright_limit`` of the camera's up (``upright_tilt``),
-      that one ("upright": the station stands upright, the camera is mounted nearly level);
-    - else the solution whose rotation is nearest ``reference`` (3x3, e.g. the station's pose
-      from the other markers or the previous frame), if within ``reference_angle`` ("reference");
-    - else none ("ambiguous").
-    """
-    poses, errors = candidates
-    if len(poses) == 1:
-        return Resolution(poses[0], 0.0, "unique")
-    ratio = errors[0] / errors[1] if errors[1] > 0 else 1.0
-    if ratio < ratio_limit:
-        return Resolution(poses[0], ratio, "ratio")
-    if rotation_angle(poses[0].rotation, poses[1].rotation) <= close_angle:
-        return Resolution(poses[0], ratio, "close")
-    if upright_limit is not None:
-        upright = [i for i, p in enumerate(poses) if upright_tilt(p.rotation) <= upright_limit]
-        if len(upright) == 1:
-            return Resolution(poses[upright[0]], ratio, "upright")
-    if reference is not None:
-        angles = [rotation_angle(p.rotation, reference) for p in poses]
-        i = int(np.argmin(angles))
-        if angles[i] <= reference_angle:
-            return Resolution(poses[i], ratio, "reference")
-    return Resolution(None, ratio, "ambiguous")
-
-
-def levelled_solution(candidates: PoseCandidates, object_points: np.ndarray, image_points: np.ndarray,
-                      camera: CameraModel, upright_limit: float,
-                      max_heading_difference: float) -> Optional[Transform3D]:
-    """camera_T_station held upright, for the two-solution ambiguity that the upright rule of
-    ``resolve_ambiguity`` cannot settle: a near-frontal view, whose two solutions are the pitch
-    mirror of each other about the line of sight, tilted alike (by +-t) around the truth, with
-    nearly the same heading. When both are within ``upright_limit`` (rad) of upright and their
-    headings within ``max_heading_difference`` (rad) of each other: the
-    rotation with the station's z along the camera's up (-y) and their mean heading, and the
-    translation that best fits ``object_points`` (station frame) to ``image_points`` (px) with
-    that rotation (linear least squares on the undistorted points). None otherwise."""
-    poses = candidates.poses
-    if len(poses) != 2 or any(upright_tilt(p.rotation) > upright_limit for p in poses):
-        return None
-    up = np.array([0.0, -1.0, 0.0])
-    level = [p.rotation[:, 0] - (p.rotation[:, 0] @ up) * up for p in poses]   # headings
-    if min(np.linalg.norm(h) for h in level) < 1e-6:
-        return None
-    cos = float(level[0] @ level[1]) / (np.linalg.norm(level[0]) * np.linalg.norm(level[1]))
-    if math.acos(max(-1.0, min(1.0, cos))) > max_heading_difference:
-        return None     # a heading (yaw) mirror, e.g. of one square marker: no prior settles it
-    x = level[0] / np.linalg.norm(level[0]) + level[1] / np.linalg.norm(level[1])
-    x = x / np.linalg.norm(x)
-    rotation = np.column_stack([x, np.cross(up, x), up])
-    q = np.asarray(object_points, dtype=np.float64).reshape(-1, 3) @ rotation.T
-    uv = normalised_points(image_points, camera)
-    a = np.zeros((2 * len(q), 3))
-    a[0::2, 0] = 1.0
-    a[1::2, 1] = 1.0
-    a[0::2, 2] = -uv[:, 0]
-    a[1::2, 2] = -uv[:, 1]
-    b = np.empty(2 * len(q))
-    b[0::2] = uv[:, 0] * q[:, 2] - q[:, 0]
-    b[1::2] = uv[:, 1] * q[:, 2] - q[:, 1]
-    t, *_ = np.linalg.lstsq(a, b, rcond=None)
-    if not (np.all(np.isfinite(t)) and t[2] > 0):
-        return None
-    return Transform3D(rotation, t)
-
-
-# --------------------------------------------------------------------------------------------
-# Edge-based corner refinement
-# --------------------------------------------------------------------------------------------
-
-def normalised_points(pixels: np.ndarray, camera: CameraModel) -> np.ndarray:
-    """Undistorted normalised image coordinates (N, 2) of pixel coordinates (N, 2)."""
-    src = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
-    if not np.any(camera.distortion):
-        k = camera.matrix
-        y = (src[:, 0, 1] - k[1, 2]) / k[1, 1]
-        x = (src[:, 0, 0] - k[0, 2] - k[0, 1] * y) / k[0, 0]
-        return np.column_stack([x, y])
-    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-10)
-    if hasattr(cv2, "undistortPointsIter"):      # OpenCV 4.x
-        out = cv2.undistortPointsIter(src, camera.matrix, camera.distortion, None, None, criteria)
-    else:                                         # OpenCV 5.x: criteria moved into undistortPoints
-        out = cv2.undistortPoints(src, camera.matrix, camera.distortion, None, None, criteria=criteria)
-    return out.reshape(-1, 2)
-
-
-def distorted_pixels(normalised: np.ndarray, camera: CameraModel) -> np.ndarray:
-    """Pixel coordinates (N, 2) of undistorted normalised coordinates (N, 2) (the lens applied)."""
-    n = np.asarray(normalised, dtype=np.float64).reshape(-1, 2)
-    pts = np.column_stack([n, np.ones(len(n))]).reshape(-1, 1, 3)
-    out, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), camera.matrix, camera.distortion)
-    return out.reshape(-1, 2)
-
-
-def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray):
-    """Bilinear samples (float) of ``gray`` at (x, y) px (pixel centres at integers), and a mask
-    of the samples whose 2x2 neighbourhood lies inside the image."""
-    h, w = gray.shape
-    xf, yf = np.floor(x), np.floor(y)
-    fx, fy = x - xf, y - yf
-    xi, yi = xf.astype(np.intp), yf.astype(np.intp)
-    inside = (xi >= 0) & (yi >= 0) & (xi < w - 1) & (yi < h - 1)
-    xi, yi = np.clip(xi, 0, w - 2), np.clip(yi, 0, h - 2)
-    a = gray[yi, xi].astype(np.float64)
-    b = gray[yi, xi + 1].astype(np.float64)
-    c = gray[yi + 1, xi].astype(np.float64)
-    d = gray[yi + 1, xi + 1].astype(np.float64)
-    return (a + (b - a) * fx) * (1.0 - fy) + (c + (d - c) * fx) * fy, inside
-
-
-def _fit_lines(points: np.ndarray, weights: np.ndarray):
-    """Total least-squares lines of point sets (L, N, 2) with 0/1 ``weights`` (L, N): unit
-    normals (L, 2), offsets (L,) (n . p = c) and residuals (L, N)."""
-    w = weights.astype(np.float64)
-    count = np.maximum(w.sum(axis=1), 1.0)
-    mean = (points * w[..., None]).sum(axis=1) / count[:, None]
-    q = (points - mean[:, None, :]) * w[..., None]
-    sxx = (q[..., 0] * q[..., 0]).sum(axis=1)
-    syy = (q[..., 1] * q[..., 1]).sum(axis=1)
-    sxy = (q[..., 0] * q[..., 1]).sum(axis=1)
-    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)          # the direction of largest spread
-    normal = np.column_stack([-np.sin(theta), np.cos(theta)])
-    offset = (normal * mean).sum(axis=1)
-    residual = (points * normal[:, None, :]).sum(axis=2) - offset[:, None]
-    return normal, offset, residual
-
-
-# The edge profiles: samples along each edge normal (over +-half, see refine_corners_edges), and
-# points along each edge; the least usable edge contrast (grey levels between a profile's ends).
-_PROFILE_SAMPLES = 13
-_EDGE_POINTS = 20
-_EDGE_MIN_CONTRAST = 20.0
-
-
-def refine_corners_edges(gray: np.ndarray, corners: np.ndarray, camera: CameraModel,
-                         cells: int = 8, max_shift: float = 2.0, max_rms: float = 0.4) -> np.ndarray:
-    """Corners of markers' black squares from lines fitted to their four outer edges.
-
-    ``corners``: the detector's corners, (4, 2) or (M, 4, 2) px, ArUco order (clockwise in the
-    image), pixel centres at integers, in ``gray`` (the image ``camera`` describes: a crop needs
-    its principal point shifted); ``cells``: a marker's side in cells (bits + 2 border bits).
-    Returns the same shape.
-
-    Each edge: 20 points spaced along it (its ends near the corners skipped), at each the
-    sub-pixel position of the edge on a profile along its normal (13 bilinear samples over
-    +-0.75 cell, 2-5 px, so that neither the data bits inside nor the far side of the quiet zone
-    is reached): where the profile crosses the grey level halfway between its dark inner and
-    bright outer end (linear interpolation; of several crossings the steepest). The level
-    crossing, unlike the peak of a gradient of bilinear samples, does not lock to the pixel grid.
-    The points are undistorted (normalised coordinates, where the edges are straight), a line
-    is fitted by total least squares and refitted once without the points beyond 2 sigma.
-    Adjacent lines are intersected and the corners distorted back to px. A corner keeps its
-    input position when either of its edges fits badly (fewer than half the points, RMS >
-    ``max_rms`` px) or it would move more than ``max_shift`` px.
-    """
-    c_in = np.asarray(corners, dtype=np.float64)
-    c = c_in.reshape(-1, 4, 2)
-    m = c.shape[0]
-    if m == 0:
-        return c_in.copy()
-    start = c.reshape(-1, 2)                                   # edge 4k+i: corner i -> i + 1
-    end = np.roll(c, -1, axis=1).reshape(-1, 2)
-    vec = end - start
-    length = np.maximum(np.linalg.norm(vec, axis=1), 1e-9)
-    along = vec / length[:, None]
-    normal = np.column_stack([along[:, 1], -along[:, 0]])     # outward (clockwise corners, y down)
-    side = np.repeat(length.reshape(m, 4).mean(axis=1), 4)     # px, per edge: its marker's mean side
-    half = np.clip(0.75 * side / cells, 2.0, 5.0)              # px, profile half-length
-    skip = np.maximum(half + 1.0, 0.1 * side)                  # px, ends of the edge left out
-    u = np.linspace(0.0, 1.0, _EDGE_POINTS)
-    t = np.linspace(-1.0, 1.0, _PROFILE_SAMPLES)
-    step = 2.0 * half / (_PROFILE_SAMPLES - 1)                 # px
-    pos = skip[:, None] + u[None, :] * (length - 2.0 * skip)[:, None]          # (E, N) along
-    base = start[:, None, :] + along[:, None, :] * pos[..., None]               # (E, N, 2)
-    off = half[:, None] * t[None, :]                                            # (E, K) normal
-    px = base[:, :, None, :] + normal[:, None, None, :] * off[:, None, :, None]  # (E, N, K, 2)
-    values, inside = _bilinear(gray, px[..., 0], px[..., 1])
-    dark = values[..., :2].mean(axis=2)
-    bright = values[..., -2:].mean(axis=2)
-    level = 0.5 * (dark + bright)
-    rise = values[..., 1:] - values[..., :-1]
-    crossing = (values[..., :-1] <= level[..., None]) & (values[..., 1:] > level[..., None])
-    k = np.argmax(np.where(crossing, rise, -1.0), axis=2)
-    hit = np.take_along_axis(crossing, k[..., None], 2)[..., 0]
-    r = np.take_along_axis(rise, k[..., None], 2)[..., 0]
-    v0 = np.take_along_axis(values, k[..., None], 2)[..., 0]
-    ok = hit & (bright - dark >= _EDGE_MIN_CONTRAST) & np.all(inside, axis=2) & (length[:, None] >= 8.0)
-    frac = np.where(ok, (level - v0) / np.where(ok, r, 1.0), 0.0)
-    s = np.take_along_axis(off, np.minimum(k, _PROFILE_SAMPLES - 1), 1) + frac * step[:, None]
-    points = base + normal[:, None, :] * s[..., None]                           # (E, N, 2) px
-    if not np.any(ok):
-        return c_in.copy()
-    flat = points.reshape(-1, 2)
-    norm = np.zeros_like(flat)
-    sel = ok.reshape(-1)
-    norm[sel] = normalised_points(flat[sel], camera)
-    norm = norm.reshape(points.shape)
-    f = 0.5 * (camera.matrix[0, 0] + camera.matrix[1, 1])       # px per normalised unit
-    need = _EDGE_POINTS // 2
-    n1, d1, res = _fit_lines(norm, ok)
-    sigma = np.sqrt((res * res * ok).sum(axis=1) / np.maximum(ok.sum(axis=1), 1))
-    keep = ok & (np.abs(res) <= np.maximum(2.0 * sigma, 0.02 / f)[:, None])
-    n1, d1, res = _fit_lines(norm, keep)
-    rms = np.sqrt((res * res * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1)) * f
-    good = (keep.sum(axis=1) >= need) & (rms <= max_rms)                        # (E,)
-    # Corner j of a marker: edges j - 1 and j.
-    n1, d1, good = n1.reshape(m, 4, 2), d1.reshape(m, 4), good.reshape(m, 4)
-    na, da, ga = np.roll(n1, 1, axis=1), np.roll(d1, 1, axis=1), np.roll(good, 1, axis=1)
-    det = na[..., 0] * n1[..., 1] - na[..., 1] * n1[..., 0]
-    use = ga & good & (np.abs(det) > 1e-6)
-    det = np.where(use, det, 1.0)
-    x = (da * n1[..., 1] - d1 * na[..., 1]) / det
-    y = (na[..., 0] * d1 - n1[..., 0] * da) / det
-    out = c.copy()
-    if np.any(use):
-        moved = distorted_pixels(np.column_stack([x[use], y[use]]), camera)
-        shift = np.linalg.norm(moved - c[use], axis=1)
-        fine = np.all(np.isfinite(moved), axis=1) & (shift <= max_shift)
-        idx = np.argwhere(use)[fine]
-        out[idx[:, 0], idx[:, 1]] = moved[fine]
-    return out.reshape(c_in.shape)
-
-
-# --------------------------------------------------------------------------------------------
-# Results
-# --------------------------------------------------------------------------------------------
-
 class MarkerDetection(NamedTuple):
     """One station marker in one frame.
 
@@ -629,10 +176,6 @@ def published_markers(result: FrameResult, max_reprojection_error: float) -> Lis
                             int(round(100.0 * max(0.0, 1.0 - m.reprojection_error / max_reprojection_error))))
             for m in result.markers]
 
-
-# --------------------------------------------------------------------------------------------
-# Detector
-# --------------------------------------------------------------------------------------------
 
 def stations_dictionary(stations: StationDatabase, override: str = "") -> str:
     """The one dictionary to detect: ``override`` or the stations' common ``dictionary``."""
@@ -713,8 +256,7 @@ class MarkerDetector:
         ids = [int(i) for i in np.asarray(ids).reshape(-1)]
         if refine and self.params.corner_refinement == "edges" and self._camera is not None:
             # On the crop (corners back in its px), undistorted with the full image's camera.
-            crop_camera = CameraModel(self._camera.matrix - np.array([[0, 0, x0], [0, 0, y0], [0, 0, 0]]),
-                                      self._camera.distortion)
+            crop_camera = self._camera.crop(x0, y0, gray.shape[1], gray.shape[0])
             ours = [j for j, i in enumerate(ids) if self.stations.by_marker_id(i) is not None]
             if ours:
                 refined = refine_corners_edges(gray, np.array([c[j] for j in ours]) - (x0, y0),

@@ -1,7 +1,8 @@
-"""The camera detector's core (marker_detection) on synthetic renders of the station face.
+"""The camera pipeline (leela_docking.camera: images, model, pnp, corners, detector) on synthetic
+renders of the station face.
 
 The renderer below is deliberately tiny (one homography warp of a face texture, supersampled,
-optional blur and noise); it is not the simulator's renderer (sim/render.py).
+optional blur and noise); it is not the simulator's renderer (sim/render).
 """
 from __future__ import annotations
 
@@ -14,11 +15,13 @@ import pytest
 cv2 = pytest.importorskip("cv2")
 
 from leela_docking.geometry import Transform3D  # noqa: E402
-from leela_docking.marker_detection import (CameraInfoError, CameraModel, DetectorParams,  # noqa: E402
-                                            ImageError, MarkerDetector, PoseCandidates,
-                                            image_to_gray, marker_object_points, published_markers,
-                                            refine_corners_edges, resolve_ambiguity,
-                                            rotation_angle, upright_tilt)
+from leela_docking.camera.corners import refine_corners_edges  # noqa: E402
+from leela_docking.camera.detector import DetectorParams, MarkerDetector, published_markers  # noqa: E402
+from leela_docking.camera.images import ImageError, image_to_gray  # noqa: E402
+from leela_docking.camera.model import (CameraInfoError, CameraModel, rvec_tvec,  # noqa: E402
+                                        transform_from_rvec_tvec)
+from leela_docking.camera.pnp import (PoseCandidates, marker_object_points, resolve_ambiguity,  # noqa: E402
+                                      rotation_angle, upright_tilt)
 from leela_docking.station import StationDatabase  # noqa: E402
 from tolerances import ACOS_ZERO_DEG  # noqa: E402  (angles that are an acos at 1: see there)
 
@@ -124,8 +127,8 @@ def marker_truth(camera_T_station: Transform3D, marker_id: int) -> Transform3D:
 def test_config_file_matches_the_parameter_classes():
     import yaml
     from leela_docking.config import dataclass_from_params
-    from leela_docking.marker_detection import (DETECTOR_CHECKS, MARKER_DETECTOR_NODE_CHECKS,
-                                                MarkerDetectorNodeParams)
+    from leela_docking.camera.detector import (DETECTOR_CHECKS, MARKER_DETECTOR_NODE_CHECKS,
+                                               MarkerDetectorNodeParams)
     with open(os.path.join(CONFIG, "marker_detector.yaml")) as f:
         data = yaml.safe_load(f)
     detector = dataclass_from_params(DetectorParams, data.pop("detector"), "detector/", DETECTOR_CHECKS)
@@ -201,6 +204,53 @@ def test_camera_info_checks():
         CameraModel.from_camera_info(k, [0.1, 0.0, 0.0, 0.0], "equidistant")
     with pytest.raises(CameraInfoError, match="K must be"):
         CameraModel.from_camera_info(k[:8], [], "plumb_bob")
+
+
+WEBCAM = os.path.join(CONFIG, "camera_info.yaml")
+# Points in front of the camera (optical frame, m), in view out to the image corners.
+POINTS = np.array([[x * z, y * z, z] for x in (-0.55, 0.0, 0.5) for y in (-0.3, 0.1, 0.3) for z in (0.8, 1.5)])
+
+
+@pytest.mark.parametrize("camera", [CameraModel.from_yaml_file(WEBCAM), CAMERA], ids=["webcam", "ideal"])
+def test_camera_model_distorts_and_undistorts_what_it_projects(camera):
+    camera_T_station = view(1.0, 10.0)
+    in_station = np.array([camera_T_station.inverse().apply(p) for p in POINTS])
+    px = camera.project(camera_T_station, in_station)
+    normalised = POINTS[:, :2] / POINTS[:, 2:]
+    np.testing.assert_allclose(camera.distort(normalised), px, atol=1e-9)
+    np.testing.assert_allclose(camera.undistort(px), normalised, atol=1e-9)
+    assert camera.distorted == (camera is not CAMERA)
+    pinhole = CameraModel(camera.width, camera.height, camera.K)
+    assert (np.abs(px - pinhole.distort(normalised)).max() > 2.0) == camera.distorted    # the lens matters
+
+
+def test_a_cropped_camera_sees_the_same_points_shifted():
+    camera = CameraModel.from_yaml_file(WEBCAM)
+    crop = camera.crop(100, 40, 320, 240)
+    np.testing.assert_allclose(crop.project(Transform3D.identity(), POINTS),
+                               camera.project(Transform3D.identity(), POINTS) - (100, 40), atol=1e-9)
+    assert (crop.width, crop.height, crop.D) == (320, 240, camera.D)
+    assert crop.P[2] == camera.P[2] - 100 and crop.P[6] == camera.P[6] - 40
+
+
+def test_camera_model_is_a_read_only_value_and_its_yaml_reads_back():
+    camera = CameraModel.from_yaml_file(WEBCAM)
+    assert camera.camera_name == "leela_webcam" and len(camera.P) == 12 and camera.P[0] != camera.K[0]
+    assert CameraModel.from_calibration(camera.to_calibration()) == camera
+    assert hash(CameraModel.from_yaml_file(WEBCAM)) == hash(camera)      # a cache key (one renderer per camera)
+    assert camera != camera.crop(1, 0, 1280, 720)
+    with pytest.raises(ValueError):
+        camera.matrix[0, 0] = 1.0
+    ideal = CameraModel.from_fov(640, 480, 60.0)
+    assert ideal.P == ideal.K[:3] + (0.0,) + ideal.K[3:6] + (0.0, 0.0, 0.0, 1.0, 0.0)   # [K | 0]
+    assert ideal.horizontal_fov_deg == pytest.approx(60.0) and len(ideal.distortion) == 5
+
+
+def test_rvec_tvec_round_trip():
+    pose = view(0.8, 20.0, 5.0)
+    back = transform_from_rvec_tvec(*rvec_tvec(pose))
+    np.testing.assert_allclose(back.rotation, pose.rotation, atol=1e-12)
+    np.testing.assert_allclose(back.translation, pose.translation, atol=1e-12)
 
 
 def test_empty_image_and_size_mismatch_are_errors_not_crashes():
@@ -354,7 +404,7 @@ def test_upright_prior_poses_a_far_frontal_station_without_a_previous_frame():
         assert abs(math.degrees(station_yaw_error(s.camera_T_station, truth))) < 2.0
         assert np.linalg.norm(s.camera_T_station.translation - truth.translation) < 0.03
     # A constructed pitch-mirror pair around an upright truth: the levelled solution is the truth.
-    from leela_docking.marker_detection import levelled_solution
+    from leela_docking.camera.pnp import levelled_solution
     truth = _station_pitched(0.0, 7.0)
     obj = np.concatenate([np.array([STATION.marker(i).station_T_marker().apply(c)
                                     for c in marker_object_points(STATION.marker_size)]) for i in (0, 1, 2)])
