@@ -1,8 +1,18 @@
-"""XML-RPC calls to a ROS master or node with a time limit, shared by the bench scripts (a hung
-master or node must not hang a benchmark)."""
+"""What the ROS bench scripts share: a free port for their own master, and XML-RPC calls to a ROS
+master or node with a time limit (a hung master or node must not hang a benchmark)."""
 from __future__ import annotations
 
+import socket
 import xmlrpc.client
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (for ``roslaunch -p``)."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
 
 
 class TimeoutTransport(xmlrpc.client.Transport):

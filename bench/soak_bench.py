@@ -21,7 +21,6 @@ import json
 import os
 import queue
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -30,7 +29,7 @@ import time
 import xmlrpc.client
 from typing import Dict, List, Optional, Tuple
 
-from ros_xmlrpc import ros_call  # bench/ros_xmlrpc.py, beside this script
+from ros_xmlrpc import free_port, ros_call  # bench/ros_xmlrpc.py, beside this script
 
 from leela_docking.analysis import soak
 
@@ -117,14 +116,6 @@ class Sampler:
             tracker.observe(name, st, cycle, t)
         tracker.missing(names, cycle, t)
         return names
-
-
-def free_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def reader(stream, lines: "queue.Queue[Optional[str]]", log) -> None:

@@ -40,7 +40,6 @@ import os
 import random
 import re
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -50,7 +49,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from ros_xmlrpc import ros_call  # bench/ros_xmlrpc.py, beside this script
+from ros_xmlrpc import free_port, ros_call  # bench/ros_xmlrpc.py, beside this script
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 MAP_FILE = os.path.join(REPO, "config", "map", "room301.yaml")
@@ -69,14 +68,6 @@ MAX_SHOWN = 10
 
 
 # -- small helpers -----------------------------------------------------------------------------
-def free_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def xmlrpc_call(uri: str, method: str, *args, timeout: float = 5.0):
     """One XML-RPC call to ``uri`` as this bench (ros_xmlrpc.ros_call)."""
     return ros_call(uri, method, CALLER, *args, timeout=timeout)

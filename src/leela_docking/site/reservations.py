@@ -147,10 +147,7 @@ class StationReservations:
         disabled (STATION_DISABLED). NOT_HOLDER when another robot holds it or this robot holds
         another station."""
         with self._lock:
-            now = self._time(now)
-            self._check_robot(robot)
-            self._check_station(station)
-            self._sweep(now)
+            now = self._checked(robot, station, now)
             lease = self._leases.get(station)
             if lease is not None and lease.robot == robot:
                 return self._grant(robot, station, now, lease.granted)
@@ -170,10 +167,7 @@ class StationReservations:
     def release(self, robot: str, station: str, now: float) -> None:
         """``robot`` gives ``station`` back; NOT_HOLDER when it does not hold it (any more)."""
         with self._lock:
-            now = self._time(now)
-            self._check_robot(robot)
-            self._check_station(station)
-            self._sweep(now)
+            now = self._checked(robot, station, now)
             lease = self._leases.get(station)
             if lease is None or lease.robot != robot:
                 state = "free" if lease is None else f"held by robot '{lease.robot}'"
@@ -279,6 +273,15 @@ class StationReservations:
             if lease.robot == robot:
                 return lease
         return None
+
+    def _checked(self, robot: str, station: str, now: float) -> float:
+        """``now`` as a time, after checking robot and station and removing expired leases
+        (the start of renew and release; the lock is held)."""
+        now = self._time(now)
+        self._check_robot(robot)
+        self._check_station(station)
+        self._sweep(now)
+        return now
 
     def _sweep(self, now: float) -> None:
         for station, lease in list(self._leases.items()):
