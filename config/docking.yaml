@@ -1,35 +1,48 @@
 # Parameters of leela_docking_core (private namespace). Units: m, s, rad, m/s, rad/s.
 # Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.
+#
+# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
+# change a default there, not here (leela_docking/config_files.py names the classes).
+
 station: room301               # which station of config/stations.yaml to dock to
-control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4)
+base_frame: base_link
+control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
 use_mux: true                  # take the mux_cmdvel input while driving, hand it back after
 mux_service: mux_cmdvel/select
-mux_timeout: 5.0               # s to wait for the mux at a goal's start -> MUX_UNAVAILABLE
-mux_fallback_input: cmd_vel_nav  # handed back if the mux's previous input was already ours
-base_frame: base_link
-camera_tf_timeout: 1.0         # s to wait for the camera mount transform
+mux_timeout: 5.0               # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE
+mux_fallback_input: cmd_vel_nav # handed back if the mux's previous input was already ours
+camera_tf_timeout: 1.0         # s to wait for the camera mount transform (base_link <- camera)
 diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
-session_log: ""                # file for every docking-session input and output, as JSON lines, to
-                               #   replay them into the pure core (leela_docking.session_log); "" = off
+session_log: ""                # file for every docking-session input and output, as JSON lines,
+                               #   to replay them into the pure core (leela_docking.session_log);
+                               #   "" = off
 # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
 # UNDOCK that leaves it, the core renews the robot's reservation (README: Several robots).
-robot_name: ""                 # the robot's name there; "" = its tf_prefix, else "leela"
-station_manager: /station_manager  # the manager's namespace; "" = keep no reservation
+robot_name: ""                 # the robot's name at the station manager; "" = its tf_prefix,
+                               #   else "leela"
+station_manager: /station_manager # the manager's namespace; "" = keep no reservation
 lease_renew_period: 2.0        # s between renewals (well inside the manager's lease_timeout)
-tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose
+
+tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose (0..1]
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
-estimate_max_age: 30.0         # s without a detection after which the station estimate is dropped
+estimate_max_age: 30.0         # s without a detection after which the station estimate
+                               #   is dropped
 
 # Inputs are fresh or unsafe (ages on the ROS clock, from the message's arrival).
-obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
-endstop_max_age: 3.0           # s, older dock_endstop -> unknown (3 slow polls of dock_connector at 1 Hz)
+odometry_history: 3.0          # s of odometry kept to place camera frames in time
+marker_stamp_tolerance: 0.5    # s a detection's stamp may lie outside the odometry history
+                               #   (else dropped)
+marker_range_per_size: 80.0    # detections farther than this x marker side are dropped
+                               #   (50 mm: 4.0 m; Alvar in thesis Table 6.3: 2.5 m)
+obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones
+                               #   (5 scans at 10 Hz)
+endstop_max_age: 3.0           # s, older dock_endstop -> unknown
+                               #   (3 slow polls of dock_connector at 1 Hz)
 endstop_max_age_mating: 0.5    # s, the same while MATING (10 fast polls at 20 Hz)
 battery_max_age: 3.0           # s, older battery_state -> no charging current known
-mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives -> MUX_UNAVAILABLE
-odometry_history: 3.0          # s of odometry kept to place camera frames in time
-marker_stamp_tolerance: 0.5    # s a detection's stamp may lie outside the odometry history (else dropped)
-marker_range_per_size: 80.0    # detections farther than this x marker side are dropped (50 mm: 4.0 m)
+mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives
+                               #   (holds it) -> MUX_UNAVAILABLE
 rate_window: 5.0               # s over which diagnostics count detections per second
 
 # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
@@ -38,7 +51,7 @@ rate_window: 5.0               # s over which diagnostics count detections per s
 # "graceful" (not the thesis'; the default, chosen by docs/guidance_comparison.md): the smooth
 # control law below, arriving along the normal. The thesis' variants keep their thesis behaviour
 # with blind_time, blind_distance, reacquire_timeout and max_retries at 0.
-guidance: "graceful"
+guidance: graceful             # guidance variant, one of guidance.VARIANTS
 target_tolerance: 0.05         # m, 2a-3b: this near the target point T starts the final leg
 guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction and centre marker
 # guidance graceful: the smooth control law of Park and Kuipers (ICRA 2011), as Nav2's graceful
@@ -47,39 +60,47 @@ graceful_k_phi: 3.0            # 1, weight of the target's orientation in the re
 graceful_k_delta: 2.0          # 1, gain of the heading toward the reference heading
 graceful_beta: 0.4             # 1, how fast the speed falls with the path's curvature ...
 graceful_lambda: 2.0           # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
-graceful_final_distance: 0.10  # m before the mating point: the staging point on the normal ...
-graceful_handover_distance: 0.12  # m, ... this near which the final leg straight at the centre marker starts
+graceful_final_distance: 0.1   # m before the mating point: the staging point on the normal,
+                               #   where the final leg starts ...
+graceful_handover_distance: 0.12 # m, ... this near which the final leg (straight at the
+                                 #   centre marker) starts
 # The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
 # URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
 # the test loop do; setting robot_connector_x here stops the node with that message.
-search_angular_speed: 0.15     # rad/s, rotation while searching (<= 0.15: detection degrades above)
+search_angular_speed: 0.15     # rad/s, rotation while searching
+                               #   (<= 0.15: detection degrades above, SPEC 3)
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
-search_timeout: 120.0          # s of searching before STATION_NOT_FOUND (2 turns with their pauses: ~100 s)
+search_timeout: 120.0          # s of searching before STATION_NOT_FOUND
+                               #   (2 turns with their pauses: ~100 s)
 search_step: 0.5               # rad turned between two pauses of the search ...
-search_pause: 0.6              # s standing still: the real detector misses far, oblique markers in the
-                               #   motion blur of the turn (0: a steady turn, the thesis)
+search_pause: 0.6              # s standing still: the real detector misses far, oblique markers
+                               #   in the motion blur of the turn (0: a steady turn, the thesis)
 centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
 markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST ...
-blind_time: 8.0                # s, ... unless the approach may go on blind (on the odometry-carried
-blind_distance: 1.0            # m   estimate) this long and this far; 0: the thesis' rule
-reacquire_timeout: 10.0        # s of turning toward the estimated station before MARKERS_LOST (0: none)
-docking_timeout: 90.0          # s for the approach -> DOCKING_TIMEOUT
+blind_time: 8.0                # s, ... unless the approach may go on blind (on the
+                               #   odometry-carried estimate) this long ...
+blind_distance: 1.0            # m, ... and this far; 0: the thesis' rule
+reacquire_timeout: 10.0        # s of turning toward the estimated station before
+                               #   MARKERS_LOST (0: none, the thesis)
+docking_timeout: 90.0          # s for the approach to the mating start -> DOCKING_TIMEOUT
 mating_start_distance: 0.06    # m before contact where the approach turns into MATING
 mating_speed: 0.04             # m/s, forward speed while mating
 mating_timeout: 15.0           # s of mating without contact -> back off, MATING_TIMEOUT
-max_retries: 2                 # re-approaches after a bad alignment at the mating start or a mating
-                               #   timeout, before a failure is reported (0: none, the thesis)
-precontact_margin: 0.8         # 1: mating starts only if the plates are predicted within this share
-                               #   of the station's contact tolerances (else a retry, if any is left) ...
-precontact_yaw: 0.02           # rad, ... and the heading within this (0: precontact_margin x the
-                               #   station's contact_yaw_tolerance)
-retry_distance: 0.30           # m from the mating point the robot backs off to before it retries
-undock_distance: 0.50          # m to drive back when undocking
-undock_speed: 0.10             # m/s, backward speed
+max_retries: 2                 # re-approaches after a bad alignment at the mating start or
+                               #   a mating timeout, before a failure is reported
+                               #   (0: none, the thesis)
+precontact_margin: 0.8         # 1: mating starts only if the plates are predicted within
+                               #   this share of the station's contact tolerances
+                               #   (else a retry, if any is left) ...
+precontact_yaw: 0.02           # rad, ... and the heading within this (0: precontact_margin x
+                               #   the station's contact_yaw_tolerance)
+retry_distance: 0.3            # m from the mating point the robot backs off to before it retries
+undock_distance: 0.5           # m to drive back when undocking
+undock_speed: 0.1              # m/s, backward speed
 undock_timeout: 20.0           # s for the undock distance -> UNDOCK_TIMEOUT
 obstacle_timeout: 30.0         # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT
 odometry_timeout: 1.0          # s without odometry while active -> ODOMETRY_LOST
-cruise_speed: 0.10             # m/s, approach speed
+cruise_speed: 0.1              # m/s, forward speed of the approach
 min_speed: 0.03                # m/s, slowest approach speed (weak motors stall below)
 slowdown_distance: 0.25        # m before the mating start where the approach slows down
 heading_gain: 1.5              # 1/s, P gain on the heading error
@@ -88,14 +109,20 @@ turn_in_place_error: 0.35      # rad, turn without driving above this heading er
 max_linear_accel: 0.4          # m/s^2
 max_angular_accel: 1.5         # rad/s^2
 
-# No false success: contact must be plausible, and charging confirmed.
-contact_tolerance: 0.06        # m, plates this near the station's (by the estimate) for contact to count
-contact_heading_tolerance: 0.5 # rad, heading this near facing the station for contact to count
-contact_debounce: 2.0          # s closed without a break for contact to count with no recent estimate
-endstop_wait_timeout: 2.0      # s of a stale endstop while mating (robot stopped) -> CONNECTOR_UNAVAILABLE
+# Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.
+contact_tolerance: 0.06        # m, plates this near the station's (by the station estimate)
+                               #   for a contact to count
+contact_heading_tolerance: 0.5 # rad, heading this near facing the station for a contact to count
+contact_debounce: 2.0          # s closed without a break for a contact to count with no recent
+                               #   station estimate
+endstop_wait_timeout: 2.0      # s of an unknown (stale) endstop while mating (robot stopped)
+                               #   -> CONNECTOR_UNAVAILABLE
 require_charging: true         # docked = contact + charging current (false: contact alone)
-charging_current_threshold: 0.1  # A into the battery that counts as charging (dock_connector's too)
-charging_voltage_threshold: 13.2  # V only a charger gives the 12 V battery (a full one draws little current); 0 = off
+charging_current_threshold: 0.1 # A into the battery that counts as charging
+                                #   (dock_connector's threshold too)
+charging_voltage_threshold: 13.2 # V only a charger gives the 12 V battery (a full one draws
+                                 #   little current); 0 = off (charging current only)
 charge_timeout: 10.0           # s from contact to charging current -> NOT_CHARGING (robot stays)
 undock_when_not_docked: false  # true: UNDOCK drives back even with no contact, away from a station
-undock_docked_distance: 0.15   # m, with the endstop open: plates this near the station's count as docked
+undock_docked_distance: 0.15   # m, with the endstop open (no contact): plates this near the
+                               #   station's count as docked

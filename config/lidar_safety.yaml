@@ -27,39 +27,55 @@
 # the reading to the stop (a scan at 5.5-10 Hz, the core's 10 Hz loop) = 3 cm, plus braking
 # v^2 / 2 / 0.4 m/s^2 (max_linear_accel) = 1.3 cm: ~4.5 cm beyond the body in the direction of
 # travel.
-aD: 0.35          # m, dock zone front: the robot drives forward while approaching and mating;
-                  #    17 cm ahead of the body's front = the 4.5 cm stopping distance plus ~12 cm
-                  #    for something moving towards the robot (a foot at 0.4 m/s over those 0.3 s).
-                  #    Needs the mask (the face is nearer at contact). Anything beside the station
-                  #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also stops the
-                  #    mating: a wall behind a 0.20 m deep station is 0.38 m away, outside.
-bD: 0.25          # m, dock zone sides: turning in place (search, guidance 2a), the body's corners
-                  #    sweep a 0.228 m circle; 0.25 holds it beside, behind and (aD) ahead
-cD: 0.25          # m, dock zone back: the turning circle again; the robot never backs up while
-                  #    docking (the back-off after a failed mating uses the undock zone)
-aU: 0.17          # m, undock zone front, 1 cm short of the body's front (0.18 m): the robot backs
-                  #    away from what is in front (the station); only something over the body
-                  #    (a hand) is flagged. It also lets an aligned robot undock without the mask.
-bU: 0.20          # m, undock zone sides: 6 cm beside the body, the robot backs out straight
-cU: 0.45          # m, undock zone back: 27 cm behind the body while backing out at 0.10 m/s,
-                  #    the 4.5 cm stopping distance plus room for someone walking up behind
+#
+# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
+# change a default there, not here (leela_docking/config_files.py names the classes).
 
-mask_stations: true       # mask the known stations' returns out of both zones
-stations_file: ""         # stations to mask; "" = this package's config/stations.yaml (give it
-                          #   the file leela_docking_core reads, if another)
-station_mask_margin: 0.06 # m, each station body inflated by this much: amcl's few-cm localisation
-                          #   error (3-4 cm near the station), the A1's range noise (~1 %: 4 mm at
-                          #   0.4 m) and the mask's tf lag (<= 2 cm, mask_tf_max_age); obstacles
-                          #   within it of a station are not seen
-map_frame: map            # frame of the stations' poses (amcl's global frame)
-mask_tf_max_age: 0.2      # s, without map -> lidar at the scan's stamp the latest transform is
-                          #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm at
-                          #   0.10 m/s; older (localisation stalled) -> no mask, fail safe
+aD: 0.35                       # m, dock zone front (ahead of the lidar): the robot drives forward
+                               #    while approaching and mating; 17 cm ahead of the body's front =
+                               #    the 4.5 cm stopping distance plus ~12 cm for something moving
+                               #    towards the robot (a foot at 0.4 m/s over those 0.3 s). Needs the
+                               #    mask (the face is nearer at contact). Anything beside the station
+                               #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also
+                               #    stops the mating: a wall behind a 0.20 m deep station is 0.38 m
+                               #    away, outside.
+bD: 0.25                       # m, dock zone sides (left and right): turning in place (search,
+                               #    guidance 2a), the body's corners sweep a 0.228 m circle; 0.25
+                               #    holds it beside, behind and (aD) ahead
+cD: 0.25                       # m, dock zone back (behind the lidar): the turning circle again; the
+                               #    robot never backs up while docking (the back-off after a failed
+                               #    mating uses the undock zone)
+aU: 0.17                       # m, undock zone front, 1 cm short of the body's front (0.18 m): the
+                               #    robot backs away from what is in front (the station); only
+                               #    something over the body (a hand) is flagged. It also lets an
+                               #    aligned robot undock without the mask.
+bU: 0.2                        # m, undock zone sides: 6 cm beside the body, the robot backs out
+                               #    straight
+cU: 0.45                       # m, undock zone back: 27 cm behind the body while backing out at
+                               #    0.10 m/s, the 4.5 cm stopping distance plus room for someone
+                               #    walking up behind
 
-scan_timeout: 0.5   # s without a usable scan (none, or only rejected ones) -> 3, both zones
-                    #   (fail safe); the RPLidar A1 scans at 5.5-10 Hz, so ~3 scans missed
-silence_rate: 10.0  # Hz, rate of the 3s published while the lidar is silent (the core's 10 Hz)
-base_frame: base_link
-max_tilt: 0.1       # rad, a lidar tilted more than this from level is warned about (the zones use
-                    #   its beams' directions projected onto the floor)
-publish_zones: true # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones, for rviz
+scan_timeout: 0.5              # s without a usable scan (none, or only rejected ones) -> 3, both
+                               #   zones (fail safe); the RPLidar A1 scans at 5.5-10 Hz, so ~3 scans
+                               #   missed
+silence_rate: 10.0             # Hz, rate of the 3s published while the lidar is silent (the core's
+                               #   10 Hz)
+base_frame: base_link          # the robot frame whose axes (x forward, y left) the zones' sides
+                               #   follow
+max_tilt: 0.1                  # rad, a lidar tilted more than this from level is warned about (the
+                               #   zones use its beams' directions projected onto the floor)
+publish_zones: true            # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
+                               #   for rviz
+
+mask_stations: true            # mask the known stations' returns out of both zones
+stations_file: ""              # stations to mask; "" = this package's config/stations.yaml (give it
+                               #   the file leela_docking_core reads, if another)
+station_mask_margin: 0.06      # m, each station body inflated by this much: amcl's few-cm
+                               #   localisation error (3-4 cm near the station), the A1's range
+                               #   noise (~1 %: 4 mm at 0.4 m) and the mask's tf lag (<= 2 cm,
+                               #   mask_tf_max_age); obstacles within it of a station are not
+                               #   seen
+map_frame: map                 # frame of the stations' poses (amcl's global frame)
+mask_tf_max_age: 0.2           # s, without map -> lidar at the scan's stamp the latest transform is
+                               #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm
+                               #   at 0.10 m/s; older (localisation stalled) -> no mask, fail safe

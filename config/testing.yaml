@@ -1,7 +1,11 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
+#
+# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
+# change a default there, not here (leela_docking/config_files.py names the classes).
+
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
 mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one
-                               #   docking goal where the robot stands (bench/verify's ROS runs)
+                               #   docking goal where the robot stands (bench/verify --ros runs)
 # The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
 # E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
 # list of [x, y, yaw] (m, m, rad, map) here is used instead.
@@ -20,8 +24,9 @@ full_voltage: 13.4             # V, battery voltage at or above which ...
 full_current: 0.2              # A, ... a charge current at or below this means full
 seed: 0                        # random choice of the far point
 station: room301
-station_manager: ""            # "" = dock at station every cycle; else the station manager's namespace
-                               #   (/station_manager): each cycle reserves the best free station
+station_manager: ""            # "" = dock at station every cycle; else the station manager's
+                               #   namespace (/station_manager): at the far point each cycle
+                               #   reserves the best free station there for robot_name
 robot_name: ""                 # the robot's name there; "" = its tf_prefix, else "leela"
 # The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
 server_timeout: 60.0           # s to wait for move_base and leela_docking
@@ -32,6 +37,6 @@ docking_timeout: 240.0         # s per docking goal
 # The record's alignment at contact is the ground truth's where base_pose_ground_truth is
 # published (simulation), else the docking core's station estimate (tf odom -> station_estimate).
 results_jsonl: ""
-record_source: robot           # robot | ros (the ROS simulation sets ros)
+record_source: robot           # the records' source: robot | ros (the ROS simulation sets ros)
 record_suite: thesis           # the protocol followed: a suite of config/verification/
 record_group: ""               # its part (thesis: station1_B, station2_DEF); launch files set it

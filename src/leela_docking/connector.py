@@ -285,23 +285,36 @@ class SupplyHealth(enum.IntEnum):
 
 @dataclass
 class ConnectorParams:
-    """Parameters of the dock_connector node (config/dock_connector.yaml)."""
+    """Parameters of the dock_connector node. The defaults, with their units, are written to
+    config/dock_connector.yaml from here (leela_docking.config_files)."""
 
-    port: str = "/dev/usbDock"          # serial device (the udev symlink, thesis 7.5)
-    baud: int = 115200                  # bit/s
+    port: str = "/dev/usbDock"          # serial device: the udev symlink of the CP2102 BR_DOCK_01
+                                        #   (thesis 7.5)
+    baud: int = 115200                  # bit/s (the thesis does not give it; the firmware must match)
     slow_rate: float = 1.0              # Hz, polling while not docking
-    fast_rate: float = 20.0             # Hz, polling while DOCKING_STATION or MATING
-    silence_timeout: float = 2.5        # s without a good frame -> no contact, values stale
-    reconnect_interval: float = 2.0     # s between attempts to (re)open the port
-    charging_current_threshold: float = 0.1  # A, contact and more current -> CHARGING
-    warn_throttle: float = 5.0          # s, at most one warning of each kind per this period
-    design_capacity: float = 7.2        # Ah, 12 V 7.2 Ah lead-acid battery (SPEC 1)
-    battery_frame: str = "base_link"    # frame_id of sensor_msgs/BatteryState
-    adc_reference: float = 5.0
-    adc_counts: int = 1024
-    divider_ratio: float = 4.0
-    current_sensitivity: float = 0.185
-    current_zero_offset: float = 2.5
+    fast_rate: float = 20.0             # Hz, polling while docking_state is DOCKING_STATION (2) or
+                                        #   MATING (3)
+    silence_timeout: float = 2.5        # s without a valid answer -> endstop False (no contact),
+                                        #   battery not present (values stale); must exceed one slow
+                                        #   period, 1/slow_rate
+    reconnect_interval: float = 2.0     # s between attempts to (re)open a missing or failed port
+    charging_current_threshold: float = 0.1  # A, contact and more current than this -> BatteryState
+                                             #   CHARGING
+    warn_throttle: float = 5.0          # s, at most one warning of a kind (bad frames, open errors)
+                                        #   per period
+    design_capacity: float = 7.2        # Ah, the 12 V 7.2 Ah lead-acid battery (SPEC 1;
+                                        #   BatteryState.design_capacity)
+    battery_frame: str = "base_link"    # frame_id of battery_state (sensor_msgs/BatteryState)
+    # ADC scaling of the raw 10-bit readings (0..1023):
+    #   battery V = raw * adc_reference / adc_counts * divider_ratio
+    #   battery A = (raw * adc_reference / adc_counts - current_zero_offset) / current_sensitivity
+    #   (+ = into the battery; a negative sensitivity flips a sensor mounted the other way round)
+    adc_reference: float = 5.0          # V, ADC reference voltage
+    adc_counts: int = 1024              # 1, counts per adc_reference (AVR: ADC = Vin * 1024 / Vref)
+    divider_ratio: float = 4.0          # 1, (R1 + R2) / R2 of the battery voltage divider: 20 V full
+                                        #   scale
+    current_sensitivity: float = 0.185  # V/A, current sensor output slope (ACS712-05B)
+    current_zero_offset: float = 2.5    # V, current sensor output at 0 A
 
     def scaling(self) -> AdcScaling:
         return AdcScaling(self.adc_reference, self.adc_counts, self.divider_ratio,

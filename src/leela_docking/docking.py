@@ -42,68 +42,94 @@ MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME}
 
 @dataclass
 class DockingParams:
-    """Parameters of the state machine. Units: m, s, rad, m/s, rad/s. Defaults: config/docking.yaml."""
+    """Parameters of the state machine. Units: m, s, rad, m/s, rad/s. Their defaults, units and
+    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
 
+    # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
+    # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
+    # marker in view; "3a" an arc to T tangent to the normal; "3b" as 3a with T as far out as possible;
+    # "graceful" (not the thesis'; the default, chosen by docs/guidance_comparison.md): the smooth
+    # control law below, arriving along the normal. The thesis' variants keep their thesis behaviour
+    # with blind_time, blind_distance, reacquire_timeout and max_retries at 0.
     guidance: str = "graceful"            # guidance variant, one of guidance.VARIANTS
-    target_tolerance: float = 0.05        # m, variants 2a-3b: this near T starts the final leg
-    guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle driving direction vs centre marker
-    graceful_k_phi: float = 3.0           # 1, graceful: weight of the target's orientation
-    graceful_k_delta: float = 2.0         # 1, graceful: gain toward the reference heading
-    graceful_beta: float = 0.4            # 1, graceful: speed fall with curvature ...
-    graceful_lambda: float = 2.0          # 1, graceful: ... and its sharpness
-    graceful_final_distance: float = 0.10  # m, graceful: final leg from this far before mating
-    graceful_handover_distance: float = 0.12  # m, graceful: this near the staging point the final leg starts
+    target_tolerance: float = 0.05        # m, 2a-3b: this near the target point T starts the final leg
+    guidance_view_angle: float = 0.4      # rad, 2b/3b: max angle between driving direction and centre marker
+    # guidance graceful: the smooth control law of Park and Kuipers (ICRA 2011), as Nav2's graceful
+    # controller and opennav_docking use it, with their default gains.
+    graceful_k_phi: float = 3.0           # 1, weight of the target's orientation in the reference heading
+    graceful_k_delta: float = 2.0         # 1, gain of the heading toward the reference heading
+    graceful_beta: float = 0.4            # 1, how fast the speed falls with the path's curvature ...
+    graceful_lambda: float = 2.0          # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
+    graceful_final_distance: float = 0.10  # m before the mating point: the staging point on the normal,
+                                          #   where the final leg starts ...
+    graceful_handover_distance: float = 0.12  # m, ... this near which the final leg (straight at the
+                                          #   centre marker) starts
     # m, robot contact plates ahead of base_link: not a parameter, the URDF's connector_joint
-    # (robot_model; from_params takes it from the robot geometry it is given)
+    # (robot_model; from_params takes it from the robot geometry it is given). It is not written to
+    # config/docking.yaml (MOVED_PARAMETERS); the comment below the field is, in its place.
     robot_connector_x: float = field(default_factory=default_connector_x)
-    search_angular_speed: float = 0.15    # rad/s, turn rate while searching (<= 0.15, SPEC 3)
+    # The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
+    # URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
+    # the test loop do; setting robot_connector_x here stops the node with that message.
+    search_angular_speed: float = 0.15    # rad/s, rotation while searching
+                                          #   (<= 0.15: detection degrades above, SPEC 3)
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
     search_timeout: float = 120.0         # s of searching before STATION_NOT_FOUND
-    search_step: float = 0.5              # rad turned between the search's pauses ...
-    search_pause: float = 0.6             # s, ... standing still: motion blur hides far, oblique
-                                          #   markers from the real detector (0: a steady turn, the thesis)
-    centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen this long
-    markers_lost_timeout: float = 1.5     # s without any station marker -> MARKERS_LOST ...
-    blind_time: float = 8.0               # s, ... unless the approach may go on blind this long on
-    blind_distance: float = 1.0           # m, ... the odometry-carried estimate and this far (0: the thesis)
+                                          #   (2 turns with their pauses: ~100 s)
+    search_step: float = 0.5              # rad turned between two pauses of the search ...
+    search_pause: float = 0.6             # s standing still: the real detector misses far, oblique markers
+                                          #   in the motion blur of the turn (0: a steady turn, the thesis)
+    centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen for this long
+    markers_lost_timeout: float = 1.5     # s without any station marker mid-approach -> MARKERS_LOST ...
+    blind_time: float = 8.0               # s, ... unless the approach may go on blind (on the
+                                          #   odometry-carried estimate) this long ...
+    blind_distance: float = 1.0           # m, ... and this far; 0: the thesis' rule
     reacquire_timeout: float = 10.0       # s of turning toward the estimated station before
                                           #   MARKERS_LOST (0: none, the thesis)
-    docking_timeout: float = 90.0         # s for the approach to the mating start
-    mating_start_distance: float = 0.06   # m before contact where the approach becomes MATING
-    mating_speed: float = 0.04            # m/s forward while mating
-    mating_timeout: float = 15.0          # s of mating before the back-off and MATING_TIMEOUT
-    max_retries: int = 2                  # re-approaches after a bad alignment or a mating timeout
-                                          #   before a failure is reported (0: none, the thesis)
-    precontact_margin: float = 0.8        # 1, mating starts only if the predicted plates' offset is
-                                          #   within this share of the station's contact tolerances
-    precontact_yaw: float = 0.02          # rad, mating starts only if the predicted heading error is
-                                          #   within this (0: precontact_margin x the station's tolerance)
-    retry_distance: float = 0.30          # m from the mating point the robot backs off to, to retry
+    docking_timeout: float = 90.0         # s for the approach to the mating start -> DOCKING_TIMEOUT
+    mating_start_distance: float = 0.06   # m before contact where the approach turns into MATING
+    mating_speed: float = 0.04            # m/s, forward speed while mating
+    mating_timeout: float = 15.0          # s of mating without contact -> back off, MATING_TIMEOUT
+    max_retries: int = 2                  # re-approaches after a bad alignment at the mating start or
+                                          #   a mating timeout, before a failure is reported
+                                          #   (0: none, the thesis)
+    precontact_margin: float = 0.8        # 1: mating starts only if the plates are predicted within
+                                          #   this share of the station's contact tolerances
+                                          #   (else a retry, if any is left) ...
+    precontact_yaw: float = 0.02          # rad, ... and the heading within this (0: precontact_margin x
+                                          #   the station's contact_yaw_tolerance)
+    retry_distance: float = 0.30          # m from the mating point the robot backs off to before it retries
     undock_distance: float = 0.50         # m to drive back when undocking
-    undock_speed: float = 0.10            # m/s backward
-    undock_timeout: float = 20.0          # s for the undock distance
-    obstacle_timeout: float = 30.0        # s of waiting for an obstacle to clear
-    odometry_timeout: float = 1.0         # s without odometry -> ODOMETRY_LOST
-    cruise_speed: float = 0.10            # m/s forward speed of the approach
-    min_speed: float = 0.03               # m/s slowest forward speed while approaching
-    slowdown_distance: float = 0.25       # m before the mating start where the approach slows
-    heading_gain: float = 1.5             # 1/s
+    undock_speed: float = 0.10            # m/s, backward speed
+    undock_timeout: float = 20.0          # s for the undock distance -> UNDOCK_TIMEOUT
+    obstacle_timeout: float = 30.0        # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT
+    odometry_timeout: float = 1.0         # s without odometry while active -> ODOMETRY_LOST
+    cruise_speed: float = 0.10            # m/s, forward speed of the approach
+    min_speed: float = 0.03               # m/s, slowest approach speed (weak motors stall below)
+    slowdown_distance: float = 0.25       # m before the mating start where the approach slows down
+    heading_gain: float = 1.5             # 1/s, P gain on the heading error
     max_angular_speed: float = 0.5        # rad/s
-    turn_in_place_error: float = 0.35     # rad
+    turn_in_place_error: float = 0.35     # rad, turn without driving above this heading error
     max_linear_accel: float = 0.4         # m/s^2
     max_angular_accel: float = 1.5        # rad/s^2
-    # Contact and charging (no false success: issue 7).
-    contact_tolerance: float = 0.06       # m, connector this near the station's plates for a contact to count
+
+    # Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.
+    contact_tolerance: float = 0.06       # m, plates this near the station's (by the station estimate)
+                                          #   for a contact to count
     contact_heading_tolerance: float = 0.5  # rad, heading this near facing the station for a contact to count
-    contact_debounce: float = 2.0         # s an endstop must stay closed to count with no station estimate
-    endstop_wait_timeout: float = 2.0     # s of an unknown (stale) endstop while mating -> CONNECTOR_UNAVAILABLE
-    require_charging: bool = True         # contact counts as docked only once charging current flows
+    contact_debounce: float = 2.0         # s closed without a break for a contact to count with no recent
+                                          #   station estimate
+    endstop_wait_timeout: float = 2.0     # s of an unknown (stale) endstop while mating (robot stopped)
+                                          #   -> CONNECTOR_UNAVAILABLE
+    require_charging: bool = True         # docked = contact + charging current (false: contact alone)
     charging_current_threshold: float = 0.1  # A into the battery that counts as charging
-    charging_voltage_threshold: float = 13.2  # V at the battery that only a charger gives (a full
-                                          # battery draws little current); 0 = current only
-    charge_timeout: float = 10.0          # s from contact to charging current -> NOT_CHARGING
-    undock_when_not_docked: bool = False  # true: UNDOCK drives back even with no contact, far from a station
-    undock_docked_distance: float = 0.15  # m, without contact: connector this near the plates counts as docked
+                                          #   (dock_connector's threshold too)
+    charging_voltage_threshold: float = 13.2  # V only a charger gives the 12 V battery (a full one draws
+                                          #   little current); 0 = off (charging current only)
+    charge_timeout: float = 10.0          # s from contact to charging current -> NOT_CHARGING (robot stays)
+    undock_when_not_docked: bool = False  # true: UNDOCK drives back even with no contact, away from a station
+    undock_docked_distance: float = 0.15  # m, with the endstop open (no contact): plates this near the
+                                          #   station's count as docked
 
     @staticmethod
     def from_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None) -> "DockingParams":

@@ -362,26 +362,57 @@ class ScanMonitor:
 
 @dataclass
 class LidarSafetyParams:
-    """Parameters of the lidarSafety node (m, s, Hz, rad). Defaults and reasons:
-    config/lidar_safety.yaml."""
+    """Parameters of the lidarSafety node (m, s, Hz, rad). The defaults, with their units and
+    reasons, are written to config/lidar_safety.yaml from here (leela_docking.config_files)."""
 
-    aD: float = 0.35              # dock zone: front side ahead of the lidar
-    bD: float = 0.25              # dock zone: left and right sides
-    cD: float = 0.25              # dock zone: back side behind the lidar
-    aU: float = 0.17              # undock zone: front side
-    bU: float = 0.20              # undock zone: left and right sides
-    cU: float = 0.45              # undock zone: back side
-    scan_timeout: float = 0.5     # s without a usable scan -> 3 (both zones), fail safe
-    silence_rate: float = 10.0    # Hz, rate of the 3s published while the lidar is silent
-    base_frame: str = "base_link"
-    max_tilt: float = 0.1         # rad, a lidar tilted more than this from level is warned about
-    publish_zones: bool = True    # visualization_msgs/Marker of both rectangles on ~zones
-    mask_stations: bool = True    # leave the known stations' returns out of the zones
-    stations_file: str = ""       # stations to mask ("" = the package's config/stations.yaml)
-    station_mask_margin: float = 0.06  # m, each station body inflated by this much
-    map_frame: str = "map"        # frame of the stations' poses
-    mask_tf_max_age: float = 0.2  # s, the latest map -> lidar transform used when none at the
-                                  #   scan's stamp, if at most this far from it; else no mask
+    aD: float = 0.35              # m, dock zone front (ahead of the lidar): the robot drives forward
+                                  #    while approaching and mating; 17 cm ahead of the body's front =
+                                  #    the 4.5 cm stopping distance plus ~12 cm for something moving
+                                  #    towards the robot (a foot at 0.4 m/s over those 0.3 s). Needs the
+                                  #    mask (the face is nearer at contact). Anything beside the station
+                                  #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also
+                                  #    stops the mating: a wall behind a 0.20 m deep station is 0.38 m
+                                  #    away, outside.
+    bD: float = 0.25              # m, dock zone sides (left and right): turning in place (search,
+                                  #    guidance 2a), the body's corners sweep a 0.228 m circle; 0.25
+                                  #    holds it beside, behind and (aD) ahead
+    cD: float = 0.25              # m, dock zone back (behind the lidar): the turning circle again; the
+                                  #    robot never backs up while docking (the back-off after a failed
+                                  #    mating uses the undock zone)
+    aU: float = 0.17              # m, undock zone front, 1 cm short of the body's front (0.18 m): the
+                                  #    robot backs away from what is in front (the station); only
+                                  #    something over the body (a hand) is flagged. It also lets an
+                                  #    aligned robot undock without the mask.
+    bU: float = 0.20              # m, undock zone sides: 6 cm beside the body, the robot backs out
+                                  #    straight
+    cU: float = 0.45              # m, undock zone back: 27 cm behind the body while backing out at
+                                  #    0.10 m/s, the 4.5 cm stopping distance plus room for someone
+                                  #    walking up behind
+
+    scan_timeout: float = 0.5     # s without a usable scan (none, or only rejected ones) -> 3, both
+                                  #   zones (fail safe); the RPLidar A1 scans at 5.5-10 Hz, so ~3 scans
+                                  #   missed
+    silence_rate: float = 10.0    # Hz, rate of the 3s published while the lidar is silent (the core's
+                                  #   10 Hz)
+    base_frame: str = "base_link"  # the robot frame whose axes (x forward, y left) the zones' sides
+                                   #   follow
+    max_tilt: float = 0.1         # rad, a lidar tilted more than this from level is warned about (the
+                                  #   zones use its beams' directions projected onto the floor)
+    publish_zones: bool = True    # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
+                                  #   for rviz
+
+    mask_stations: bool = True    # mask the known stations' returns out of both zones
+    stations_file: str = ""       # stations to mask; "" = this package's config/stations.yaml (give it
+                                  #   the file leela_docking_core reads, if another)
+    station_mask_margin: float = 0.06  # m, each station body inflated by this much: amcl's few-cm
+                                       #   localisation error (3-4 cm near the station), the A1's range
+                                       #   noise (~1 %: 4 mm at 0.4 m) and the mask's tf lag (<= 2 cm,
+                                       #   mask_tf_max_age); obstacles within it of a station are not
+                                       #   seen
+    map_frame: str = "map"        # frame of the stations' poses (amcl's global frame)
+    mask_tf_max_age: float = 0.2  # s, without map -> lidar at the scan's stamp the latest transform is
+                                  #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm
+                                  #   at 0.10 m/s; older (localisation stalled) -> no mask, fail safe
 
     @staticmethod
     def from_params(source, prefix: str = "") -> "LidarSafetyParams":

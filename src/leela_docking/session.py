@@ -39,41 +39,56 @@ from .station import Station, StationDatabase
 
 @dataclass
 class CoreNodeParams:
-    """leela_docking_core's ROS-side parameters (topics, services, rates). Defaults: config/docking.yaml."""
+    """leela_docking_core's ROS-side parameters (topics, services, rates). Their defaults, units and
+    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
 
-    stations_file: str = ""               # default: config/stations.yaml of this package
-    station: str = "room301"              # name of the station to dock to
+    stations_file: str = ""               # set by the launch file; default: config/stations.yaml here
+    station: str = "room301"              # which station of config/stations.yaml to dock to
     base_frame: str = "base_link"
-    control_rate: float = 10.0            # Hz (thesis 7.3.4: 10 Hz)
-    use_mux: bool = True                  # select our input on the mux while driving
+    control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
+    use_mux: bool = True                  # take the mux_cmdvel input while driving, hand it back after
     mux_service: str = "mux_cmdvel/select"
-    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start
-    mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was ours
-    camera_tf_timeout: float = 1.0        # s to wait for base_link <- camera frame
-    diagnostic_period: float = 1.0        # s between diagnostics messages
-    session_log: str = ""                 # file to write every session input and output to ("" = none)
-    robot_name: str = ""                  # the robot's name at the station manager ("" = its tf_prefix, else "leela")
-    station_manager: str = "/station_manager"  # the manager's namespace ("" = no reservations kept)
-    lease_renew_period: float = 2.0       # s between renewals of the reserved station's lease
+    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE
+    mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was already ours
+    camera_tf_timeout: float = 1.0        # s to wait for the camera mount transform (base_link <- camera)
+    diagnostic_period: float = 1.0        # s between diagnostics (state, input ages, drops, mux owner)
+    session_log: str = ""                 # file for every docking-session input and output, as JSON lines,
+                                          #   to replay them into the pure core (leela_docking.session_log);
+                                          #   "" = off
+    # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
+    # UNDOCK that leaves it, the core renews the robot's reservation (README: Several robots).
+    robot_name: str = ""                  # the robot's name at the station manager; "" = its tf_prefix,
+                                          #   else "leela"
+    station_manager: str = "/station_manager"  # the manager's namespace; "" = keep no reservation
+    lease_renew_period: float = 2.0       # s between renewals (well inside the manager's lease_timeout)
 
 
 @dataclass
 class SessionParams:
-    """Input freshness, plausibility and the station filter. Units: s, m. Defaults: config/docking.yaml."""
+    """Input freshness, plausibility and the station filter. Units: s, m. Their defaults, units and
+    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
 
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
     tracker_reset_angle: float = 0.35     # rad, likewise for its heading
-    estimate_max_age: float = 30.0        # s without a detection after which the station estimate is dropped
+    estimate_max_age: float = 30.0        # s without a detection after which the station estimate
+                                          #   is dropped
+
+    # Inputs are fresh or unsafe (ages on the ROS clock, from the message's arrival).
     odometry_history: float = 3.0         # s of odometry kept to place camera frames in time
-    marker_stamp_tolerance: float = 0.5   # s a detection may lie outside the odometry history
-    marker_range_per_size: float = 80.0   # detection range / marker side (50 mm -> 4.0 m; Table 6.3: 2.5 m)
-    obstacle_max_age: float = 0.5         # s: older obstacle_detected -> obstacle in both zones (5 scans at 10 Hz)
-    endstop_max_age: float = 3.0          # s: older dock_endstop -> unknown (3 slow polls at 1 Hz)
-    endstop_max_age_mating: float = 0.5   # s, the same while MATING (dock_connector polls at 20 Hz)
-    battery_max_age: float = 3.0          # s: older battery_state -> no charging current known
-    mux_lost_timeout: float = 0.5         # s the mux may be unreachable while we hold it -> MUX_UNAVAILABLE
-    rate_window: float = 5.0              # s over which detections per second are counted
+    marker_stamp_tolerance: float = 0.5   # s a detection's stamp may lie outside the odometry history
+                                          #   (else dropped)
+    marker_range_per_size: float = 80.0   # detections farther than this x marker side are dropped
+                                          #   (50 mm: 4.0 m; Alvar in thesis Table 6.3: 2.5 m)
+    obstacle_max_age: float = 0.5         # s, older obstacle_detected -> obstacle in both zones
+                                          #   (5 scans at 10 Hz)
+    endstop_max_age: float = 3.0          # s, older dock_endstop -> unknown
+                                          #   (3 slow polls of dock_connector at 1 Hz)
+    endstop_max_age_mating: float = 0.5   # s, the same while MATING (10 fast polls at 20 Hz)
+    battery_max_age: float = 3.0          # s, older battery_state -> no charging current known
+    mux_lost_timeout: float = 0.5         # s the mux may be unreachable while the core drives
+                                          #   (holds it) -> MUX_UNAVAILABLE
+    rate_window: float = 5.0              # s over which diagnostics count detections per second
 
 
 def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None

@@ -34,41 +34,53 @@ RECORD_SOURCES = tuple(s for s in SOURCES if s != "lockstep")   # the test loop 
 
 @dataclass
 class TestingParams:
-    """Parameters of leela_docking_testing (config/testing.yaml)."""
+    """Parameters of leela_docking_testing. Their defaults, units and meanings are written to
+    config/testing.yaml from here (leela_docking.config_files)."""
 
     __test__ = False                   # not a pytest test class, whatever its name
 
-    cycles: int = 3                    # cycles to run; 0 runs forever
-    mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock;
-                                       #   dock: one docking goal where the robot stands (bench/verify --ros)
-    # [x, y, yaw] in map, one at random per cycle; [] = the room's far points of `station`
-    # (config/rooms.yaml): its first, or all of them with `triple`
+    cycles: int = 3                    # dock -> charge -> undock cycles; 0 runs forever
+    mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock; dock: one
+                                       #   docking goal where the robot stands (bench/verify --ros runs)
+    # The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
+    # E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
+    # list of [x, y, yaw] (m, m, rad, map) here is used instead.
     far_points: list = field(default_factory=list)
-    triple: bool = False
-    rooms_file: str = ""               # "" = the package's config/rooms.yaml
+    triple: bool = False               # all the room's far points of the station, not just its first
+    rooms_file: str = ""               # "" = this package's config/rooms.yaml
     room: str = ""                     # "" = its first room
-    charge_until: str = "time"         # time: stand charge_time; full: until the battery is full
+    # The charge step (4): "time" stands charge_time s in the station (the thesis' fixed timer);
+    # "full" waits for a full battery on battery_state, at most charge_timeout s: status FULL, or the
+    # charge current tapered to full_current or less at full_voltage or more (a CC-CV charger at the
+    # end of its constant-voltage phase). An unfinished charge is recorded; the robot undocks anyway.
+    charge_until: str = "time"         # time | full
     charge_time: float = 5.0           # s standing in the station (thesis verification: 90 s)
-    charge_timeout: float = 28800.0    # s, longest wait for a full battery (charge_until: full)
-    full_voltage: float = 13.4         # V, with full_current: a full battery on a CC-CV charger ...
-    full_current: float = 0.2          # A, ... tapers below this at above full_voltage
-    seed: int = 0                      # random choice of far point
-    stations_file: str = ""
+    charge_timeout: float = 28800.0    # s, longest wait for a full battery (from 20 %: ~6.5 h in simulation)
+    full_voltage: float = 13.4         # V, battery voltage at or above which ...
+    full_current: float = 0.2          # A, ... a charge current at or below this means full
+    seed: int = 0                      # random choice of the far point
+    stations_file: str = ""            # set by the launch file; default: config/stations.yaml here
     station: str = "room301"
-    # "" = dock at `station` every cycle; else the station manager's namespace: at the far point
-    # each cycle reserves the best free station there for `robot_name` ("" = the tf_prefix)
-    station_manager: str = ""
-    robot_name: str = ""
-    # m, for the alignment at contact: not a parameter (TESTING_MOVED), the URDF's connector_joint
+    station_manager: str = ""          # "" = dock at station every cycle; else the station manager's
+                                       #   namespace (/station_manager): at the far point each cycle
+                                       #   reserves the best free station there for robot_name
+    robot_name: str = ""               # the robot's name there; "" = its tf_prefix, else "leela"
+    # m, for the alignment at contact: not a parameter (TESTING_MOVED), the URDF's connector_joint.
+    # It is not written to config/testing.yaml; the comment below the field is, in its place.
     robot_connector_x: float = field(default_factory=default_connector_x)
-    server_timeout: float = 60.0       # s
-    move_base_timeout: float = 120.0   # s
-    docking_timeout: float = 240.0     # s
+    # The alignment at contact uses the robot's plates from the URDF (connector_joint, robot_description).
+    server_timeout: float = 60.0       # s to wait for move_base and leela_docking
+    move_base_timeout: float = 120.0   # s per move_base goal
+    docking_timeout: float = 240.0     # s per docking goal
     results_file: str = ""             # if set, a JSON file with every cycle and the summary
-    results_jsonl: str = ""            # if set, each cycle appended as a bench/verify record
-    record_source: str = "robot"       # the records' source: robot, or ros (the ROS simulation)
-    record_suite: str = "thesis"       # the records' suite: the protocol followed
-    record_group: str = ""             # the records' group (thesis: station1_B, station2_DEF)
+    # Each cycle as a bench/verify run record, appended as one JSON line to results_jsonl (empty:
+    # none; relative paths are relative to the node's working directory, ROS_HOME under roslaunch).
+    # The record's alignment at contact is the ground truth's where base_pose_ground_truth is
+    # published (simulation), else the docking core's station estimate (tf odom -> station_estimate).
+    results_jsonl: str = ""
+    record_source: str = "robot"       # the records' source: robot | ros (the ROS simulation sets ros)
+    record_suite: str = "thesis"       # the protocol followed: a suite of config/verification/
+    record_group: str = ""             # its part (thesis: station1_B, station2_DEF); launch files set it
 
 
 def check_far_points(points) -> Optional[str]:

@@ -58,14 +58,19 @@ class NonFiniteCommandError(ValueError):
 
 @dataclass(frozen=True)
 class WatchdogParams:
-    """Parameters of the cmd_vel_watchdog node (config/cmd_vel_watchdog.yaml)."""
+    """Parameters of the cmd_vel_watchdog node. The defaults, with their units, are written to
+    config/cmd_vel_watchdog.yaml from here (leela_docking.config_files)."""
 
-    timeout: float = 0.3        # s, a command older than this is stale -> zero
-    check_rate: float = 20.0    # Hz, staleness checks; the zero is repeated at this rate
-    warn_throttle: float = 5.0  # s, at most one warning of a kind per this period
-    # A dead or hung docking core must not keep the mux: teleop and move_base would be masked.
-    release_after: float = 2.0  # s of silence on the mux output while it selects release_input
-                                #   -> select fallback_input (0 = never)
+    timeout: float = 0.3        # s, a command older than this is stale: zero is commanded
+    check_rate: float = 20.0    # Hz, staleness checks; while stale the zero is repeated at this rate
+                                #   (a dropped message or a restarted motor driver still gets it)
+    warn_throttle: float = 5.0  # s, at most one warning of a kind (timeouts, rejected commands) per
+                                #   period
+    # A dead or hung docking core keeps the mux on its input and would mask teleop and move_base:
+    # when the mux output has been silent this long while it selects release_input, the watchdog
+    # selects fallback_input (the core, if it comes back, ends its goal MUX_UNAVAILABLE).
+    release_after: float = 2.0  # s of silence on the mux output (the core publishes at 10 Hz while
+                                #   it holds the mux); 0 = never
     release_input: str = "cmd_vel_docking"  # the mux input taken over by the docking core
     fallback_input: str = "cmd_vel_nav"     # the mux input handed back to
     mux_service: str = "mux_cmdvel/select"  # topic_tools mux's select service

@@ -58,19 +58,28 @@ class ChargerPhase(enum.Enum):
 @dataclass
 class BatteryParams:
     """The battery, the robot's load and the station's charger (config/simulation.yaml
-    ``leela_simulator/battery``; the connector emulator's ``--battery NAME=VALUE``)."""
+    ``leela_simulator/battery``, written from here; the connector emulator's ``--battery
+    NAME=VALUE``)."""
 
+    # The 12 V 7.2 Ah lead-acid battery (thesis 5.1) and the station's CC-CV charger
+    # (leela_docking/sim/battery.py): open-circuit voltage linear in the state of charge (soc),
+    # V = E(soc) + I * R while discharging, + I * polarization / (1 - soc + 0.01) more while
+    # charging; the charger feeds the robot's load and the battery, at most charge_current, until
+    # the voltage reaches charge_voltage, then tapers; at end_current it floats at float_voltage.
+    # It charges only while the endstop is closed (and the charger is enabled). Current + = into
+    # the battery. The same model answers for the connector emulator (nodes/dock_connector_emulator).
     capacity: float = 7.2              # Ah, rated capacity (thesis 5.1: 12 V 7.2 Ah lead battery)
     initial_soc: float = 0.8           # 1, state of charge at start, 0..1 (12.6 V at rest)
-    empty_voltage: float = 11.8        # V, open-circuit voltage at 0 % (12 V SLA rest tables)
+    empty_voltage: float = 11.8        # V, open-circuit voltage at 0 % (12 V SLA rest-voltage tables)
     full_voltage: float = 12.8         # V, open-circuit voltage at 100 %
     internal_resistance: float = 0.025  # ohm, ohmic resistance (7 Ah SLA blocks: ~20-30 mOhm)
     polarization: float = 0.5          # ohm, charge overpotential scale: V += I * this / (1 - soc + 0.01)
-    load_current: float = 0.5          # A, the robot's electronics at rest (TK1, lidar, router: ~6 W)
-    charge_current: float = 2.0        # A, charger output limit (SLA 7.2 Ah: initial current <= 0.3 C = 2.16 A)
-    charge_voltage: float = 14.4       # V, charger voltage limit in constant voltage (SLA cycle use 14.4-15.0 V)
-    end_current: float = 0.15          # A, battery current that ends constant voltage: charge complete (~0.02 C)
-    float_voltage: float = 13.6        # V, held once complete (SLA standby use 13.5-13.8 V)
+    load_current: float = 0.5          # A, the robot's electronics at rest (Jetson TK1, lidar, router: ~6 W)
+    charge_current: float = 2.0        # A, charger output limit (7.2 Ah SLA: initial current at most
+                                       #   0.3 C = 2.16 A)
+    charge_voltage: float = 14.4       # V, constant-voltage limit (SLA cycle use: 14.4-15.0 V)
+    end_current: float = 0.15          # A, battery current that completes the charge, ending CV (~0.02 C)
+    float_voltage: float = 13.6        # V, held after completion (SLA standby use: 13.5-13.8 V)
     max_step: float = 1.0              # s, longest integration step of the state of charge
 
 

@@ -39,23 +39,30 @@ DETECTION_RANGE_TABLE: Tuple[Tuple[float, float, float], ...] = (
 
 @dataclass
 class CameraParams:
-    """Camera and detector model (degrees where named, otherwise SI)."""
+    """Camera and detector model (degrees where named, otherwise SI; config/simulation.yaml
+    ``fake_marker/camera``, written from here)."""
 
     horizontal_fov_deg: float = 60.0        # deg, full horizontal field of view (720p webcam)
     vertical_fov_deg: float = 36.0          # deg, full vertical field of view
-    max_view_angle_deg: float = 80.0        # deg, marker normal vs ray to the camera (thesis 6)
-    require_all_corners: bool = True        # all four corners in the image (else only the centre)
-    range_scale: float = 1.0                # 1, multiplies Table 6.3's d_max (worse light < 1)
-    position_noise_along: float = 0.004     # 1/m, sigma along the view ray = k * d^2 (m)
-    position_noise_lateral: float = 0.0015  # 1/m, sigma across the view ray = k * d^2 (m)
-    position_noise_floor: float = 0.001     # m, sigma added (in quadrature) at every distance
-    rotation_noise_deg: float = 1.0         # deg, sigma of the rotation about each marker axis ...
-    rotation_noise_deg_per_m: float = 3.0   # deg/m, ... plus this much per metre of distance
-    dropout: float = 0.03                   # 1, probability that a visible marker is missed
-    blur_angular_speed: float = 0.15        # rad/s, camera yaw rate above which detection degrades
+    max_view_angle_deg: float = 80.0        # deg, max angle marker normal vs ray to the camera (thesis 6)
+    require_all_corners: bool = True        # true: all four corners in the image; false: the centre only
+    range_scale: float = 1.0                # 1, multiplies Table 6.3's d_max (d_min stays; worse light < 1)
+    # Position noise sigma = k * d^2 (m, d = camera-marker distance in m): 4 mm along and
+    # 1.5 mm across the view ray at 1 m (thesis: distance error < 1 cm under 1 m).
+    position_noise_along: float = 0.004     # 1/m, k along the view ray
+    position_noise_lateral: float = 0.0015  # 1/m, k across the view ray
+    position_noise_floor: float = 0.001     # m, sigma added in quadrature at every distance (pixel noise)
+    # Rotation noise sigma about each marker axis = a + b * d (deg): 2.5 deg at 0.5 m, 7 deg at
+    # 2 m (thesis: ~5 deg near, > 10 deg far for one 50 mm marker; kept milder so the
+    # three-marker fusion can still dock).
+    rotation_noise_deg: float = 1.0         # deg, a: the sigma at 0 m ...
+    rotation_noise_deg_per_m: float = 3.0   # deg/m, b: ... plus this much per metre of distance
+    dropout: float = 0.03                   # 1, probability that a visible marker is missed in a frame
+    blur_angular_speed: float = 0.15        # rad/s, camera turn rate above which detection degrades
     blur_dropout_per_rad_s: float = 2.0     # 1/(rad/s), extra dropout per rad/s above that rate
-    # The real camera sits a little off its calibrated mount (URDF): one error per run, drawn
-    # from these sigmas, which no filter removes - the main source of lateral error at contact.
+    # The real camera sits a little off its calibrated mount (URDF): one error per run drawn
+    # from these sigmas (seeded); no filter removes it: it is the main source of lateral error
+    # at contact.
     mount_yaw_error_deg: float = 0.5        # deg, sigma of the camera's yaw off its nominal mount
     mount_lateral_error: float = 0.002      # m, sigma of its sideways offset
 

@@ -19,13 +19,16 @@ from ..geometry import Pose2D, is_finite, wrap_angle
 
 @dataclass
 class MotorParams:
-    """Motor model parameters (SI units)."""
+    """Motor model parameters (SI units; config/simulation.yaml ``leela_simulator/motor``, written
+    from here)."""
 
-    time_constant: float = 0.15             # s, first-order lag of v and w (0 = none)
+    time_constant: float = 0.15             # s, first-order lag of the executed v and w (0 = none)
     max_linear_speed: float = 0.6           # m/s, |v| limit
     max_angular_speed: float = 2.0          # rad/s, |w| limit
     max_linear_acceleration: float = 1.0    # m/s^2, |dv/dt| limit
     max_angular_acceleration: float = 4.0   # rad/s^2, |dw/dt| limit
+    # Slip noise on the executed velocity (the ground truth); odometry does not see it, and
+    # map->odom absorbs the drift (perfect localization). A robot standing still does not drift.
     linear_noise: float = 0.02              # 1, sigma of the executed v as a fraction of |v|
     angular_noise: float = 0.02             # 1, sigma of the executed w as a fraction of |w|
     angular_noise_per_speed: float = 0.02   # rad/s per m/s, extra sigma of w while driving

@@ -47,19 +47,26 @@ INF = float("inf")
 class LidarParams:
     """Sensor model of the simulated lidar and fixed extra obstacles (SI units; degrees where
     named). The room's walls are the room's (config/rooms.yaml), the stations' boxes their
-    bodies (config/stations.yaml)."""
+    bodies (config/stations.yaml). Defaults are written to config/simulation.yaml
+    (``leela_simulator/lidar``) from here."""
 
+    # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,
+    # angle_max pi, 355..362 beams a scan, each cast a little off its nominal angle. It sees the
+    # room's walls (config/rooms.yaml), one box per station (its body in config/stations.yaml,
+    # face_width x depth; the front side = the marker face) and the obstacles below or on
+    # /simulator/obstacles (visualization_msgs/Marker, at run time). The robot's body is below the
+    # scan plane and not in the world. Nothing here stops the robot: it is sensed only.
     beams_min: int = 355                # 1, fewest beams of a scan (the A1: about 360 a turn)
     beams_max: int = 362                # 1, most beams of a scan (drawn uniformly per scan)
     angle_jitter_deg: float = 0.1       # deg, sigma of each beam's true angle off its nominal one
-    range_min: float = 0.15             # m, nearer surfaces read -inf
+    range_min: float = 0.15             # m, nearer surfaces read -inf (REP-117: too close)
     range_max: float = 12.0             # m, nothing hit within it reads +inf
     range_noise: float = 0.001          # m, sigma of the range noise at 0 m ...
-    range_noise_fraction: float = 0.005  # 1, ... plus this fraction of the range
+    range_noise_fraction: float = 0.005  # 1, ... plus this fraction of the range (A1: ~1 % accuracy)
     dropout: float = 0.01               # 1, probability of a missing reading (+inf) per beam
-    grazing_angle_deg: float = 80.0     # deg, incidence beyond which readings may drop out ...
-    grazing_dropout: float = 0.5        # 1, ... with this probability
-    # Extra fixed boxes in the map: [x, y, yaw, length, width] each (m, m, rad, m, m).
+    grazing_angle_deg: float = 80.0     # deg, incidence from the surface normal beyond which ...
+    grazing_dropout: float = 0.5        # 1, ... a reading drops out with this probability
+    # Extra fixed boxes in the map: [[x, y, yaw, length, width], ...] (m, m, rad, m, m).
     obstacles: List[List[float]] = field(default_factory=list)
 
 

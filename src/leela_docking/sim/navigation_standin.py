@@ -20,7 +20,8 @@ from ..geometry import Pose2D, wrap_angle
 
 @dataclass
 class NavigationParams:
-    """Goal-driving parameters (SI units; degrees where named)."""
+    """Goal-driving parameters (SI units; degrees where named; config/simulation.yaml
+    ``fake_move_base/navigation``, written from here)."""
 
     max_linear_speed: float = 0.4       # m/s, cruise speed
     min_linear_speed: float = 0.05      # m/s, slowest forward speed while driving
@@ -29,8 +30,9 @@ class NavigationParams:
     linear_gain: float = 1.0            # 1/s, v = gain * distance (before limits)
     angular_gain: float = 2.0           # 1/s, w = gain * heading error (before limits)
     turn_in_place_angle: float = 0.5    # rad, heading error above which the robot turns in place
-    xy_tolerance: float = 0.03          # m, position tolerance at the (perturbed) goal
-    yaw_tolerance: float = 0.035        # rad, heading tolerance at the (perturbed) goal
+    xy_tolerance: float = 0.03          # m, position tolerance at the aim point (the perturbed goal)
+    yaw_tolerance: float = 0.035        # rad, heading tolerance at the aim point (the perturbed goal)
+    # Aim offset like move_base's imprecision (thesis 7.3.3: 5-10 cm, < 5 deg).
     position_sigma: float = 0.04        # m, sigma of the aim offset per axis
     yaw_sigma_deg: float = 2.0          # deg, sigma of the aim offset in yaw
 

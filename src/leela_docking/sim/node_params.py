@@ -26,24 +26,34 @@ NAN = float("nan")
 
 @dataclass
 class SimulatorNodeParams:
-    sim_step: float = 0.02           # s, physics step (sim time)
+    """Step, rates, frames, seed and charger switch of leela_simulator (its private namespace); its
+    sub-namespaces are the model dataclasses (``NODES``). The defaults are written to
+    config/simulation.yaml from here (``leela_docking.config_files``)."""
+
+    # stations_file: set by the launch file (default: this package's config/stations.yaml)
+    # initial_station: name of the station whose approach point is the initial pose (default: the
+    #   first one in stations_file). initial_x, initial_y (m, map) and initial_yaw (rad, map)
+    #   override it when given (the launch file passes its x, y, yaw args when they are not empty).
+    # rooms_file, room: the room the robot and the stations are in (default: this package's
+    #   config/rooms.yaml, its first room), checked against the stations at start.
+    sim_step: float = 0.02           # sim s, physics step
     real_time_factor: float = 4.0    # 1, sim seconds per wall second
-    odom_rate: float = 50.0          # Hz (sim time), /odom, tf and ground truth
-    endstop_rate: float = 20.0       # Hz (sim time), /dock_endstop
-    seed: int = 0                    # random seed of the motor noise
+    odom_rate: float = 50.0          # Hz (sim), /odom, /base_pose_ground_truth and tf
+    endstop_rate: float = 20.0       # Hz (sim), /dock_endstop
+    seed: int = 0                    # 1, random seed of the motor noise
     initial_x: float = NAN           # m, map; NaN (unset) = the approach point of initial_station
     initial_y: float = NAN           # m, map
     initial_yaw: float = NAN         # rad, map
     map_frame: str = "map"
     odom_frame: str = "odom"
     base_frame: str = "base_link"
-    scan_rate: float = 10.0          # Hz (sim time), /scan of the simulated lidar; 0 = no lidar
-    laser_frame: str = "laser"       # frame_id of /scan; its mounting from robot_description
-    battery_rate: float = 5.0        # Hz (sim time), battery_state; 0 = not published
-    battery_frame: str = "base_link" # frame_id of battery_state (as dock_connector's)
-    charger_enabled: bool = True     # the station's charger delivers at contact (at start;
-                                     #   the topic simulator/charger_enabled changes it)
-
+    scan_rate: float = 10.0          # Hz (sim), /scan of the simulated RPLidar A1 (0 = no lidar)
+    laser_frame: str = "laser"       # frame_id of /scan; its mounting in base_frame is read once from
+                                     #   /robot_description (config/leela.urdf: laser_joint)
+    battery_rate: float = 5.0        # Hz (sim), /battery_state (sensor_msgs/BatteryState; 0 = none)
+    battery_frame: str = "base_link" # frame_id of /battery_state (as dock_connector's battery_frame)
+    charger_enabled: bool = True     # the station's charger delivers at contact (at start; the topic
+                                     #   simulator/charger_enabled, std_msgs/Bool, changes it at run time)
 
 ROBOT_KEYS = ("name", "station", "x", "y", "yaw")
 
@@ -95,8 +105,12 @@ SIMULATOR_CHECKS = {
 
 @dataclass
 class FakeMarkerNodeParams:
-    rate: float = 14.0               # Hz (sim time), camera frame rate (thesis: 14 Hz webcam)
-    seed: int = 0                    # random seed of the detection noise and dropouts
+    """Rate, seed and frames of fake_marker (its private namespace); defaults are written to
+    config/simulation.yaml from here."""
+
+    # stations_file: set by the launch file (default: this package's config/stations.yaml)
+    rate: float = 14.0               # Hz (sim), camera frame rate (thesis: 14 Hz webcam)
+    seed: int = 0                    # 1, random seed of the detection noise and dropouts
     map_frame: str = "map"
     base_frame: str = "base_link"
     camera_frame: str = "camera_optical_frame"
@@ -107,10 +121,13 @@ FAKE_MARKER_CHECKS = {"rate": in_range(0, 100, low_open=True)}
 
 @dataclass
 class FakeMoveBaseNodeParams:
-    control_rate: float = 10.0     # Hz (sim time), cmd_vel_nav rate while a goal is active
-    time_limit: float = 60.0       # s (sim time), abort a goal not reached by then
+    """Rate, time limit, seed and frames of fake_move_base (its private namespace); defaults are
+    written to config/simulation.yaml from here."""
+
+    control_rate: float = 10.0     # Hz (sim), cmd_vel_nav while a goal is active
+    time_limit: float = 60.0       # sim s, abort a goal not reached by then
     fail_first_goals: int = 0      # 1, abort this many goals first (tests of retries)
-    seed: int = 0                  # random seed of the aim offsets
+    seed: int = 0                  # 1, random seed of the aim offsets
     map_frame: str = "map"
     base_frame: str = "base_link"
 

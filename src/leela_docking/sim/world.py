@@ -27,7 +27,10 @@ class WorldParams:
     simulator takes it from the URDF (robot_model), as the docking core does."""
 
     robot_connector_x: float = field(default_factory=default_connector_x)  # m, robot plates ahead of base_link
-    contact_distance: float = 0.005   # m, plates closer than this to the face touch
+    # The robot's plates ahead of base_link come from /robot_description (config/leela.urdf:
+    # connector_joint), as for the docking core; each station's face blocks the robot across its
+    # face_width (config/stations.yaml). Neither is a parameter here.
+    contact_distance: float = 0.005   # m, plates within this of the station face touch
 
 
 # Former parameters of leela_simulator/world, and where their values live now.

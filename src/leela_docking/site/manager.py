@@ -24,20 +24,32 @@ from .reservations import Lease, ReservationCode, ReservationError, StationReser
 
 @dataclass
 class StationManagerParams:
-    """nodes/station_manager's parameters (private). Defaults: config/station_manager.yaml."""
+    """nodes/station_manager's parameters (private). The defaults and these comments are written to
+    config/station_manager.yaml from here (config_files)."""
 
-    stations_file: str = ""               # default: config/stations.yaml of this package
-    robots: List[str] = field(default_factory=lambda: ["leela"])   # the site's robots (their names)
-    lease_timeout: float = 15.0           # s a lease lasts without a renew
+    stations_file: str = ""               # set by the launch file; default: config/stations.yaml of this
+                                          #   package
+    robots: List[str] = field(default_factory=lambda: ["leela"])   # the site's robots: their names
+                                          #   (namespaces, e.g. [leela1, leela2]); a single robot in
+                                          #   the root namespace is "leela"
+    lease_timeout: float = 15.0           # s a reservation lasts without a renew (the docking core renews
+                                          #   every 2 s): after it a silent (dead) robot's station is free
     disabled: List[str] = field(default_factory=list)              # stations out of service at start
-    save_state: bool = True               # save the leases in state_file on every change, restore at start
-    state_file: str = "station_reservations.json"  # relative: to ROS_HOME (~/.ros)
-    map_file: str = ""                    # a map_server YAML to load at start ("" = wait for the map topic)
-    robot_radius: float = 0.0             # m, the robots' turning circle on the map (0: the URDF's)
-    planning_resolution: float = 0.10     # m, cell of the path search on the map
-    unknown_is_free: bool = False         # unknown map cells count as free for the path search
-    update_period: float = 0.5            # s between lease expiry checks
-    map_frame: str = "map"                # frame of the stations' poses (rviz markers)
+                                          #   (under repair); at run time: the ~set_enabled service
+    save_state: bool = True               # save the leases in state_file on every change and restore
+                                          #   them at start (false: a restart forgets them; the holders'
+                                          #   renewals re-create them)
+    state_file: str = "station_reservations.json"  # where (relative: to ROS_HOME, ~/.ros)
+    map_file: str = ""                    # a map_server YAML (+ its pgm) loaded at start; "" = only the
+                                          #   map topic (map_server's /map; either way a map on the
+                                          #   topic replaces it)
+    robot_radius: float = 0.0             # m, the robots' turning circle for the path search (0: from
+                                          #   /robot_description, else this package's URDF)
+    planning_resolution: float = 0.10     # m, cell of the path search on /map (path lengths to the
+                                          #   approach points)
+    unknown_is_free: bool = False         # unknown map cells count as free in the path search
+    update_period: float = 0.5            # s between checks for expired leases
+    map_frame: str = "map"                # frame of the stations' poses (the rviz markers)
 
 
 def name_list(allow_empty: bool):

@@ -1,5 +1,5 @@
-"""The renderer's parameters (config/camera_renderer.yaml) and those of nodes/camera_renderer,
-here so a unit test can check the YAML against them."""
+"""The renderer's parameters and those of nodes/camera_renderer: their defaults are written to
+config/camera_renderer.yaml from here (``leela_docking.config_files``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,28 +12,39 @@ from ...station import body_home
 
 @dataclass
 class RenderParams:
-    """Scene, lighting and camera effects (config/camera_renderer.yaml). Reflectances are
-    linear (0 black .. 1 white); grey levels are of the 8-bit output."""
+    """Scene, lighting and camera effects (config/camera_renderer.yaml ``camera_renderer/render``,
+    written from here). Reflectances are linear (0 black .. 1 white); grey levels are of the
+    8-bit output."""
 
+    # Markers: "" draws each station's own dictionary (config/stations.yaml), which the detector
+    # reads too; a cv2.aruco name here overrides it for experiments.
     dictionary: str = ""                 # cv2.aruco dictionary; "" = each station's own
     marker_border_bits: int = 1          # cells, black border of each marker pattern
-    quiet_zone: float = 0.01             # m, white margin around each marker's black square
+    quiet_zone: float = 0.01             # m, white margin around each marker's (50 mm) black square
+    # The stations' boxes (face_width x depth x height) and the walls behind them (wall_gap) are
+    # each station's own, in config/stations.yaml.
     face_reflectance: float = 0.35       # 1, station face and body (grey)
     marker_white: float = 0.85           # 1, paper white
     marker_black: float = 0.04           # 1, printed black
-    clutter: int = 14                    # number of posters/stains/boxes painted on walls and floor
-    seed: int = 0                        # textures; the per-frame noise uses seed + 1
-    light_gain: float = 1.0              # 1, global illumination (x exposure: >1 saturates)
+    clutter: int = 14                    # 1, number of posters, sockets, boxes, stains, papers and cables
+                                         #   painted on the walls and the floor
+    seed: int = 0                        # 1, textures; the per-frame noise uses seed + 1
+    # Light: illumination = light_gain * (1 + gradient . p), p in the map (m).
+    light_gain: float = 1.0              # 1, global illumination (with the exposure: > 1 saturates whites)
     light_gradient_x: float = 0.05       # 1/m, relative change of illumination along map x
     light_gradient_y: float = -0.08      # 1/m, ... along map y
-    light_gradient_z: float = -0.15      # 1/m, ... with height (lamps, shadow under desks)
+    light_gradient_z: float = -0.15      # 1/m, ... with height: darker up the wall (lamps, desk shadows)
     vignetting: float = 0.25             # 1, relative light loss at the image corners
-    gamma: float = 2.2                   # 1, output = 255 * (gain * linear)^(1/gamma), clipped at 255
+    gamma: float = 2.2                   # 1, output = 255 * (light * reflectance)^(1/gamma), clipped at 255
+    # Motion blur: the frame integrates the exposure; at 0.15 rad/s a 20 ms exposure smears 4 px.
     exposure_time: float = 0.02          # s, motion blur integrates over this
+    # Sensor noise, sigma^2 = noise_sigma^2 + shot_noise * grey level.
     noise_sigma: float = 2.0             # grey levels, gaussian (read) noise
     shot_noise: float = 0.06             # grey levels, variance added per grey level of signal
-    supersample: int = 2                 # 1, face region rendered this many times finer, then averaged ...
-    supersample_below: float = 50.0      # px, ... while the largest marker side is shorter than this
+    # Cost: the face region only is rendered finely; the background at 1/background_scale.
+    supersample: int = 2                 # 1, subsamples per pixel side (face region, then averaged)
+                                         #   while the markers are small ...
+    supersample_below: float = 50.0      # px, ... i.e. while the largest marker side is shorter than this
     background_scale: int = 2            # 1, background rendered at 1/scale resolution
 
 
@@ -77,15 +88,18 @@ def check_params(params: RenderParams) -> None:
 
 @dataclass
 class CameraRendererNodeParams:
-    """Rate, encoding, frames and camera mount of nodes/camera_renderer (its private namespace)."""
+    """Rate, encoding, frames and camera mount of nodes/camera_renderer (its private namespace,
+    config/camera_renderer.yaml ``camera_renderer``, written from here)."""
 
-    rate: float = 14.0                    # Hz (sim time), frame rate (thesis: 14 Hz webcam)
+    # stations_file: set by the launch file (default: this package's config/stations.yaml)
+    rate: float = 14.0                    # Hz (sim), frame rate (thesis: 14 Hz webcam)
     encoding: str = "bgr8"                # bgr8 (a webcam) or mono8
-    map_frame: str = "map"                # ground truth: map -> base_link is the true pose here
+    map_frame: str = "map"                # the simulator's map -> base_link is the ground truth
     base_frame: str = "base_link"
     camera_frame: str = "camera_optical_frame"
-    camera_info_file: str = ""            # "" = this package's config/camera_info.yaml
-    # The real camera sits a little off its calibrated mount (as fake_marker's camera/mount_*).
+    camera_info_file: str = ""            # "" = this package's config/camera_info.yaml (as the detector's)
+    # The real camera sits a little off its calibrated mount: one error per run, drawn from these
+    # sigmas (as fake_marker's camera/mount_*); it shows as lateral error at contact.
     mount_yaw_error_deg: float = 0.5      # deg, sigma of the camera's yaw off the nominal mount
     mount_lateral_error: float = 0.002    # m, sigma of its sideways offset
     mount_seed: int = 0                   # 1, seed of the mount error drawn once at start

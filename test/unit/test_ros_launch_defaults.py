@@ -1,0 +1,65 @@
+"""The launch files restate no default: every node parameter they set (an arg forwarded with
+<param>, or a YAML file they load) equals the parameter dataclass's default, but for the few
+they set on purpose (named below with why). So a default changed in its dataclass cannot be
+overridden unseen by an arg's old default in a launch file."""
+import pytest
+
+from leela_docking.config_files import PARAM_FILES
+from leela_docking.param_yaml import defaults_of
+
+launch_files = pytest.importorskip("test_ros_launch_files")
+
+FILES = {spec.name: defaults_of(spec) for spec in PARAM_FILES}
+SIMULATION = FILES["simulation.yaml"]
+NODE_DEFAULTS = {     # node name -> its private parameters' defaults
+    "leela_docking_core": FILES["docking.yaml"],
+    "cmd_vel_watchdog": FILES["cmd_vel_watchdog.yaml"],
+    "lidarSafety": FILES["lidar_safety.yaml"],
+    "dock_connector": FILES["dock_connector.yaml"],
+    "marker_detector": FILES["marker_detector.yaml"],
+    "station_manager": FILES["station_manager.yaml"],
+    "leela_docking_testing": FILES["testing.yaml"],
+    "leela_simulator": SIMULATION["leela_simulator"],
+    "fake_marker": SIMULATION["fake_marker"],
+    "fake_move_base": SIMULATION["fake_move_base"],
+    "camera_renderer": FILES["camera_renderer.yaml"]["camera_renderer"],
+}
+ON_PURPOSE = {
+    "stations_file", "map_file",              # package paths, known only to roslaunch ($(find))
+    "initial_station", "robots", "far_points", "station", "station_manager",   # the scenario
+    "seed", "mount_seed", "render/seed",       # each simulated node its own random stream
+    "results_file", "record_source", "record_group",                          # the run record
+    "save_state",                              # a simulation keeps no reservations on disk
+    "real_time_factor",                        # the rendered camera runs at 1x
+}
+LAUNCHES = [("leela_docking_301.launch",), ("leela_docking_simulation.launch", "headless:=true"),
+            ("leela_docking_simulation.launch", "headless:=true", "camera:=rendered"),
+            ("leela_docking_simulation.launch", "headless:=true", "robots:=2"),
+            ("leela_docking_site.launch",)]
+
+
+def _flat(values, prefix=""):
+    for key, value in values.items():
+        if isinstance(value, dict):
+            yield from _flat(value, prefix + key + "/")
+        else:
+            yield prefix + key, value
+
+
+@pytest.mark.parametrize("launch", LAUNCHES, ids=" ".join)
+def test_launch_files_set_no_parameter_to_other_than_its_default_unless_on_purpose(launch):
+    config, _ = launch_files.load(*launch)
+    checked, drifted = 0, []
+    for node in config.nodes:
+        if node.name not in NODE_DEFAULTS:
+            continue
+        defaults = dict(_flat(NODE_DEFAULTS[node.name]))
+        private = node.namespace + node.name + "/"
+        for name, param in config.params.items():
+            key = name[len(private):] if name.startswith(private) else None
+            if key in defaults and key not in ON_PURPOSE:
+                checked += 1
+                if param.value != defaults[key]:
+                    drifted.append(f"{name} = {param.value!r} (default {defaults[key]!r})")
+    assert checked >= 10, "the launch file set no node parameter this test knows"
+    assert not drifted, "launch file values that differ from the dataclass defaults: " + "; ".join(drifted)
