@@ -69,31 +69,21 @@ def field_comments(cls) -> Dict[str, FieldComments]:
             row, column = token.start
             comments[row] = (column, token.string[1:], not lines[row - 1][:column].strip())
     first = classdef.body[0]
-    previous_end = first.end_lineno if _is_docstring(first) else classdef.lineno
-    previous_column = None
+    done = first.end_lineno if _is_docstring(first) else classdef.lineno   # last line accounted for
     result: Dict[str, FieldComments] = {}
-    pending_trailing: List[str] = []
-    previous_name = None
-    for statement in statements + [None]:
-        stop = statement.lineno if statement is not None else _end_of_fields(classdef, previous_end, lines)
-        row = previous_end + 1
-        # comment lines continuing the previous field's comment: alone, indented deeper
-        while (previous_column is not None and row < stop and row in comments and comments[row][2]
-               and comments[row][0] > previous_column):
-            pending_trailing.append(comments[row][1])
+    for statement in statements:
+        above = range(done + 1, statement.lineno)
+        heading = [comments[r][1] for r in above if r in comments and comments[r][2]]
+        blank = bool(result) and any(not lines[r - 1].strip() for r in above)
+        trailing = [comments[r][1] for r in range(statement.lineno, statement.end_lineno + 1)
+                    if r in comments and not comments[r][2]]
+        row, limit = statement.end_lineno + 1, _next_statement(classdef, statement, len(lines) + 1)
+        while (row < limit and row in comments and comments[row][2]
+               and comments[row][0] > statement.col_offset):   # alone and indented deeper: continued
+            trailing.append(comments[row][1])
             row += 1
-        if previous_name is not None:
-            result[previous_name] = FieldComments(result[previous_name].heading, tuple(pending_trailing),
-                                                  result[previous_name].blank_before)
-        if statement is None:
-            break
-        heading = [comments[r][1] for r in range(row, stop) if r in comments and comments[r][2]]
-        blank = previous_name is not None and any(not lines[r - 1].strip() for r in range(row, stop))
-        pending_trailing = [comments[r][1] for r in range(statement.lineno, statement.end_lineno + 1)
-                            if r in comments and not comments[r][2]]
-        previous_name = statement.target.id
-        result[previous_name] = FieldComments(tuple(heading), (), blank)
-        previous_end, previous_column = statement.end_lineno, statement.col_offset
+        result[statement.target.id] = FieldComments(tuple(heading), tuple(trailing), blank)
+        done = row - 1
     return result
 
 
@@ -102,11 +92,11 @@ def _is_docstring(node) -> bool:
         and isinstance(node.value.value, str)
 
 
-def _end_of_fields(classdef, last_field_end: int, lines: List[str]) -> int:
-    """The line the last field's comments may run up to: the class's next statement, or the end
-    of the source (comment lines after a class's last statement are outside its end_lineno)."""
-    later = [s.lineno for s in classdef.body if s.lineno > last_field_end]
-    return min(later) if later else len(lines) + 1
+def _next_statement(classdef, statement, end: int) -> int:
+    """The line of the class body's statement after ``statement``, else ``end`` (the source's
+    end: comment lines after a class's last statement lie outside its end_lineno)."""
+    later = [s.lineno for s in classdef.body if s.lineno > statement.end_lineno]
+    return min(later) if later else end
 
 
 def yaml_value(value: Any, name: str = "") -> str:
