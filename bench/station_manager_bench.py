@@ -47,7 +47,7 @@ import time
 import xmlrpc.client
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from ros_xmlrpc import free_port, ros_call  # bench/ros_xmlrpc.py, beside this script
 
@@ -106,6 +106,39 @@ def code_name(code: int) -> str:
         return f"CODE_{code}"
 
 
+def answer_text(answer) -> str:
+    """A service answer's code name and message."""
+    return f"{code_name(answer.code)}: {answer.message}"
+
+
+class Timed(NamedTuple):
+    """One timed service call (``timed``)."""
+    answer: object                       # None when the call raised
+    error: Optional[Exception]           # what it raised
+    ms: Optional[float]                  # client side (time.perf_counter), None when it raised
+    sent: float                          # time.monotonic() before the call
+    back: float                          # time.monotonic() after it
+
+
+def timed(call, *args) -> Timed:
+    """``call(*args)`` timed; an exception is returned in Timed.error, not raised."""
+    sent = time.monotonic()
+    t0 = time.perf_counter()
+    try:
+        answer = call(*args)
+    except Exception as error:  # noqa: BLE001 (the caller counts it)
+        return Timed(None, error, None, sent, time.monotonic())
+    back = time.monotonic()
+    return Timed(answer, None, (time.perf_counter() - t0) * 1e3, sent, back)
+
+
+def map_size(path: str) -> str:
+    """The size of a map_server yaml's map (and its pgm), "W x H cells of R m", as the manager loads it."""
+    from leela_docking.site.paths import load_map_yaml
+    grid = load_map_yaml(path)
+    return f"{grid.width} x {grid.height} cells of {grid.resolution:g} m"
+
+
 def poses(n: int, seed: int) -> List[Tuple[float, float, float]]:
     rng = random.Random(seed)
     out = []
@@ -145,10 +178,11 @@ class Graph:
         self.proc: Optional[subprocess.Popen] = None
         self.children: Dict[int, int] = {}              # pid -> start time, every process roslaunch started
         self.deaths: List[str] = []                     # roslaunch's "process has died" lines
-        self.respawns: List[str] = []
         self.error_lines: List[str] = []                # [ERROR], [FATAL], Traceback
         self.warn_lines = 0
         self.info_lines = 0
+        self.refusal_lines = 0                          # the INFO lines of NO_FREE_STATION/STATION_TAKEN
+        self.started: Optional[float] = None            # time.monotonic() when start() returned
         self.run_log_dir: Optional[str] = None          # ROS_LOG_DIR/<run_id>
         self._reader: Optional[threading.Thread] = None
 
@@ -160,6 +194,13 @@ class Graph:
                                      bufsize=1, start_new_session=True)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
+        self.started = time.monotonic()
+
+    def bring_up(self, timeout: float) -> None:
+        """start(), wait_ready(timeout), scan_children()."""
+        self.start()
+        self.wait_ready(timeout)
+        self.scan_children()
 
     def _read(self) -> None:
         for line in iter(self.proc.stdout.readline, ""):
@@ -167,14 +208,13 @@ class Graph:
             plain = ANSI.sub("", line.rstrip("\n"))
             if "process has died" in plain:
                 self.deaths.append(plain)
-            elif "restarting process" in plain or "respawning" in plain:
-                self.respawns.append(plain)
             if "[ERROR]" in plain or "[FATAL]" in plain or "Traceback" in plain:
                 self.error_lines.append(plain)
             elif "[WARN]" in plain:
                 self.warn_lines += 1
             elif "[INFO]" in plain:
                 self.info_lines += 1
+                self.refusal_lines += " refused: " in plain      # nodes/station_manager log_refusal
             m = re.search(r"logging to (\S+)/roslaunch-[^/]*\.log", plain)
             if m:
                 self.run_log_dir = m.group(1)
@@ -221,7 +261,8 @@ class Graph:
             except (OSError, RuntimeError, xmlrpc.client.Error):
                 pass
             if time.monotonic() > deadline:
-                raise RuntimeError(f"the manager's services did not come up in {timeout:.0f} s (see {self.log_path})")
+                raise RuntimeError(f"the manager's services did not come up in {timeout:.0f} s "
+                                   f"(see {self.log_path})")
             time.sleep(0.2)
 
     def manager_pid(self) -> Optional[int]:
@@ -343,6 +384,33 @@ class PhaseResult:
     listen_overflows: Optional[int] = None                       # the machine's, over the phase
     requests: int = 0
 
+    def reserved(self, robot: str, call: Timed, no_free_station: int) -> bool:
+        """Records a reserve (the caller holds the phase's lock): its latency; granted (True),
+        refused (NO_FREE_STATION), or an error (an exception, or a refusal with any other code)."""
+        if call.error is not None:
+            self.errors.append(f"reserve by {robot}: {call.error!r}")
+            return False
+        self.reserve_ms.append(call.ms)
+        if call.answer.code == 0:
+            self.granted += 1
+            return True
+        self.refused[code_name(call.answer.code)] += 1
+        if call.answer.code != no_free_station:
+            self.errors.append(f"reserve by {robot}: {answer_text(call.answer)}")
+        return False
+
+    def released(self, robot: str, station: str, call: Timed, may_have_lapsed: bool, not_holder: int) -> None:
+        """Records a release (the caller holds the phase's lock): its latency; a NOT_HOLDER after a
+        lease may have lapsed is a lapse, any other refusal or an exception an error."""
+        what = f"release of '{station}' by {robot}"
+        if call.error is not None:
+            self.errors.append(f"{what}: {call.error!r}")
+            return
+        self.release_ms.append(call.ms)
+        if call.answer.code != 0:
+            lapsed = call.answer.code == not_holder and may_have_lapsed
+            (self.lapsed if lapsed else self.errors).append(f"{what}: {answer_text(call.answer)}")
+
 
 class Clients:
     """This process as a rospy node calling the manager's services."""
@@ -355,7 +423,8 @@ class Clients:
         self.ReserveStation, self.StationLease = ReserveStation, StationLease
         self.NO_FREE_STATION = ReserveStation._response_class.NO_FREE_STATION
         self.NOT_HOLDER = ReserveStation._response_class.NOT_HOLDER
-        self.robots, self.hold, self.lease_timeout, self.seed, self.stop = robots, hold, lease_timeout, seed, stop
+        self.robots, self.hold, self.lease_timeout = robots, hold, lease_timeout
+        self.seed, self.stop = seed, stop
         self.healthy = healthy              # () -> "" while the graph is well, else what went wrong
         from geometry_msgs.msg import Pose2D
         self.Pose2D = Pose2D
@@ -387,49 +456,21 @@ class Clients:
                         i = requests - left[0]
                         left[0] -= 1
                     x, y, theta = all_poses[i]
-                    t_requested = time.monotonic()
-                    t0 = time.perf_counter()
-                    try:
-                        r = reserve(robot, self.Pose2D(x, y, theta), "")
-                    except Exception as error:  # noqa: BLE001 (counted, shown)
-                        with lock:
-                            res.errors.append(f"reserve by {robot}: {error!r}")
-                            done[0] += 1
-                        first = False
-                        continue
-                    t_granted = time.monotonic()
-                    ms = (time.perf_counter() - t0) * 1e3
+                    asked = timed(reserve, robot, self.Pose2D(x, y, theta), "")
                     with lock:
-                        res.reserve_ms.append(ms)
-                        (res.first_call_ms if first else res.later_reserve_ms).append(ms)
+                        granted = res.reserved(robot, asked, self.NO_FREE_STATION)
+                        if asked.error is None:
+                            (res.first_call_ms if first else res.later_reserve_ms).append(asked.ms)
                     first = False
-                    if r.code == 0:
+                    if granted:
                         time.sleep(self.hold)
-                        t_sent = time.monotonic()
-                        t1 = time.perf_counter()
-                        rr = None
-                        try:
-                            rr = release(robot, r.station)
-                            ms, err = (time.perf_counter() - t1) * 1e3, None
-                            if rr.code != 0:
-                                err = f"release of '{r.station}' by {robot}: {code_name(rr.code)}: {rr.message}"
-                        except Exception as error:  # noqa: BLE001
-                            ms, err = None, f"release of '{r.station}' by {robot}: {error!r}"
-                        grant = Grant(name, robot, r.station, t_requested, t_granted, t_sent, self.lease_timeout)
+                        station = asked.answer.station
+                        freed = timed(release, robot, station)
+                        grant = Grant(name, robot, station, asked.sent, asked.back, freed.sent,
+                                      self.lease_timeout)
                         with lock:
-                            res.granted += 1
                             res.grants.append(grant)
-                            if ms is not None:
-                                res.release_ms.append(ms)
-                            if err and grant.may_have_lapsed and rr is not None and rr.code == self.NOT_HOLDER:
-                                res.lapsed.append(err)
-                            elif err:
-                                res.errors.append(err)
-                    else:
-                        with lock:
-                            res.refused[code_name(r.code)] += 1
-                            if r.code != self.NO_FREE_STATION:
-                                res.errors.append(f"reserve by {robot}: {code_name(r.code)}: {r.message}")
+                            res.released(robot, station, freed, grant.may_have_lapsed, self.NOT_HOLDER)
                     with lock:
                         done[0] += 1
             except threading.BrokenBarrierError:
@@ -462,26 +503,10 @@ class Clients:
                 barrier.wait()
             except threading.BrokenBarrierError:
                 return
-            t_requested = time.monotonic()
-            t0 = time.perf_counter()
-            try:
-                r = proxies[i](robot, self.Pose2D(x, y, theta), "")
-            except Exception as error:  # noqa: BLE001
-                with lock:
-                    res.errors.append(f"reserve by {robot}: {error!r}")
-                    done[0] += 1
-                return
-            t_back = time.monotonic()
-            ms = (time.perf_counter() - t0) * 1e3
+            asked = timed(proxies[i], robot, self.Pose2D(x, y, theta), "")
             with lock:
-                res.reserve_ms.append(ms)
-                if r.code == 0:
-                    res.granted += 1
-                    got.append((robot, r.station, t_requested, t_back))
-                else:
-                    res.refused[code_name(r.code)] += 1
-                    if r.code != self.NO_FREE_STATION:
-                        res.errors.append(f"reserve by {robot}: {code_name(r.code)}: {r.message}")
+                if res.reserved(robot, asked, self.NO_FREE_STATION):
+                    got.append((robot, asked.answer.station, asked.sent, asked.back))
                 done[0] += 1
 
         threads = [threading.Thread(target=worker, args=(i,), daemon=True) for i in range(n)]
@@ -494,22 +519,11 @@ class Clients:
         _, release = self.proxies(True)
         try:
             for robot, station in sorted({(r, s) for r, s, _, _ in got}):
-                t_sent = time.monotonic()
-                t1 = time.perf_counter()
-                ours = [Grant(name, robot, station, t_req, t_back, t_sent, self.lease_timeout)
+                freed = timed(release, robot, station)
+                ours = [Grant(name, robot, station, t_req, t_back, freed.sent, self.lease_timeout)
                         for r, s, t_req, t_back in got if (r, s) == (robot, station)]
                 res.grants += ours
-                try:
-                    rr = release(robot, station)
-                    res.release_ms.append((time.perf_counter() - t1) * 1e3)
-                    if rr.code != 0:
-                        err = f"release of '{station}' by {robot}: {code_name(rr.code)}: {rr.message}"
-                        if rr.code == self.NOT_HOLDER and all(g.may_have_lapsed for g in ours):
-                            res.lapsed.append(err)
-                        else:
-                            res.errors.append(err)
-                except Exception as error:  # noqa: BLE001
-                    res.errors.append(f"release of '{station}' by {robot}: {error!r}")
+                res.released(robot, station, freed, all(g.may_have_lapsed for g in ours), self.NOT_HOLDER)
         finally:
             release.close()
         return res
@@ -580,22 +594,22 @@ def probe(k: int, seed: int) -> Dict:
     release = rospy.ServiceProxy(SERVICES[1], StationLease, persistent=True)
     out = {"reserve_ms": [], "release_ms": [], "errors": [], "distance_m": []}
     for i, (x, y, theta) in enumerate(poses(k + 1, seed)):
-        t0 = time.perf_counter()
-        r = reserve("r1", Pose2D(x, y, theta), "")
-        ms = (time.perf_counter() - t0) * 1e3
-        if r.code != 0:
-            out["errors"].append(f"reserve: {code_name(r.code)}: {r.message}")
+        asked = timed(reserve, "r1", Pose2D(x, y, theta), "")
+        if asked.error is not None:
+            raise asked.error               # the child fails: run_probe reports it
+        if asked.answer.code != 0:
+            out["errors"].append(f"reserve: {answer_text(asked.answer)}")
             continue
-        t1 = time.perf_counter()
-        rr = release("r1", r.station)
-        ms_rel = (time.perf_counter() - t1) * 1e3
-        if rr.code != 0:
-            out["errors"].append(f"release: {code_name(rr.code)}: {rr.message}")
+        freed = timed(release, "r1", asked.answer.station)
+        if freed.error is not None:
+            raise freed.error
+        if freed.answer.code != 0:
+            out["errors"].append(f"release: {answer_text(freed.answer)}")
         if i == 0:
             continue                        # the first pair opens the connections: not counted
-        out["reserve_ms"].append(ms)
-        out["release_ms"].append(ms_rel)
-        out["distance_m"].append(r.distance)
+        out["reserve_ms"].append(asked.ms)
+        out["release_ms"].append(freed.ms)
+        out["distance_m"].append(asked.answer.distance)
     reserve.close()
     release.close()
     rospy.signal_shutdown("probe done")
@@ -641,16 +655,22 @@ def latched_reservations(timeout: float):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bash bench/station_manager",
                                  description="concurrent load on the real station_manager node")
-    ap.add_argument("--requests", type=int, default=100, help="reserves of the pairs phases (default %(default)s)")
-    ap.add_argument("--clients", type=int, default=8, help="client threads, one robot each (default %(default)s)")
-    ap.add_argument("--hold", type=float, default=0.02, help="s a granted station is held (default %(default)s)")
-    ap.add_argument("--burst", type=int, default=100, help="reserves released at once (default %(default)s; 0: none)")
+    ap.add_argument("--requests", type=int, default=100,
+                    help="reserves of the pairs phases (default %(default)s)")
+    ap.add_argument("--clients", type=int, default=8,
+                    help="client threads, one robot each (default %(default)s)")
+    ap.add_argument("--hold", type=float, default=0.02,
+                    help="s a granted station is held (default %(default)s)")
+    ap.add_argument("--burst", type=int, default=100,
+                    help="reserves released at once (default %(default)s; 0: none)")
     ap.add_argument("--lease-timeout", type=float, default=600.0,
                     help="s, the manager's lease_timeout (default %(default)s: longer than a phase may last, "
                          "so no lease lapses; a lapse is reported, and its hold ends there in check (a))")
-    ap.add_argument("--probe", type=int, default=50, help="sequential pairs of the probe (default %(default)s; 0: none)")
+    ap.add_argument("--probe", type=int, default=50,
+                    help="sequential pairs of the probe (default %(default)s; 0: none)")
     ap.add_argument("--seed", type=int, default=1, help="of the robots' poses (default %(default)s)")
-    ap.add_argument("--no-nonpersistent", action="store_true", help="skip the phase with a new connection per call")
+    ap.add_argument("--no-nonpersistent", action="store_true",
+                    help="skip the phase with a new connection per call")
     ap.add_argument("--no-map-compare", action="store_true", help="skip the probe on a manager without a map")
     ap.add_argument("--out", help="output folder (default .ws/bench/station_manager-DATE-TIME)")
     ap.add_argument("--probe-only", type=int, help=argparse.SUPPRESS)
@@ -696,7 +716,8 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGHUP, on_signal)
 
-    graph = Graph("room301 map", free_port(), launch_args(MAP_FILE, state_file), os.path.join(out, "roslaunch.log"))
+    graph = Graph("room301 map", free_port(), launch_args(MAP_FILE, state_file),
+                  os.path.join(out, "roslaunch.log"))
     os.environ["ROS_MASTER_URI"], os.environ["ROS_HOSTNAME"] = graph.master_uri, "127.0.0.1"
     progress(f"{len(robots)} robots ({robots[0]} ... {robots[-1]}), stations {stations}, "
              f"{args.requests} requests from {args.clients} clients, hold {args.hold} s, burst {args.burst}, "
@@ -706,20 +727,15 @@ def main(argv=None) -> int:
     stop = threading.Event()
     phases: List[PhaseResult] = []
     probes: Dict[str, Optional[Dict]] = {}
-    interrupted = False
     pid_start = pid_end = None
     end_checks: Dict[str, object] = {}
-    graph2: Optional[Graph] = None
     rospy = None
     t_all = time.monotonic()
-    try:
-        graph.start()
-        t0 = time.monotonic()
-        graph.wait_ready(120.0)
-        graph.scan_children()
+    with GraphRun(graph, stop, progress, note) as run:
+        graph.bring_up(120.0)
         pid_start = graph.manager_pid()
-        progress(f"manager up in {time.monotonic() - t0:.1f} s (pid {pid_start}), roslaunch pid {graph.proc.pid}, "
-                 f"{len(graph.children)} processes under it")
+        progress(f"manager up in {time.monotonic() - graph.started:.1f} s (pid {pid_start}), roslaunch pid "
+                 f"{graph.proc.pid}, {len(graph.children)} processes under it")
         import rospy
         rospy.init_node("station_manager_bench", anonymous=True, disable_signals=True)
 
@@ -733,7 +749,8 @@ def main(argv=None) -> int:
         if args.probe:
             probes["map"] = run_probe(graph, args.probe, args.seed, note)
             if probes["map"]:
-                progress(f"probe (1 client, sequential, persistent, map): reserve {fmt_ms(probes['map']['reserve_ms'])}; "
+                progress(f"probe (1 client, sequential, persistent, map): reserve "
+                         f"{fmt_ms(probes['map']['reserve_ms'])}; "
                          f"release {fmt_ms(probes['map']['release_ms'])}")
 
         def measured(run, *run_args) -> PhaseResult:
@@ -753,23 +770,26 @@ def main(argv=None) -> int:
 
         def report(res: PhaseResult) -> None:
             refused = ", ".join(f"{k} {v}" for k, v in sorted(res.refused.items())) or "none"
-            progress(f"{res.name}: {res.requests} requests in {res.wall_s:.3f} s = {res.requests / res.wall_s:.1f} "
-                     f"requests/s; granted {res.granted}, refused {sum(res.refused.values())} ({refused}), "
-                     f"errors {len(res.errors)}")
+            progress(f"{res.name}: {res.requests} requests in {res.wall_s:.3f} s = "
+                     f"{res.requests / res.wall_s:.1f} requests/s; granted {res.granted}, "
+                     f"refused {sum(res.refused.values())} ({refused}), errors {len(res.errors)}")
             progress(f"  reserve {fmt_ms(res.reserve_ms)}")
             progress(f"  release {fmt_ms(res.release_ms)}")
             if res.first_call_ms and persistent_phase(res):
-                progress(f"  first call of each thread (master lookup + connection + call) {fmt_ms(res.first_call_ms)}")
-                progress(f"  reserve on the open connections (the threads' later calls) {fmt_ms(res.later_reserve_ms)}")
+                progress(f"  first call of each thread (master lookup + connection + call) "
+                         f"{fmt_ms(res.first_call_ms)}")
+                progress(f"  reserve on the open connections (the threads' later calls) "
+                         f"{fmt_ms(res.later_reserve_ms)}")
             slow = sum(1 for ms in res.reserve_ms if ms > 900.0)
             if slow or res.listen_overflows:
-                progress(f"  {slow} reserve(s) took over 0.9 s; the kernel counted {res.listen_overflows} listen "
-                         f"queue overflow(s) (TcpExt ListenOverflows, whole machine) meanwhile: a connect that "
-                         f"finds the accept queue full is retried after 1 s (rospy's TCPROS server listens "
-                         f"with a backlog of 5)")
+                progress(f"  {slow} reserve(s) took over 0.9 s; the kernel counted {res.listen_overflows} "
+                         f"listen queue overflow(s) (TcpExt ListenOverflows, whole machine) meanwhile: a "
+                         f"connect that finds the accept queue full is retried after 1 s (rospy's TCPROS "
+                         f"server listens with a backlog of 5)")
             if res.manager_cpu_s is not None:
-                progress(f"  CPU: manager {res.manager_cpu_s:.2f} s ({100 * res.manager_cpu_s / res.wall_s:.0f} % of a "
-                         f"core), this client {res.client_cpu_s:.2f} s; manager threads after it: {res.manager_threads}")
+                progress(f"  CPU: manager {res.manager_cpu_s:.2f} s "
+                         f"({100 * res.manager_cpu_s / res.wall_s:.0f} % of a core), this client "
+                         f"{res.client_cpu_s:.2f} s; manager threads after it: {res.manager_threads}")
             for e in res.errors[:MAX_SHOWN]:
                 progress(f"  error: {e}")
             for e in res.lapsed[:MAX_SHOWN]:
@@ -783,8 +803,10 @@ def main(argv=None) -> int:
         if args.burst:
             burst_proxies = [clients.proxies(True)[0] for _ in range(args.burst)]
             try:
-                measured(clients.burst, f"burst of {args.burst}, new connections", args.burst, burst_proxies, progress)
-                measured(clients.burst, f"burst of {args.burst}, connected", args.burst, burst_proxies, progress)
+                measured(clients.burst, f"burst of {args.burst}, new connections", args.burst, burst_proxies,
+                         progress)
+                measured(clients.burst, f"burst of {args.burst}, connected", args.burst, burst_proxies,
+                         progress)
             finally:
                 for p in burst_proxies:
                     p.close()
@@ -833,20 +855,7 @@ def main(argv=None) -> int:
                 violations.append(f"{TOPIC}: station '{station}' still held by {robot} after the run"
                                   + (f" ({truth})" if truth else ""))
         pid_end = graph.manager_pid()
-    except KeyboardInterrupt as why:
-        interrupted = True
-        stop.set()
-        print(f"\nstation_manager: interrupted ({str(why) or 'SIGINT'}): stopping", flush=True)
-    except RuntimeError as error:
-        stop.set()
-        note(str(error))
-    finally:
-        stop.set()
-        restore = shield()
-        killed = graph.stop()
-        restore()
-        if killed:
-            progress(f"had to kill: {', '.join(killed)}")
+    interrupted = run.interrupted
 
     # The manager's health over the run.
     if not interrupted:
@@ -860,8 +869,9 @@ def main(argv=None) -> int:
         note(f"{len(graph.error_lines)} [ERROR]/[FATAL]/Traceback line(s) in {graph.log_path}")
         for line in graph.error_lines[:MAX_SHOWN]:
             progress(f"  manager: {line}")
-    progress(f"manager output: {graph.info_lines} INFO, {graph.warn_lines} WARN (one per refusal), "
-             f"{len(graph.error_lines)} ERROR lines; its log folder {graph.run_log_dir or '?'}")
+    progress(f"manager output: {graph.info_lines} INFO ({graph.refusal_lines} of them refusals: "
+             f"NO_FREE_STATION, STATION_TAKEN), {graph.warn_lines} WARN, {len(graph.error_lines)} "
+             f"ERROR lines; its log folder {graph.run_log_dir or '?'}")
     node_log_errors = scan_node_logs(graph.run_log_dir)
     for line in node_log_errors[:MAX_SHOWN]:
         progress(f"  node log: {line}")
@@ -870,36 +880,27 @@ def main(argv=None) -> int:
 
     # The path search's cost: the same probe on a manager without a map.
     if not interrupted and not problems and args.probe and not args.no_map_compare:
-        graph2 = Graph("no map", free_port(), launch_args("", state_nomap), os.path.join(out, "roslaunch-nomap.log"))
-        try:
-            progress(f"no-map manager: {' '.join(graph2.cmd)}")
-            graph2.start()
-            graph2.wait_ready(120.0)
-            graph2.scan_children()
-            probes["nomap"] = run_probe(graph2, args.probe, args.seed, note)
+        nomap = Graph("no map", free_port(), launch_args("", state_nomap),
+                      os.path.join(out, "roslaunch-nomap.log"))
+        with GraphRun(nomap, stop, progress, note) as run:
+            progress(f"no-map manager: {' '.join(nomap.cmd)}")
+            nomap.bring_up(120.0)
+            probes["nomap"] = run_probe(nomap, args.probe, args.seed, note)
             if probes["nomap"]:
                 progress(f"probe (1 client, sequential, persistent, no map): reserve "
-                         f"{fmt_ms(probes['nomap']['reserve_ms'])}; release {fmt_ms(probes['nomap']['release_ms'])}")
-            if graph2.deaths:
-                note(f"the no-map manager died: {graph2.deaths[0]}")
-        except KeyboardInterrupt:
-            interrupted = True
-            print("\nstation_manager: interrupted: stopping", flush=True)
-        except RuntimeError as error:
-            note(str(error))
-        finally:
-            restore = shield()
-            killed = graph2.stop()
-            restore()
-            if killed:
-                progress(f"had to kill: {', '.join(killed)}")
+                         f"{fmt_ms(probes['nomap']['reserve_ms'])}; "
+                         f"release {fmt_ms(probes['nomap']['release_ms'])}")
+            if nomap.deaths:
+                note(f"the no-map manager died: {nomap.deaths[0]}")
+        interrupted = run.interrupted
     map_cost = None
     if probes.get("map") and probes.get("nomap"):
         a, b = percentile(probes["map"]["reserve_ms"], 50), percentile(probes["nomap"]["reserve_ms"], 50)
         if a is not None and b is not None:
             map_cost = a - b
-            progress(f"path search on room301's map (92 x 92 cells of 0.05 m): reserve p50 {a:.2f} ms with the map, "
-                     f"{b:.2f} ms without: {map_cost:+.2f} ms a reserve (the search runs outside the manager's locks)")
+            progress(f"path search on room301's map ({map_size(MAP_FILE)}): reserve p50 {a:.2f} ms with the "
+                     f"map, {b:.2f} ms without: {map_cost:+.2f} ms a reserve (the search runs outside the "
+                     f"manager's locks)")
 
     for res in phases:
         errors += res.errors
@@ -928,7 +929,8 @@ def main(argv=None) -> int:
                     "manager_cpu_s": res.manager_cpu_s, "client_cpu_s": res.client_cpu_s,
                     "manager_threads": res.manager_threads, "listen_overflows": res.listen_overflows}
                    for res in phases],
-        "probes": {k: (dict(v, reserve=summary(v["reserve_ms"]), release=summary(v["release_ms"])) if v else None)
+        "probes": {k: (dict(v, reserve=summary(v["reserve_ms"]), release=summary(v["release_ms"]))
+                       if v else None)
                    for k, v in probes.items()},
         "map_cost_ms": map_cost, "end_checks": end_checks, "errors": errors, "violations": violations,
         "problems": problems, "manager_pid": [pid_start, pid_end], "manager_error_lines": graph.error_lines,
@@ -938,8 +940,8 @@ def main(argv=None) -> int:
 
     print()
     lapsed = sum(len(res.lapsed) for res in phases)
-    progress(f"{len(errors)} error(s), {len(violations)} violation(s), {len(problems)} problem(s), {lapsed} lapsed "
-             f"lease(s) in {elapsed:.1f} s; "
+    progress(f"{len(errors)} error(s), {len(violations)} violation(s), {len(problems)} problem(s), "
+             f"{lapsed} lapsed lease(s) in {elapsed:.1f} s; "
              f"latencies client side, ms, persistent ServiceProxy per thread unless said; {out}/results.json")
     for text in violations[:MAX_SHOWN]:
         progress(f"VIOLATION: {text}")
@@ -948,7 +950,8 @@ def main(argv=None) -> int:
     line = (f"RESULT station_manager requests={args.requests} clients={args.clients} "
             f"granted={figures.get('granted', 0)} refused={figures.get('refused', 0)} errors={len(errors)} "
             f"violations={len(violations)} reserve_ms_p50={fmt(figures.get('reserve_ms_p50'))} "
-            f"reserve_ms_p95={fmt(figures.get('reserve_ms_p95'))} release_ms_p50={fmt(figures.get('release_ms_p50'))} "
+            f"reserve_ms_p95={fmt(figures.get('reserve_ms_p95'))} "
+            f"release_ms_p50={fmt(figures.get('release_ms_p50'))} "
             f"rps={fmt(figures.get('rps'), 1)}")
     if bursts:
         line += f" burst={args.burst}"
@@ -961,6 +964,33 @@ def main(argv=None) -> int:
     if interrupted:
         return 130
     return 1 if errors or violations or problems else 0
+
+
+class GraphRun:
+    """``with GraphRun(graph, ...) as run:`` around a graph's use (bring_up in the block): at the
+    end, also on RuntimeError (noted) and Ctrl-C, SIGTERM or SIGHUP (``run.interrupted``), sets
+    ``stop``, stops the graph shielded from signals and says what had to be killed."""
+
+    def __init__(self, graph: Graph, stop: threading.Event, progress, note):
+        self.graph, self.stop, self.progress, self.note = graph, stop, progress, note
+        self.interrupted = False
+
+    def __enter__(self) -> "GraphRun":
+        return self
+
+    def __exit__(self, kind, error, _tb) -> bool:
+        self.stop.set()
+        if kind is not None and issubclass(kind, KeyboardInterrupt):
+            self.interrupted = True
+            print(f"\nstation_manager: interrupted ({str(error) or 'SIGINT'}): stopping", flush=True)
+        elif kind is not None and issubclass(kind, RuntimeError):
+            self.note(str(error))
+        restore = shield()
+        killed = self.graph.stop()
+        restore()
+        if killed:
+            self.progress(f"had to kill: {', '.join(killed)}")
+        return kind is not None and issubclass(kind, (KeyboardInterrupt, RuntimeError))
 
 
 def persistent_phase(res: PhaseResult) -> bool:

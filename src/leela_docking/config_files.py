@@ -7,8 +7,8 @@ that each file is what its dataclasses write. After changing a default or its co
     python3 -m leela_docking.config_files --write     # rewrite config/*.yaml
     python3 -m leela_docking.config_files --check     # exit 1 naming any file that differs
 
-A robot's own values belong in a file loaded after these (the launch files' ``*_params`` args),
-not in these files.
+A robot's own values belong in a file of its own, not in these: the launch files' ``*_params``
+args load it in place of the shipped file (the keys it leaves out keep their dataclass defaults).
 """
 from __future__ import annotations
 

@@ -35,13 +35,16 @@ def _written_fields(block):
 def test_every_number_in_the_files_says_what_it_is(name):
     """Numbers carry their unit (or "1") in the comment on their line: the reader of the YAML
     file needs no Python to know what 0.3 means."""
-    bare = []
+    bare, numbers = [], 0
     for block in SPECS[name].blocks:
         for owner, f in _written_fields(block):
             value = default_of(f)
             if isinstance(value, (int, float)) and not isinstance(value, bool):
-                if not field_comments(owner.cls).get(f.name) or not field_comments(owner.cls)[f.name].trailing:
+                numbers += 1
+                comment = field_comments(owner.cls).get(f.name)
+                if not comment or not comment.trailing:
                     bare.append(f"{owner.cls.__name__}.{f.name}")
+    assert numbers >= 1, f"config/{name}: no number found in the file (nothing was checked)"
     assert not bare, f"config/{name}: numbers without a comment: {bare}"
 
 

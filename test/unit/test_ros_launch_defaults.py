@@ -2,10 +2,9 @@
 <param>, or a YAML file they load) equals the parameter dataclass's default, but for the few
 they set on purpose (named below with why). So a default changed in its dataclass cannot be
 overridden unseen by an arg's old default in a launch file."""
-import importlib.util
 import os
 import sys
-from importlib.machinery import SourceFileLoader
+import types
 
 import pytest
 
@@ -17,11 +16,13 @@ NODES = os.path.join(os.path.dirname(__file__), "..", "..", "nodes")
 
 
 def _node_script_defaults(script: str, dataclass_name: str):
-    """The defaults of a parameter dataclass that lives in a node script (no YAML file of its own)."""
-    loader = SourceFileLoader(f"{script}_node", os.path.join(NODES, script))   # no .py: name the loader
-    module = importlib.util.module_from_spec(importlib.util.spec_from_loader(loader.name, loader))
-    sys.modules[loader.name] = module          # dataclasses look their module up there
-    loader.exec_module(module)
+    """The defaults of a parameter dataclass that lives in a node script (no YAML file of its own).
+    The script is compiled here, not imported, so no __pycache__ lands in nodes/."""
+    path = os.path.join(NODES, script)
+    module = types.ModuleType(f"{script}_node")
+    sys.modules[module.__name__] = module      # dataclasses look their module up there
+    with open(path) as f:
+        exec(compile(f.read(), path, "exec"), module.__dict__)
     cls = getattr(module, dataclass_name)
     return {f.name: default_of(f) for f in cls.__dataclass_fields__.values()}
 
@@ -54,6 +55,39 @@ LAUNCHES = [("leela_docking_301.launch",), ("leela_docking_simulation.launch", "
             ("leela_docking_simulation.launch", "headless:=true", "camera:=rendered"),
             ("leela_docking_simulation.launch", "headless:=true", "robots:=2"),
             ("leela_docking_site.launch",), ("leela_Dock.launch",)]
+# Of the checked parameters, at least this many per launch are set by a <param> tag from an arg
+# (guidance, lease_timeout, cycles, charge_time, attempts, ...; the YAML-loaded ones equal their
+# defaults by construction): the test must keep seeing them.
+FORWARDED_MIN = dict(zip(LAUNCHES, (4, 9, 9, 16, 6, 2)))
+
+
+class _SourcedConfig(launch_files.ROSLaunchConfig):
+    """roslaunch's config, also naming the parameters a <rosparam> (a YAML file or block) set last."""
+
+    def __init__(self):
+        super().__init__()
+        self.from_yaml, self.loading_yaml = set(), False
+
+    def add_param(self, p, filename=None, verbose=True):
+        super().add_param(p, filename=filename, verbose=verbose)
+        (self.from_yaml.add if self.loading_yaml else self.from_yaml.discard)(p.key)
+
+
+class _SourcedLoader(launch_files.XmlLoader):
+    def load_rosparam(self, context, ros_config, *args, **kwargs):
+        ros_config.loading_yaml = True
+        try:
+            return super().load_rosparam(context, ros_config, *args, **kwargs)
+        finally:
+            ros_config.loading_yaml = False
+
+
+def _load(name, *args):
+    """launch/NAME loaded as test_ros_launch_files.load does, into a _SourcedConfig."""
+    config = _SourcedConfig()
+    path = os.path.normpath(os.path.join(launch_files.LAUNCH, name))
+    _SourcedLoader().load(path, config, argv=["roslaunch", path] + list(args), verbose=False)
+    return config
 
 
 def _flat(values, prefix=""):
@@ -66,8 +100,8 @@ def _flat(values, prefix=""):
 
 @pytest.mark.parametrize("launch", LAUNCHES, ids=" ".join)
 def test_launch_files_set_no_parameter_to_other_than_its_default_unless_on_purpose(launch):
-    config, _ = launch_files.load(*launch)
-    checked, drifted = 0, []
+    config = _load(*launch)
+    forwarded, drifted = 0, []
     for node in config.nodes:
         if node.name not in NODE_DEFAULTS:
             continue
@@ -76,8 +110,9 @@ def test_launch_files_set_no_parameter_to_other_than_its_default_unless_on_purpo
         for name, param in config.params.items():
             key = name[len(private):] if name.startswith(private) else None
             if key in defaults and key not in ON_PURPOSE:
-                checked += 1
+                forwarded += name not in config.from_yaml
                 if param.value != defaults[key]:
                     drifted.append(f"{name} = {param.value!r} (default {defaults[key]!r})")
-    assert checked >= 2, "the launch file set (almost) no node parameter this test knows"
+    assert forwarded >= FORWARDED_MIN[launch], (f"{forwarded} checked parameter(s) set by <param> (not "
+                                                f"from a YAML file), expected {FORWARDED_MIN[launch]}+")
     assert not drifted, "launch file values that differ from the dataclass defaults: " + "; ".join(drifted)
