@@ -83,7 +83,7 @@ class Text:
     y: float
     size: float
     text: str
-    align: str = "left"     # left | centre | right (about x)
+    align: str = "left"     # left | centre (about x)
     bold: bool = False
     gray: float = 0.0
 
@@ -368,7 +368,7 @@ def layout_sheet(station: Station, patterns: Mapping[int, Sequence[Sequence[bool
 # advances as text_width measures them (hinting moves 600 dpi lines' ends by up to 2 mm), and
 # rectangle edges where the layout puts them, not snapped to the pixel grid.
 _STYLE = ("default", {"pdf.fonttype": 42, "text.hinting": "no_hinting", "path.snap": False})
-_ALIGN = {"left": "left", "centre": "center", "right": "right"}
+_ALIGN = {"left": "left", "centre": "center"}
 # Figure pixels added above a whole number: matplotlib truncates the canvas to whole pixels, and
 # n / dpi * dpi can come out just below n.
 _PX_PAD = 1e-6

@@ -25,7 +25,7 @@ import numpy as np
 from .config import package_file, read_number, read_string, reject_unknown
 from .errors import ConfigError
 from .geometry import Pose2D, wrap_angle
-from .station import Station
+from .station import Station, body_corners
 
 # A wall-backed station's wall and the room's may differ by this much (m, rad): measuring slack.
 WALL_TOLERANCE = 0.01
@@ -148,12 +148,6 @@ def load_room(name: Optional[str] = None, path: Optional[str] = None) -> Room:
     if name not in rooms:
         raise ConfigError("room", f"no room named '{name}' (have {sorted(rooms)})")
     return rooms[name]
-
-
-def body_corners(station: Station) -> np.ndarray:
-    """(4, 2) map corners of the station's body (``Station.body()``)."""
-    x0, x1, y0, y1 = station.body()
-    return np.array([station.pose.transform_point(x, y) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))])
 
 
 def _wall_behind(room: Room, station: Station) -> Tuple[Optional[Pose2D], float]:

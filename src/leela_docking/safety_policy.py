@@ -3,39 +3,18 @@
 The station mask's transform (``choose_mask_transform``): tf ``map -> lidar`` at the scan's
 stamp, else the latest one if at most ``mask_tf_max_age`` from it, else none (nothing is masked:
 more obstacles, never fewer), always with the reason; what the diagnostics say about the mask
-(``StationMaskStatus``); how often a warning repeats (``WarningThrottle``). No rospy here.
+(``StationMaskStatus``, its warning repeated at most once a period: ``throttle.WarningThrottle``).
+No rospy here.
 """
 from __future__ import annotations
 
-import math
-import re
-from typing import Callable, Dict, NamedTuple, Optional, Tuple
+from typing import Callable, NamedTuple, Optional, Tuple
 
 from .geometry import Transform3D
+from .throttle import WarningThrottle
 
 # One tf lookup of map_T_lidar: the transform and its stamp (s); LookupError (why) without one.
 Lookup = Callable[[], Tuple[Transform3D, float]]
-
-_NUMBER = re.compile(r"-?[0-9][0-9.e+-]*")
-
-
-class WarningThrottle:
-    """At most one warning of each kind per ``period`` (s), time passed in. A kind is the text
-    with its numbers left out, so one kind cannot hide another and changing numbers do not
-    make a new kind. A clock gone back (a simulation restarted) starts afresh."""
-
-    def __init__(self, period: float):
-        self.period = period
-        self._last: Dict[str, float] = {}
-
-    def due(self, text: str, now: float) -> bool:
-        """Should a warning ``text`` be logged at ``now``? (If so, it counts as logged.)"""
-        kind = _NUMBER.sub("#", text)
-        last = self._last.get(kind, -math.inf)
-        if last <= now < last + self.period:
-            return False
-        self._last[kind] = now
-        return True
 
 
 class MaskTransform(NamedTuple):

@@ -158,8 +158,6 @@ class DockingSession:
         self.params = params
         self.stations = stations or StationDatabase([station])
         self.machine = DockingStateMachine(machine_params, station)
-        self.station = station
-        self.max_marker_range = station.marker_size * params.marker_range_per_size
         self.tracker = StationTracker(TrackerParams(params.tracker_smoothing, params.tracker_reset_distance,
                                                     params.tracker_reset_angle))
         self.odometry = PoseHistory(horizon=params.odometry_history)
@@ -302,6 +300,16 @@ class DockingSession:
         return ""
 
     # -- goals -------------------------------------------------------------------------------
+    @property
+    def station(self) -> Station:
+        """The station docked to (the state machine's: ``start`` may switch it)."""
+        return self.machine.station
+
+    @property
+    def max_marker_range(self) -> float:
+        """m beyond which a detection of the station's markers is rejected (out_of_range)."""
+        return self.station.marker_size * self.params.marker_range_per_size
+
     def start(self, command: int, now: float, station: str = "") -> None:
         """Begin a goal, from a clean station estimate: what the camera saw before the goal (the
         robot may have been carried, teleported or relocalised since) is not used. ``station``
@@ -314,8 +322,6 @@ class DockingSession:
                 raise InvalidCommandError(f"station '{station}' is not in the stations file "
                                           f"(have {sorted(s.name for s in self.stations)})")
             self.machine.set_station(chosen)
-            self.station = chosen
-            self.max_marker_range = chosen.marker_size * self.params.marker_range_per_size
         self.machine.start(command, now)
         self.tracker.reset()
 

@@ -204,6 +204,11 @@ def _outline(station: Station, x0: float, x1: float, y0: float, y1: float) -> np
     return np.array([station.pose.transform_point(x, y) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))])
 
 
+def body_corners(station: Station) -> np.ndarray:
+    """(4, 2) map corners of the station's body (``Station.body()``)."""
+    return _outline(station, *station.body())
+
+
 def _separation(a: np.ndarray, b: np.ndarray, axes: Iterable[np.ndarray]) -> float:
     """The widest gap (m) between the projections of the point sets ``a`` and ``b`` on ``axes``
     (separating axes): > 0 when the convex shapes are apart, <= 0 when they overlap or touch."""
@@ -224,7 +229,7 @@ def check_apart(a: Station, b: Station) -> None:
     if _separation(faces[0], faces[1], axes) <= TOUCH_TOLERANCE:
         raise ConfigError(f"stations.{b.name}.pose", f"puts the face of station '{b.name}' onto "
                           f"the face of station '{a.name}' (they overlap or touch)")
-    if _separation(_outline(a, *a.body()), _outline(b, *b.body()), axes) <= TOUCH_TOLERANCE:
+    if _separation(body_corners(a), body_corners(b), axes) <= TOUCH_TOLERANCE:
         raise ConfigError(f"stations.{b.name}.pose", f"puts the body of station '{b.name}' onto "
                           f"the body of station '{a.name}' (they overlap or touch)")
 

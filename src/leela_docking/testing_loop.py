@@ -276,11 +276,28 @@ def summary(cycles: List[Dict[str, Any]], robot: str = "") -> str:
     return "RESULT " + (f"robot={robot} " if robot else "") + _docked_figures(cycles)
 
 
-def fleet_summary(cycles_by_robot: Mapping[str, Sequence[Mapping[str, Any]]], collisions: int) -> str:
+def fleet_summary(cycles_by_robot: Mapping[str, Sequence[Mapping[str, Any]]],
+                  collisions: Optional[int]) -> str:
     """``RESULT robots=R docked=K/N lateral_mm_median=X yaw_deg_median=Y collisions=C``: every
-    robot's cycles together, and the collisions between robots the simulator counted."""
+    robot's cycles together, and the collisions between robots the simulator counted (None:
+    not known, ``collisions=unknown``)."""
     every = [c for cycles in cycles_by_robot.values() for c in cycles]
-    return f"RESULT robots={len(cycles_by_robot)} {_docked_figures(every)} collisions={collisions}"
+    counted = "unknown" if collisions is None else collisions
+    return f"RESULT robots={len(cycles_by_robot)} {_docked_figures(every)} collisions={counted}"
+
+
+def fleet_results(results_by_robot: Mapping[str, Mapping[str, Any]],
+                  collisions: Optional[int]) -> Dict[str, Any]:
+    """The combined results of several robots (leela_docking_fleet_report's results_file, read by
+    analysis/trajectories.py) from each robot's test-loop results (robot -> its results_file's
+    ``cycles``, ``summary``, ``meta``; in the robots' order): every cycle with its ``robot``,
+    the ``fleet_summary`` line, ``collisions`` (None: not known) and each robot's summary and
+    meta."""
+    cycles = {robot: results["cycles"] for robot, results in results_by_robot.items()}
+    return {"cycles": [dict(c, robot=robot) for robot, robot_cycles in cycles.items() for c in robot_cycles],
+            "summary": fleet_summary(cycles, collisions), "collisions": collisions,
+            "robots": {robot: {"summary": results["summary"], "meta": results.get("meta", {})}
+                       for robot, results in results_by_robot.items()}}
 
 
 # -- the verifier's record ----------------------------------------------------------------------

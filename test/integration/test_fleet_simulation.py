@@ -12,8 +12,8 @@ from std_msgs.msg import Bool, UInt32
 
 from leela_docking.msg import StationReservations
 
-LEASE_TIMEOUT = 15.0        # s (sim), config/station_manager.yaml
-RENEW_PERIOD = 2.0          # s (sim), the docking core's lease_renew_period
+LEASE_TIMEOUT_PARAM = "/station_manager/lease_timeout"                # s (sim)
+RENEW_PERIOD_PARAM = "/leela1/leela_docking_core/lease_renew_period"  # s (sim)
 WALL_LIMIT = 240.0          # s (wall) for what takes a few dozen sim seconds at 4x
 
 
@@ -27,6 +27,8 @@ class FleetSimulation(unittest.TestCase):
         cls.holders = {}
         cls.freed_at = {}                           # station -> sim time it became free
         cls.collisions = None
+        cls.lease_timeout = float(rospy.get_param(LEASE_TIMEOUT_PARAM))
+        cls.renew_period = float(rospy.get_param(RENEW_PERIOD_PARAM))
         for robot in cls.endstop:
             rospy.Subscriber(f"/{robot}/dock_endstop", Bool, cls.on_endstop, callback_args=robot)
         rospy.Subscriber("/station_manager/reservations", StationReservations, cls.on_reservations)
@@ -75,8 +77,9 @@ class FleetSimulation(unittest.TestCase):
         killed = rospy.get_time()
         self.wait(lambda: "room301" in self.freed_at, "room301 freed after leela1 died")
         freed = self.freed_at["room301"]
-        self.assertGreater(freed - kill_started, LEASE_TIMEOUT - RENEW_PERIOD - 0.5, "freed before the lease lapsed")
-        self.assertLess(freed - killed, LEASE_TIMEOUT + 1.0, "kept past the lease")
+        self.assertGreater(freed - kill_started, self.lease_timeout - self.renew_period - 0.5,
+                           "freed before the lease lapsed")
+        self.assertLess(freed - killed, self.lease_timeout + 1.0, "kept past the lease")
         with self.lock:
             self.assertEqual(self.holders["room301"], "")
 

@@ -79,7 +79,9 @@ class LeelaDockStationManager(Scenario):
             self.assertIn("docked at station 'room301'", out)
             self.assert_docked()
             self.assertTrue(w.delivered(lambda: self.holders.get("room301") == "leela"), self.holders)
-            time.sleep(6.0)     # past a third of the lease: the docking core renews it now
+            # leela_dock stopped renewing once docked: its last renewal lapses within lease_timeout
+            # (sim s), so still holding the station after that means the docking core renews it.
+            w.sleep(float(rospy.get_param("/station_manager/lease_timeout")) + 2.0)
             self.assertEqual(self.holders.get("room301"), "leela")
             undock_out, _ = self.client("leela_undock").communicate(timeout=120.0)
             self.assertTrue(w.delivered(lambda: self.holders.get("room301") == ""),

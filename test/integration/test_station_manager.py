@@ -147,7 +147,8 @@ class StationManagerTest(unittest.TestCase):
         self.assertEqual(reserve("leela5", NEAR_STATION_2, "room301_middle").code, CODES.STATION_TAKEN)
         self.assertEqual(renew("leela4", "room301_middle").code, 0)
 
-    def test_100_concurrent_requests_never_give_a_station_twice(self):
+    def test_8_robots_reserving_at_once_never_get_a_station_twice(self):
+        """8 robots at once, each 6 reserves and a release after each grant (at most 96 calls)."""
         grants = []          # (station, robot, granted by, released from) monotonic seconds
         lock = threading.Lock()
         errors = []

@@ -371,9 +371,9 @@ def test_upright_prior_picks_the_upright_solution_or_refuses():
     def cand(pitch1, pitch2):
         return PoseCandidates((_station_pitched(pitch1, 10.0), _station_pitched(pitch2, 12.0)), (0.50, 0.52))
     # One upright (the second, fitting slightly worse), one tilted 30 deg: the upright one.
-    r = resolve_ambiguity(cand(30.0, 2.0), 0.2, close, upright_limit=limit)
-    assert r.how == "upright" and r.pose is cand(30.0, 2.0).poses[1] or \
-        math.degrees(rotation_angle(r.pose.rotation, _station_pitched(2.0, 12.0).rotation)) < ACOS_ZERO_DEG
+    upright_second = cand(30.0, 2.0)
+    r = resolve_ambiguity(upright_second, 0.2, close, upright_limit=limit)
+    assert r.how == "upright" and r.pose is upright_second.poses[1]
     # Both within the limit, or neither: the prior refuses, today's gate drops them.
     assert resolve_ambiguity(cand(5.0, -5.0), 0.2, close, upright_limit=limit).how == "ambiguous"
     assert resolve_ambiguity(cand(30.0, -25.0), 0.2, close, upright_limit=limit).how == "ambiguous"
@@ -531,7 +531,9 @@ def test_far_station_needs_the_full_resolution_search():
     truth = view(3.0, 0.0)
     result = fresh().process(render(truth), CAMERA)
     assert result.search == "full"   # 18 px markers: too small for the half-resolution pass
-    assert sorted(m.marker_id for m in result.markers) + sorted(result.rejected) != []
+    # The full pass finds all three, but head-on at 3 m each marker and the joint pose are
+    # mirror-ambiguous: without a previous frame, none is output.
+    assert result.markers == [] and result.rejected == {"ambiguous": 3, "joint_ambiguous": 1}
 
 
 # --------------------------------------------------------------------------------------------
@@ -552,8 +554,6 @@ def test_marker_cut_by_the_border_is_dropped():
     result = fresh().process(render(truth), CAMERA)
     ids = sorted(m.marker_id for m in result.markers)
     assert 0 not in ids and ids == [1, 2]
-    if "at_border" not in result.rejected:   # OpenCV may not even find the cut square
-        assert len(ids) == 2
 
 
 def test_markers_of_another_station_never_enter_this_stations_pose():

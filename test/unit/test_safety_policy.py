@@ -1,10 +1,9 @@
 """lidarSafety's policies (leela_docking.safety_policy): which map -> lidar transform the station
-mask uses, what the diagnostics say about it, and how often a warning repeats."""
+mask uses and what the diagnostics say about it (the warning throttle: test_throttle.py)."""
 import pytest
 
 from leela_docking.geometry import Transform3D
-from leela_docking.safety_policy import (MaskTransform, StationMaskStatus, WarningThrottle,
-                                         choose_mask_transform)
+from leela_docking.safety_policy import MaskTransform, StationMaskStatus, choose_mask_transform
 
 LINK = "map -> laser"
 MAX_AGE = 0.2
@@ -94,28 +93,3 @@ def test_the_mask_off_warning_is_throttled_whatever_the_reason():
     status = StationMaskStatus(True, 5.0)
     assert status.note(MaskTransform(None, "latest transform map -> laser is 0.30 s from the scan"), 0.0)
     assert not status.note(MaskTransform(None, "no transform map -> laser (unknown frame)"), 1.0)
-
-
-# -- warnings -------------------------------------------------------------------------------------
-def test_one_warning_per_kind_and_period():
-    throttle = WarningThrottle(5.0)
-    assert throttle.due("scan has 300 beams but ... imply 361.0", 0.0)
-    assert not throttle.due("scan has 299 beams but ... imply 360.0", 4.9)   # same kind
-    assert throttle.due("scan has zero beams", 4.9)                           # another kind
-    assert throttle.due("scan has 300 beams but ... imply 361.0", 5.0)       # the period is over
-    assert not throttle.due("scan has 300 beams but ... imply 361.0", 9.9)
-
-
-def test_numbers_of_every_form_are_left_out_of_the_kind():
-    throttle = WarningThrottle(5.0)
-    assert throttle.due("range_min -1.5 / range_max 1e+3 inconsistent", 0.0)
-    assert not throttle.due("range_min 0.15 / range_max 12.0 inconsistent", 1.0)
-    assert not throttle.due("range_min -2 / range_max 3.5e-2 inconsistent", 2.0)
-
-
-def test_a_clock_gone_back_starts_afresh():
-    throttle = WarningThrottle(5.0)
-    assert throttle.due("station mask off", 100.0)
-    assert not throttle.due("station mask off", 101.0)
-    assert throttle.due("station mask off", 1.0)     # the simulation restarted its clock
-    assert not throttle.due("station mask off", 2.0)

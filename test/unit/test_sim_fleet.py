@@ -42,6 +42,11 @@ def gap(f, a, b):
                       body_at(f.robots[b].truth, GEOMETRY.footprint))
 
 
+def touching(f):
+    """name -> the station whose endstop that robot closes, or None."""
+    return {name: sim.touching for name, sim in f.robots.items()}
+
+
 def drive(f, seconds, **commands):
     for name, (v, w) in commands.items():
         f.robots[name].set_command(v, w)
@@ -294,9 +299,9 @@ def test_run_time_obstacles_reach_every_robot_and_clearing_them_keeps_the_robots
 def test_each_robot_docks_at_its_own_station():
     s1, s2 = STATIONS.get("room301"), STATIONS.get("room301_middle")
     f = fleet({"a": s1.approach_pose(), "b": s2.approach_pose()}, seed=8)
-    assert f.touching == {"a": None, "b": None}
+    assert touching(f) == {"a": None, "b": None}
     drive(f, 9.0, a=(0.1, 0.0), b=(0.1, 0.0))       # 0.62 m to each face
-    assert f.touching["a"] is s1 and f.touching["b"] is s2
+    assert touching(f)["a"] is s1 and touching(f)["b"] is s2
     assert f.robots["a"].endstop and f.robots["b"].endstop
     assert f.collisions == 0
 
@@ -305,16 +310,16 @@ def test_a_second_robot_cannot_reach_a_taken_station():
     s1 = STATIONS.get("room301")
     docked = s1.pose.compose(s1.mating_pose(GEOMETRY.connector_x))
     f = fleet({"docked": docked, "late": s1.approach_pose()}, seed=9)
-    assert f.touching == {"docked": s1, "late": None}
+    assert touching(f) == {"docked": s1, "late": None}
     drive(f, 10.0, late=(0.1, 0.0))
-    assert f.touching == {"docked": s1, "late": None}
+    assert touching(f) == {"docked": s1, "late": None}
     assert f.robots["docked"].truth == docked               # not pushed off the station
     assert not f.robots["docked"].blocked                   # standing still: nothing to block
     assert f.collisions == 1 and 0.0 <= gap(f, "docked", "late") < 0.005
     # From the side, turned toward the plates, it is blocked by the docked robot's body too.
     f.teleport("late", s1.pose.compose(Pose2D(0.35, 0.45, -math.pi / 2 - 0.6)))
     drive(f, 10.0, late=(0.1, 0.0))
-    assert f.touching["late"] is None and f.touching["docked"] is s1 and f.collisions == 2
+    assert touching(f)["late"] is None and touching(f)["docked"] is s1 and f.collisions == 2
 
 
 # -- fast enough -------------------------------------------------------------------------------------

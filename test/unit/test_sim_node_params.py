@@ -110,3 +110,21 @@ def test_robot_starts_of_several_robots():
         with pytest.raises(ConfigError) as raised:
             robot_starts(bad, stations)
         assert where in str(raised.value)
+
+
+def test_start_pose_is_the_approach_point_with_the_given_overrides():
+    import os
+    from leela_docking.geometry import Pose2D
+    from leela_docking.sim.node_params import start_pose
+    from leela_docking.station import StationDatabase
+    stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
+                                                           "stations.yaml"))
+    c = stations.get("room301_middle").approach_pose()
+    assert start_pose(stations, "room301_middle", (None, None, None), "s") == c
+    assert start_pose(stations, "room301_middle", (3.0, None, 0.5), "s") == Pose2D(3.0, c.y, 0.5)
+    assert start_pose(stations, "", (None, 2, None), "s") == Pose2D(
+        stations.stations[0].approach_pose().x, 2.0, stations.stations[0].approach_pose().yaw)
+    for bad, why in (("nope", "no station named 'nope'"), (5, "must be a station name, got 5")):
+        with pytest.raises(ConfigError) as raised:
+            start_pose(stations, bad, (None, None, None), "/sim/initial_station")
+        assert "/sim/initial_station" in str(raised.value) and why in str(raised.value)

@@ -21,7 +21,8 @@ from leela_docking.verification.records import check_record
 from leela_docking.connector import SupplyStatus
 from leela_docking.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
                                         TestingParams, battery_full, cycle_line,
-                                        estimate_alignment, fleet_summary, summary, verifier_record)
+                                        estimate_alignment, fleet_results, fleet_summary, summary,
+                                        verifier_record)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
@@ -283,3 +284,25 @@ def test_a_robot_of_several_is_named_and_the_fleet_line_adds_every_cycle_and_the
         "cycle 1/2 leela1 at room301: dock=")
     assert fleet_summary({"leela1": one, "leela2": two}, 3) == (
         "RESULT robots=2 docked=2/3 lateral_mm_median=3.0 yaw_deg_median=0.30 collisions=3")
+    assert fleet_summary({"leela1": one, "leela2": two}, None) == (
+        "RESULT robots=2 docked=2/3 lateral_mm_median=3.0 yaw_deg_median=0.30 collisions=unknown")
+
+
+def test_the_fleet_results_hold_every_cycle_with_its_robot_the_line_and_each_robots_summary():
+    one = {"cycles": [{"cycle": 1, "docked": True, "lateral_mm": -2.0, "yaw_deg": 0.4},
+                      {"cycle": 2, "docked": False}],
+           "summary": "RESULT robot=leela1 docked=1/2", "meta": {"station": "room301"}}
+    two = {"cycles": [{"cycle": 1, "docked": True, "lateral_mm": 4.0, "yaw_deg": -0.2}],
+           "summary": "RESULT robot=leela2 docked=1/1"}
+    combined = fleet_results({"leela2": two, "leela1": one}, 0)
+    assert [(c["robot"], c["cycle"]) for c in combined["cycles"]] == [("leela2", 1), ("leela1", 1),
+                                                                     ("leela1", 2)]
+    assert combined["cycles"][1] == dict(one["cycles"][0], robot="leela1")
+    assert "robot" not in one["cycles"][0]                          # the inputs are left as they were
+    assert combined["summary"] == fleet_summary({"leela2": two["cycles"], "leela1": one["cycles"]}, 0)
+    assert combined["collisions"] == 0
+    assert combined["robots"] == {"leela2": {"summary": two["summary"], "meta": {}},
+                                  "leela1": {"summary": one["summary"], "meta": {"station": "room301"}}}
+    assert json.loads(json.dumps(combined)) == combined
+    unknown = fleet_results({"leela1": one}, None)
+    assert unknown["collisions"] is None and unknown["summary"].endswith(" collisions=unknown")

@@ -11,7 +11,7 @@ import argparse
 import json
 import os
 import sys
-from typing import Iterable, List, Sequence
+from typing import Iterable, List, Optional, Sequence
 
 from ..config import package_file
 from ..geometry import Pose2D
@@ -65,10 +65,11 @@ def plot_docking_paths(cycles: Sequence[dict], station: Station, robot_connector
     return drawn
 
 
-def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room, collisions: int,
-                     path: str) -> int:
+def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room,
+                     collisions: "Optional[int]", path: str) -> int:
     """Every robot's docking paths (``cycle["robot"]``, ``cycle["path"]``: map poses) in the map,
-    with the stations' bodies and the room's walls; a PNG at ``path``. How many paths were drawn."""
+    with the stations' bodies and the room's walls; a PNG at ``path``. How many paths were drawn.
+    ``collisions`` None: the simulator's count never arrived."""
     from ..room import body_corners
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 7.0))
@@ -79,9 +80,9 @@ def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room, co
         if not points:
             continue
         robot = c.get("robot", "?")
+        first = robot not in colours
         colour = colours.setdefault(robot, f"C{len(colours)}")
         xs, ys = [p[0] for p in points], [p[1] for p in points]
-        first = robot not in [t.get_label() for t in ax.lines]
         ax.plot(xs, ys, lw=1.1, alpha=0.85, color=colour, ls="-" if c.get("docked") else "--",
                 label=robot if first else None)
         ax.plot(xs[0], ys[0], "o", ms=3, color=colour)
@@ -93,14 +94,13 @@ def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room, co
         ax.plot(a.x, a.y, "s", ms=5, color="0.3")
         ax.annotate(s.name, (s.pose.x, s.pose.y), textcoords="offset points", xytext=(4, 8), fontsize=8)
     if room is not None:
-        w = room
-        ax.plot([w.min_x, w.max_x, w.max_x, w.min_x, w.min_x], [w.min_y, w.min_y, w.max_y, w.max_y, w.min_y],
-                color="k", lw=1.5)
+        ax.plot([room.min_x, room.max_x, room.max_x, room.min_x, room.min_x],
+                [room.min_y, room.min_y, room.max_y, room.max_y, room.min_y], color="k", lw=1.5)
     ax.set_aspect("equal")
     ax.set_xlabel("map x [m]")
     ax.set_ylabel("map y [m]")
     ax.set_title(f"Docking paths of {len(colours)} robots ({drawn} docks, dashed: failed; "
-                 f"{collisions} collisions)")
+                 f"{'unknown' if collisions is None else collisions} collisions)")
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     fig.savefig(path)
@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         from ..room import load_room
         meta = next(iter(results["robots"].values())).get("meta", {})
         stations = StationDatabase.from_yaml_file(meta.get("stations_file") or args.stations_file)
-        drawn = plot_fleet_paths(results["cycles"], stations, load_room(), results.get("collisions", 0), out)
+        drawn = plot_fleet_paths(results["cycles"], stations, load_room(), results.get("collisions"), out)
         print(f"trajectories: {drawn} docking paths of {len(results['robots'])} robots in {out}")
         return 0 if drawn or not results["cycles"] else 1
     meta = results.get("meta", {})

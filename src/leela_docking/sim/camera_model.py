@@ -25,6 +25,7 @@ import numpy as np
 
 from ..config import in_range, non_negative, positive, probability
 from ..geometry import Transform3D
+from ..safety import station_pose_3d
 from ..station import PerStation, Station, StationMarker
 
 # Thesis Table 6.3 (Alvar): marker side (m) -> detection range d_min, d_max (m).
@@ -113,9 +114,7 @@ def detection_range(marker_size: float) -> Tuple[float, float]:
 
 def map_T_station3d(station: Station) -> Transform3D:
     """The station frame in the map (3D; the station stands on the floor, z = 0)."""
-    c, s = math.cos(station.pose.yaw), math.sin(station.pose.yaw)
-    return Transform3D(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
-                       np.array([station.pose.x, station.pose.y, 0.0]))
+    return station_pose_3d(*station.pose)
 
 
 def map_T_marker(station: Station, marker: StationMarker) -> Transform3D:

@@ -14,7 +14,7 @@ battery), all among the same stations in the same room. What it adds is between 
   other; that step counts one collision (``collision_log``: time, the two names). Blocked robots
   stay a little apart (less than one step's travel) and creep closer as their motors pick up
   again, so a contact lasts, whether or not a step blocks, until the pair has moved
-  ``release_distance`` (m) farther apart than the closest they came in it; only then can the
+  ``CONTACT_RELEASE`` (m) farther apart than the closest they came in it; only then can the
   next block count again.
 - **lidar**: each robot's scan (``scan``) sees the walls, the stations, the run-time obstacles
   and the other robots' bodies (their footprint boxes at their ground truth when the scan is
@@ -29,8 +29,8 @@ poses for the same commands as long as no other robot blocks it, and scans that 
 the beams another robot stops. The others get a seed derived from (seed, i).
 
 Pure Python + numpy, no rospy. The overlap test is the separating-axis test of two rectangles
-(after a bounding-circle check); the bodies are drawn into the lidar worlds only when a scan is
-taken.
+(after a bounding-circle check); the other robots' bodies are drawn into a robot's lidar world
+at the start and again whenever it takes a scan.
 """
 from __future__ import annotations
 
@@ -132,16 +132,12 @@ class Fleet:
                  geometry: Optional[RobotGeometry] = None, motor: Optional[MotorParams] = None,
                  world: Optional[WorldParams] = None, seed: int = 0,
                  lidar: Optional[LidarParams] = None, battery: Optional[BatteryParams] = None,
-                 charger_enabled: bool = True, room: Optional[Room] = None,
-                 release_distance: float = CONTACT_RELEASE):
+                 charger_enabled: bool = True, room: Optional[Room] = None):
         if not robots:
             raise ConfigError("robots", "must name at least one robot")
-        if not release_distance >= 0.0:
-            raise ConfigError("release_distance", f"must be >= 0, got {release_distance!r}")
         self.stations = tuple(stations)
         self.geometry = geometry if geometry is not None else load_robot_geometry()
         self.room = room if room is not None else load_room()
-        self.release_distance = float(release_distance)
         world = world if world is not None else WorldParams(robot_connector_x=self.geometry.connector_x)
         self._names: List[str] = list(robots)
         self._index = {name: i for i, name in enumerate(self._names)}
@@ -149,9 +145,9 @@ class Fleet:
         for name in self._names:
             if not isinstance(name, str) or not name:
                 raise ConfigError("robots", f"robot names must be non-empty strings, got {name!r}")
-        self._bodies = [body_at(pose, self.geometry.footprint) for pose in poses]
+        bodies = [body_at(pose, self.geometry.footprint) for pose in poses]
         for i, j in self._pairs():
-            if overlaps(self._bodies[i], self._bodies[j]):
+            if overlaps(bodies[i], bodies[j]):
                 a, b = self._names[i], self._names[j]
                 raise ConfigError("robots", f"'{a}' at {tuple(poses[i])} and '{b}' at "
                                             f"{tuple(poses[j])} overlap (footprint "
@@ -160,11 +156,10 @@ class Fleet:
                                 battery, charger_enabled, self.room)
                       for i, pose in enumerate(poses)]
         self.robots: Dict[str, Simulator] = dict(zip(self._names, self._sims))
-        self._body_poses = [sim.truth for sim in self._sims]   # the poses of self._bodies
-        self._drawn: List[Optional[Pose2D]] = [None] * len(self._sims)  # last drawn in the lidars
         self._contacts: Dict[Tuple[int, int], float] = {}      # pair -> closest separation (m)
         self.collision_log: List[Collision] = []
-        self.draw_bodies()
+        for index in range(len(self._sims)):    # every world holds the other bodies from the start
+            self._draw_bodies(index)
 
     # -- the physics --------------------------------------------------------------------------
     @property
@@ -182,18 +177,13 @@ class Fleet:
         """The pairs (names, sorted) in contact now."""
         return sorted(self._pair_names(i, j) for i, j in self._contacts)
 
-    @property
-    def touching(self) -> Dict[str, Optional[Station]]:
-        """name -> the station whose endstop that robot closes, or None."""
-        return {name: sim.touching for name, sim in self.robots.items()}
-
     def step(self, dt: float) -> None:
         """Advance every robot by ``dt`` (s); blocked motions are held (see the module)."""
         sims, n = self._sims, len(self._sims)
-        starts = self._current_bodies()
+        footprint = self.geometry.footprint
+        starts = self._bodies()
         motions = [sim.propose(dt) for sim in sims]
         moving = [m.pose != sim.truth for m, sim in zip(motions, sims)]
-        footprint = self.geometry.footprint
         proposed = [body_at(m.pose, footprint) if move else start
                     for m, move, start in zip(motions, moving, starts)]
         blocked = [False] * n
@@ -214,24 +204,18 @@ class Fleet:
             else:
                 sim.commit(motions[i], dt)
                 starts[i] = proposed[i]
-        self._bodies = starts
-        self._body_poses = [sim.truth for sim in sims]
-        self._update_contacts(hits)
+        self._update_contacts(hits, starts)
 
     def teleport(self, name: str, pose: Pose2D) -> None:
         """``Simulator.teleport`` of robot ``name`` to ``pose`` (map), ending its contacts.
         ValueError naming the robot it would overlap (nothing changes then)."""
         index = self._index[name]
         body = body_at(Pose2D(*pose), self.geometry.footprint)
-        bodies = self._current_bodies()
-        for j, other in enumerate(bodies):
+        for j, other in enumerate(self._bodies()):
             if j != index and overlaps(body, other):
                 raise ValueError(f"robot '{name}' at {tuple(pose)} would overlap robot "
                                  f"'{self._names[j]}'")
         self._sims[index].teleport(Pose2D(*pose))
-        bodies[index] = body
-        self._bodies = bodies
-        self._body_poses = [sim.truth for sim in self._sims]
         self._contacts = {pair: gap for pair, gap in self._contacts.items() if index not in pair}
 
     def _pairs(self):
@@ -242,16 +226,14 @@ class Fleet:
         a, b = self._names[i], self._names[j]
         return (a, b) if a <= b else (b, a)
 
-    def _current_bodies(self) -> List[Body]:
-        """The bodies at the robots' ground truth (recomputed where a robot was moved directly)."""
-        bodies = list(self._bodies)
-        for i, sim in enumerate(self._sims):
-            if sim.truth is not self._body_poses[i]:
-                bodies[i] = body_at(sim.truth, self.geometry.footprint)
-        return bodies
+    def _bodies(self) -> List[Body]:
+        """The robots' bodies at their ground truth now."""
+        return [body_at(sim.truth, self.geometry.footprint) for sim in self._sims]
 
-    def _update_contacts(self, hits) -> None:
-        bodies, contacts = self._bodies, self._contacts
+    def _update_contacts(self, hits, bodies: List[Body]) -> None:
+        """Begin, follow and end the contacts after a step: ``hits`` are the pairs blocked in it,
+        ``bodies`` the bodies after it."""
+        contacts = self._contacts
         new = []
         for pair in hits:
             gap = separation(bodies[pair[0]], bodies[pair[1]])
@@ -262,7 +244,7 @@ class Fleet:
                 new.append(self._pair_names(*pair))
         for pair in [p for p in contacts if p not in hits]:
             gap = separation(bodies[pair[0]], bodies[pair[1]])
-            if gap > contacts[pair] + self.release_distance:
+            if gap > contacts[pair] + CONTACT_RELEASE:
                 del contacts[pair]
             elif gap < contacts[pair]:
                 contacts[pair] = gap
@@ -270,28 +252,23 @@ class Fleet:
         self.collision_log.extend(Collision(now, a, b) for a, b in sorted(new))
 
     # -- the lidars ---------------------------------------------------------------------------
-    def draw_bodies(self) -> None:
-        """Put every robot's body, at its ground truth now, into the other robots' lidar worlds
-        (``scan`` does it first; needed only before scanning through a Simulator directly)."""
+    def _draw_bodies(self, index: int) -> None:
+        """Put the other robots' bodies, at their ground truth now, into robot ``index``'s
+        lidar world."""
         x0, x1, y0, y1 = self.geometry.footprint
         centre = Pose2D((x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0)
-        for i, sim in enumerate(self._sims):
-            if self._drawn[i] is sim.truth:
-                continue
-            segments = box_segments(sim.truth.compose(centre), x1 - x0, y1 - y0)
-            key = ROBOT_PREFIX + self._names[i]
-            for j, other in enumerate(self._sims):
-                if j != i:
-                    other.lidar_world.set_obstacle(key, segments)
-            self._drawn[i] = sim.truth
+        world = self._sims[index].lidar_world
+        for j, other in enumerate(self._sims):
+            if j != index:
+                world.set_obstacle(ROBOT_PREFIX + self._names[j],
+                                   box_segments(other.truth.compose(centre), x1 - x0, y1 - y0))
 
-    def scan(self, name: str, mount: LaserMount, horizon: Optional[float] = None) -> LidarScan:
+    def scan(self, name: str, mount: LaserMount) -> LidarScan:
         """One scan of robot ``name``'s lidar, mounted at ``mount`` (base_T_laser), from its
-        ground truth: the walls, the stations, the run-time obstacles and the other robots.
-        ``horizon`` (m): as ``SimulatedLidar.scan``'s."""
-        self.draw_bodies()
+        ground truth: the walls, the stations, the run-time obstacles and the other robots."""
+        self._draw_bodies(self._index[name])
         sim = self.robots[name]
-        return sim.lidar.scan(sim.lidar_world, sim.truth, mount, horizon=horizon)
+        return sim.lidar.scan(sim.lidar_world, sim.truth, mount)
 
     @staticmethod
     def _check_name(name: str) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, Optional, Sequence
 
 from ..config import at_least, in_range, non_negative, positive
 from ..errors import ConfigError
@@ -58,7 +58,21 @@ class SimulatorNodeParams:
 ROBOT_KEYS = ("name", "station", "x", "y", "yaw")
 
 
-def robot_starts(entries: Sequence[Mapping[str, Any]], stations, prefix: str = "robots") -> "OrderedDict[str, Pose2D]":
+def start_pose(stations, station_name: Any, overrides: Sequence[Optional[float]], where: str) -> Pose2D:
+    """A robot's start: the approach point of ``station_name`` (empty: the first of ``stations``), its
+    x, y, yaw (m, rad, map) replaced by those of ``overrides`` (x, y, yaw) that are not None.
+    ConfigError at ``where`` for a station name that is not a string or not a station's."""
+    if not isinstance(station_name, str):
+        raise ConfigError(where, f"must be a station name, got {station_name!r}")
+    try:
+        station = stations.get(station_name) if station_name else stations.stations[0]
+    except ConfigError as error:
+        raise ConfigError(where, str(error).split(": ", 1)[-1])
+    return Pose2D(*(d if o is None else float(o) for o, d in zip(overrides, station.approach_pose())))
+
+
+def robot_starts(entries: Sequence[Mapping[str, Any]], stations,
+                 prefix: str = "robots") -> "OrderedDict[str, Pose2D]":
     """The simulator's ``~robots`` (several robots in one world): each ``{name, station, x, y,
     yaw}``, starting at ``station``'s approach point (default: the first station) or at x, y, yaw
     (m, rad, map) where given; name -> start, in order. ConfigError naming the entry."""
@@ -77,19 +91,13 @@ def robot_starts(entries: Sequence[Mapping[str, Any]], stations, prefix: str = "
             raise ConfigError(where + ".name", f"must be a robot name (a namespace), got {name!r}")
         if name in starts:
             raise ConfigError(where + ".name", f"'{name}' is listed twice")
-        station_name = entry.get("station", "")
-        try:
-            station = stations.get(station_name) if station_name else stations.stations[0]
-        except ConfigError as error:
-            raise ConfigError(where + ".station", str(error).split(": ", 1)[-1])
-        pose = list(station.approach_pose())
-        for k, key in enumerate(("x", "y", "yaw")):
-            if key in entry:
-                value = entry[key]
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                    raise ConfigError(f"{where}.{key}", f"must be a finite number, got {value!r}")
-                pose[k] = float(value)
-        starts[name] = Pose2D(*pose)
+        for key in ("x", "y", "yaw"):
+            value = entry.get(key)
+            if key in entry and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                 or not math.isfinite(value)):
+                raise ConfigError(f"{where}.{key}", f"must be a finite number, got {value!r}")
+        starts[name] = start_pose(stations, entry.get("station", ""),
+                                  [entry.get(key) for key in ("x", "y", "yaw")], where + ".station")
     return starts
 
 

@@ -19,7 +19,7 @@ from ..config import non_negative, positive
 from ..geometry import Pose2D, is_finite
 from ..station import Station, StationDatabase
 from .paths import OccupancyGrid, path_lengths, straight_distances
-from .reservations import Lease, ReservationCode, ReservationError, StationReservations
+from .reservations import Lease, ReservationCode, ReservationError, StationReservations, name_list
 
 
 @dataclass
@@ -50,19 +50,6 @@ class StationManagerParams:
     unknown_is_free: bool = False         # unknown map cells count as free in the path search
     update_period: float = 0.5            # s between checks for expired leases
     map_frame: str = "map"                # frame of the stations' poses (the rviz markers)
-
-
-def name_list(allow_empty: bool):
-    """Check: a list of unique, non-empty names (at least one unless ``allow_empty``)."""
-    def check(value) -> Optional[str]:
-        if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
-            return "must be a list of names"
-        if not value and not allow_empty:
-            return "must list at least one name"
-        if len(set(value)) != len(value):
-            return "lists a name twice"
-        return None
-    return check
 
 
 STATION_MANAGER_CHECKS = {"lease_timeout": positive, "robot_radius": non_negative,

@@ -16,7 +16,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import read_choice, read_number, read_string
+from ..config import read_choice, read_number, read_pose2d, read_string
 from ..errors import ConfigError
 
 UNKNOWN = -1                 # nav_msgs/OccupancyGrid: unknown; 0..100 occupancy (%)
@@ -105,13 +105,9 @@ def load_map_yaml(path: str) -> OccupancyGrid:
     prefix = f"{path}:"
     image = read_string(data, "image", prefix=prefix)
     resolution = read_number(data, "resolution", prefix=prefix, minimum=0.0, strict_minimum=True)
-    origin = data.get("origin")
-    if (not isinstance(origin, list) or len(origin) != 3
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                       for v in origin)):
-        raise ConfigError(prefix + "origin", f"must be [x, y, yaw] of finite numbers, got {origin!r}")
-    if not abs(origin[2]) <= YAW_TOLERANCE:
-        raise ConfigError(prefix + "origin", f"yaw must be 0 (an axis-parallel map), got {origin[2]!r}")
+    origin = read_pose2d(data.get("origin"), prefix + "origin")
+    if not abs(origin.yaw) <= YAW_TOLERANCE:
+        raise ConfigError(prefix + "origin", f"yaw must be 0 (an axis-parallel map), got {origin.yaw!r}")
     negate = read_choice(data, "negate", (0, 1), 0, prefix=prefix)
     occupied_thresh = read_number(data, "occupied_thresh", prefix=prefix, minimum=0.0, maximum=1.0)
     free_thresh = read_number(data, "free_thresh", prefix=prefix, minimum=0.0, maximum=occupied_thresh)
@@ -126,7 +122,7 @@ def load_map_yaml(path: str) -> OccupancyGrid:
         cells = np.clip(1 + np.floor(98 * ratio), 1, 99).astype(np.int16)   # map_server's int8 cast
     cells[occupancy > occupied_thresh] = 100
     cells[occupancy < free_thresh] = 0
-    return OccupancyGrid(resolution, float(origin[0]), float(origin[1]), cells[::-1])
+    return OccupancyGrid(resolution, origin.x, origin.y, cells[::-1])
 
 
 def _read_pgm(path: str, name: str) -> np.ndarray:

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 from enum import IntEnum
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple
 
-from ..config import read_number
+from ..config import Check, read_number
 from ..errors import ConfigError
 
 
@@ -57,19 +57,25 @@ class Lease:
     granted: float
 
 
+def name_list(allow_empty: bool) -> Check:
+    """Check: a list (or tuple) of unique, non-empty names (at least one unless ``allow_empty``)."""
+    def check(value) -> Optional[str]:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
+            return "must be a list of names"
+        if not value and not allow_empty:
+            return "must list at least one name"
+        if len(set(value)) != len(value):
+            return "lists a name twice"
+        return None
+    return check
+
+
 def _names(names: Iterable[str], what: str) -> Tuple[str, ...]:
-    """``names`` as a tuple of non-empty, unique strings; ConfigError naming ``what`` otherwise."""
-    if isinstance(names, (str, bytes)):
-        raise ConfigError(what, f"must be a list of names, not the single string {names!r}")
-    names = tuple(names)
-    if not names:
-        raise ConfigError(what, "must list at least one name")
-    for name in names:
-        if not isinstance(name, str) or not name:
-            raise ConfigError(what, f"must be non-empty strings, got {name!r} in {list(names)}")
-    if len(set(names)) != len(names):
-        twice = sorted({n for n in names if names.count(n) > 1})
-        raise ConfigError(what, f"must be unique, got {twice} more than once")
+    """``names`` as a tuple checked by ``name_list(False)``; ConfigError naming ``what`` otherwise."""
+    names = names if isinstance(names, (str, bytes)) else tuple(names)
+    error = name_list(False)(names)
+    if error:
+        raise ConfigError(what, f"{error}, got {names!r}")
     return names
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...camera.model import CameraModel
+from ...camera.pnp import marker_object_points
 from ...station import Station
 from ..camera_model import map_T_marker
 from .params import RenderParams
@@ -20,9 +21,8 @@ FAR = 30.0       # m, rays that hit nothing nearer see the far room colour
 def marker_corners_3d(station: Station, marker) -> np.ndarray:
     """(4, 3) map coordinates of a marker's corners in the detector's order: top-left,
     top-right, bottom-right, bottom-left as seen by a viewer facing it."""
-    h = station.marker_size / 2.0
     t = map_T_marker(station, marker)
-    return np.array([t.apply(p) for p in ((-h, h, 0.0), (h, h, 0.0), (h, -h, 0.0), (-h, -h, 0.0))])
+    return np.array([t.apply(p) for p in marker_object_points(station.marker_size)])
 
 
 def rays(camera: CameraModel, pixels: np.ndarray) -> np.ndarray:
