@@ -10,7 +10,9 @@
 port: /dev/usbDock             # serial device: the udev symlink of the CP2102 BR_DOCK_01
                                #   (thesis 7.5)
 baud: 115200                   # bit/s (the thesis does not give it; the firmware must match)
-slow_rate: 1.0                 # Hz, polling while not docking
+slow_rate: 1.0                 # Hz, polling while not docking; also the heartbeat while no
+                               #   frame is fresh (dock_endstop False, battery_state
+                               #   present=False)
 fast_rate: 20.0                # Hz, polling while docking_state is DOCKING_STATION (2) or
                                #   MATING (3)
 silence_timeout: 2.5           # s without a valid answer -> endstop False (no contact),

@@ -9,9 +9,12 @@ base_frame: base_link
 control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
 use_mux: true                  # take the mux_cmdvel input while driving, hand it back after
 mux_service: mux_cmdvel/select
-mux_timeout: 5.0               # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE
+mux_timeout: 5.0               # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE;
+                               #   also the longest wait for any call of it (wall clock)
 mux_fallback_input: cmd_vel_nav # handed back if the mux's previous input was already ours
 camera_tf_timeout: 1.0         # s to wait for the camera mount transform (base_link <- camera)
+clock_stall_timeout: 1.0       # s of wall time without ROS time advancing mid-goal -> zero and
+                               #   TIME_STOPPED (use_sim_time true with no /clock, a hung simulator)
 diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
 session_log: ""                # file for every docking-session input and output, as JSON lines,
                                #   to replay them into the pure core (leela_docking.session_log);
@@ -64,9 +67,10 @@ graceful_final_distance: 0.1   # m before the mating point: the staging point on
                                #   where the final leg starts ...
 graceful_handover_distance: 0.12 # m, ... this near which the final leg (straight at the
                                  #   centre marker) starts
-# The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
-# URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
-# the test loop do; setting robot_connector_x here stops the node with that message.
+# No turn in place at the face: a search that starts with the station (its estimate, or the
+# last one before the goal, or the last contact) less than this beyond the turning circle ahead
+# of the robot first moves straight away from it (gated by the zone of that direction).
+face_clearance: 0.05           # m between the turning circle and the station's face
 search_angular_speed: 0.15     # rad/s, rotation while searching
                                #   (<= 0.15: detection degrades above, SPEC 3)
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
@@ -98,7 +102,21 @@ retry_distance: 0.3            # m from the mating point the robot backs off to 
 undock_distance: 0.5           # m to drive back when undocking
 undock_speed: 0.1              # m/s, backward speed
 undock_timeout: 20.0           # s for the undock distance -> UNDOCK_TIMEOUT
-obstacle_timeout: 30.0         # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT
+undock_max_angular_speed: 0.1  # rad/s, heading correction while backing out: the undock
+                               #   zone (6 cm beside the body) does not hold the corners'
+                               #   sweep of a faster turn
+undock_estimate_tolerance: 0.2 # m: an undock succeeds only with the endstop open (or
+                               #   unknown) and, where the markers are seen at the end, the
+                               #   plates at least undock_distance minus this from the
+                               #   station's (wheels slipping against the connector, or
+                               #   odometry restarting, drive no distance) -> else STILL_DOCKED
+obstacle_timeout: 30.0         # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT ...
+obstacle_window: 60.0          # s, ... counted as blocked time within this window: an
+                               #   obstacle at the edge of the zone that flickers on and off
+                               #   times out too
+goal_timeout: 600.0            # s from a goal's start to its end, whatever it waits for
+                               #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
+                               #   UNDOCK_TIMEOUT for an UNDOCK goal
 odometry_timeout: 1.0          # s without odometry while active -> ODOMETRY_LOST
 cruise_speed: 0.1              # m/s, forward speed of the approach
 min_speed: 0.03                # m/s, slowest approach speed (weak motors stall below)
@@ -123,6 +141,11 @@ charging_current_threshold: 0.1 # A into the battery that counts as charging
 charging_voltage_threshold: 13.2 # V only a charger gives the 12 V battery (a full one draws
                                  #   little current); 0 = off (charging current only)
 charge_timeout: 10.0           # s from contact to charging current -> NOT_CHARGING (robot stays)
+charge_confirm_time: 0.5       # s the battery readings must show charging without a break
+                               #   (0: one reading): not one sample
+discharge_tolerance: 0.05      # A: a charger's voltage counts only while the current is above
+                               #   minus this (13.3 V while discharging at -1.5 A is surface
+                               #   charge or an ADC reference off, not a charger)
 undock_when_not_docked: false  # true: UNDOCK drives back even with no contact, away from a station
 undock_docked_distance: 0.15   # m, with the endstop open (no contact): plates this near the
                                #   station's count as docked

@@ -64,6 +64,13 @@ base_frame: base_link          # the robot frame whose axes (x forward, y left) 
                                #   follow
 max_tilt: 0.1                  # rad, a lidar tilted more than this from level is warned about (the
                                #   zones use its beams' directions projected onto the floor)
+max_unknown_gap: 0.05          # rad (~3 deg; 0.05 holds 2 bins), a run of 1-degree bins without a
+                               #   usable reading (NaN or below range_min: no measurement, REP-117;
+                               #   or no beam) at most this wide takes the nearer range of the two
+                               #   bins beside it: the A1's 355-362 beams a turn at irregular angles
+                               #   leave single bins empty in every scan. A wider run is unknown:
+                               #   both zones, 3 (fail safe: a NaN sector behind a robot backing out
+                               #   must not read as clear)
 publish_zones: true            # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
                                #   for rviz
 

@@ -5,6 +5,8 @@
      - none of them: the site's station manager (launch/station_manager.launch; the robot bring-up
        and the simulation start one) reserves the nearest free station, or station:=NAME. -->
 <launch>
+  <!-- No use_sim_time here: this file joins a graph already running (the robot's bring-up sets it
+       false, the simulation true) and must not change it under that graph's nodes. -->
   <arg name="robot" default=""/>                <!-- the robot's namespace (several robots); empty: none -->
   <arg name="x" default=""/>
   <arg name="y" default=""/>

@@ -16,6 +16,8 @@
      far_points:="[[x, y, yaw], ...]" for another room or station. The records' alignment at
      contact is the docking core's station estimate (there is no ground truth on the robot). -->
 <launch>
+  <!-- No use_sim_time here: this file joins a graph already running (the robot's bring-up sets it
+       false, the simulation true) and must not change it under that graph's nodes. -->
   <!-- The robot's namespace and tf prefix (several robots on one ROS master): every node below
        runs in /<robot>/ and the robot's frames are <robot>/base_link, ...; map and the stations
        stay shared. Empty: the root namespace and unprefixed frames, as on a single robot. -->

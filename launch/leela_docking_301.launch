@@ -31,6 +31,12 @@
   <arg name="station_manager" default="$(arg map)"/>
   <arg name="frame_prefix" value="$(eval robot + '/' if robot else '')"/>
 
+  <!-- Wall-clock time on the robot: a roscore that ran a simulation before keeps its
+       use_sim_time true, and with no /clock every node's ROS time would stand still.
+       Absolute: the same for every robot of a site (leela_docking_site.launch includes this file
+       once per robot). -->
+  <param name="/use_sim_time" value="false"/>
+
   <include file="$(find leela_docking)/launch/station_manager.launch" if="$(arg station_manager)">
     <arg name="robots" value="$(eval '[' + (robot or 'leela') + ']')"/>
     <arg name="stations_file" value="$(arg stations_file)"/>

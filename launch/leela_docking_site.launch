@@ -26,6 +26,9 @@
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="guidance" default="graceful"/>
 
+  <!-- Wall-clock time on the whole site: the master may have run a simulation before. -->
+  <param name="/use_sim_time" value="false"/>
+
   <machine name="site" address="$(arg site_address)" env-loader="$(arg site_env_loader)" default="true"/>
   <node pkg="map_server" type="map_server" name="map_server" args="$(arg map_file)"/>
   <include file="$(find leela_docking)/launch/station_manager.launch">

@@ -3,6 +3,8 @@
      the site's map_server. It answers leela_dock's "which station?" and keeps the reservations.
        roslaunch leela_docking station_manager.launch robots:="[leela1, leela2]" -->
 <launch>
+  <!-- No use_sim_time here: the robot bring-up and the site (false) and the simulation (true)
+       include this file and set it themselves. -->
   <arg name="robots" default="[leela]"/>        <!-- YAML list of the robots' names -->
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="lease_timeout" default="15.0"/>

@@ -53,13 +53,15 @@ Parameters of leela_docking_core (private namespace). Units: m, s, rad, m/s, rad
 Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.""" + GENERATED_NOTE, (Block(CoreNodeParams, skip=("stations_file",)), Block(SessionParams), Block(DockingParams, skip=_fields_of(DockingParams, MOVED_PARAMETERS)))),
     ParamFile("cmd_vel_watchdog.yaml", """
 Parameters of cmd_vel_watchdog (private namespace): the last node before the motor driver,
-between the mux output cmd_vel_mux and cmd_vel. Units in the comments; ROS time (the simulated
-clock in simulation). Every name is checked at start-up: a misspelt or out-of-range one stops
-the node with its name. (diagnostic_period, s, is diagnostic_updater's own private parameter
-and is accepted too.)
+between the mux output cmd_vel_mux and cmd_vel. Units in the comments; timeout is ROS time (the
+simulated clock in simulation), wall_timeout the monotonic wall clock: a command is fresh only
+while it is fresh on both, so ROS time that stops (use_sim_time true, no /clock) stops the robot
+too. Every name is checked at start-up: a misspelt or out-of-range one stops the node with its
+name. (diagnostic_period, s, is diagnostic_updater's own private parameter and is accepted too.)
 
-A zero reaches cmd_vel at most timeout + 1/check_rate after the last command (0.35 s here,
-plus the message latency); the node refuses values that make this more than 0.5 s (the
+A zero reaches cmd_vel at most timeout + 1/check_rate of ROS time (0.35 s here) and
+wall_timeout + 1/check_rate of wall time (0.45 s) after the last command, plus the message
+latency; the node refuses values that make either more than 0.5 s (the
 convention of diff_drive_controller's cmd_vel_timeout and twist_mux's timeouts). The docking
 core and move_base (controller_frequency) send at 10 Hz: a timeout of 0.3 s trips only when
 two messages in a row are missing. A teleop node must publish continuously (e.g.

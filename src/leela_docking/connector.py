@@ -16,8 +16,10 @@ bit 3 unused, bits 4-7 error states. U and I are raw 10-bit ADC readings (0..102
 Contents: the codec (``encode_request``, ``encode_response``), a resynchronising byte-stream
 parser (``FrameParser``), the ADC scaling (``AdcScaling``), the node's parameters
 (``ConnectorParams``), its polling / silence / reconnect policy (``ConnectorMonitor``, time
-passed in) and its sensor_msgs/BatteryState status and health (``ConnectorMonitor.supply``). No
-rospy, no pyserial: the emulator and the unit tests use the same code as the node.
+passed in), what the node publishes when (``ConnectorMonitor.publication``: each good frame once,
+never re-sent; a no-contact "unknown" heartbeat while no frame is fresh) and its
+sensor_msgs/BatteryState status and health (``ConnectorMonitor.supply``). No rospy, no pyserial:
+the emulator and the unit tests use the same code as the node.
 """
 from __future__ import annotations
 
@@ -265,6 +267,19 @@ ADC_CHECKS = {
 FAST_POLL_STATES = (DockingState.DOCKING_STATION, DockingState.MATING)
 
 
+class Publish(enum.Enum):
+    """What dock_connector publishes in one pass of its loop (``ConnectorMonitor.publication``)."""
+
+    NOTHING = "nothing"   # the last frame is fresh and already published: re-sending it would
+                          #   make a stale value look new to the docking core (std_msgs/Bool has
+                          #   no stamp; the core ages dock_endstop and battery_state by arrival)
+    FRAME = "frame"       # a good frame not published yet: dock_endstop, battery_voltage,
+                          #   battery_current and battery_state (stamped at its arrival) from it
+    UNKNOWN = "unknown"   # no fresh frame: dock_endstop False and battery_state present=False
+                          #   (the core's "don't know"), at once when the last frame goes stale or
+                          #   the port is lost, then every 1/slow_rate (a heartbeat)
+
+
 class SupplyStatus(enum.IntEnum):
     """The power_supply_status values of sensor_msgs/BatteryState (same numbers)."""
 
@@ -291,7 +306,9 @@ class ConnectorParams:
     port: str = "/dev/usbDock"          # serial device: the udev symlink of the CP2102 BR_DOCK_01
                                         #   (thesis 7.5)
     baud: int = 115200                  # bit/s (the thesis does not give it; the firmware must match)
-    slow_rate: float = 1.0              # Hz, polling while not docking
+    slow_rate: float = 1.0              # Hz, polling while not docking; also the heartbeat while no
+                                        #   frame is fresh (dock_endstop False, battery_state
+                                        #   present=False)
     fast_rate: float = 20.0             # Hz, polling while docking_state is DOCKING_STATION (2) or
                                         #   MATING (3)
     silence_timeout: float = 2.5        # s without a valid answer -> endstop False (no contact),
@@ -385,6 +402,10 @@ class ConnectorMonitor:
         self.next_poll = -math.inf
         self.next_open = -math.inf
         self.awaiting = False   # a request is out and no good frame came since
+        self.frames = 0         # good frames received (``on_frame``)
+        self._published_frames = 0          # ``frames`` at the last Publish.FRAME
+        self._reported_fresh = False        # the last publication was a frame, not UNKNOWN
+        self._next_heartbeat = -math.inf    # the next UNKNOWN while no frame is fresh
 
     # polling ------------------------------------------------------------------------------
     @property
@@ -420,6 +441,7 @@ class ConnectorMonitor:
         self.last_frame = frame
         self.last_frame_time = now
         self.awaiting = False
+        self.frames += 1
 
     # the port -----------------------------------------------------------------------------
     def open_due(self, now: float) -> bool:
@@ -450,6 +472,27 @@ class ConnectorMonitor:
     # the report ---------------------------------------------------------------------------
     def fresh(self, now: float) -> bool:
         return self.last_frame is not None and now - self.last_frame_time <= self.p.silence_timeout
+
+    def publication(self, now: float) -> Publish:
+        """What to publish now; calling it counts it as published (the node calls it once per
+        pass of its loop and publishes what it returns, ``reading(now)``'s values).
+
+        FRAME once for each new good frame (the last one, when several came at once). NOTHING
+        while the last frame is fresh but published already: it is never re-sent, so the age
+        the core sees is that of the frame. UNKNOWN as soon as no frame is fresh (silent for
+        ``silence_timeout``, the port lost or never opened), then every 1/``slow_rate`` until a
+        frame comes."""
+        if self.fresh(now):
+            if self.frames == self._published_frames:
+                return Publish.NOTHING
+            self._published_frames = self.frames
+            self._reported_fresh = True
+            return Publish.FRAME
+        if not self._reported_fresh and now < self._next_heartbeat:
+            return Publish.NOTHING
+        self._reported_fresh = False
+        self._next_heartbeat = now + 1.0 / self.p.slow_rate
+        return Publish.UNKNOWN
 
     def reading(self, now: float) -> Reading:
         if not self.fresh(now):

@@ -18,18 +18,20 @@ UNDOCK goal away from the station is refused (NOT_DOCKED).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple, Optional, Tuple
 
 from .config import dataclass_from_params, in_range, non_negative, one_of, positive
 from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
-from .errors import (ConnectorUnavailableError, DockingCommand, DockingError, DockingResult, DockingState,
-                     DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
+from .errors import (ConfigError, ConnectorUnavailableError, DockingCommand, DockingError, DockingResult,
+                     DockingState, DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
                      NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
-                     StationNotFoundError, UndockTimeoutError)
+                     StationNotFoundError, StillDockedError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, GracefulParams, distance_to_mating, make_guidance
-from .robot_model import CONNECTOR_X_HOME, RobotGeometry, default_connector_x
+from .robot_model import (CONNECTOR_X_HOME, TURN_RADIUS_HOME, RobotGeometry, default_connector_x,
+                          default_turn_radius)
 from .safety import DOCK_ZONE, UNDOCK_ZONE
 from .station import Station
 
@@ -37,7 +39,7 @@ BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distanc
 UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
 
 # Former parameters of leela_docking_core, and where their values live now.
-MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME}
+MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME, "robot_turn_radius": TURN_RADIUS_HOME}
 
 
 @dataclass
@@ -71,6 +73,13 @@ class DockingParams:
     # The robot's contact plates ahead of base_link are not a parameter: the core reads them from the
     # URDF (connector_joint's x in /robot_description, else config/leela.urdf), as the simulator and
     # the test loop do; setting robot_connector_x here stops the node with that message.
+    # m, the circle the body's corners sweep turning in place: not a parameter either, the URDF's
+    # base_link box (RobotGeometry.radius; from_params takes it from the robot geometry).
+    robot_turn_radius: float = field(default_factory=default_turn_radius)
+    # No turn in place at the face: a search that starts with the station (its estimate, or the
+    # last one before the goal, or the last contact) less than this beyond the turning circle ahead
+    # of the robot first moves straight away from it (gated by the zone of that direction).
+    face_clearance: float = 0.05          # m between the turning circle and the station's face
     search_angular_speed: float = 0.15    # rad/s, rotation while searching
                                           #   (<= 0.15: detection degrades above, SPEC 3)
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
@@ -102,7 +111,21 @@ class DockingParams:
     undock_distance: float = 0.50         # m to drive back when undocking
     undock_speed: float = 0.10            # m/s, backward speed
     undock_timeout: float = 20.0          # s for the undock distance -> UNDOCK_TIMEOUT
-    obstacle_timeout: float = 30.0        # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT
+    undock_max_angular_speed: float = 0.1  # rad/s, heading correction while backing out: the undock
+                                          #   zone (6 cm beside the body) does not hold the corners'
+                                          #   sweep of a faster turn
+    undock_estimate_tolerance: float = 0.2  # m: an undock succeeds only with the endstop open (or
+                                          #   unknown) and, where the markers are seen at the end, the
+                                          #   plates at least undock_distance minus this from the
+                                          #   station's (wheels slipping against the connector, or
+                                          #   odometry restarting, drive no distance) -> else STILL_DOCKED
+    obstacle_timeout: float = 30.0        # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT ...
+    obstacle_window: float = 60.0         # s, ... counted as blocked time within this window: an
+                                          #   obstacle at the edge of the zone that flickers on and off
+                                          #   times out too
+    goal_timeout: float = 600.0           # s from a goal's start to its end, whatever it waits for
+                                          #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
+                                          #   UNDOCK_TIMEOUT for an UNDOCK goal
     odometry_timeout: float = 1.0         # s without odometry while active -> ODOMETRY_LOST
     cruise_speed: float = 0.10            # m/s, forward speed of the approach
     min_speed: float = 0.03               # m/s, slowest approach speed (weak motors stall below)
@@ -127,6 +150,11 @@ class DockingParams:
     charging_voltage_threshold: float = 13.2  # V only a charger gives the 12 V battery (a full one draws
                                           #   little current); 0 = off (charging current only)
     charge_timeout: float = 10.0          # s from contact to charging current -> NOT_CHARGING (robot stays)
+    charge_confirm_time: float = 0.5      # s the battery readings must show charging without a break
+                                          #   (0: one reading): not one sample
+    discharge_tolerance: float = 0.05     # A: a charger's voltage counts only while the current is above
+                                          #   minus this (13.3 V while discharging at -1.5 A is surface
+                                          #   charge or an ADC reference off, not a charger)
     undock_when_not_docked: bool = False  # true: UNDOCK drives back even with no contact, away from a station
     undock_docked_distance: float = 0.15  # m, with the endstop open (no contact): plates this near the
                                           #   station's count as docked
@@ -135,7 +163,8 @@ class DockingParams:
     def from_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None) -> "DockingParams":
         """The state machine's parameters from ``source``; ``robot_connector_x`` from ``robot``
         (default: the package's URDF), never from ``source``."""
-        positive_fields = ("target_tolerance", "guidance_view_angle", "graceful_k_phi",
+        positive_fields = ("goal_timeout", "obstacle_window", "undock_max_angular_speed",
+                           "target_tolerance", "guidance_view_angle", "graceful_k_phi",
                            "graceful_k_delta", "graceful_beta", "graceful_lambda",
                            "graceful_final_distance", "graceful_handover_distance", "search_angular_speed", "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout", "search_step",
@@ -146,7 +175,10 @@ class DockingParams:
                            "contact_heading_tolerance", "endstop_wait_timeout", "charge_timeout",
                            "undock_docked_distance")
         checks = {name: positive for name in positive_fields}
-        checks.update({"robot_connector_x": non_negative, "search_pause": non_negative, "mating_start_distance": non_negative,
+        checks.update({"robot_connector_x": non_negative, "robot_turn_radius": non_negative,
+                       "face_clearance": non_negative, "undock_estimate_tolerance": non_negative,
+                       "charge_confirm_time": non_negative, "discharge_tolerance": non_negative,
+                       "search_pause": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
                        "max_retries": non_negative, "precontact_yaw": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
                        "retry_distance": positive,
@@ -161,7 +193,12 @@ class DockingParams:
         if isinstance(source.get("guidance"), (int, float)) and not isinstance(source.get("guidance"), bool):
             source = dict(source, guidance=str(source["guidance"]))  # YAML reads `guidance: 1` as int
         params = dataclass_from_params(DockingParams, source, prefix, checks, MOVED_PARAMETERS)
-        return replace(params, robot_connector_x=robot.connector_x) if robot is not None else params
+        if params.obstacle_window < params.obstacle_timeout:
+            raise ConfigError(prefix + "obstacle_window", f"must be >= obstacle_timeout "
+                              f"({params.obstacle_timeout:g} s), got {params.obstacle_window:g}")
+        if robot is None:
+            return params
+        return replace(params, robot_connector_x=robot.connector_x, robot_turn_radius=robot.radius)
 
     def graceful_params(self) -> GracefulParams:
         return GracefulParams(self.graceful_k_phi, self.graceful_k_delta, self.graceful_beta,
@@ -196,6 +233,9 @@ class DockingInputs(NamedTuple):
     battery_voltage: float = math.nan     # V, NaN = unknown
     obstacle_note: str = ""               # why the obstacle code is what it is, when not measured
     endstop_note: str = ""                # why the endstop is unknown, when it is
+    battery_time: float = -math.inf       # arrival time of the battery reading (-inf: not given, use now)
+    prior_station_pose: Optional[Pose2D] = None  # station_T_base from before the goal (the last
+                                          #   estimate or contact), for the no-turn-at-the-face rule only
 
 
 class DockingOutput(NamedTuple):
@@ -259,6 +299,10 @@ class DockingStateMachine:
         self.retries = 0
         self.guidance_leg = ""
         self._last_now = now
+        self._command = int(command)
+        self._goal_started = now
+        self._blocked_log: deque = deque()  # (time, s blocked) of the periods the goal waited
+        self._blocked_total = 0.0
         self._enter(DockingState.SEARCHING_STATION if command == DockingCommand.DOCK
                     else DockingState.UNDOCKING)
 
@@ -270,6 +314,11 @@ class DockingStateMachine:
     @property
     def active(self) -> bool:
         return self.state != DockingState.IDLE
+
+    @property
+    def in_contact(self) -> bool:
+        """Contact counted in this goal (its charge check runs or ended the goal)."""
+        return getattr(self, "_contact_at", None) is not None
 
     def _enter(self, state: DockingState) -> None:
         self.state = state
@@ -291,6 +340,24 @@ class DockingStateMachine:
         self._reacquire_since: Optional[float] = None    # re-acquire turn started
         self._backing_off = False                        # DOCKING: backing off for a retry
         self._back_off_from: Optional[Pose2D] = None     # odom pose the back-off started at
+        self._charging_since: Optional[float] = None     # battery time charging was first shown
+        self._release_wait_since: Optional[float] = None  # undock driven, waiting for the endstop to open
+        self._clearing_face: Optional[Pose2D] = None     # searching: odom pose the move off the face began
+        self._face_given_up = False                      # searching: moved off the face as far as allowed
+
+    # Times the machine keeps, shifted with the clock when it steps back (``_rebase``).
+    _TIMES = ("_last_now", "_goal_started", "_obstacle_since", "_pause_until",
+              "_contact_at", "_endstop_unknown_since", "_reacquire_since", "_charging_since",
+              "_release_wait_since")
+
+    def _rebase(self, shift: float) -> None:
+        """The caller's clock stepped by ``shift`` s (< 0: back): keep every duration the machine
+        counts (its limits) as it was, instead of letting an old time stamp lie in the future."""
+        for name in self._TIMES:
+            value = getattr(self, name, None)
+            if value is not None:
+                setattr(self, name, value + shift)
+        self._blocked_log = deque((t + shift, d) for t, d in self._blocked_log)
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
@@ -353,20 +420,32 @@ class DockingStateMachine:
         """Advance by one control period and return the command for the robot."""
         if not self.active:
             return self._output(self.limiter.stop(), False, inputs.station_pose)
+        if inputs.now < self._last_now:
+            self._rebase(inputs.now - self._last_now)
         dt = max(0.0, inputs.now - self._last_now)
         self._last_now = inputs.now
         self._notice = ""
         try:
+            if inputs.now - self._goal_started > self.params.goal_timeout:
+                error = UndockTimeoutError if self._command == DockingCommand.UNDOCK else DockingTimeoutError
+                raise error(f"goal deadline: not done {self.params.goal_timeout:g} s after the goal "
+                            f"started (in {self.state.name})")
             if self._contact_at is not None or (
                     self.state in (DockingState.SEARCHING_STATION, DockingState.DOCKING_STATION,
                                    DockingState.MATING) and self._check_contact(inputs)):
                 self._confirm_charge(inputs)  # in contact the robot stands still
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
-            if inputs.odom_pose is None or inputs.now - inputs.odom_stamp > self.params.odometry_timeout:
+            if inputs.now - inputs.odom_stamp > self.params.odometry_timeout:
                 raise OdometryLostError(f"no odometry for more than {self.params.odometry_timeout} s")
+            if inputs.odom_pose is None:
+                # Forgotten at a clock step (odom_stamp: when): stand still, wait for a new message.
+                self._notice = "odometry forgotten at a clock step: waiting for a new message"
+                return self._output(self.limiter.stop(), False, inputs.station_pose)
             if self.state == DockingState.UNDOCKING and not self._undock_checked:
                 self._check_docked_for_undock(inputs)
-            if self._blocked_by_obstacle(inputs):
+            if self.state == DockingState.SEARCHING_STATION and not self._debouncing:
+                self._clear_face_first(inputs)
+            if self._blocked_by_obstacle(inputs, dt):
                 return self._output(self.limiter.stop(), True, inputs.station_pose)
             self._active_time += dt
             handler = {DockingState.SEARCHING_STATION: self._searching,
@@ -406,19 +485,34 @@ class DockingStateMachine:
             self._finish(DockingResult.SUCCESS, f"{self._contact_kind}: endstop closed (charging not checked)")
             return
         current, voltage = inputs.charging_current, inputs.battery_voltage
-        if current >= p.charging_current_threshold:  # False for NaN (no fresh battery reading)
-            self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: {current:.2f} A")
-            return
-        if p.charging_voltage_threshold > 0 and voltage >= p.charging_voltage_threshold:
-            self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: charger voltage "
-                         f"{voltage:.2f} V at {current:.2f} A (battery nearly full)")
-            return
+        by_current = current >= p.charging_current_threshold  # False for NaN (no fresh battery reading)
+        # A charger's voltage counts only while the battery is not discharging.
+        by_voltage = (p.charging_voltage_threshold > 0 and voltage >= p.charging_voltage_threshold
+                      and current >= -p.discharge_tolerance)
+        reading_time = inputs.battery_time if math.isfinite(inputs.battery_time) else inputs.now
+        if by_current or by_voltage:
+            if self._charging_since is None:
+                self._charging_since = reading_time
+            if reading_time - self._charging_since >= p.charge_confirm_time:
+                if by_current:
+                    self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: {current:.2f} A")
+                else:
+                    self._finish(DockingResult.SUCCESS, f"{self._contact_kind} and charging: charger voltage "
+                                 f"{voltage:.2f} V at {current:.2f} A (battery nearly full)")
+                return
+        else:
+            self._charging_since = None   # a reading without charge: the hold starts again
         if inputs.now - self._contact_at > p.charge_timeout:
-            reading = ("no battery reading" if math.isnan(current) else
-                       f"{current:.2f} A, {voltage:.2f} V")
+            if math.isnan(current):
+                reading = "no battery reading"
+            elif voltage >= p.charging_voltage_threshold > 0 and current < -p.discharge_tolerance:
+                reading = (f"{voltage:.2f} V but discharging at {current:.2f} A: not a charger's voltage")
+            else:
+                reading = f"{current:.2f} A, {voltage:.2f} V"
             raise NotChargingError(f"contact, but no charging current above {p.charging_current_threshold:g} A "
                                    f"nor charger voltage above {p.charging_voltage_threshold:g} V "
-                                   f"within {p.charge_timeout:g} s ({reading}); the robot stays in the station")
+                                   f"held for {p.charge_confirm_time:g} s within {p.charge_timeout:g} s "
+                                   f"({reading}); the robot stays in the station")
 
     def _check_docked_for_undock(self, inputs: DockingInputs) -> None:
         """UNDOCK only from the station: contact, or the plates near the station's by the estimate."""
@@ -437,17 +531,36 @@ class DockingStateMachine:
         raise NotDockedError(f"not docked (endstop {endstop}, {where}): undock refused; set "
                              f"undock_when_not_docked to drive back anyway")
 
-    def _blocked_by_obstacle(self, inputs: DockingInputs) -> bool:
-        zone = UNDOCK_ZONE if self.state == DockingState.UNDOCKING or self._backing_off else DOCK_ZONE
+    def _zone(self) -> int:
+        """The lidar zone of the direction the robot moves in now."""
+        if self.state == DockingState.UNDOCKING or self._backing_off:
+            return UNDOCK_ZONE
+        if self._clearing_face is not None:
+            return UNDOCK_ZONE if self._face_away_sign < 0 else DOCK_ZONE
+        return DOCK_ZONE
+
+    def _blocked_by_obstacle(self, inputs: DockingInputs, dt: float) -> bool:
+        """True while the active zone is blocked; OBSTACLE_TIMEOUT once the goal has waited
+        ``obstacle_timeout`` in all within the last ``obstacle_window`` (a flickering obstacle
+        does not restart the count)."""
+        p = self.params
+        zone = self._zone()
+        log = self._blocked_log
+        while log and log[0][0] < inputs.now - p.obstacle_window:
+            self._blocked_total -= log.popleft()[1]
         if not inputs.obstacle & zone:
             self._obstacle_since = None
             return False
         if self._obstacle_since is None:
             self._obstacle_since = inputs.now
-        if inputs.now - self._obstacle_since > self.params.obstacle_timeout:
+        else:
+            log.append((inputs.now, dt))
+            self._blocked_total += dt
+        if self._blocked_total > p.obstacle_timeout + 1e-9:
             note = f" ({inputs.obstacle_note})" if inputs.obstacle_note else ""
             raise ObstacleTimeoutError(f"obstacle in the {'undock' if zone == UNDOCK_ZONE else 'dock'} "
-                                       f"zone for more than {self.params.obstacle_timeout} s{note}")
+                                       f"zone for more than {p.obstacle_timeout:g} s within "
+                                       f"{p.obstacle_window:g} s{note}")
         return True
 
     def _searching(self, inputs: DockingInputs) -> Optional[Twist2D]:
@@ -458,6 +571,11 @@ class DockingStateMachine:
         if inputs.now - inputs.last_centre_marker_seen <= p.centre_marker_max_age:
             self._enter(DockingState.DOCKING_STATION)
             return STOP
+        if self._clearing_face is not None:
+            gap = self.face_gap(self._face_estimate)
+            self._notice = (f"{-min(gap, 0.0) + p.face_clearance:.2f} m too near the station's face to "
+                            f"turn: moving straight {'back' if self._face_away_sign < 0 else 'forward'} first")
+            return Twist2D(self._face_away_sign * p.undock_speed, 0.0)
         yaw = inputs.odom_pose.yaw
         if self._last_yaw is not None:
             self._turned += abs(wrap_angle(yaw - self._last_yaw))
@@ -617,19 +735,78 @@ class DockingStateMachine:
             if self._pending_failure is not None:
                 self._finish(self._pending_failure.result, f"{self._pending_failure}; backed off "
                              f"{p.undock_distance:g} m")
-            else:
+                return None
+            still = self._still_docked(inputs)
+            if not still:
                 self._finish(DockingResult.SUCCESS, f"undocked: {p.undock_distance:g} m from the station")
-            return None
+                return None
+            # Driven by odometry, but not away: wait a moment for the endstop to open, never drive on.
+            if self._release_wait_since is None:
+                self._release_wait_since = inputs.now
+            if inputs.now - self._release_wait_since > p.endstop_wait_timeout:
+                raise StillDockedError(f"drove back {p.undock_distance:g} m by odometry, but {still}: "
+                                       f"the robot may still be in the station (wheels slipping, "
+                                       f"odometry restarted?)")
+            self._notice = f"undock distance driven, but {still}: waiting"
+            self._halt = True
+            return STOP
         if self._active_time > p.undock_timeout:
             raise UndockTimeoutError(f"undock distance {p.undock_distance:g} m not covered in "
                                      f"{p.undock_timeout:g} s")
         # Straight back: hold the heading the robot had in the station; slow down for the last
         # centimetres so the motor lag does not carry the robot far past the distance.
         heading_error = wrap_angle(start.yaw - pose.yaw)
-        angular = max(-p.max_angular_speed, min(p.max_angular_speed, p.heading_gain * heading_error))
+        limit = min(p.max_angular_speed, p.undock_max_angular_speed)
+        angular = max(-limit, min(limit, p.heading_gain * heading_error))
         remaining = p.undock_distance - start.distance_to(pose.x, pose.y)
         speed = max(min(p.min_speed, p.undock_speed), p.undock_speed * min(1.0, remaining / UNDOCK_SLOWDOWN))
         return Twist2D(-speed, angular)
+
+    def _still_docked(self, inputs: DockingInputs) -> str:
+        """Why the robot is still at the station after driving the undock distance ("" if not):
+        the endstop closed, or a recent detection putting the plates near the station's."""
+        p = self.params
+        if inputs.endstop is True:
+            return "the endstop is still closed"
+        recent = inputs.now - inputs.last_marker_seen <= p.markers_lost_timeout
+        if recent and inputs.station_pose is not None:
+            distance, _ = self.contact_offset(inputs.station_pose)
+            if distance < p.undock_distance - p.undock_estimate_tolerance:
+                return f"the markers put the plates only {distance:.2f} m from the station's"
+        return ""
+
+    # -- no turn in place at the face -------------------------------------------------------
+    def face_gap(self, station_pose: Pose2D) -> float:
+        """m between the robot's turning circle and the station's body (negative: a turn in place
+        would sweep into it), for the robot at ``station_pose`` (station_T_base)."""
+        x_min, x_max, y_min, y_max = self.station.body()
+        dx = max(x_min - station_pose.x, station_pose.x - x_max, 0.0)
+        dy = max(y_min - station_pose.y, station_pose.y - y_max, 0.0)
+        return math.hypot(dx, dy) - self.params.robot_turn_radius
+
+    def _clear_face_first(self, inputs: DockingInputs) -> None:
+        """Searching: decide whether the robot must first move straight off the station's face
+        (sets ``_clearing_face`` and the direction, ``_face_away_sign``), before any turn."""
+        p = self.params
+        robot = inputs.station_pose if inputs.station_pose is not None else inputs.prior_station_pose
+        if robot is None or self._face_given_up or self.face_gap(robot) >= p.face_clearance:
+            self._clearing_face = None
+            return
+        # Straight along the robot's axis, in the direction that leaves the face: back when it
+        # faces the station (docked), forward when its back is to it.
+        facing = math.cos(wrap_angle(robot.yaw - math.pi))
+        if abs(facing) < 0.3:
+            self._clearing_face = None   # parallel to the face: straight motion does not leave it
+            return
+        if self._clearing_face is None:
+            self._clearing_face = inputs.odom_pose
+            self._face_away_sign = -1.0 if facing > 0 else 1.0
+        limit = BACK_OFF_LIMIT * (p.robot_turn_radius + p.face_clearance)
+        if self._clearing_face.distance_to(inputs.odom_pose.x, inputs.odom_pose.y) >= limit:
+            self._clearing_face = None   # moved as far as it may (the estimate was off): search
+            self._face_given_up = True
+            return
+        self._face_estimate = robot
 
     def _output(self, command: Twist2D, waiting: bool, station_pose: Optional[Pose2D]) -> DockingOutput:
         distance = (distance_to_mating(station_pose, self.mating_pose) if station_pose is not None

@@ -42,6 +42,9 @@ class DockingResult(IntEnum):
     NOT_CHARGING = 11        # contact, but no charging current within the charge timeout (robot stays)
     CONNECTOR_UNAVAILABLE = 12  # the endstop reading went stale while it decided the outcome
     NOT_DOCKED = 13          # UNDOCK refused: no contact and not in front of the station
+    STILL_DOCKED = 14        # UNDOCK drove its distance by odometry, but the endstop or the markers say
+                             #   the robot is still at the station
+    TIME_STOPPED = 15        # ROS time stopped advancing mid-goal (use_sim_time true without /clock?)
 
 
 class DockingError(Exception):
@@ -70,6 +73,8 @@ MuxUnavailableError = _error_class(DockingResult.MUX_UNAVAILABLE)
 NotChargingError = _error_class(DockingResult.NOT_CHARGING)
 ConnectorUnavailableError = _error_class(DockingResult.CONNECTOR_UNAVAILABLE)
 NotDockedError = _error_class(DockingResult.NOT_DOCKED)
+StillDockedError = _error_class(DockingResult.STILL_DOCKED)
+TimeStoppedError = _error_class(DockingResult.TIME_STOPPED)
 
 
 class ConfigError(ValueError):

@@ -38,6 +38,8 @@ CONNECTOR_FRAME = "connector_link"
 # What a parameter that used to hold the connector offset is told (config.reject_moved).
 CONNECTOR_X_HOME = ("the robot's contact plates are connector_joint's x in the URDF "
                     "(/robot_description, else config/leela.urdf)")
+TURN_RADIUS_HOME = ("the robot's turning circle is the farthest corner of base_link's box in the URDF "
+                    "(/robot_description, else config/leela.urdf)")
 
 
 def default_urdf_file() -> str:
@@ -186,6 +188,11 @@ def load_robot_geometry(urdf_path: Optional[str] = None) -> RobotGeometry:
     """The geometry of the URDF file ``urdf_path`` (default: the package's config/leela.urdf).
     Read once per path."""
     return _load(urdf_path or default_urdf_file())
+
+
+def default_turn_radius() -> float:
+    """radius of the package's URDF: the default of ``robot_turn_radius``."""
+    return load_robot_geometry().radius
 
 
 def default_connector_x() -> float:

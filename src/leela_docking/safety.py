@@ -21,6 +21,17 @@ zone test, every return (a finite reading in [range_min, range_max]) whose end p
 station's pose in the map). Masking only ever turns returns into free readings, so it can hide an
 obstacle near a station but never create one; without the boxes' poses nothing is masked.
 
+Unknown directions (REP-117: a NaN reading is no measurement, a finite one below range_min is
+invalid): a bin with no usable reading (only NaN or below range_min, or no beam at all) says
+nothing about its directions. The RPLidar A1 (and the simulated one) sends 355-362 beams a turn
+at irregular angles, so a few single bins are empty in every scan: a run of consecutive empty
+bins (circular) at most ``max_unknown_gap`` wide is closed by its neighbours, taking the nearer
+range of the two covered bins beside it (``close_gaps``). A wider run is an unknown sector: every
+bin lies inside both rectangles (both surround the lidar), so the scan reports both zones (3,
+fail safe), with the sector named in ``ScanVerdict.warning``. Masked returns are +inf, a usable
+"free" reading, not unknown. ``ZoneClassifier.classify_scan`` judges the readings alone (empty
+bins free); ``LidarSafetyCore.on_scan`` applies the rule above.
+
 Frames and units: metres, radians; beam angles in the lidar frame as in sensor_msgs/LaserScan,
 turned into base_link directions by the lidar's mounting (``LidarMount``). No rospy here.
 """
@@ -133,7 +144,81 @@ class Resampled(NamedTuple):
 
     nearest: np.ndarray
     usable_beams: int      # readings that say something: finite in range, +inf, -inf
-    empty_bins: int        # bins without any usable reading (not watched in this scan)
+    empty_bins: int        # bins without any usable reading (a few single ones are normal: close_gaps)
+    covered: Optional[np.ndarray] = None   # bool per bin: it has a usable reading
+
+
+class Coverage(NamedTuple):
+    """A resampled scan's gaps (``close_gaps``): ``nearest`` with every narrow gap closed (m),
+    and its unknown sectors: runs of empty bins wider than the allowed gap."""
+
+    nearest: np.ndarray
+    unknown_bins: int = 0      # bins in unknown sectors (1 bin = 1 degree)
+    sectors: int = 0           # how many unknown sectors
+    widest_first: int = -1     # first bin of the widest (counter-clockwise), -1: none
+    widest_bins: int = 0       # its width in bins
+
+    def warning(self) -> str:
+        """The named reason of a scan reporting both zones for its unknown sectors ("": none)."""
+        if not self.unknown_bins:
+            return ""
+        last = (self.widest_first + self.widest_bins - 1) % N_BINS
+        more = (f"; {self.sectors} unknown sectors, {self.unknown_bins} deg in all"
+                if self.sectors > 1 else "")
+        return (f"unknown sector: {self.widest_bins} deg without usable readings (bins "
+                f"{self.widest_first}..{last}{more}): both zones treated as blocked")
+
+
+def gap_bins(max_gap: float) -> int:
+    """How many consecutive empty bins a gap of at most ``max_gap`` (rad) may hold."""
+    return int(math.floor(max_gap / BIN_WIDTH + 1e-9))
+
+
+def close_gaps(nearest: np.ndarray, covered: np.ndarray, max_gap: float) -> Coverage:
+    """Close each run of consecutive bins without a usable reading (``~covered``; circular,
+    wrapping at 360) that is at most ``max_gap`` (rad) wide with the nearer range of the two
+    covered bins beside it; count the wider runs as unknown. ``nearest`` is not changed."""
+    empty = np.flatnonzero(~covered).tolist()
+    if not empty:
+        return Coverage(nearest)
+    if len(empty) == N_BINS:
+        return Coverage(nearest, N_BINS, 1, 0, N_BINS)
+    # The runs (first bin, width) of the few empty bins (a handful in a normal scan: plain
+    # Python is quicker than numpy here), a run across bin 0 joined.
+    runs = []
+    first = last = empty[0]
+    for b in empty[1:]:
+        if b != last + 1:
+            runs.append((first, last - first + 1))
+            first = b
+        last = b
+    runs.append((first, last - first + 1))
+    if len(runs) > 1 and runs[0][0] == 0 and last == N_BINS - 1:
+        first, width = runs.pop()
+        runs[0] = (first, width + runs[0][1])
+    limit = gap_bins(max_gap)
+    index, left, right = [], [], []     # the bins of the narrow gaps and their two neighbours
+    unknown = sectors = widest_first = widest_bins = 0
+    for first, width in runs:
+        if width <= limit:
+            for b in range(first, first + width):
+                index.append(b % N_BINS)
+                left.append((first - 1) % N_BINS)
+                right.append((first + width) % N_BINS)
+        else:
+            unknown += width
+            sectors += 1
+            if width > widest_bins:
+                widest_first, widest_bins = first, width
+    if index:
+        closed = nearest.copy()
+        if len(index) <= 8:             # the usual few: element by element is quicker
+            for b, low, high in zip(index, left, right):
+                closed[b] = min(nearest[low], nearest[high])
+        else:
+            closed[index] = np.minimum(nearest[left], nearest[right])
+        nearest = closed
+    return Coverage(nearest, unknown, sectors, widest_first if sectors else -1, widest_bins)
 
 
 def scan_problem(n_ranges: int, angle_min: float, angle_max: float, angle_increment: float,
@@ -170,8 +255,9 @@ def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
     Beam ``j`` points at ``angle_min + j * angle_increment`` in the lidar frame. Per reading:
     finite in [range_min, range_max]: a return at that range; +inf or finite above range_max: no
     return within range (free); -inf: an object too close to measure, taken as range 0 so it is
-    inside every zone (fail safe); NaN or finite below range_min: invalid, ignored. ``bins``: the
-    beams' ``beam_bins``, when the caller has them.
+    inside every zone (fail safe); NaN or finite below range_min: invalid, ignored (a bin with
+    only such readings stays inf and is not ``covered``: ``close_gaps`` decides what it means).
+    ``bins``: the beams' ``beam_bins``, when the caller has them.
     """
     r = np.asarray(ranges, dtype=float)
     with np.errstate(invalid="ignore"):
@@ -185,8 +271,9 @@ def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
     hits = measured | too_close                 # free readings leave their bin at inf
     if hits.any():
         np.minimum.at(nearest, bins[hits], np.where(too_close, 0.0, r)[hits])
-    covered = np.count_nonzero(np.bincount(bins[usable], minlength=N_BINS))
-    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - covered))
+    covered = np.bincount(bins[usable], minlength=N_BINS) > 0
+    return Resampled(nearest, int(np.count_nonzero(usable)), int(N_BINS - np.count_nonzero(covered)),
+                     covered)
 
 
 class ZoneClassifier:
@@ -197,7 +284,7 @@ class ZoneClassifier:
         self.undock = undock
         self.dock_limits = bin_limits(dock)
         self.undock_limits = bin_limits(undock)
-        self._bins: dict = {}      # (n, angle_min, angle_increment, mount) -> beam_bins
+        self._bins: dict = {}      # (n, angle_min, angle_increment, mount) -> beam_bins, covered
 
     def classify(self, nearest: np.ndarray) -> int:
         """Code of the 360 nearest ranges: a bit per zone with a reading nearer than its limit."""
@@ -208,29 +295,38 @@ class ZoneClassifier:
             code |= UNDOCK_ZONE
         return code
 
+    def resample_scan(self, ranges: Sequence[float], angle_min: float, angle_increment: float,
+                      range_min: float, range_max: float,
+                      mount: LidarMount = LidarMount()) -> Resampled:
+        """``resample``, with the beams' bins cached per scan shape."""
+        r = np.asarray(ranges, dtype=float)
+        bins, _ = self._beam_bins(r.size, angle_min, angle_increment, mount)
+        return resample(r, angle_min, angle_increment, range_min, range_max, mount, bins)
+
     def classify_scan(self, ranges: Sequence[float], angle_min: float, angle_increment: float,
                       range_min: float, range_max: float,
                       mount: LidarMount = LidarMount()) -> Tuple[int, Resampled]:
-        r = np.asarray(ranges, dtype=float)
-        bins, _ = self._beam_bins(r.size, angle_min, angle_increment, mount)
-        resampled = resample(r, angle_min, angle_increment, range_min, range_max, mount, bins)
+        """The code of the readings alone: bins without a usable reading count as free here
+        (``LidarSafetyCore.on_scan`` adds the unknown-sector rule, ``close_gaps``)."""
+        resampled = self.resample_scan(ranges, angle_min, angle_increment, range_min, range_max, mount)
         return self.classify(resampled.nearest), resampled
 
     def _beam_bins(self, n: int, angle_min: float, angle_increment: float,
-                   mount: LidarMount) -> Tuple[np.ndarray, int]:
-        """``beam_bins`` of a scan's shape and how many bins they leave empty, cached."""
+                   mount: LidarMount) -> Tuple[np.ndarray, np.ndarray]:
+        """``beam_bins`` of a scan's shape and which bins they cover, cached."""
         key = (n, angle_min, angle_increment, mount)
         known = self._bins.get(key)
         if known is None:
             if len(self._bins) > 64:        # scans of ever new shapes: keep the cache small
                 self._bins.clear()
             bins = beam_bins(n, angle_min, angle_increment, mount)
-            known = self._bins[key] = (bins, int(N_BINS - np.count_nonzero(np.bincount(bins, minlength=N_BINS))))
+            known = self._bins[key] = (bins, np.bincount(bins, minlength=N_BINS) > 0)
         return known
 
     def all_free(self, n: int, angle_min: float, angle_increment: float, mount: LidarMount) -> Resampled:
         """``resample`` of a scan of ``n`` readings that are all +inf."""
-        return Resampled(np.full(N_BINS, np.inf), n, self._beam_bins(n, angle_min, angle_increment, mount)[1])
+        covered = self._beam_bins(n, angle_min, angle_increment, mount)[1]
+        return Resampled(np.full(N_BINS, np.inf), n, int(N_BINS - np.count_nonzero(covered)), covered)
 
 
 class StationBox(NamedTuple):
@@ -398,6 +494,13 @@ class LidarSafetyParams:
                                    #   follow
     max_tilt: float = 0.1         # rad, a lidar tilted more than this from level is warned about (the
                                   #   zones use its beams' directions projected onto the floor)
+    max_unknown_gap: float = 0.05  # rad (~3 deg; 0.05 holds 2 bins), a run of 1-degree bins without a
+                                   #   usable reading (NaN or below range_min: no measurement, REP-117;
+                                   #   or no beam) at most this wide takes the nearer range of the two
+                                   #   bins beside it: the A1's 355-362 beams a turn at irregular angles
+                                   #   leave single bins empty in every scan. A wider run is unknown:
+                                   #   both zones, 3 (fail safe: a NaN sector behind a robot backing out
+                                   #   must not read as clear)
     publish_zones: bool = True    # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
                                   #   for rviz
 
@@ -419,6 +522,7 @@ class LidarSafetyParams:
         checks = {name: positive for name in ("aD", "bD", "cD", "aU", "bU", "cU", "scan_timeout",
                                               "silence_rate", "mask_tf_max_age")}
         checks["max_tilt"] = in_range(0.0, math.pi / 2, high_open=True, note="rad (pi/2)")
+        checks["max_unknown_gap"] = in_range(0.0, math.pi, low_open=True, high_open=True, note="rad (pi)")
         checks["station_mask_margin"] = in_range(0.0, 0.5)
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
@@ -431,12 +535,15 @@ class LidarSafetyParams:
 
 class ScanVerdict(NamedTuple):
     """What one scan did: its code (None: the scan was rejected, the output is unchanged), why it
-    was rejected, and how many returns the station mask removed (-1: the mask was off)."""
+    was rejected, how many returns the station mask removed (-1: the mask was off), the scan on
+    the bins (as resampled, before ``close_gaps``) and ``warning``, the named reason of a code
+    forced to 3 by an unknown sector ("" otherwise)."""
 
     code: Optional[int]
     problem: str
     masked: int
     resampled: Optional[Resampled]
+    warning: str = ""
 
 
 class LidarSafetyCore:
@@ -465,10 +572,13 @@ class LidarSafetyCore:
         masked = -1
         ranges = np.asarray(ranges, dtype=float)
         if ranges.size and ranges.min() == math.inf:
-            # Every reading +inf (no NaN either): nothing to mask, every beam free.
+            # Every reading +inf (no NaN either): nothing to mask, every beam free; only bins
+            # without a beam can be unknown.
             self.monitor.accept(now)
-            return ScanVerdict(NO_OBSTACLE, "", 0 if self.stations and map_T_lidar is not None else -1,
-                               self.classifier.all_free(ranges.size, angle_min, angle_increment, mount))
+            resampled = self.classifier.all_free(ranges.size, angle_min, angle_increment, mount)
+            warning = close_gaps(resampled.nearest, resampled.covered, self.p.max_unknown_gap).warning()
+            return ScanVerdict(BOTH_ZONES if warning else NO_OBSTACLE, "",
+                               0 if self.stations and map_T_lidar is not None else -1, resampled, warning)
         if self.stations and map_T_lidar is not None:
             masked = 0
             with np.errstate(invalid="ignore"):
@@ -478,15 +588,18 @@ class LidarSafetyCore:
                 result = mask_stations(ranges, angle_min, angle_increment, range_min, range_max, boxes,
                                        self.p.station_mask_margin, inverted=True)
                 ranges, masked = result.ranges, result.masked
-        code, resampled = self.classifier.classify_scan(ranges, angle_min, angle_increment,
-                                                        range_min, range_max, mount)
+        resampled = self.classifier.resample_scan(ranges, angle_min, angle_increment,
+                                                  range_min, range_max, mount)
         if resampled.usable_beams == 0:
             problem = (f"none of the {len(ranges)} readings is usable (all NaN or below "
                        f"range_min {range_min})")
             self.monitor.reject(problem)
             return ScanVerdict(None, problem, masked, resampled)
         self.monitor.accept(now)
-        return ScanVerdict(code, "", masked, resampled)
+        coverage = close_gaps(resampled.nearest, resampled.covered, self.p.max_unknown_gap)
+        if coverage.unknown_bins:
+            return ScanVerdict(BOTH_ZONES, "", masked, resampled, coverage.warning())
+        return ScanVerdict(self.classifier.classify(coverage.nearest), "", masked, resampled)
 
     def silent(self, now: float) -> bool:
         """No usable scan for more than scan_timeout: the output must be BOTH_ZONES."""

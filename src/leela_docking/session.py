@@ -15,7 +15,14 @@ clock. Freshness is decided here, once:
 - a battery reading older than ``battery_max_age`` gives no charging current;
 - a marker detection is dropped, counted by reason, when its id is unknown, its pose is not
   finite, it lies behind the camera, beyond the detection range of the station's marker size, its
-  face is not upright, or its stamp lies outside the odometry history.
+  face is not upright, or its stamp lies outside the odometry history;
+- time that steps back (the wall clock set back by NTP, a simulation's /clock restarting) makes
+  every input stale until it arrives again: an old arrival time would otherwise lie in the future
+  and count as fresh for the length of the step (``clock_steps`` counts them).
+
+Before each goal the session remembers where the station was (its last estimate, or the pose of
+the last contact, carried by odometry): the state machine uses it only to never turn in place at
+the station's face (``DockingInputs.prior_station_pose``), not to steer.
 """
 from __future__ import annotations
 
@@ -48,9 +55,12 @@ class CoreNodeParams:
     control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
     use_mux: bool = True                  # take the mux_cmdvel input while driving, hand it back after
     mux_service: str = "mux_cmdvel/select"
-    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE
+    mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE;
+                                          #   also the longest wait for any call of it (wall clock)
     mux_fallback_input: str = "cmd_vel_nav"  # handed back if the mux's previous input was already ours
     camera_tf_timeout: float = 1.0        # s to wait for the camera mount transform (base_link <- camera)
+    clock_stall_timeout: float = 1.0      # s of wall time without ROS time advancing mid-goal -> zero and
+                                          #   TIME_STOPPED (use_sim_time true with no /clock, a hung simulator)
     diagnostic_period: float = 1.0        # s between diagnostics (state, input ages, drops, mux owner)
     session_log: str = ""                 # file for every docking-session input and output, as JSON lines,
                                           #   to replay them into the pure core (leela_docking.session_log);
@@ -100,6 +110,7 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
     reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
     node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in node_keys}, prefix,
                                  {"control_rate": positive, "mux_timeout": positive,
+                                  "clock_stall_timeout": positive,
                                   "camera_tf_timeout": positive, "diagnostic_period": positive,
                                   "lease_renew_period": positive})
     session = dataclass_from_params(
@@ -149,6 +160,10 @@ class _Reading:
     def fresh(self, now: float, max_age: float) -> bool:
         return self.age(now) <= max_age
 
+    def forget(self) -> None:
+        """Stale from now on, until the next ``set``."""
+        self.time = -math.inf
+
 
 class DockingSession:
     """One robot's docking: inputs in (with their arrival time), commands and health out."""
@@ -175,12 +190,41 @@ class DockingSession:
         self._mux_confirmed = False
         self._mux_switched_to = ""
         self._mux_unreachable_since: Optional[float] = None
+        self.latest_time = -math.inf            # latest ``now`` seen, to catch the clock stepping back
+        self.clock_steps = 0                    # times it did
+        self.last_clock_step = ""               # what the last one was, for diagnostics
+        self._odometry_forgotten_at = -math.inf  # when a clock step dropped the odometry history
+        self._station_memory: Optional[Pose2D] = None  # odom_T_station: last estimate or contact
+        self._prior: Optional[Pose2D] = None     # the memory as the current goal started
+
+    # -- the clock ---------------------------------------------------------------------------
+    def _clock(self, now: float) -> None:
+        """Note ``now``; when it lies before the latest time seen, forget every input's arrival."""
+        if now >= self.latest_time:
+            self.latest_time = now
+            return
+        back = self.latest_time - now
+        self.latest_time = now
+        self.clock_steps += 1
+        self.last_clock_step = (f"time stepped back {back:.3f} s (to {now:.3f} s): every input stale "
+                                f"until it arrives again")
+        for reading in (self.obstacle, self.endstop, self.battery):
+            reading.forget()
+        self._closed_since = None
+        self.connector_present = True
+        self.odometry.clear()
+        self._odometry_forgotten_at = now
+        self.tracker.last_seen = self.tracker.last_centre_seen = -math.inf
+        self._detections.clear()
+        if self._mux_unreachable_since is not None:
+            self._mux_unreachable_since = now
 
     # -- inputs ------------------------------------------------------------------------------
     def on_odometry(self, stamp: float, pose: Pose2D) -> None:
         self.odometry.add(stamp, pose)
 
     def on_endstop(self, now: float, closed: bool) -> None:
+        self._clock(now)
         closed = bool(closed)
         if closed and (self._closed_since is None or not self.endstop.fresh(now, self.params.endstop_max_age)):
             self._closed_since = now
@@ -190,6 +234,7 @@ class DockingSession:
 
     def on_obstacle(self, now: float, code: int) -> Optional[str]:
         """Store an obstacle code; a code outside 0..3 counts as 3 (both zones). Returns a warning."""
+        self._clock(now)
         warning = None
         if not 0 <= code <= 3:
             self.drop("bad_obstacle_code")
@@ -201,6 +246,7 @@ class DockingSession:
     def on_battery(self, now: float, current: float, present: bool = True, voltage: float = math.nan) -> None:
         """A battery reading: ``current`` A into the battery, ``voltage`` V (NaN or not
         ``present``: unknown)."""
+        self._clock(now)
         known = lambda v: float(v) if present and math.isfinite(v) else math.nan  # noqa: E731
         self.battery.set(now, (known(current), known(voltage)))
         self.connector_present = bool(present)
@@ -213,6 +259,7 @@ class DockingSession:
     def on_markers(self, now: float, stamp: float,
                    detections: Sequence[MarkerDetection]) -> List[Tuple[str, str]]:
         """One camera frame's detections. Returns (reason, text) for each one dropped."""
+        self._clock(now)
         problems: List[Tuple[str, str]] = []
 
         def reject(reason: str, marker_id: int, text: str) -> None:
@@ -256,6 +303,7 @@ class DockingSession:
                 reject("outside_odometry", o.marker_id, "stamped outside the odometry history")
             return problems
         self.tracker.update(stamp, odom_pose, estimate)
+        self._station_memory = self.tracker.odom_T_station
         self._detections.append(now)
         return problems
 
@@ -315,6 +363,7 @@ class DockingSession:
         robot may have been carried, teleported or relocalised since) is not used. ``station``
         (a name in the database) is the one to dock to from now on; "" keeps the current one.
         Raises InvalidCommandError for an unknown command or station."""
+        same_station = station in ("", self.station.name)
         if station and station != self.station.name:
             try:
                 chosen = self.stations.get(station)
@@ -322,7 +371,9 @@ class DockingSession:
                 raise InvalidCommandError(f"station '{station}' is not in the stations file "
                                           f"(have {sorted(s.name for s in self.stations)})")
             self.machine.set_station(chosen)
+        self._clock(now)
         self.machine.start(command, now)
+        self._prior = self._station_memory if same_station else None
         self.tracker.reset()
 
     def cancel(self, result: DockingResult = DockingResult.PREEMPTED, message: str = "goal cancelled") -> DockingOutput:
@@ -336,7 +387,7 @@ class DockingSession:
         """What the state machine sees now, with the freshness rules applied."""
         p = self.params
         latest = self.odometry.latest
-        odom_stamp, odom_pose = latest if latest else (-math.inf, None)
+        odom_stamp, odom_pose = latest if latest else (self._odometry_forgotten_at, None)
         if self.tracker.odom_T_station is not None and now - self.tracker.last_seen > p.estimate_max_age:
             self.tracker.reset()        # odometry drift makes an estimate this old worthless
         station_pose = self.tracker.station_T_base(odom_pose) if odom_pose is not None else None
@@ -361,16 +412,26 @@ class DockingSession:
         closed_for = now - self._closed_since if endstop is True and self._closed_since is not None else 0.0
         current, voltage = (self.battery.value if self.battery.fresh(now, p.battery_max_age)
                             else (math.nan, math.nan))
+        prior = (self._prior.inverse().compose(odom_pose)
+                 if self._prior is not None and odom_pose is not None else None)
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
                              self.tracker.last_centre_seen, self.tracker.markers_visible,
-                             obstacle, endstop, closed_for, current, voltage, note, endstop_note)
+                             obstacle, endstop, closed_for, current, voltage, note, endstop_note,
+                             self.battery.time, prior)
 
     def step(self, now: float) -> DockingOutput:
         """One control period: the state machine's output (zero and a result on a lost mux)."""
+        self._clock(now)
         problem = self.mux_problem(now) if self.machine.active else ""
         if problem:
             return self.machine.cancel(DockingResult.MUX_UNAVAILABLE, problem)
-        return self.machine.step(self.inputs(now))
+        inputs = self.inputs(now)
+        out = self.machine.step(inputs)
+        if (self.machine.active or out.result is not None) and self.machine.in_contact \
+                and inputs.odom_pose is not None:
+            # Where the station is when the plates touch: the mating pose, carried by odometry.
+            self._station_memory = inputs.odom_pose.compose(self.machine.mating_pose.inverse())
+        return out
 
     # -- health ------------------------------------------------------------------------------
     def detections_per_second(self, now: float) -> float:

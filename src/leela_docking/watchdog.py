@@ -17,17 +17,30 @@ node before the motors:
 - time going backwards (a simulation restarting its /clock) forgets the last command, so its
   old time stamp cannot keep it fresh for the length of the jump: zero at once.
 
+Two clocks: every call gets ROS time ``now`` (the simulated clock in simulation) and
+monotonic wall time ``wall`` (time.monotonic()), and a command is fresh only while it is fresh
+on both: not older than ``timeout`` of ROS time, nor than ``wall_timeout`` of wall time. ROS time
+can stop - /use_sim_time left true on a roscore by an earlier simulation and no /clock, a
+stalled simulator - and then a command would stay fresh forever by ROS time alone; the wall rule
+stops it anyway. ROS time that has stood still for ``ROS_TIME_STALL`` s of wall time while
+commands came in is reported (``CLOCK_STOPPED``, once; ``CLOCK_RESUMED`` when it moves again).
+A caller with one clock (the lockstep simulation, where simulated time is all there is) leaves
+``wall`` out: it is then ``now``.
+
 A zero therefore reaches the motors at most ``timeout`` + 1/``check_rate`` after the last fresh
-command (plus the message latency); ``check_watchdog_params`` keeps that within
-``STOP_DEADLINE``. Time is an input (s, ROS time: the simulated clock in simulation); a command
-is the six components of a geometry_msgs/Twist, ``COMPONENTS`` in order.
+command by ROS time, and at most ``wall_timeout`` + 1/``check_rate`` by wall time, whatever ROS
+time does (plus the message latency); ``check_watchdog_params`` keeps both within
+``STOP_DEADLINE``. The checks are due at ``check_rate`` on whichever clock runs faster
+(``CheckPacer``). Time is an input (s); a command is the six components of a
+geometry_msgs/Twist, ``COMPONENTS`` in order.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence, Tuple
 
+from .clock import STALL_TIMEOUT
 from .config import at_least, in_range, non_negative, positive
 
 Command = Tuple[float, float, float, float, float, float]
@@ -44,6 +57,14 @@ WENT_IDLE = "went idle"          # the input became stale after a zero command (
                                  #   stopped cleanly, e.g. move_base at its goal): zero, no alarm
 REJECTED = "rejected"            # a non-finite command: zero
 CLOCK_JUMPED = "clock jumped"    # time went backwards: last command forgotten, zero
+# Clock events (``Output.clock_event``, from ``tick``): beside the output event of the same call.
+CLOCK_STOPPED = "ROS time stopped"   # ROS time stood still ROS_TIME_STALL s of wall time while
+                                     #   commands came in: only the wall rule stops them now
+CLOCK_RESUMED = "ROS time resumed"   # ROS time moves again after CLOCK_STOPPED
+
+# s of wall time ROS time may stand still while commands come in before it is reported: the
+# docking core's and the clients' limit too (clock.STALL_TIMEOUT).
+ROS_TIME_STALL = STALL_TIMEOUT
 
 
 class NonFiniteCommandError(ValueError):
@@ -62,10 +83,18 @@ class WatchdogParams:
     config/cmd_vel_watchdog.yaml from here (leela_docking.config_files)."""
 
     timeout: float = 0.3        # s, a command older than this is stale: zero is commanded
+    # The backstop for a ROS time that stops (/use_sim_time true and no /clock, a stalled
+    # simulator): a command older than this by the monotonic wall clock is stale too, whatever ROS
+    # time says. timeout binds first whenever ROS time runs at least 0.75 (timeout/wall_timeout)
+    # of real time: always on a robot (ROS time is wall time), and at real_time_factor 4. Slower,
+    # the 10 Hz (ROS time) of the docking core and move_base still get no zero between their
+    # messages down to 0.25 of real time (one missing message tolerated down to 0.5).
+    # wall_timeout + 1/check_rate must be <= 0.5 s: 0.4 s leaves 50 ms for the message latency.
+    wall_timeout: float = 0.4   # s of wall time (monotonic), >= timeout
     check_rate: float = 20.0    # Hz, staleness checks; while stale the zero is repeated at this rate
                                 #   (a dropped message or a restarted motor driver still gets it)
-    warn_throttle: float = 5.0  # s, at most one warning of a kind (timeouts, rejected commands) per
-                                #   period
+    warn_throttle: float = 5.0  # s of wall time, at most one warning of a kind (timeouts, rejected
+                                #   commands) per period
     # A dead or hung docking core keeps the mux on its input and would mask teleop and move_base:
     # when the mux output has been silent this long while it selects release_input, the watchdog
     # selects fallback_input (the core, if it comes back, ends its goal MUX_UNAVAILABLE).
@@ -78,6 +107,7 @@ class WatchdogParams:
 
 WATCHDOG_CHECKS = {
     "timeout": positive,
+    "wall_timeout": positive,
     "release_after": at_least(0, "(0 = never)"),
     "check_rate": in_range(0, 1000, low_open=True, note="Hz"),
     "warn_throttle": non_negative,
@@ -91,6 +121,15 @@ def check_watchdog_params(p: WatchdogParams) -> Optional[Tuple[str, str]]:
         return ("timeout", f"timeout + 1/check_rate must be <= {STOP_DEADLINE:g} s (the latest "
                 f"zero after the last command), got {p.timeout:g} + {1.0 / p.check_rate:g} = "
                 f"{worst:g} s")
+    worst = p.wall_timeout + 1.0 / p.check_rate
+    if worst > STOP_DEADLINE + 1e-9:
+        return ("wall_timeout", f"wall_timeout + 1/check_rate must be <= {STOP_DEADLINE:g} s (the latest "
+                f"zero after the last command by wall time, whatever ROS time does), got "
+                f"{p.wall_timeout:g} + {1.0 / p.check_rate:g} = {worst:g} s")
+    if p.wall_timeout < p.timeout:
+        return ("wall_timeout", f"wall_timeout must be >= timeout ({p.timeout:g} s): on a robot ROS "
+                f"time is wall time, and the wall-clock backstop would replace the timeout, got "
+                f"{p.wall_timeout:g} s")
     return None
 
 
@@ -102,6 +141,7 @@ class WatchdogCounts:
     rejected: int = 0       # non-finite commands (NonFiniteCommandError)
     zeros: int = 0          # zero commands the watchdog itself sent
     clock_jumps: int = 0    # time went backwards
+    clock_stops: int = 0    # times ROS time stood still while commands came in (CLOCK_STOPPED)
 
 
 @dataclass(frozen=True)
@@ -111,78 +151,118 @@ class Output:
     command: Optional[Command] = None
     event: Optional[str] = None
     message: str = ""
+    clock_event: Optional[str] = None   # CLOCK_STOPPED or CLOCK_RESUMED (ticks only)
+    clock_message: str = ""
 
 
 class CommandWatchdog:
     """Forwards fresh commands, commands zero for stale, missing or non-finite ones.
 
-    Call ``command(now, values)`` for every input message and ``tick(now)`` at ``check_rate``;
-    publish every ``Output.command`` that is not None, in call order.
+    Call ``command(now, values, wall)`` for every input message and ``tick(now, wall)`` at
+    ``check_rate`` (``now``: ROS time, ``wall``: monotonic wall time, s); publish every
+    ``Output.command`` that is not None, in call order. ``wall`` left out is ``now``.
     """
 
     def __init__(self, params: WatchdogParams = WatchdogParams()):
         self.p = params
-        self.last_input: Optional[float] = None   # time of the last fresh command; None: none
-        self.last_message: Optional[float] = None  # time of the last input, finite or not
+        self.last_input: Optional[float] = None   # ROS time of the last fresh command; None: none
+        self.last_input_wall: Optional[float] = None  # its wall time
+        self.last_message: Optional[float] = None  # ROS time of the last input, finite or not
+        self.last_message_wall: Optional[float] = None  # its wall time
         self.moving = False                        # the last fresh command was not zero
-        self.latest_time = -math.inf              # latest time seen, to catch it going back
+        self.latest_time = -math.inf              # latest ROS time seen, to catch it going back
+        self.latest_wall = -math.inf              # latest wall time seen
+        self.ros_advanced_wall: Optional[float] = None  # wall time ROS time last moved at
+        self.ros_time_stalled = False              # CLOCK_STOPPED reported, not yet resumed
         self.stopped = True                        # commanding zero (stale, rejected, none yet)
         self.counts = WatchdogCounts()
         self.last_rejection: Optional[NonFiniteCommandError] = None
         self.last_rejection_time = -math.inf
+        self.last_rejection_wall = -math.inf
         self.last_timeout_time = -math.inf
+        self.last_timeout_wall = -math.inf
 
     # -- state -------------------------------------------------------------------------
     def age(self, now: float) -> float:
-        """Seconds since the last fresh command (inf: none since start, a rejection or a jump)."""
+        """ROS seconds since the last fresh command (inf: none since start, a rejection or a jump)."""
         return math.inf if self.last_input is None else max(0.0, now - self.last_input)
+
+    def wall_age(self, wall: float) -> float:
+        """Wall seconds since the last fresh command (inf: none since start, a rejection or a jump)."""
+        return math.inf if self.last_input_wall is None else max(0.0, wall - self.last_input_wall)
 
     def message_age(self, now: float) -> float:
         """Seconds since the last input message of any kind (inf: none since start or a jump)."""
         return math.inf if self.last_message is None else max(0.0, now - self.last_message)
 
-    def fresh(self, now: float) -> bool:
-        return self.last_input is not None and now - self.last_input <= self.p.timeout
+    def fresh(self, now: float, wall: Optional[float] = None) -> bool:
+        """Fresh on both clocks: at most ``timeout`` old by ROS time, ``wall_timeout`` by wall time."""
+        wall = now if wall is None else wall
+        return (self.last_input is not None and now - self.last_input <= self.p.timeout
+                and self.last_input_wall is not None
+                and wall - self.last_input_wall <= self.p.wall_timeout)
+
+    def ros_time_stopped(self, wall: float) -> float:
+        """Wall seconds ROS time has stood still with input arriving meanwhile (0: it moves, or
+        nothing came since it stopped: a paused simulation nobody commands is not a problem)."""
+        if (self.ros_advanced_wall is None or self.last_message_wall is None
+                or self.last_message_wall <= self.ros_advanced_wall):
+            return 0.0
+        return max(0.0, wall - self.ros_advanced_wall)
 
     # -- inputs ------------------------------------------------------------------------
-    def command(self, now: float, values: Sequence[float]) -> Output:
+    def command(self, now: float, values: Sequence[float], wall: Optional[float] = None) -> Output:
         """An input command (the six ``COMPONENTS``) received at ``now`` (s)."""
-        jump = self._clock(now)
+        wall = now if wall is None else wall
+        jump = self._clock(now, wall)
         values = tuple(float(v) for v in values)
         if len(values) != len(COMPONENTS):
             raise ValueError(f"a command has {len(COMPONENTS)} components, got {len(values)}")
-        self.last_message = now
+        self.last_message, self.last_message_wall = now, wall
         if not all(math.isfinite(v) for v in values):
             error = NonFiniteCommandError(values)
             self.counts.rejected += 1
-            self.last_rejection, self.last_rejection_time = error, now
-            self.last_input = None
+            self.last_rejection, self.last_rejection_time, self.last_rejection_wall = error, now, wall
+            self.last_input = self.last_input_wall = None
             self.stopped = True
             return self._zero(REJECTED, f"{error} ({self.counts.rejected} rejected so far)")
-        self.last_input = now
+        self.last_input, self.last_input_wall = now, wall
         self.moving = values != ZERO
         self.stopped = False
         self.counts.forwarded += 1
         return Output(values, jump.event, jump.message)
 
-    def tick(self, now: float) -> Output:
+    def tick(self, now: float, wall: Optional[float] = None) -> Output:
         """A periodic check at ``now`` (s): zero while stale, else nothing."""
-        jump = self._clock(now)
+        wall = now if wall is None else wall
+        out = self._tick(now, wall)
+        clock_event, clock_message = self._ros_time_watch(now, wall)
+        if clock_event:
+            out = replace(out, clock_event=clock_event, clock_message=clock_message)
+        return out
+
+    def _tick(self, now: float, wall: float) -> Output:
+        jump = self._clock(now, wall)
         if jump.event:
             return self._zero(jump.event, jump.message)
-        if self.fresh(now):
+        if self.fresh(now, wall):
             return Output()
         if not self.stopped:
             self.stopped = True
-            age = now - self.last_input
+            age, wall_age = now - self.last_input, wall - self.last_input_wall
+            if age > self.p.timeout:
+                how = f"{age:.2f} s"
+                limit = f"timeout {self.p.timeout:g} s"
+            else:
+                how = f"{wall_age:.2f} s of wall time ({age:.2f} s of ROS time)"
+                limit = f"wall_timeout {self.p.wall_timeout:g} s: is ROS time stopped?"
             if not self.moving:
                 self.counts.idle += 1
-                return self._zero(WENT_IDLE, f"no command for {age:.2f} s after a zero command")
+                return self._zero(WENT_IDLE, f"no command for {how} after a zero command")
             self.counts.timeouts += 1
-            self.last_timeout_time = now
-            return self._zero(TIMED_OUT, f"no command for {age:.2f} s after a non-zero one (timeout "
-                                         f"{self.p.timeout:g} s): commanding zero "
-                                         f"({self.counts.timeouts} timeouts so far)")
+            self.last_timeout_time, self.last_timeout_wall = now, wall
+            return self._zero(TIMED_OUT, f"no command for {how} after a non-zero one ({limit}): "
+                                         f"commanding zero ({self.counts.timeouts} timeouts so far)")
         return self._zero()
 
     # -- helpers -----------------------------------------------------------------------
@@ -190,20 +270,70 @@ class CommandWatchdog:
         self.counts.zeros += 1
         return Output(ZERO, event, message)
 
-    def _clock(self, now: float) -> Output:
-        """Note ``now``; when time went backwards, forget the last command (stale from now on)."""
-        if not math.isfinite(now):
-            raise ValueError(f"time must be finite, got {now!r}")
-        if now < self.latest_time:
-            back = self.latest_time - now
+    def _ros_time_watch(self, now: float, wall: float) -> Tuple[Optional[str], str]:
+        """CLOCK_STOPPED once ROS time has stood still ROS_TIME_STALL s of wall time with input
+        arriving; CLOCK_RESUMED when it moves again."""
+        stopped_for = self.ros_time_stopped(wall)
+        if stopped_for >= ROS_TIME_STALL and not self.ros_time_stalled:
+            self.ros_time_stalled = True
+            self.counts.clock_stops += 1
+            return CLOCK_STOPPED, (f"ROS time has not advanced for {stopped_for:.1f} s of wall time "
+                                   f"(stuck at {now:.3f} s) while commands arrive (use_sim_time true "
+                                   f"and no /clock?): commands go stale by wall time "
+                                   f"(wall_timeout {self.p.wall_timeout:g} s)")
+        if self.ros_time_stalled and stopped_for < ROS_TIME_STALL:
+            self.ros_time_stalled = False
+            return CLOCK_RESUMED, f"ROS time advances again ({now:.3f} s)"
+        return None, ""
+
+    def _clock(self, now: float, wall: float) -> Output:
+        """Note ``now`` and ``wall``; when either went backwards, forget the last command (stale
+        from now on)."""
+        if not math.isfinite(now) or not math.isfinite(wall):
+            raise ValueError(f"time must be finite, got {now!r} (ROS), {wall!r} (wall)")
+        if now != self.latest_time or wall - self.latest_wall > ROS_TIME_STALL / 2:
+            # A clock that jumps is not a stopped one; nor is one this process did not look at
+            # for long (it was hung or stopped itself: /clock may be queued behind the commands).
+            self.ros_advanced_wall = wall
+        if now < self.latest_time or wall < self.latest_wall:
+            which, back, was, to = (("time", self.latest_time - now, self.latest_time, now)
+                                    if now < self.latest_time else
+                                    ("wall time", self.latest_wall - wall, self.latest_wall, wall))
             self.counts.clock_jumps += 1
-            self.latest_time = now
-            self.last_input = self.last_message = None
+            self.latest_time, self.latest_wall = now, wall
+            self.last_input = self.last_input_wall = None
+            self.last_message = self.last_message_wall = None
             self.stopped = True
-            return Output(None, CLOCK_JUMPED, f"time went back {back:.3f} s (from "
-                          f"{now + back:.3f} to {now:.3f} s): last command forgotten, commanding zero")
-        self.latest_time = now
+            return Output(None, CLOCK_JUMPED, f"{which} went back {back:.3f} s (from "
+                          f"{was:.3f} to {to:.3f} s): last command forgotten, commanding zero")
+        self.latest_time, self.latest_wall = now, wall
         return Output()
+
+
+class CheckPacer:
+    """Wall seconds to wait before the next check, so that checks come at ``check_rate`` of
+    whichever clock runs faster: of wall time while ROS time is wall time, slower or stopped, of
+    ROS time in a simulation faster than real time (real_time_factor 4: four times as often),
+    which keeps the zero within timeout + 1/check_rate of ROS time there. ROS time's rate is
+    measured over ``WINDOW`` s of wall time and counted up to ``MAX_RATE``. Times are inputs (s)."""
+
+    WINDOW = 0.25     # s of wall time; leela_simulator's /clock comes every 5 ms of wall time at 4x
+    MAX_RATE = 10.0   # ROS s per wall s counted at most (a jump forward is not a rate)
+
+    def __init__(self, check_rate: float):
+        self.period = 1.0 / check_rate
+        self.rate = 1.0                              # ROS s per wall s, at least 1
+        self._anchor: Optional[Tuple[float, float]] = None   # (ROS, wall) at the window's start
+
+    def wait(self, now: float, wall: float) -> float:
+        """After a check at ``now`` (ROS) and ``wall``: the wall seconds until the next one."""
+        anchor = self._anchor
+        if anchor is None or now < anchor[0] or wall < anchor[1]:
+            self._anchor, self.rate = (now, wall), 1.0   # start, or a clock went back: afresh
+        elif wall - anchor[1] >= self.WINDOW:
+            self.rate = min(self.MAX_RATE, max(1.0, (now - anchor[0]) / (wall - anchor[1])))
+            self._anchor = (now, wall)
+        return self.period / self.rate
 
 
 class MuxSupervisor:
@@ -213,33 +343,53 @@ class MuxSupervisor:
     mux (zeros when standing still), so a mux output silent for ``release_after`` while that
     input is selected means the core died or hung: the watchdog has stopped the robot, and now
     the mux is handed back so the live inputs (teleop, move_base) work again. A core that
-    resumes sees the switch and ends its goal MUX_UNAVAILABLE. Time is an input (s).
+    resumes sees the switch and ends its goal MUX_UNAVAILABLE. Time is an input (s, ROS time).
+
+    The hand-over is a service call, made some time after ``check`` decided it (the node waits
+    for the service first): ``still_due`` just before the call tells whether it is still right,
+    so a new goal that took the mux meanwhile does not lose it.
     """
 
     def __init__(self, release_input: str, fallback_input: str, release_after: float):
         self.release_input, self.fallback_input = release_input, fallback_input
         self.release_after = release_after
         self.selected = ""                         # the mux's input as it last announced it
-        self.selected_at = -math.inf               # when it announced it
+        self.selected_at = -math.inf               # when it last announced a selection
         self.requested_at: Optional[float] = None   # when we last asked for the fallback
         self.releases = 0                           # times we asked
+        self.withdrawn = 0                          # decided, but the mux was taken before the call
 
     def on_selected(self, now: float, topic: str) -> None:
-        if topic != self.selected:
-            self.requested_at = None
-            self.selected_at = now
+        """The mux announced ``topic``. topic_tools mux announces every successful select, so the
+        same input announced again is a new selection too (a docking core taking the input it
+        already selected for a new goal): silence counts from it."""
+        self.requested_at = None
+        self.selected_at = now
         self.selected = topic
 
-    def check(self, now: float, command_age: float) -> Optional[str]:
-        """The input to select now (the fallback), or None. ``command_age``: s since the last
-        command on the mux output (inf: none). Silence counts from the later of that command
-        and the selection: a core that has just taken the mux has not published yet."""
+    def silent(self, now: float, command_age: float) -> bool:
+        """Does the mux select ``release_input`` with its output silent for more than
+        ``release_after``? ``command_age``: s since the last command on the mux output (inf:
+        none). Silence counts from the later of that command and the selection: a core that has
+        just taken the mux has not published yet."""
         if self.release_after <= 0 or self.selected != self.release_input:
-            return None
-        if min(command_age, now - self.selected_at) <= self.release_after:
+            return False
+        return min(command_age, now - self.selected_at) > self.release_after
+
+    def check(self, now: float, command_age: float) -> Optional[str]:
+        """The input to select now (the fallback), or None (see ``silent``)."""
+        if not self.silent(now, command_age):
             return None
         if self.requested_at is not None and now - self.requested_at < self.release_after:
             return None  # asked already; ask again only if the mux did not switch meanwhile
         self.requested_at = now
         self.releases += 1
         return self.fallback_input
+
+    def still_due(self, now: float, command_age: float) -> bool:
+        """Just before the select call that ``check`` asked for: still silent? If not (the mux
+        was taken or the input spoke meanwhile), the call is withdrawn and counted."""
+        if self.silent(now, command_age):
+            return True
+        self.withdrawn += 1
+        return False

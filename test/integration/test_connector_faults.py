@@ -182,6 +182,22 @@ class ConnectorFaults(Scenario):
                         f"dock_connector not fresh: last battery_state {self.battery.latest}, "
                         f"last dock_endstop {self.endstop.latest}, now {rospy.get_time():.2f}")
 
+    def wait_contact_open(self, since: float, timeout: float = 15.0) -> None:
+        """dock_connector reports the contact open, from a frame: its latest dock_endstop False
+        and its latest battery_state present, both received after ``since`` (the teleport off
+        the station). Until then its last frame may be one from before the teleport, with
+        contact, polled at 1 Hz while idle: a goal sent then would find the robot "already
+        docked" (a frame is published once and keeps its age, up to 1 s here)."""
+        w = self.world
+
+        def open_():
+            b, e = self.battery.latest, self.endstop.latest
+            return (b is not None and e is not None and b[2].present and not e[2]
+                    and since <= b[0] and since <= e[0])
+        self.assertTrue(w.wait(open_, timeout),
+                        f"dock_connector never reported the contact open after the teleport: last "
+                        f"battery_state {self.battery.latest}, last dock_endstop {self.endstop.latest}")
+
     def plates_to_face(self) -> float:
         return self.world.alignment().distance_m
 
@@ -189,6 +205,7 @@ class ConnectorFaults(Scenario):
         """Dock from the approach point; make the fault as soon as the feedback shows MATING."""
         w = self.world
         self.start_at(w.approach_pose())
+        self.wait_contact_open(since=rospy.get_time())
         self.wait_connector_fresh()
         w.send_goal(DockingCommand.DOCK)
         self.wait_for_state(DockingState.MATING, 60.0)
@@ -277,6 +294,24 @@ class ConnectorFaults(Scenario):
         self.assert_still()
         self.assert_docked()
         self.assert_mux_released()
+
+    def test_silence_mid_mating_stops_and_never_moves_again(self):
+        """Expected: the connector stops answering when the feedback shows MATING, the
+        port staying open. dock_connector publishes nothing more from its last frame (no re-send
+        makes it look fresh): after endstop_max_age_mating (0.5 s) the endstop is unknown, the
+        core commands zero and never anything else, the robot rests within its motor lag, and
+        after silence_timeout battery_state says present=False; the goal ends ABORTED /
+        CONNECTOR_UNAVAILABLE after endstop_wait_timeout, never SUCCESS; the mux is handed back."""
+        period = 1.0 / float(rospy.get_param("/leela_docking_core/control_rate"))
+        max_age = float(rospy.get_param("/leela_docking_core/endstop_max_age_mating"))
+        fault = self.mate_then("silence", lambda: self.emulator({"cmd": "silence", "on": True}))
+        try:
+            self.assert_blind_stop(fault, detection=max_age + period, reason="contact cannot be seen")
+            contact = [round(t - fault.sim, 2) for t, _, closed in self.endstop.since(fault.sim) if closed]
+            self.assertLessEqual(max(contact, default=0.0), 0.2,
+                                 f"dock_endstop True after the connector went silent (s after it): {contact}")
+        finally:
+            self.emulator({"cmd": "silence", "on": False})
 
     def test_unplug_mid_mating_stops_then_replugged_docks(self):
         """Expected: the connector's USB device vanishes when the feedback shows MATING.

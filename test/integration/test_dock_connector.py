@@ -11,6 +11,7 @@ import statistics
 import subprocess
 import sys
 import threading
+import time
 import unittest
 
 import roslib.packages
@@ -29,27 +30,37 @@ AMP_LSB = 5.0 / 1024 / 0.185      # A per count
 
 
 class Latest:
-    """The last message of a topic, and every message since ``clear``."""
+    """The last message of a topic, and every message since ``clear`` (with its arrival time
+    here: time.monotonic(), the clock of the emulator's request_times)."""
 
     def __init__(self, topic, cls):
         self.lock = threading.Lock()
         self.msg = None
         self.history = []
+        self.arrivals = []
         rospy.Subscriber(topic, cls, self._cb, queue_size=100)
 
     def _cb(self, msg):
+        arrival = time.monotonic()
         with self.lock:
             self.msg = msg
             self.history.append(msg)
+            self.arrivals.append((arrival, msg))
 
     def clear(self):
         with self.lock:
             self.msg = None
             self.history = []
+            self.arrivals = []
 
     def since_clear(self):
         with self.lock:
             return list(self.history)
+
+    def arrived_since_clear(self):
+        """(monotonic arrival time, message) of each message since ``clear``."""
+        with self.lock:
+            return list(self.arrivals)
 
 
 class DockConnectorTest(unittest.TestCase):
@@ -59,6 +70,7 @@ class DockConnectorTest(unittest.TestCase):
         cls.control_path = rospy.get_param("~control")
         cls.slow_rate = rospy.get_param("/dock_connector/slow_rate")     # Hz
         cls.fast_rate = rospy.get_param("/dock_connector/fast_rate")
+        cls.silence_timeout = rospy.get_param("/dock_connector/silence_timeout")   # s
         cls.endstop = Latest("dock_endstop", Bool)
         cls.voltage = Latest("battery_voltage", Float32)
         cls.current = Latest("battery_current", Float32)
@@ -276,6 +288,52 @@ class DockConnectorTest(unittest.TestCase):
         self.assertGreater(int(values["timeouts"]), 0)
         self.control({"cmd": "silence", "on": False})
         self.wait_endstop(True)
+
+    def test_a_silent_connector_s_last_contact_is_not_re_sent(self):
+        """The emulator answers with contact (polled fast, MATING), then stops
+        answering. dock_endstop True never arrives later than one fast poll period after the
+        last frame (a Bool has no stamp: a re-send would look fresh to the core, which ages it
+        by arrival); nor does battery_state present=True, which goes present=False only after
+        silence_timeout, stamped that much after the last frame's (stamped at its arrival)."""
+        self.control({"cmd": "reset_stats"})
+        self.control({"cmd": "set", "contact": True, "voltage": 13.0})
+        self.wait_endstop(True)
+        self.battery.clear()
+        self.wait_for(lambda: sum(m.data for m in self.endstop.since_clear()) >= 10,
+                      "10 dock_endstop True (contact answered at the fast rate)")
+        stats = self.control({"cmd": "silence", "on": True})
+        try:
+            times, answered = stats["request_times"], stats["responses"]
+            self.assertEqual(len(times), stats["requests"], "request_times truncated")
+            self.assertGreaterEqual(answered, 10)
+            last_frame = times[answered - 1]    # the emulator's last answer (monotonic s)
+            self.wait_for(lambda: any(not m.present for m in self.battery.since_clear())
+                          and not self.endstop.msg.data,
+                          "battery_state present=False and dock_endstop False while silent")
+            # and one slow period more: a late re-send would have come by now
+            self.wait_for(lambda: time.monotonic() > last_frame + self.silence_timeout + 1.0 / self.slow_rate,
+                          "one slow period after the silence timeout")
+        finally:
+            self.control({"cmd": "silence", "on": False})
+        period = 1.0 / self.fast_rate
+        contact = [(round(t - last_frame, 3), m.data) for t, m in self.endstop.arrived_since_clear()]
+        rospy.loginfo("dock_endstop after the last frame (s, value): %s", contact[-5:])
+        late = [t for t, closed in contact if closed and t > period]
+        self.assertEqual(late, [], f"dock_endstop True arrived more than {period:g} s after the last "
+                                   f"frame (s after it; the last ones: {contact[-5:]})")
+        self.assertFalse(contact[-1][1], "the last dock_endstop is not False")
+        battery = [(t - last_frame, m) for t, m in self.battery.arrived_since_clear()]
+        late = [round(t, 3) for t, m in battery if m.present and t > period]
+        self.assertEqual(late, [], f"battery_state present=True arrived more than {period:g} s after the "
+                                   f"last frame (s after it)")
+        present = [m for _, m in battery if m.present]
+        absent = [(t, m) for t, m in battery if not m.present]
+        self.assertTrue(present and absent)
+        self.assertGreaterEqual(absent[0][0], self.silence_timeout,
+                                "battery_state present=False before silence_timeout")
+        gap = (absent[0][1].header.stamp - present[-1].header.stamp).to_sec()
+        self.assertGreaterEqual(gap, self.silence_timeout - 0.01,
+                                "the last frame's battery_state is not stamped with the frame's arrival")
 
     def test_unplug_and_replug(self):
         self.control({"cmd": "set", "contact": True, "voltage": 13.3})

@@ -6,6 +6,7 @@ import math
 import os
 import signal
 import sys
+import time
 
 import actionlib
 import rospy
@@ -224,6 +225,31 @@ class FailSafe(Scenario):
         finally:
             os.kill(pid, signal.SIGCONT)
         self.assert_mux_released()
+
+    def test_zzz_stopped_ros_time_ends_the_goal_time_stopped(self):
+        """leela_simulator hung (SIGSTOP) mid-approach: /clock stops, so ROS time stands still
+        for every node. The core's loop sees it on the wall clock: zero on cmd_vel_docking and
+        TIME_STOPPED within clock_stall_timeout (1 s) plus a control period, not never.
+        (Runs after everything else: the clock resumes, but every node's timing is disturbed.)"""
+        w = self.world
+        self.start_approach()
+        pid = node_pid("/leela_simulator", required=True)
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            t0 = time.monotonic()
+            while w.goal_active() and time.monotonic() - t0 < 15.0:
+                time.sleep(0.02)     # wall clock: rospy's time stands still
+            elapsed = time.monotonic() - t0
+            result = w.client.get_result()
+            time.sleep(0.2)
+            last_command = w.cmd_docking.latest
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        self.assertFalse(w.goal_active(), "the goal never ended with ROS time stopped")
+        self.assertEqual(result.docking_result, DockingResult.TIME_STOPPED, result.message)
+        self.assertIn("not advanced", result.message)
+        self.assertLess(elapsed, 3.0)
+        self.assertEqual(last_command, (0.0, 0.0))
 
 
 if __name__ == "__main__":

@@ -8,8 +8,9 @@ import unittest
 
 import rospy
 import rostest
-from std_msgs.msg import Bool, UInt32
+from std_msgs.msg import Bool, Int32, UInt32
 
+from leela_docking.errors import DockingState
 from leela_docking.msg import StationReservations
 
 LEASE_TIMEOUT_PARAM = "/station_manager/lease_timeout"                # s (sim)
@@ -23,6 +24,7 @@ class FleetSimulation(unittest.TestCase):
     def setUpClass(cls):
         cls.lock = threading.Lock()
         cls.endstop = {"leela1": False, "leela2": False}
+        cls.state = {"leela1": None, "leela2": None}   # each core's docking_state
         cls.docks = {"leela1": 0, "leela2": 0}     # endstop closings seen
         cls.holders = {}
         cls.freed_at = {}                           # station -> sim time it became free
@@ -31,6 +33,7 @@ class FleetSimulation(unittest.TestCase):
         cls.renew_period = float(rospy.get_param(RENEW_PERIOD_PARAM))
         for robot in cls.endstop:
             rospy.Subscriber(f"/{robot}/dock_endstop", Bool, cls.on_endstop, callback_args=robot)
+            rospy.Subscriber(f"/{robot}/docking_state", Int32, cls.on_state, callback_args=robot)
         rospy.Subscriber("/station_manager/reservations", StationReservations, cls.on_reservations)
         rospy.Subscriber("/simulator/collisions", UInt32, cls.on_collisions)
 
@@ -40,6 +43,11 @@ class FleetSimulation(unittest.TestCase):
             if msg.data and not cls.endstop[robot]:
                 cls.docks[robot] += 1
             cls.endstop[robot] = msg.data
+
+    @classmethod
+    def on_state(cls, msg, robot):
+        with cls.lock:
+            cls.state[robot] = msg.data
 
     @classmethod
     def on_reservations(cls, msg):
@@ -63,7 +71,11 @@ class FleetSimulation(unittest.TestCase):
         self.fail(f"not within {limit:.0f} s (wall): {what}")
 
     def test_both_dock_at_once_then_a_dead_robot_loses_its_station(self):
-        self.wait(lambda: all(self.endstop.values()), "both robots docked at the same time")
+        # Docked: in contact, and the dock goal over (charging confirmed: the core is IDLE again),
+        # so that the kill below finds no goal to end (a goal ended by a shutdown releases).
+        self.wait(lambda: all(self.endstop.values())
+                  and all(s == DockingState.IDLE for s in self.state.values()),
+                  "both robots docked at the same time")
         with self.lock:
             self.assertEqual(self.holders, {"room301": "leela1", "room301_middle": "leela2"})
         self.assertEqual(self.collisions, 0)

@@ -11,6 +11,7 @@ every 29th +inf) of a room with small round obstacles placed in base_link. Check
 -> 1 (the front is watched), none -> 0, also docked (the station face against the contact plates,
 aligned or turned by 5 deg: masked); without the map transform the station is not masked
 (docked turned 5 deg -> 3) and /diagnostics say so; NaN/inf-heavy, -inf and below-range_min scans; a
+wide NaN sector behind the robot -> 3, warned about and in /diagnostics ("unknown sector"); a
 720-beam scan with a negative increment; zero-beam and wrong-length scans leave the output
 unchanged and are warned about and counted in /diagnostics; silence and scans without a
 transform give 3 after scan_timeout, and scans coming back give their code again. A wrong
@@ -318,10 +319,11 @@ class LidarSafetyTest(unittest.TestCase):
                                   and v.get("station mask active") == "True")
 
     def test_2_invalid_readings(self):
-        # Almost every beam NaN, the rest +inf, the obstacle still seen: NaN ignored, inf free.
+        # Every other beam NaN, the rest +inf, the obstacle still seen: NaN ignored, inf free (the
+        # single-beam NaN gaps are narrower than max_unknown_gap, so no unknown sector).
         def nan_heavy(n, obstacles):
             return rplidar_scan(obstacles, n=n, override=lambda j, r: (
-                r if r < 0.5 else INF if j % 3 == 0 else NAN))
+                r if r < 0.5 else INF if j % 2 == 0 else NAN))
         self.send(lambda n: nan_heavy(n, DOCK_ONLY))
         self.wait_for_code(1)
         self.send(lambda n: nan_heavy(n, ()))
@@ -405,6 +407,33 @@ class LidarSafetyTest(unittest.TestCase):
         self.wait_for_log("no transform base_link -> laser_nowhere", mark)
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
+
+    def test_9_unknown_rear_sector(self):
+        # Backing out towards someone the lidar reads as NaN over 40 degrees behind the robot
+        # (base_link direction pi; the lidar is turned round, so its beams near angle 0): not
+        # clear but both zones, with the reason logged and in /diagnostics.
+        def rear_nan(n):
+            scan = rplidar_scan(n=n)
+            scan.ranges = [NAN if abs(wrap_angle(scan.angle_min + j * scan.angle_increment + MOUNT_YAW
+                                                 - math.pi)) <= math.radians(20.0) else r
+                           for j, r in enumerate(scan.ranges)]
+            return scan
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+        mark = self.log_mark()
+        self.send(rear_nan)
+        self.wait_for_code(3)
+        self.wait_for_log("unknown sector", mark)
+        values = self.wait_for_diagnostics(
+            lambda s, v: s.level == DiagnosticStatus.WARN and "unknown sector" in s.message
+            and v.get("unknown sector", "none") != "none")
+        self.assertIn("both zones treated as blocked", values["unknown sector"])
+        self.assertGreater(int(values["scans with an unknown sector"]), 0)
+        # Readings back: clear again, and the diagnostics say so.
+        self.send(lambda n: rplidar_scan(n=n))
+        self.wait_for_code(0)
+        self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.OK
+                                  and v.get("unknown sector") == "none")
 
     def test_7_wrong_parameter_stops_the_node(self):
         executable = roslib.packages.find_node("leela_docking", "lidarSubscriber")[0]

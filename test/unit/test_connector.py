@@ -547,3 +547,91 @@ def test_reconnect_policy():
     assert not m.poll_due(5.0) and not m.open_due(6.0) and m.open_due(7.0)
     m.opened(7.0)
     assert m.counts.reconnects == 1 and m.counts.port_errors == 1
+
+
+# -- what the node publishes when ------------------------------------------------
+
+def publications(m, t0, t1, step=0.01):
+    """(time, Publish) of every publication the node's loop would make, polling every ``step``
+    from ``t0`` until before ``t1``."""
+    out = []
+    for k in range(int(round((t1 - t0) / step))):
+        t = t0 + k * step
+        what = m.publication(t)
+        if what is not c.Publish.NOTHING:
+            out.append((t, what))
+    return out
+
+
+def assert_publications(found, expected, step=0.01):
+    """``found`` (``publications``) is ``expected``: the same kinds, each within one loop step
+    (the float sums of the times may move one by a step)."""
+    assert [w for _, w in found] == [w for _, w in expected], found
+    for (t, _), (e, _) in zip(found, expected):
+        assert t == pytest.approx(e, abs=step * 1.01), found
+
+
+def test_a_frame_is_published_once_and_never_re_sent():
+    """A frame at t = 0 and none after: its contact is published once; at 0.5, 1.0 and 2.0 s it
+    is not re-sent (a Bool has no stamp: the core would age it from the re-send); after
+    silence_timeout a False, "unknown" (battery present=False) heartbeat every slow period."""
+    m = monitor(slow_rate=1.0, silence_timeout=2.5)
+    m.on_frame(frame(contact=True), 0.0)
+    assert m.publication(0.0) is c.Publish.FRAME and m.reading(0.0).contact
+    for t in (0.0, 0.5, 1.0, 2.0, 2.5):
+        assert m.publication(t) is c.Publish.NOTHING, t
+    assert m.reading(2.5).fresh and m.reading(2.5).contact    # fresh, yet not re-sent
+    assert m.publication(2.51) is c.Publish.UNKNOWN           # stale: unknown at once
+    assert not m.reading(2.51).contact and not m.reading(2.51).fresh
+    assert_publications(publications(m, 2.52, 5.6), [(3.51, c.Publish.UNKNOWN),
+                                                     (4.51, c.Publish.UNKNOWN),
+                                                     (5.51, c.Publish.UNKNOWN)])
+
+
+def test_the_loop_publishes_the_last_frame_once_then_unknown():
+    """The node's loop (every 10 ms) after a last frame at 0: one FRAME, nothing while it is
+    fresh, then UNKNOWN once per slow period."""
+    m = monitor(slow_rate=1.0, silence_timeout=2.5)
+    m.on_frame(frame(contact=True), 0.0)
+    assert_publications(publications(m, 0.0, 5.0), [(0.0, c.Publish.FRAME), (2.51, c.Publish.UNKNOWN),
+                                                    (3.51, c.Publish.UNKNOWN), (4.51, c.Publish.UNKNOWN)])
+
+
+def test_each_new_frame_is_published_once():
+    m = monitor(slow_rate=1.0, fast_rate=20.0, silence_timeout=2.5)
+    m.set_docking_state(DockingState.MATING, 0.0)
+    assert m.publication(0.0) is c.Publish.UNKNOWN            # nothing received yet
+    count = 0
+    t = 0.0
+    while t < 1.0:                                            # 20 Hz answers, a 100 Hz loop
+        if round(t * 100) % 5 == 0:
+            m.on_frame(frame(contact=True), t)
+        if m.publication(t) is c.Publish.FRAME:
+            count += 1
+        t += 0.01
+    assert count == 20
+    m.on_frame(frame(contact=True), 1.0)
+    m.on_frame(frame(contact=False), 1.0)                     # two in one read: the last, once
+    assert m.publication(1.0) is c.Publish.FRAME and not m.reading(1.0).contact
+    assert m.publication(1.0) is c.Publish.NOTHING
+
+
+def test_unknown_at_once_when_the_port_is_lost_and_while_it_is_closed():
+    m = monitor(slow_rate=2.0, reconnect_interval=2.0)
+    assert m.publication(0.0) is c.Publish.UNKNOWN            # opened, no answer yet
+    m.on_frame(frame(contact=True), 0.1)
+    assert m.publication(0.1) is c.Publish.FRAME
+    assert m.publication(0.2) is c.Publish.NOTHING
+    m.lost(0.3)
+    assert m.publication(0.3) is c.Publish.UNKNOWN            # not after silence_timeout
+    assert_publications(publications(m, 0.31, 1.85), [(0.81, c.Publish.UNKNOWN),
+                                                      (1.31, c.Publish.UNKNOWN),
+                                                      (1.81, c.Publish.UNKNOWN)])
+    m.opened(2.3)
+    m.on_frame(frame(contact=True), 2.35)
+    assert m.publication(2.35) is c.Publish.FRAME
+
+
+def test_a_port_that_never_opens_gives_unknown_every_slow_period():
+    m = c.ConnectorMonitor(c.ConnectorParams(slow_rate=5.0))
+    assert_publications(publications(m, 0.0, 1.0), [(0.2 * k, c.Publish.UNKNOWN) for k in range(5)])

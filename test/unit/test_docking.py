@@ -35,6 +35,7 @@ class World:
         self.endstop = False
         self.contact_x = STATION.mating_pose(self.params.robot_connector_x).x
         self.stuck = False
+        self.opens_on_leaving = True  # the endstop opens once the plates leave the face
         self.charger_current = 1.5   # A into the battery while in contact (0: a dead charger)
         self.charger_voltage = math.nan  # V at the battery while in contact (NaN: not measured)
         self.endstop_known = True    # False: the endstop reading is stale
@@ -74,6 +75,9 @@ class World:
             if nxt.x < self.contact_x:   # the face blocks the robot; contact closes the endstop
                 nxt = Pose2D(self.contact_x, nxt.y, nxt.yaw)
                 self.endstop = abs(nxt.y) < 0.02
+            elif (self.opens_on_leaving and nxt.x > self.contact_x + 0.005
+                  and self.robot.x <= self.contact_x + 0.005):
+                self.endstop = False     # the plates parted
             self.robot = nxt
         self.now += DT
         return out
@@ -242,6 +246,7 @@ def test_zones_are_per_direction():
     assert w.run(0).result == DockingResult.SUCCESS
     w.obstacle = 1
     assert w.run(2).result == DockingResult.SUCCESS
+    w.robot, w.endstop = DOCKED, True
     w.obstacle = 2
     w.sm.start(2, w.now)
     assert w.step().waiting_for_obstacle
@@ -294,7 +299,9 @@ def test_already_docked_succeeds_without_moving():
     w = World(robot=DOCKED)
     w.endstop = True
     out = w.run(0)
-    assert out.result == DockingResult.SUCCESS and len(w.commands) == 1
+    # Charging held for charge_confirm_time, standing still all along.
+    assert out.result == DockingResult.SUCCESS and all(o.command == Twist2D() for o in w.commands)
+    assert w.params.charge_confirm_time <= w.now <= w.params.charge_confirm_time + 2 * DT
     assert "already docked and charging" in out.message
 
 
@@ -469,7 +476,8 @@ def test_shipped_docking_yaml_is_complete_and_valid():
     # the robot's connector offset, which is the URDF's.
     assert set(source) | {"stations_file"} == (set(CoreNodeParams.__dataclass_fields__)
                                                | set(SessionParams.__dataclass_fields__)
-                                               | set(DockingParams.__dataclass_fields__)) - {"robot_connector_x"}
+                                               | set(DockingParams.__dataclass_fields__)) - {"robot_connector_x",
+                                                                                            "robot_turn_radius"}
 
 
 def test_the_connector_offset_is_the_urdfs_and_no_parameter():
@@ -709,3 +717,215 @@ def test_the_machine_says_which_guidance_leg_steers():
     assert {"target_point", "centre_marker"} <= legs
     w.sm.start(0, w.now)
     assert w.sm.guidance_leg == ""
+
+
+# -- fail-safe, part 2 ---------------------------------------------------------------
+
+def test_undock_with_the_wheels_slipping_is_still_docked_not_success():
+    """Odometry says the undock distance was driven, the plates never left: STILL_DOCKED."""
+    w = World(robot=DOCKED)
+    w.endstop = True
+    w.stuck = True                     # the robot does not move ...
+    w.sm.start(2, w.now)
+    odom = ODOM_T_STATION.compose(DOCKED)
+    for k in range(200):               # ... while odometry counts 0.1 m/s backwards
+        moved = odom.compose(Pose2D(-0.01 * k, 0.0, 0.0))
+        out = w.sm.step(w.inputs()._replace(odom_pose=moved))
+        w.now += DT
+        if out.result is not None:
+            break
+    assert out.result == DockingResult.STILL_DOCKED and "endstop is still closed" in out.message
+    assert out.command == Twist2D()
+
+
+def test_undock_ends_still_docked_when_odometry_restarts_at_zero():
+    w = World(robot=DOCKED)
+    w.endstop = True
+    w.stuck = True
+    w.sm.start(2, w.now)
+    w.step()
+    w.odom_ok = True
+    out = w.sm.step(w.inputs()._replace(odom_pose=Pose2D(0.0, 0.0, 0.0)))   # odometry restarted
+    for _ in range(40):
+        w.now += DT
+        out = w.sm.step(w.inputs()._replace(odom_pose=Pose2D(0.0, 0.0, 0.0)))
+        if out.result is not None:
+            break
+    assert out.result == DockingResult.STILL_DOCKED
+
+
+def test_undock_is_still_docked_when_the_markers_show_the_robot_at_the_station():
+    """Endstop open (or unknown), odometry 0.5 m back, but a fresh detection puts the plates at the face."""
+    w = World(robot=DOCKED)
+    w.endstop = True
+    w.stuck = True
+    w.sm.start(2, w.now)
+    odom = ODOM_T_STATION.compose(DOCKED)
+    out = None
+    for k in range(200):
+        inputs = w.inputs()._replace(odom_pose=odom.compose(Pose2D(-0.01 * k, 0.0, 0.0)),
+                                     endstop=None, last_marker_seen=w.now, station_pose=DOCKED)
+        out = w.sm.step(inputs)
+        w.now += DT
+        if out.result is not None:
+            break
+    assert out.result == DockingResult.STILL_DOCKED and "markers put the plates" in out.message
+
+
+def test_undock_turns_its_heading_back_slowly():
+    w = World(robot=Pose2D(DOCKED.x, 0.0, math.pi + 0.3))
+    w.endstop = True
+    w.sm.start(2, w.now)
+    w.step()
+    w.robot = Pose2D(w.robot.x, w.robot.y, math.pi)     # knocked 0.3 rad off its docked heading
+    outs = [w.step() for _ in range(20)]
+    assert max(abs(o.command.angular) for o in outs) <= w.params.undock_max_angular_speed + 1e-9
+    assert any(abs(o.command.angular) > 0.05 for o in outs)
+
+
+def test_a_charger_voltage_while_discharging_is_not_charging():
+    w = World(charge_timeout=3.0)
+    w.charger_current = -1.5
+    w.charger_voltage = 13.3
+    out = w.run(0)
+    assert out.result == DockingResult.NOT_CHARGING
+    assert "discharging at -1.50 A" in out.message
+
+
+def test_charging_must_hold_over_readings_not_one_sample():
+    """One reading of charging current among readings without: not yet a success."""
+    w = World(charge_timeout=3.0)
+    inputs_of = w.inputs
+
+    def flicker():
+        i = inputs_of()
+        charging = int(round(w.now / DT)) % 5 == 0      # one reading in five shows 1.5 A
+        return i._replace(charging_current=1.5 if charging and w.endstop else 0.0, battery_time=w.now)
+    w.inputs = flicker
+    out = w.run(0)
+    assert out.result == DockingResult.NOT_CHARGING
+    w = World()
+    w.inputs = lambda: World.inputs(w)._replace(battery_time=w.now)
+    out = w.run(0)
+    assert out.result == DockingResult.SUCCESS
+
+
+def test_a_repeated_old_battery_reading_does_not_confirm_charging():
+    """The same (stale within battery_max_age) reading re-sent: its arrival time does not advance."""
+    w = World(charge_timeout=3.0)
+    w.inputs = lambda: World.inputs(w)._replace(battery_time=0.0)
+    out = w.run(0)
+    assert out.result == DockingResult.NOT_CHARGING
+
+
+@pytest.mark.parametrize("endstop_known, prior", [(False, True), (True, True), (False, False)])
+def test_no_turn_in_place_at_the_face(endstop_known, prior):
+    """At the face with the endstop unknown (dock_connector restarting) or open (2 cm out), the
+    markers too near to be seen: move straight back off the face before any turn. With no
+    estimate or memory at all there is nothing to go by."""
+    start = Pose2D(DOCKED.x + 0.02, 0.0, math.pi)
+    w = World(robot=start)
+    w.visible = False
+    w.endstop_known = endstop_known
+    w.inputs = lambda: World.inputs(w)._replace(
+        prior_station_pose=(ODOM_T_STATION.inverse().compose(ODOM_T_STATION.compose(w.robot))
+                            if prior else None))
+    w.sm.start(0, w.now)
+    outs = [w.step() for _ in range(60)]
+    first_turn = next((i for i, o in enumerate(outs) if abs(o.command.angular) > 1e-9), None)
+    if not prior:
+        assert first_turn is not None and first_turn < 5
+        return
+    assert first_turn is not None, "it never went on to search"
+    gap = w.sm.face_gap(w.robot)
+    # Every turn happened with the turning circle clear of the station's body.
+    assert all(o.command.linear <= 0.0 for o in outs[:first_turn])
+    assert w.robot.x - start.x >= 0.05
+    assert gap >= w.params.face_clearance - 0.01
+    assert any("too near the station's face" in o.notice for o in outs)
+
+
+def test_moving_off_the_face_is_gated_by_the_undock_zone():
+    start = Pose2D(DOCKED.x + 0.02, 0.0, math.pi)
+    w = World(robot=start)
+    w.visible = False
+    w.endstop_known = False
+    w.inputs = lambda: World.inputs(w)._replace(prior_station_pose=w.robot)
+    w.obstacle = 2                    # something behind the robot
+    w.sm.start(0, w.now)
+    outs = [w.step() for _ in range(30)]
+    assert all(o.command == Twist2D() for o in outs) and outs[-1].waiting_for_obstacle
+    assert (w.robot.x, w.robot.y) == (start.x, start.y)
+
+
+def test_a_flickering_obstacle_times_out_on_blocked_time_within_the_window():
+    """29.9 s blocked, 0.1 s clear, over and over: OBSTACLE_TIMEOUT, not a goal alive for hours."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, 0.0)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
+    t0 = w.now
+    for k in range(100000):
+        w.obstacle = 0 if k % 300 == 299 else 3
+        out = w.step()
+        if out.result is not None:
+            break
+    assert out.result == DockingResult.OBSTACLE_TIMEOUT and "within 60 s" in out.message
+    assert w.now - t0 <= w.params.obstacle_timeout + 2.0
+
+
+def test_the_goal_deadline_ends_any_goal():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), goal_timeout=20.0, obstacle_timeout=15.0,
+              obstacle_window=15.0)
+    w.sm.start(0, 0.0)
+    for k in range(100000):
+        w.obstacle = 3 if (k // 100) % 2 == 0 else 0    # 10 s blocked, 10 s clear ...
+        w.stuck = True                                   # ... and it never gets anywhere
+        out = w.step()
+        if out.result is not None:
+            break
+    assert out.result == DockingResult.DOCKING_TIMEOUT and "goal deadline" in out.message
+    assert 20.0 <= w.now <= 20.0 + 2 * DT
+    w = World(robot=DOCKED, goal_timeout=5.0, undock_timeout=100.0)
+    w.endstop = True
+    w.stuck = True
+    out = w.run(2)
+    assert out.result == DockingResult.UNDOCK_TIMEOUT and "goal deadline" in out.message
+
+
+def test_a_clock_step_back_keeps_the_limits_counting():
+    """The machine's own timers follow the caller's clock back: the obstacle wait still ends."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0)
+    w.sm.start(0, 100.0)
+    w.now = 100.0
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
+    w.obstacle = 3
+    for _ in range(20):
+        w.step()
+    w.now -= 50.0                      # the clock steps back 50 s
+    t_step = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.OBSTACLE_TIMEOUT and w.now - t_step <= 5.0
+
+
+@pytest.mark.parametrize("name, value", [("goal_timeout", 0.0), ("obstacle_window", 10.0),
+                                         ("charge_confirm_time", -1.0), ("discharge_tolerance", math.nan),
+                                         ("undock_max_angular_speed", 0.0), ("face_clearance", -0.1),
+                                         ("undock_estimate_tolerance", -0.1)])
+def test_fail_safe_parameters_are_refused_by_name(name, value):
+    with pytest.raises(ConfigError) as err:
+        DockingParams.from_params({name: value}, "~")
+    assert f"~{name}" in str(err.value)
+
+
+def test_moving_off_the_face_is_bounded_when_the_estimate_is_wrong():
+    """A memory that says "at the face" wherever the robot goes: it moves off at most twice the
+    clearance it needs, then searches (turns) - it does not drive away for ever."""
+    w = World(robot=Pose2D(1.5, 0.0, math.pi))
+    w.visible = False
+    w.inputs = lambda: World.inputs(w)._replace(prior_station_pose=DOCKED)   # always "docked"
+    w.sm.start(0, w.now)
+    start = w.robot
+    outs = [w.step() for _ in range(200)]
+    assert any(abs(o.command.angular) > 0 for o in outs)
+    limit = 2.0 * (w.params.robot_turn_radius + w.params.face_clearance)
+    assert start.distance_to(w.robot.x, w.robot.y) <= limit + 0.05

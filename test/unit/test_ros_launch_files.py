@@ -44,7 +44,38 @@ def test_robot_bringup_starts_every_node_of_thesis_7_3_2():
         "station_manager": ("leela_docking", "station_manager"),
     }
     assert {name: (n.package, n.type) for name, n in nodes.items()} == expected
-    assert "/use_sim_time" not in config.params or param(config, "/use_sim_time") is False
+    assert param(config, "/use_sim_time") is False
+
+
+@pytest.mark.parametrize("name, args", [("leela_docking_301.launch", ()),
+                                        ("leela_docking_301.launch", ("robot:=leela2", "map:=false")),
+                                        ("leela_docking_site.launch", ())])
+def test_robot_graphs_set_wall_clock_time(name, args):
+    """A roscore that ran a simulation keeps /use_sim_time true, and with no /clock ROS
+    time stands still on the robot. What starts a robot's graph sets it false, once for the whole
+    master (not in the robot's namespace)."""
+    config, _ = load(name, *args)
+    assert param(config, "/use_sim_time") is False
+    assert not [k for k in config.params if k.endswith("/use_sim_time") and k != "/use_sim_time"]
+
+
+@pytest.mark.parametrize("name", ["leela_Dock.launch", "leela_Undock.launch", "leela_Docking_testing.launch",
+                                  "station_manager.launch"]
+                         + ["include/" + f for f in sorted(os.listdir(os.path.join(LAUNCH, "include")))
+                            if f.endswith(".launch")])
+def test_clients_and_includes_leave_use_sim_time_to_the_graph(name):
+    """The clients join a running graph, the robot's or the simulation's (README: testing:=false),
+    and the includes serve both: none of them may set use_sim_time. The false is only in the
+    top-level robot launch files, so the simulation's true (it includes station_manager.launch and
+    include/ files) stays true."""
+    config, _ = load(name, "headless:=true") if "simulation" in name else load(name)
+    assert not [k for k in config.params if k.endswith("use_sim_time")]
+
+
+@pytest.mark.parametrize("args", [(), ("robots:=2",), ("camera:=rendered", "robot:=leela2")])
+def test_the_simulation_keeps_simulated_time(args):
+    config, _ = load("leela_docking_simulation.launch", "headless:=true", *args)
+    assert param(config, "/use_sim_time") is True
 
 
 def test_robot_bringup_uses_the_udev_names_and_the_mux():

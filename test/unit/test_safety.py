@@ -642,6 +642,8 @@ def test_every_scan_shape_gives_the_same_code(shape, mount, points, code):
 
 
 def test_a_270_degree_scan_leaves_the_blind_sector_free_and_counts_it():
+    # The readings alone (ZoneClassifier): the blind sector is empty, not an obstacle; the core
+    # reports it as an unknown sector (test_a_270_degree_scanner_s_blind_sector_is_unknown).
     n, angle_min, inc = SHAPES["270 deg, front"]
     out = resample([INF] * n, angle_min, inc, 0.15, 12.0)
     assert out.empty_bins == 89                    # 135.5 .. 224.5 deg: no beam
@@ -666,6 +668,222 @@ def test_nan_and_below_range_min_readings_are_ignored():
 def test_all_nan_scan_is_free_but_has_no_usable_beam():
     code, out = LEELA.classify_scan([NAN] * 360, -math.pi, 2 * math.pi / 359, 0.15, 12.0)
     assert code == NO_OBSTACLE and out.usable_beams == 0 and out.empty_bins == N_BINS
+
+
+# -- unknown directions ------------------------------------------------------------------------
+class FakeStation:
+    """What LidarSafetyCore needs of a Station: its body box and its pose in the map."""
+
+    def __init__(self, box=None, pose=(0.0, 0.0, 0.0)):
+        self.box = box or BODY
+        self.pose = pose
+
+    def body(self):
+        return tuple(self.box)
+
+
+def core_verdict(scan, mount=LidarMount(), stations=(), map_T_lidar=None, params=DEFAULTS):
+    """LidarSafetyCore.on_scan of one scan (dict as the helpers above make them)."""
+    from leela_docking.safety import LidarSafetyCore
+    core = LidarSafetyCore(params, stations, 0.0)
+    n, inc = len(scan["ranges"]), scan["angle_increment"]
+    return core.on_scan(1.0, scan["ranges"], scan["angle_min"], scan["angle_min"] + (n - 1) * inc,
+                        inc, scan["range_min"], scan["range_max"], mount, map_T_lidar)
+
+
+def plain_scan(n=357, fill=5.0, range_min=0.15):
+    """An RPLidar-A1-like scan (-pi .. pi, ``n`` beams at irregular angles), every beam ``fill``."""
+    return dict(ranges=[fill] * n, angle_min=-math.pi, angle_increment=2 * math.pi / (n - 1),
+                range_min=range_min, range_max=12.0)
+
+
+def one_degree_scan(fill=5.0):
+    """360 beams from 0 by 1 degree: beam j on bin j (upright lidar)."""
+    return dict(ranges=[fill] * N_BINS, angle_min=0.0, angle_increment=DEG, range_min=0.15,
+                range_max=12.0)
+
+
+def set_sector(scan, mount, centre_deg, width_deg, value):
+    """Set every beam whose base_link direction is within ``width_deg / 2`` of ``centre_deg``."""
+    n = len(scan["ranges"])
+    directions = np.degrees(mount.to_base(scan["angle_min"] + scan["angle_increment"] * np.arange(n)))
+    off = np.abs((directions - centre_deg + 180.0) % 360.0 - 180.0)
+    for j in np.flatnonzero(off <= width_deg / 2.0):
+        scan["ranges"][j] = value
+    return scan
+
+
+def test_359_nan_and_one_return_report_both_zones_with_the_reason():
+    scan = plain_scan(360, fill=NAN)
+    scan["ranges"][90] = 5.0
+    verdict = core_verdict(scan)
+    assert verdict.code == BOTH_ZONES
+    assert verdict.warning.startswith("unknown sector: 359 deg without usable readings (bins ")
+    assert verdict.warning.endswith("): both zones treated as blocked")
+    assert verdict.resampled.usable_beams == 1 and verdict.resampled.empty_bins == 359
+
+
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI, LidarMount(0.0, True)])
+@pytest.mark.parametrize("n", [355, 357, 360, 362])
+def test_a_40_degree_nan_sector_behind_the_robot_reports_both_zones(mount, n):
+    # Backing out towards a person whose direction reads NaN: not clear.
+    scan = set_sector(plain_scan(n), mount, 180.0, 40.0, NAN)
+    verdict = core_verdict(scan, mount)
+    assert verdict.code == BOTH_ZONES
+    assert "unknown sector: " in verdict.warning and "both zones treated as blocked" in verdict.warning
+    width = int(verdict.warning.split("unknown sector: ")[1].split(" deg")[0])
+    assert 39 <= width <= 42
+    first, last = (int(b) for b in verdict.warning.split("(bins ")[1].split(")")[0].split(".."))
+    assert 158 <= first <= 161 and 199 <= last <= 202
+
+
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI, LidarMount(0.0, True)])
+@pytest.mark.parametrize("n", range(355, 363))
+@pytest.mark.parametrize("fill", [5.0, INF])
+def test_a_normal_irregular_scan_with_a_few_empty_bins_is_clear(mount, n, fill):
+    # 355-362 beams a turn (the A1, the simulated lidar): single bins without a beam are no
+    # unknown sector. INF: every beam free, the core's shortcut.
+    verdict = core_verdict(plain_scan(n, fill), mount)
+    assert verdict.code == NO_OBSTACLE and verdict.warning == ""
+    if n < N_BINS:
+        assert verdict.resampled.empty_bins > 0
+    # Isolated NaN beams (every 17th) and dropouts (every 23rd, +inf) as well.
+    scan = rplidar_scan([], mount, n=n)
+    verdict = core_verdict(scan, mount)
+    assert verdict.code == NO_OBSTACLE and verdict.warning == ""
+
+
+def test_a_two_degree_nan_gap_is_closed_by_its_neighbours():
+    from leela_docking.safety import close_gaps
+    scan = one_degree_scan()
+    scan["ranges"][179] = scan["ranges"][180] = NAN
+    verdict = core_verdict(scan)
+    assert verdict.resampled.empty_bins == 2
+    assert verdict.code == NO_OBSTACLE and verdict.warning == ""
+    # Something 0.2 m behind the lidar on both sides of the gap: in both zones, and the gap
+    # takes its range (bounded by its neighbours).
+    scan["ranges"][178] = scan["ranges"][181] = 0.2
+    verdict = core_verdict(scan)
+    assert verdict.code == BOTH_ZONES and verdict.warning == ""
+    closed = close_gaps(verdict.resampled.nearest, verdict.resampled.covered, DEFAULTS.max_unknown_gap)
+    assert list(closed.nearest[178:182]) == [0.2] * 4
+    # The gap's own directions count: at the dock zone's front-left corner (35.5 deg) the bins
+    # beside a gap over bins 35 and 36 reach less far than the corner's bins.
+    corner = math.degrees(math.atan2(DEFAULTS.bD, DEFAULTS.aD))
+    assert 35.0 < corner < 36.5
+    r = 0.428          # beyond the limits of bins 34 and 37, within those of bins 35 and 36
+    assert LEELA.dock_limits[34] < r and LEELA.dock_limits[37] < r
+    assert LEELA.dock_limits[35] > r and LEELA.dock_limits[36] > r
+    scan = one_degree_scan()
+    scan["ranges"][34] = scan["ranges"][37] = r
+    assert core_verdict(scan).code == NO_OBSTACLE
+    scan["ranges"][35] = scan["ranges"][36] = NAN
+    verdict = core_verdict(scan)
+    assert verdict.code == DOCK_ZONE and verdict.warning == ""
+
+
+def test_a_three_degree_gap_is_unknown_and_gaps_wrap_at_360():
+    scan = one_degree_scan()
+    for j in (359, 0, 1):
+        scan["ranges"][j] = NAN
+    verdict = core_verdict(scan)
+    assert verdict.code == BOTH_ZONES
+    assert "3 deg without usable readings (bins 359..1)" in verdict.warning
+    # Two bins across 0 are closed by bins 358 and 1.
+    scan["ranges"][1] = 0.3
+    verdict = core_verdict(scan)
+    assert verdict.code == DOCK_ZONE and verdict.warning == ""    # 0.3 ahead: in aD, not in aU
+    # A wider max_unknown_gap closes the three.
+    scan["ranges"][1] = NAN
+    wide = LidarSafetyParams(max_unknown_gap=math.radians(3.0))
+    assert core_verdict(scan, params=wide).code == NO_OBSTACLE
+
+
+def test_several_unknown_sectors_name_the_widest():
+    scan = one_degree_scan()
+    for j in list(range(10, 15)) + list(range(100, 130)) + list(range(200, 204)):
+        scan["ranges"][j] = NAN
+    verdict = core_verdict(scan)
+    assert verdict.code == BOTH_ZONES
+    assert verdict.warning == ("unknown sector: 30 deg without usable readings (bins 100..129; "
+                               "3 unknown sectors, 39 deg in all): both zones treated as blocked")
+
+
+@pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
+def test_readings_below_range_min_in_a_wide_sector_report_both_zones(mount):
+    # Finite below range_min is invalid (REP-117), as NaN: a sector of them is unknown.
+    scan = set_sector(plain_scan(357), mount, 90.0, 30.0, 0.05)
+    verdict = core_verdict(scan, mount)
+    assert verdict.code == BOTH_ZONES and "unknown sector" in verdict.warning
+    # A single such beam (the lidar's mast) is a narrow gap.
+    scan = plain_scan(357)
+    scan["ranges"][100] = 0.05
+    assert core_verdict(scan, mount).code == NO_OBSTACLE
+
+
+def test_masked_station_returns_are_free_not_unknown():
+    # Docked: the station's face fills ~100 degrees ahead; masked, its returns are +inf (usable
+    # and free), so the sector is neither an obstacle nor unknown.
+    lidar_T_station = docked(math.radians(3.0))
+    scan = cast_box(BODY, lidar_T_station)
+    verdict = core_verdict(scan, stations=[FakeStation()], map_T_lidar=lidar_T_station.inverse())
+    assert verdict.masked > 80
+    assert verdict.code == NO_OBSTACLE and verdict.warning == ""
+
+
+def test_a_270_degree_scanner_s_blind_sector_is_unknown():
+    n, angle_min, inc = SHAPES["270 deg, front"]
+    verdict = core_verdict(dict(ranges=[INF] * n, angle_min=angle_min, angle_increment=inc,
+                                range_min=0.15, range_max=12.0))
+    assert verdict.code == BOTH_ZONES
+    assert "89 deg without usable readings (bins 136..224)" in verdict.warning
+
+
+def reference_close_gaps(nearest, covered, max_bins):
+    """Bin by bin, in plain Python: (closed nearest, unknown bins)."""
+    closed, unknown = list(nearest), 0
+    for i in range(N_BINS):
+        if covered[i]:
+            continue
+        left = next(k for k in range(1, N_BINS) if covered[(i - k) % N_BINS])
+        right = next(k for k in range(1, N_BINS) if covered[(i + k) % N_BINS])
+        if left + right - 1 <= max_bins:
+            closed[i] = min(nearest[(i - left) % N_BINS], nearest[(i + right) % N_BINS])
+        else:
+            unknown += 1
+    return closed, unknown
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(0, N_BINS - 1), min_size=1, max_size=40),
+       st.lists(st.tuples(st.integers(0, N_BINS - 1), st.integers(1, 12)), max_size=5),
+       st.sampled_from([0.001, 0.02, 0.05, 0.1, 0.5]), st.integers(0, 2 ** 32 - 1))
+def test_close_gaps_matches_bin_by_bin(holes, runs, max_gap, seed):
+    from leela_docking.safety import close_gaps, gap_bins
+    covered = np.ones(N_BINS, dtype=bool)
+    covered[holes] = False
+    for first, width in runs:
+        covered[np.arange(first, first + width) % N_BINS] = False
+    assume(covered.any())
+    nearest = np.random.default_rng(seed).choice([0.0, 0.2, 0.5, 3.0, INF], N_BINS)
+    nearest[~covered] = INF
+    before = nearest.copy()
+    got = close_gaps(nearest, covered, max_gap)
+    expected, unknown = reference_close_gaps(nearest, covered, gap_bins(max_gap))
+    assert list(got.nearest) == expected
+    assert got.unknown_bins == unknown and (got.sectors > 0) == (unknown > 0)
+    assert np.array_equal(nearest, before)           # the input is left as it was
+    if unknown:
+        assert 1 <= got.widest_bins <= unknown and not covered[got.widest_first]
+        assert covered[(got.widest_first - 1) % N_BINS]
+        assert covered[(got.widest_first + got.widest_bins) % N_BINS]
+
+
+def test_max_unknown_gap_holds_two_bins_by_default():
+    from leela_docking.safety import gap_bins
+    assert DEFAULTS.max_unknown_gap == pytest.approx(math.radians(3.0), abs=0.003)
+    assert gap_bins(DEFAULTS.max_unknown_gap) == 2
+    assert gap_bins(math.radians(3.0)) == 3 and gap_bins(math.radians(1.0)) == 1
 
 
 # -- the scan monitor ---------------------------------------------------------------------------
@@ -709,6 +927,10 @@ def test_config_file_holds_every_parameter_with_the_code_defaults():
     ({"station_mask_margin": 1.0}, "/lidarSafety/station_mask_margin"),
     ({"mask_tf_max_age": 0.0}, "/lidarSafety/mask_tf_max_age"),
     ({"mask_stations": "yes"}, "/lidarSafety/mask_stations"),
+    ({"max_unknown_gap": 0.0}, "/lidarSafety/max_unknown_gap"),
+    ({"max_unknown_gap": -0.05}, "/lidarSafety/max_unknown_gap"),
+    ({"max_unknown_gap": math.pi}, "/lidarSafety/max_unknown_gap"),
+    ({"max_unknown_gap": "3 deg"}, "/lidarSafety/max_unknown_gap"),
 ])
 def test_wrong_parameters_are_named(values, name):
     with pytest.raises(ConfigError) as error:
@@ -741,5 +963,12 @@ def test_the_core_judges_a_scan_as_its_parts_do(choices, x, y, yaw, all_free):
     expected = resample(expected_mask.ranges, **scan)
     assert verdict.masked == expected_mask.masked
     assert np.array_equal(verdict.resampled.nearest, expected.nearest)
-    assert verdict.resampled[1:] == expected[1:]
-    assert verdict.code == LEELA.classify(expected.nearest)
+    assert verdict.resampled[1:3] == expected[1:3]
+    assert np.array_equal(verdict.resampled.covered, expected.covered)
+    if expected.usable_beams == 0:
+        assert verdict.code is None
+        return
+    from leela_docking.safety import close_gaps
+    coverage = close_gaps(expected.nearest, expected.covered, LidarSafetyParams().max_unknown_gap)
+    assert verdict.warning == coverage.warning()
+    assert verdict.code == (BOTH_ZONES if coverage.unknown_bins else LEELA.classify(coverage.nearest))

@@ -190,8 +190,8 @@ def test_health_reports_ages_drops_and_stale_inputs():
 def test_detections_per_second_over_the_window():
     s = fed()
     for k in range(14):
-        s.on_markers(10.0 - 1.0 + k / 14.0, 10.0 - 1.0 + k / 14.0, detections(APPROACH))
-    assert s.health(10.0).detections_per_second == pytest.approx(14 / s.params.rate_window)
+        s.on_markers(10.0 + k / 14.0, 9.0 + k / 14.0, detections(APPROACH))
+    assert s.health(11.0).detections_per_second == pytest.approx(14 / s.params.rate_window)
 
 
 def test_core_params_are_checked_by_name():
@@ -287,3 +287,60 @@ def test_the_station_changes_only_between_goals():
     s.start(DockingCommand.DOCK, 10.0)
     with pytest.raises(RuntimeError):
         s.machine.set_station(STATIONS.get("room301_middle"))
+
+
+# -- fail-safe, part 2 ---------------------------------------------------------------
+
+def test_a_clock_step_back_makes_every_input_stale_until_it_arrives_again():
+    """Wall clock set back 20 s (NTP): an old arrival time must not count as fresh for 20 s."""
+    s = fed()
+    s.on_markers(10.0, 10.0, detections(APPROACH))
+    s.start(DockingCommand.DOCK, 10.0)
+    s.on_markers(10.0, 10.0, detections(APPROACH))
+    assert s.step(10.0).state == DockingState.DOCKING_STATION
+    out = s.step(-10.0)                       # lidarSafety dead since: obstacle_detected never again
+    assert s.clock_steps == 1 and "stepped back 20.000 s" in s.last_clock_step
+    i = s.inputs(-10.0)
+    assert i.obstacle == 3 and i.endstop is None and math.isnan(i.charging_current)
+    assert i.last_marker_seen == -math.inf and i.odom_pose is None
+    assert out.command == (0.0, 0.0) and out.result is None   # stands still, waits for odometry
+    # A fresh input counts again once it arrives.
+    s.on_obstacle(-9.9, 0)
+    s.on_odometry(-9.9, APPROACH)
+    assert s.inputs(-9.9).obstacle == 0 and s.inputs(-9.9).odom_pose == APPROACH
+    # Odometry that never comes back ends the goal after odometry_timeout.
+    s2 = fed()
+    s2.start(DockingCommand.DOCK, 10.0)
+    s2.step(10.0)
+    t = -10.0
+    while True:
+        out = s2.step(t)
+        if out.result is not None:
+            break
+        t += 0.1
+    assert out.result == DockingResult.ODOMETRY_LOST and t - (-10.0) <= 1.0 + 0.15
+
+
+def test_the_station_memory_is_the_last_contact_carried_by_odometry():
+    """After a dock the session remembers the station; the next goal's prior puts the robot at
+    the face (the rule against turning there), and moves with odometry."""
+    s = fed()
+    docked = s.machine.mating_pose                     # station_T_base at contact
+    for k in range(501, 520):
+        s.on_odometry(k / 50.0, docked)                 # odom frame = station frame here
+    s.on_endstop(10.4, True)
+    s.on_battery(10.4, 1.5)
+    s.on_markers(10.4, 10.38, detections(docked))
+    s.start(DockingCommand.DOCK, 10.4)
+    t = 10.4
+    while s.machine.active:
+        s.on_odometry(t, docked)
+        s.on_endstop(t, True)
+        s.on_battery(t, 1.5)
+        s.step(t)
+        t += 0.1
+    assert s.machine.result == DockingResult.SUCCESS
+    s.start(DockingCommand.DOCK, t)
+    prior = s.inputs(t).prior_station_pose
+    assert prior is not None and prior.distance_to(docked.x, docked.y) < 1e-9
+    assert s.machine.face_gap(prior) < 0.0

@@ -1,5 +1,7 @@
 """The command watchdog core: forwarding, the stale zero and its repetition, non-finite commands,
-time going backwards, its parameters and config/cmd_vel_watchdog.yaml. Time is an input (s)."""
+time going backwards, the two clocks (ROS time stopped or racing, the wall-clock backstop, the
+check pacing), its parameters and config/cmd_vel_watchdog.yaml, the mux supervisor. Time is an
+input (s)."""
 import math
 import os
 
@@ -8,12 +10,13 @@ from hypothesis import given, settings, strategies as st
 
 from leela_docking.config import dataclass_from_params
 from leela_docking.errors import ConfigError
-from leela_docking.watchdog import (CLOCK_JUMPED, COMPONENTS, REJECTED, STOP_DEADLINE, TIMED_OUT,
-                                    WATCHDOG_CHECKS, WENT_IDLE, ZERO, CommandWatchdog, NonFiniteCommandError,
+from leela_docking.watchdog import (CLOCK_JUMPED, CLOCK_RESUMED, CLOCK_STOPPED, COMPONENTS, REJECTED,
+                                    ROS_TIME_STALL, STOP_DEADLINE, TIMED_OUT, WATCHDOG_CHECKS, WENT_IDLE,
+                                    ZERO, CheckPacer, CommandWatchdog, NonFiniteCommandError,
                                     WatchdogParams, check_watchdog_params)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "cmd_vel_watchdog.yaml")
-P = WatchdogParams(timeout=0.3, check_rate=20.0)
+P = WatchdogParams(timeout=0.3, check_rate=20.0, wall_timeout=0.4)
 PERIOD = 1.0 / P.check_rate
 DRIVE = (0.1, 0.0, 0.0, 0.0, 0.0, 0.2)
 
@@ -273,6 +276,191 @@ def test_property_time_in_any_order_never_keeps_an_old_command_alive(times):
             break
 
 
+# -- two clocks: ROS time stopped or racing, the wall-clock backstop ------------------------
+def clock_ticks(wd, ros0, wall0, wall1, rate, period=PERIOD):
+    """Ticks every ``period`` of wall time from wall0 to wall1, ROS time running at ``rate`` x
+    wall time from ros0 (0: stopped); (ROS, wall, output) of each."""
+    out = []
+    n = 0
+    while wall0 + n * period <= wall1 + 1e-9:
+        wall = wall0 + n * period
+        now = ros0 + rate * (wall - wall0)
+        out.append((now, wall, wd.tick(now, wall)))
+        n += 1
+    return out
+
+
+def first_zero(outs):
+    return next((now, wall, o) for now, wall, o in outs if o.command is not None)
+
+
+def test_ros_time_stopped_a_command_goes_stale_by_wall_time():
+    """/use_sim_time true and no /clock: rospy.get_time() stays 0. One non-zero command must not
+    stay fresh for ever: zero after wall_timeout of wall time, and repeated."""
+    wd = CommandWatchdog(P)
+    assert wd.tick(0.0, 100.0).command == ZERO         # no command yet
+    assert wd.command(0.0, DRIVE, 100.02).command == DRIVE
+    outs = clock_ticks(wd, 0.0, 100.05, 102.5, rate=0.0)
+    _, wall, out = first_zero(outs)
+    assert 100.02 + P.wall_timeout - 1e-9 <= wall <= 100.02 + P.wall_timeout + PERIOD + 1e-9
+    assert wall - 100.02 + PERIOD <= STOP_DEADLINE
+    assert out.event == TIMED_OUT and "wall time" in out.message and "wall_timeout" in out.message
+    assert all(o.command == ZERO for _, w, o in outs if w >= wall), "the zero must be repeated"
+    assert wd.counts.timeouts == 1 and wd.age(0.0) == 0.0 and wd.wall_age(101.0) == pytest.approx(0.98)
+
+
+def test_ros_time_stopped_a_live_sender_is_not_interrupted():
+    """teleop publishing at 10 Hz of wall time while ROS time stands still: forwarded, no zero."""
+    wd = CommandWatchdog(P)
+    events = sorted([(100.0 + 0.1 * i, "c") for i in range(30)] + [(100.013 + PERIOD * i, "t") for i in range(60)])
+    for wall, kind in events:
+        out = wd.command(0.0, DRIVE, wall) if kind == "c" else wd.tick(0.0, wall)
+        assert out.command == (DRIVE if kind == "c" else None), (wall, kind, out)
+    assert wd.counts.timeouts == 0 and wd.counts.zeros == 0
+
+
+def test_ros_time_racing_ahead_the_ros_rule_binds():
+    """A simulation at real_time_factor 4: the ROS-time timeout comes after a quarter of it in wall
+    time, long before wall_timeout; the checks come four times as often (CheckPacer)."""
+    wd = CommandWatchdog(P)
+    wd.command(10.0, DRIVE, 100.0)
+    now, wall, out = first_zero(clock_ticks(wd, 10.0, 100.0, 101.0, rate=4.0, period=PERIOD / 4))
+    assert 10.0 + P.timeout - 1e-9 <= now <= 10.0 + P.timeout + PERIOD + 1e-9
+    assert wall < 100.0 + P.wall_timeout / 2
+    assert out.event == TIMED_OUT and "wall" not in out.message and "timeout 0.3 s" in out.message
+
+
+@pytest.mark.parametrize("rate, zeros", [(1.0, False), (0.3, False), (0.25, False), (0.2, True)])
+def test_a_ten_hz_ros_sender_slower_than_real_time(rate, zeros):
+    """The docking core sends at 10 Hz of ROS time: at a real time factor below 1 its messages
+    come 0.1/rate apart in wall time. wall_timeout 0.4 s lets them through down to a quarter of
+    real time; slower than that the wall rule puts zeros between them (fail safe)."""
+    wd = CommandWatchdog(P)
+    published = []
+    events = sorted([(0.1 * i, "c") for i in range(40)] + [(0.007 + PERIOD * rate * i, "t") for i in range(int(80 / rate))])
+    for now, kind in events:
+        if now > 3.95:
+            break
+        wall = 100.0 + now / rate
+        out = wd.command(now, DRIVE, wall) if kind == "c" else wd.tick(now, wall)
+        if out.command is not None:
+            published.append(out.command)
+    assert (ZERO in published) == zeros
+    assert published.count(DRIVE) == 40 if not zeros else published.count(DRIVE) > 30
+
+
+def test_one_clock_callers_leave_wall_time_out():
+    """The lockstep simulation has only simulated time: ``wall`` left out is ``now``, and the
+    ROS-time rule (the shorter) is the one that binds, as before the second clock."""
+    wd = CommandWatchdog(P)
+    wd.command(10.0, DRIVE)
+    assert wd.wall_age(10.2) == pytest.approx(0.2) and wd.fresh(10.2) and not wd.fresh(10.31)
+    assert wd.tick(10.25).command is None and wd.tick(10.31).event == TIMED_OUT
+
+
+def test_wall_time_going_back_forgets_the_last_command():
+    wd = CommandWatchdog(P)
+    wd.command(1.0, DRIVE, 100.0)
+    out = wd.tick(1.05, 50.0)
+    assert out.command == ZERO and out.event == CLOCK_JUMPED and "wall time went back" in out.message
+
+
+def test_ros_time_stopped_while_commands_arrive_is_reported_once():
+    wd = CommandWatchdog(P)
+    wd.tick(0.0, 100.0)
+    wd.command(0.0, DRIVE, 100.1)
+    outs = clock_ticks(wd, 0.0, 100.15, 103.0, rate=0.0)
+    stops = [(wall, o) for _, wall, o in outs if o.clock_event]
+    assert len(stops) == 1 and stops[0][1].clock_event == CLOCK_STOPPED
+    assert 100.0 + ROS_TIME_STALL - 1e-9 <= stops[0][0] <= 100.0 + ROS_TIME_STALL + PERIOD + 1e-9
+    assert "use_sim_time" in stops[0][1].clock_message and "/clock" in stops[0][1].clock_message
+    assert wd.ros_time_stalled and wd.counts.clock_stops == 1
+    assert wd.ros_time_stopped(103.0) == pytest.approx(3.0)
+    # /clock comes: reported once, and a later stop is a new one.
+    out = wd.tick(0.02, 103.05)
+    assert out.clock_event == CLOCK_RESUMED and not wd.ros_time_stalled and wd.ros_time_stopped(103.05) == 0.0
+    assert wd.tick(0.04, 103.1).clock_event is None
+    wd.command(0.04, DRIVE, 103.2)
+    assert [o.clock_event for _, _, o in clock_ticks(wd, 0.04, 103.25, 105.0, rate=0.0)].count(CLOCK_STOPPED) == 1
+    assert wd.counts.clock_stops == 2
+
+
+def test_ros_time_stopped_with_nobody_commanding_is_not_reported():
+    """A paused simulation nobody drives is no problem; nor is ROS time that keeps moving."""
+    wd = CommandWatchdog(P)
+    assert not any(o.clock_event for _, _, o in clock_ticks(wd, 5.0, 100.0, 103.0, rate=0.0))
+    wd.command(5.0, DRIVE, 103.0)      # ROS time moved at the command: not stopped since
+    wd = CommandWatchdog(P)
+    wd.command(0.0, DRIVE, 100.0)
+    assert not any(o.clock_event for _, _, o in clock_ticks(wd, 0.0, 100.0, 105.0, rate=0.25))
+    assert wd.counts.clock_stops == 0
+
+
+def test_a_watchdog_that_was_not_running_itself_does_not_report_ros_time_stopped():
+    """SIGSTOP of the watchdog for 3 s: on SIGCONT its queued commands may come before /clock
+    does. Its own gap is not ROS time standing still."""
+    wd = CommandWatchdog(P)
+    for _, _, o in clock_ticks(wd, 10.0, 100.0, 101.0, rate=1.0):
+        pass
+    wd.command(11.0, DRIVE, 104.0)         # 3 s later, ROS time as it was
+    out = wd.tick(11.0, 104.05)
+    assert out.clock_event is None and out.command is None and wd.ros_time_stopped(104.05) < 0.1
+    wd.command(11.0, DRIVE, 104.1)
+    # Still standing still a second later, with the process running: reported.
+    events = [o.clock_event for _, _, o in clock_ticks(wd, 11.0, 104.15, 105.5, rate=0.0)]
+    assert events.count(CLOCK_STOPPED) == 1
+
+
+@settings(max_examples=300, deadline=None)
+@given(events, st.sampled_from([0.0, 0.1, 0.5, 1.0, 4.0]), st.sampled_from([0.3, 0.25]),
+       st.sampled_from([0.4, 0.3, 0.45]))
+def test_property_zero_by_wall_timeout_plus_one_check_whatever_ros_time_does(sequence, rate, timeout,
+                                                                              wall_timeout):
+    """ROS time stopped, slow, real or fast: at every moment later than wall_timeout + one
+    check period (of wall time) after the last fresh command, the motors have zero."""
+    wd = CommandWatchdog(WatchdogParams(timeout=timeout, wall_timeout=wall_timeout, check_rate=20.0))
+    log = []
+    wall, next_tick = 0.0, 0.0
+    for delay, cmd in list(sequence) + [(wall_timeout + 2 * PERIOD, None)]:
+        wall += delay
+        while next_tick <= wall:
+            log.append((next_tick, None, wd.tick(rate * next_tick, next_tick)))
+            next_tick += PERIOD
+        if cmd is not None:
+            log.append((wall, cmd, wd.command(rate * wall, cmd, wall)))
+    last_fresh, last_out = None, None
+    for t, cmd, out in log:
+        if cmd is not None:
+            last_fresh = t if all(math.isfinite(v) for v in cmd) else None
+        if out.command is not None:
+            last_out = out.command
+        if last_fresh is None or t > last_fresh + wall_timeout + PERIOD + 1e-9:
+            assert last_out == ZERO, f"{last_out} still commanded at wall {t}, last fresh {last_fresh}"
+
+
+# -- the check pacing -----------------------------------------------------------------------------
+def pace(pacer, rate, wall1, ros0=0.0):
+    """Run a pacer with ROS time at ``rate`` x wall time up to wall1; the last wait."""
+    wall, wait = 0.0, None
+    while wall <= wall1:
+        wait = pacer.wait(ros0 + rate * wall, wall)
+        wall += wait
+    return wait
+
+
+@pytest.mark.parametrize("rate, wait", [(0.0, PERIOD), (0.5, PERIOD), (1.0, PERIOD), (4.0, PERIOD / 4),
+                                        (100.0, PERIOD / CheckPacer.MAX_RATE)])
+def test_checks_come_at_check_rate_of_the_faster_clock(rate, wait):
+    assert pace(CheckPacer(P.check_rate), rate, 2.0) == pytest.approx(wait, rel=1e-6)
+
+
+def test_the_pacer_starts_afresh_when_ros_time_goes_back():
+    pacer = CheckPacer(P.check_rate)
+    pace(pacer, 4.0, 1.0, ros0=50.0)
+    assert pacer.rate == pytest.approx(4.0)
+    assert pacer.wait(0.0, 1.1) == pytest.approx(PERIOD) and pacer.rate == 1.0
+
+
 # -- parameters ------------------------------------------------------------------------------------
 def test_defaults_keep_the_stop_deadline_and_three_ten_hz_periods():
     p = WatchdogParams()
@@ -286,7 +474,29 @@ def test_cross_check_names_the_timeout():
     assert problem[0] == "timeout" and "0.6" in problem[1]
 
 
+def test_the_default_wall_timeout_keeps_the_stop_deadline_and_the_robot_behaviour():
+    """Within STOP_DEADLINE with room for the message latency; not shorter than timeout (on a
+    robot ROS time is wall time: timeout binds); a 10 Hz sender at a quarter of real time (0.4 s
+    of wall time between its messages) not interrupted."""
+    p = WatchdogParams()
+    assert p.wall_timeout + 1.0 / p.check_rate <= STOP_DEADLINE - 0.04
+    assert p.timeout <= p.wall_timeout
+    assert 0.1 / 0.25 <= p.wall_timeout + 1e-9
+
+
+@pytest.mark.parametrize("params, text", [({"wall_timeout": 0.5}, "0.55"),
+                                          ({"wall_timeout": 0.46}, "0.51"),
+                                          ({"wall_timeout": 0.2}, ">= timeout")])
+def test_cross_check_names_the_wall_timeout(params, text):
+    problem = check_watchdog_params(WatchdogParams(**params))
+    assert problem[0] == "wall_timeout" and text in problem[1]
+    assert check_watchdog_params(WatchdogParams(wall_timeout=0.45)) is None
+
+
 @pytest.mark.parametrize("params, name", [({"timeout": -0.1}, "timeout"), ({"timeout": 0}, "timeout"),
+                                          ({"wall_timeout": 0.0}, "wall_timeout"),
+                                          ({"wall_timeout": -1.0}, "wall_timeout"),
+                                          ({"wall_timeout": "0.4"}, "wall_timeout"),
                                           ({"check_rate": 0.0}, "check_rate"),
                                           ({"check_rate": "fast"}, "check_rate"),
                                           ({"timout": 0.3}, "timout")])
@@ -343,3 +553,35 @@ def test_silence_counts_from_the_selection_too():
     m.on_selected(100.0, "/cmd_vel_docking")
     assert m.check(101.0, math.inf) is None
     assert m.check(102.1, math.inf) == "/cmd_vel_nav"
+
+
+def test_silence_counts_from_a_selection_announced_again():
+    """A new goal's docking core selects the input the mux already selects: topic_tools mux
+    announces it again, and that is a new selection, not more of the old silence."""
+    m = supervisor()
+    m.on_selected(10.0, "/cmd_vel_docking")
+    assert m.check(11.0, math.inf) is None
+    assert m.check(12.1, math.inf) == "/cmd_vel_nav"
+
+
+def test_a_hand_back_decided_is_withdrawn_when_a_new_goal_takes_the_mux_meanwhile():
+    """The release thread waits for the service before it calls it: a docking goal that
+    took the mux in that time must keep it (no spurious MUX_UNAVAILABLE)."""
+    m = supervisor()
+    assert m.check(10.0, 5.0) == "/cmd_vel_nav"
+    assert m.still_due(10.5, 5.5)                  # nothing happened: call
+    m.on_selected(10.6, "/cmd_vel_docking")        # take_mux of a new goal
+    assert not m.still_due(10.9, 5.9) and m.withdrawn == 1
+    m = supervisor()
+    assert m.check(10.0, 5.0) == "/cmd_vel_nav"
+    assert not m.still_due(10.5, 0.05)             # the core speaks again
+    m = supervisor()
+    assert m.check(10.0, 5.0) == "/cmd_vel_nav"
+    m.on_selected(10.2, "/cmd_vel_nav")            # someone else handed it back already
+    assert not m.still_due(10.5, 5.5) and m.withdrawn == 1
+    # Withdrawn, then silent again for release_after: asked again.
+    m = supervisor()
+    m.check(10.0, 5.0)
+    m.on_selected(10.6, "/cmd_vel_docking")
+    assert not m.still_due(10.9, 5.9)
+    assert m.check(12.0, math.inf) is None and m.check(12.7, math.inf) == "/cmd_vel_nav"

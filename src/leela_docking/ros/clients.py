@@ -14,6 +14,7 @@ from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 
 from ..errors import DockingCommand, DockingResult
 from ..geometry import Pose2D
+from .clock import ros_time_advancing, wait_until
 from .conversions import pose2d_from_transform, pose_from_pose2d
 
 STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
@@ -53,6 +54,9 @@ class SimpleActionClient(actionlib.SimpleActionClient):
 
 def connect(name: str, action, timeout: float) -> actionlib.SimpleActionClient:
     """A client of the action server ``name``; raises RuntimeError if it does not appear in time."""
+    stopped = ros_time_advancing()
+    if stopped:
+        raise RuntimeError(f"cannot wait for the action server '{name}': {stopped}")
     client = SimpleActionClient(name, action)
     rospy.loginfo("waiting for the %s action server", name)
     if not client.wait_for_server(rospy.Duration(timeout)):
@@ -68,9 +72,11 @@ def move_base_to(client: actionlib.SimpleActionClient, pose: Pose2D, timeout: fl
     goal.target_pose.header.stamp = rospy.Time.now()
     goal.target_pose.pose = pose_from_pose2d(pose)
     client.send_goal(goal)
-    if not client.wait_for_result(rospy.Duration(timeout)):
+    ended = wait_until(lambda: goal_done(client), timeout)
+    if ended:
         client.cancel_goal()
-        return Outcome(False, f"move_base did not reach ({pose.x:.2f}, {pose.y:.2f}) in {timeout:g} s")
+        why = f"in {timeout:g} s" if ended == "timeout" else f"({ended})"
+        return Outcome(False, f"move_base did not reach ({pose.x:.2f}, {pose.y:.2f}) {why}")
     state = client.get_state()
     if state != GoalStatus.SUCCEEDED:
         return Outcome(False, f"move_base to ({pose.x:.2f}, {pose.y:.2f}) ended {STATUS_NAMES.get(state, state)}")
@@ -79,23 +85,24 @@ def move_base_to(client: actionlib.SimpleActionClient, pose: Pose2D, timeout: fl
 
 def wait_while_server_alive(client: actionlib.SimpleActionClient, timeout: float,
                             silence_timeout: float) -> str:
-    """Wait for the current goal's result: "" when it came, "timeout" after ``timeout`` s, or
+    """Wait for the current goal's result: "" when it came, "timeout" after ``timeout`` s,
     "silent" when the server's status (published at 5 Hz by actionlib) stopped for
-    ``silence_timeout`` s: the server died or hung and no result will ever come."""
-    start = rospy.get_time()
-    last_msg, last_heard = None, start
-    while not rospy.is_shutdown():
-        if client.wait_for_result(rospy.Duration(0.2)):
-            return ""
+    ``silence_timeout`` s: the server died or hung and no result will ever come; or, when ROS
+    time stopped advancing (on the wall clock), why."""
+    heard = {"msg": None, "at": rospy.get_time()}
+
+    def server_silent() -> str:
         now = rospy.get_time()
         status = client.action_client.last_status_msg
-        if status is not last_msg:
-            last_msg, last_heard = status, now
-        if now - last_heard > silence_timeout:
-            return "silent"
-        if now - start > timeout:
-            return "timeout"
-    return "timeout"
+        if status is not heard["msg"]:
+            heard["msg"], heard["at"] = status, now
+        return "silent" if now - heard["at"] > silence_timeout else ""
+    return wait_until(lambda: goal_done(client), timeout, tick=server_silent)
+
+
+def goal_done(client: actionlib.SimpleActionClient) -> bool:
+    """The client's current goal has its result (no wait: actionlib's own waits use ROS time)."""
+    return client.simple_state == actionlib.SimpleGoalState.DONE
 
 
 def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: float,
@@ -107,10 +114,12 @@ def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: fl
     ended = wait_while_server_alive(client, timeout, silence_timeout)
     if ended:
         client.cancel_goal()
-        client.wait_for_result(rospy.Duration(2.0))
-        why = (f"no docking result in {timeout:g} s (cancelled)" if ended == "timeout" else
-               f"the leela_docking server went silent for {silence_timeout:g} s (died or hung): no result")
-        return Outcome(False, why, int(DockingResult.PREEMPTED))
+        if ended in ("timeout", "silent"):
+            client.wait_for_result(rospy.Duration(2.0))
+            why = (f"no docking result in {timeout:g} s (cancelled)" if ended == "timeout" else
+                   f"the leela_docking server went silent for {silence_timeout:g} s (died or hung): no result")
+            return Outcome(False, why, int(DockingResult.PREEMPTED))
+        return Outcome(False, f"docking goal cancelled: {ended}", int(DockingResult.TIME_STOPPED))
     return judge_docking_result(command, client.get_state(), client.get_result())
 
 
