@@ -78,7 +78,11 @@ search_timeout: 120.0          # s of searching before STATION_NOT_FOUND
                                #   (2 turns with their pauses: ~100 s)
 search_step: 0.5               # rad turned between two pauses of the search ...
 search_pause: 0.6              # s standing still: the real detector misses far, oblique markers
-                               #   in the motion blur of the turn (0: a steady turn, the thesis)
+                               #   in the motion blur of the turn (0: a steady turn, the thesis);
+                               #   the search looks first, then turns
+camera_frame_max_age: 1.0      # s: the search turns only while camera frames (with or without
+                               #   markers) arrive; a camera not started yet or dead: stand still
+                               #   (a turn would sweep past the station unseen)
 centre_marker_max_age: 0.5     # s, the centre marker counts as seen for this long
 markers_lost_timeout: 1.5      # s without any station marker mid-approach -> MARKERS_LOST ...
 blind_time: 8.0                # s, ... unless the approach may go on blind (on the
@@ -125,6 +129,15 @@ heading_gain: 1.5              # 1/s, P gain on the heading error
 max_angular_speed: 0.5         # rad/s
 turn_in_place_error: 0.35      # rad, turn without driving above this heading error
 max_linear_accel: 0.4          # m/s^2
+# Weak motors: a standing wheel commanded slower than its breakaway does not start, a turning one
+# slower than its deadband stops. No command asks a wheel for a speed between zero and this: a
+# slower one is scaled up to it (the same path) or, nearer zero, stopped; turns in place (search,
+# re-acquire) turn in bursts at least this fast and pause to look. 0.045 breaks away a wheel with
+# a 3 cm/s deadband and 30 % more static friction (0.039 m/s) with 15 % to spare for a wheel's
+# gain error; Leela's own breakaway is below the 1.8 cm/s its wheels get from the thesis' 0.15
+# rad/s search turn.
+min_wheel_speed: 0.045         # m/s per wheel (0: no floor, the thesis)
+wheel_separation: 0.24         # m between the drive wheels (the body is 0.28 m wide)
 max_angular_accel: 1.5         # rad/s^2
 
 # Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.

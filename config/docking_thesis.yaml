@@ -7,3 +7,4 @@ blind_distance: 0.0            # m
 reacquire_timeout: 0.0         # s: no re-acquire turn
 max_retries: 0                 # no re-approach: a misaligned arrival mates and may end MATING_TIMEOUT
 search_pause: 0.0              # s: the search turns without pausing
+min_wheel_speed: 0.0           # m/s: no floor under the wheels' speeds (the thesis turned at 0.15 rad/s)

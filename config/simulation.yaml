@@ -39,6 +39,30 @@ leela_simulator:
     linear_noise: 0.02             # 1, sigma of the executed v as a fraction of |v|
     angular_noise: 0.02            # 1, sigma of the executed w as a fraction of |w|
     angular_noise_per_speed: 0.02  # rad/s per m/s, extra sigma of w while driving
+    # Weak motors, imprecise at very low speed (thesis): the default is a weak robot, not a
+    # perfect one. deadband, gain_asymmetry and command_resolution all 0 give motors that execute
+    # any command exactly, however small.
+    wheel_separation: 0.24         # m between the two drive wheels: not measured; Leela's
+                                   #   body is 0.28 m wide, so 0.24 is a fair estimate
+    deadband: 0.012                # m/s per wheel, kinetic friction: a turning wheel
+                                   #   commanded slower than this stops (0 = none). The
+                                   #   thesis' search turn in place at 0.15 rad/s works on
+                                   #   Leela; it asks each wheel for 0.15 x 0.12 = 0.018
+                                   #   m/s, so Leela's breakaway is below that: 0.012 x
+                                   #   breakaway_ratio 1.3 = 0.0156 m/s, which a slower
+                                   #   search (0.10 rad/s: 0.012 m/s) does not start
+    breakaway_ratio: 1.3           # 1 (>= 1), static friction: a STANDING wheel starts only
+                                   #   when commanded at least breakaway_ratio x deadband;
+                                   #   an estimate: static friction 30 % above kinetic
+    gain_asymmetry: 0.02           # 1, sigma of each wheel's gain error e, drawn once per
+                                   #   run from its seed: the wheel turns at (1 + e) x its
+                                   #   command, so a straight command drives an arc. An
+                                   #   estimate: two motors and wheels of one type differ
+                                   #   by a few %
+    command_resolution: 0.002      # m/s per wheel, the motor board quantises each wheel's
+                                   #   command to the nearest multiple of this (0 = exact).
+                                   #   An estimate (the board's step is not documented),
+                                   #   small against the deadband
   battery:
     # The 12 V 7.2 Ah lead-acid battery (thesis 5.1) and the station's CC-CV charger
     # (leela_docking/sim/battery.py): open-circuit voltage linear in the state of charge (soc),
@@ -128,7 +152,9 @@ fake_move_base:
     max_linear_speed: 0.4          # m/s, cruise speed
     min_linear_speed: 0.05         # m/s, slowest forward speed while driving
     max_angular_speed: 0.8         # rad/s, turning speed limit
-    min_angular_speed: 0.1         # rad/s, slowest turn while turning in place
+    min_angular_speed: 0.15        # rad/s, slowest turn while turning in place (weak motors: a
+                                   #   slower one does not break the wheels away; the thesis'
+                                   #   search turn, 0.15 rad/s, does on Leela)
     linear_gain: 1.0               # 1/s, v = gain * distance (before limits)
     angular_gain: 2.0              # 1/s, w = gain * heading error (before limits)
     turn_in_place_angle: 0.5       # rad, heading error above which the robot turns in place

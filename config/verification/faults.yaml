@@ -34,6 +34,11 @@ noise:
     linear_noise: 0.05              # 1, sigma of v as a fraction of |v|
     angular_noise: 0.05             # 1, sigma of w as a fraction of |w|
     angular_noise_per_speed: 0.05   # rad/s per m/s
+    # Weak motors (simulation.yaml's figures): friction per wheel, gain errors per run, the board's step
+    deadband: 0.012                 # m/s per wheel: a turning wheel commanded slower stops
+    breakaway_ratio: 1.3            # 1: a standing wheel starts at 1.3 x deadband (0.0156 m/s)
+    gain_asymmetry: 0.02            # 1, sigma of each wheel's gain error (drawn per run)
+    command_resolution: 0.002       # m/s per wheel, quantisation of the wheel commands
   navigation:              # move_base's arrival errors of 15 cm
     position_sigma: 0.106           # m per axis: 15 cm radial RMS at the approach point
     yaw_sigma_deg: 4.0              # deg

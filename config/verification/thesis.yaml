@@ -37,6 +37,11 @@ noise:
     linear_noise: 0.02              # 1, sigma of v as a fraction of |v| (wheel slip)
     angular_noise: 0.02             # 1, sigma of w as a fraction of |w|
     angular_noise_per_speed: 0.02   # rad/s per m/s, extra sigma of w while driving
+    # Weak motors (simulation.yaml's figures): friction per wheel, gain errors per run, the board's step
+    deadband: 0.012                 # m/s per wheel: a turning wheel commanded slower stops
+    breakaway_ratio: 1.3            # 1: a standing wheel starts at 1.3 x deadband (0.0156 m/s)
+    gain_asymmetry: 0.02            # 1, sigma of each wheel's gain error (drawn per run)
+    command_resolution: 0.002       # m/s per wheel, quantisation of the wheel commands
   navigation:              # move_base's imprecision at the approach point (thesis 7.3.3: 5-10 cm, < 5 deg)
     position_sigma: 0.04            # m, sigma of the aim offset per axis (radial mean 5 cm)
     yaw_sigma_deg: 2.0              # deg, sigma of the aim offset in yaw

@@ -82,3 +82,42 @@ class VelocityLimiter:
     def stop(self) -> Twist2D:
         self.last = STOP
         return STOP
+
+
+def wheel_speeds(command: Twist2D, separation: float):
+    """(left, right) m/s of a differential drive's wheels for ``command`` (wheels ``separation`` m apart)."""
+    half = 0.5 * separation * command.angular
+    return command.linear - half, command.linear + half
+
+
+def floor_wheel_speeds(command: Twist2D, min_wheel: float, separation: float,
+                       max_linear: float = math.inf, max_angular: float = math.inf) -> Twist2D:
+    """``command`` with no wheel asked for a speed between zero and ``min_wheel`` (m/s): weak
+    motors do not start below their breakaway, so such a command would stand still (or turn on
+    one wheel only). A wheel below the floor is rounded to the nearer of the two: nearer the
+    floor, both wheels are scaled up until it reaches it (the same path, a little faster: arcs,
+    slow turns in place, the crawl) unless that breaks ``max_linear`` / ``max_angular``; nearer
+    zero (or then), it is stopped (a ramp down ends in zero, a tight arc pivots on that wheel)
+    and the other wheel is rounded the same way. ``min_wheel`` 0 turns the floor off."""
+    if min_wheel <= 0.0:
+        return command
+    left, right = wheel_speeds(command, separation)
+    small = [abs(u) for u in (left, right) if 0.0 < abs(u) < min_wheel]
+    if not small:
+        return command
+    slowest = min(small)
+    if slowest >= 0.5 * min_wheel:
+        k = min_wheel / slowest
+        scaled = Twist2D(command.linear * k, command.angular * k)
+        if abs(scaled.linear) <= max_linear + 1e-12 and abs(scaled.angular) <= max_angular + 1e-12:
+            return scaled
+
+    def rounded(u: float) -> float:
+        if abs(u) >= min_wheel or u == 0.0:
+            return u
+        return math.copysign(min_wheel, u) if abs(u) >= 0.5 * min_wheel else 0.0
+    if abs(left) <= abs(right):
+        left, right = 0.0, rounded(right)
+    else:
+        left, right = rounded(left), 0.0
+    return Twist2D(0.5 * (left + right), (right - left) / separation)

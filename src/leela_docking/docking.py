@@ -23,7 +23,8 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple, Optional, Tuple
 
 from .config import dataclass_from_params, in_range, non_negative, one_of, positive
-from .control import STOP, HeadingControllerParams, Twist2D, VelocityLimiter, heading_control
+from .control import (STOP, HeadingControllerParams, Twist2D, VelocityLimiter, floor_wheel_speeds,
+                      heading_control)
 from .errors import (ConfigError, ConnectorUnavailableError, DockingCommand, DockingError, DockingResult,
                      DockingState, DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
                      NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
@@ -37,6 +38,7 @@ from .station import Station
 
 BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distance driven at most
 UNDOCK_SLOWDOWN = 0.10   # m before the undock distance where the robot starts to slow down
+REACQUIRE_FACING = 0.05  # rad: a re-acquire turn this near facing the estimated station stops and looks
 
 # Former parameters of leela_docking_core, and where their values live now.
 MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME, "robot_turn_radius": TURN_RADIUS_HOME}
@@ -87,7 +89,11 @@ class DockingParams:
                                           #   (2 turns with their pauses: ~100 s)
     search_step: float = 0.5              # rad turned between two pauses of the search ...
     search_pause: float = 0.6             # s standing still: the real detector misses far, oblique markers
-                                          #   in the motion blur of the turn (0: a steady turn, the thesis)
+                                          #   in the motion blur of the turn (0: a steady turn, the thesis);
+                                          #   the search looks first, then turns
+    camera_frame_max_age: float = 1.0     # s: the search turns only while camera frames (with or without
+                                          #   markers) arrive; a camera not started yet or dead: stand still
+                                          #   (a turn would sweep past the station unseen)
     centre_marker_max_age: float = 0.5    # s, the centre marker counts as seen for this long
     markers_lost_timeout: float = 1.5     # s without any station marker mid-approach -> MARKERS_LOST ...
     blind_time: float = 8.0               # s, ... unless the approach may go on blind (on the
@@ -134,6 +140,15 @@ class DockingParams:
     max_angular_speed: float = 0.5        # rad/s
     turn_in_place_error: float = 0.35     # rad, turn without driving above this heading error
     max_linear_accel: float = 0.4         # m/s^2
+    # Weak motors: a standing wheel commanded slower than its breakaway does not start, a turning one
+    # slower than its deadband stops. No command asks a wheel for a speed between zero and this: a
+    # slower one is scaled up to it (the same path) or, nearer zero, stopped; turns in place (search,
+    # re-acquire) turn in bursts at least this fast and pause to look. 0.045 breaks away a wheel with
+    # a 3 cm/s deadband and 30 % more static friction (0.039 m/s) with 15 % to spare for a wheel's
+    # gain error; Leela's own breakaway is below the 1.8 cm/s its wheels get from the thesis' 0.15
+    # rad/s search turn.
+    min_wheel_speed: float = 0.045        # m/s per wheel (0: no floor, the thesis)
+    wheel_separation: float = 0.24        # m between the drive wheels (the body is 0.28 m wide)
     max_angular_accel: float = 1.5        # rad/s^2
 
     # Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.
@@ -178,6 +193,8 @@ class DockingParams:
         checks.update({"robot_connector_x": non_negative, "robot_turn_radius": non_negative,
                        "face_clearance": non_negative, "undock_estimate_tolerance": non_negative,
                        "charge_confirm_time": non_negative, "discharge_tolerance": non_negative,
+                       "min_wheel_speed": non_negative, "wheel_separation": positive,
+                       "camera_frame_max_age": positive,
                        "search_pause": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
                        "max_retries": non_negative, "precontact_yaw": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
@@ -193,6 +210,10 @@ class DockingParams:
         if isinstance(source.get("guidance"), (int, float)) and not isinstance(source.get("guidance"), bool):
             source = dict(source, guidance=str(source["guidance"]))  # YAML reads `guidance: 1` as int
         params = dataclass_from_params(DockingParams, source, prefix, checks, MOVED_PARAMETERS)
+        fastest = max(params.cruise_speed, params.undock_speed, params.mating_speed)
+        if not params.min_wheel_speed <= fastest:
+            raise ConfigError(prefix + "min_wheel_speed", f"must be <= the fastest speed limit "
+                              f"({fastest:g} m/s: cruise, undock, mating), got {params.min_wheel_speed:g}")
         if params.obstacle_window < params.obstacle_timeout:
             raise ConfigError(prefix + "obstacle_window", f"must be >= obstacle_timeout "
                               f"({params.obstacle_timeout:g} s), got {params.obstacle_window:g}")
@@ -234,6 +255,8 @@ class DockingInputs(NamedTuple):
     obstacle_note: str = ""               # why the obstacle code is what it is, when not measured
     endstop_note: str = ""                # why the endstop is unknown, when it is
     battery_time: float = -math.inf       # arrival time of the battery reading (-inf: not given, use now)
+    last_camera_frame: float = math.inf   # arrival time of the last camera frame, markers or not
+                                          #   (inf: not given, frames count as arriving)
     prior_station_pose: Optional[Pose2D] = None  # station_T_base from before the goal (the last
                                           #   estimate or contact), for the no-turn-at-the-face rule only
 
@@ -265,7 +288,7 @@ class DockingStateMachine:
         self.set_station(station)
         self.heading_params = params.heading_params()
         self.limiter = VelocityLimiter(max(params.cruise_speed, params.undock_speed, params.mating_speed),
-                                       max(params.max_angular_speed, params.search_angular_speed),
+                                       max(params.max_angular_speed, self.turn_rate(params.search_angular_speed)),
                                        params.max_linear_accel, params.max_angular_accel)
         self.result: Optional[DockingResult] = None
         self.message = ""
@@ -325,7 +348,8 @@ class DockingStateMachine:
         self._active_time = 0.0          # time spent moving in this state
         self._obstacle_since: Optional[float] = None
         self._turned = 0.0               # searching: |yaw| turned, rad
-        self._step_from = 0.0            # searching: _turned when the current step began
+        # searching: _turned when the current step began; below 0: the search looks first
+        self._step_from = -self.params.search_step
         self._pause_until: Optional[float] = None   # searching: standing still until then
         self._last_yaw: Optional[float] = None
         self._undock_start: Optional[Pose2D] = None
@@ -358,6 +382,12 @@ class DockingStateMachine:
             if value is not None:
                 setattr(self, name, value + shift)
         self._blocked_log = deque((t + shift, d) for t, d in self._blocked_log)
+
+    def turn_rate(self, wanted: float) -> float:
+        """rad/s of a turn in place at ``wanted`` rad/s that the weak motors can do: at least the
+        rate that gives each wheel ``min_wheel_speed``."""
+        p = self.params
+        return max(abs(wanted), 2.0 * p.min_wheel_speed / p.wheel_separation) if p.min_wheel_speed > 0 else abs(wanted)
 
     def _finish(self, result: DockingResult, message: str) -> None:
         self.result = DockingResult(result)
@@ -471,7 +501,10 @@ class DockingStateMachine:
             return self._output(self.limiter.stop(), False, inputs.station_pose)
         if command is None or self._halt:  # the goal ended, or a stop that must not ramp
             return self._output(self.limiter.stop(), False, inputs.station_pose)
-        return self._output(self.limiter.limit(command, dt), False, inputs.station_pose)
+        p = self.params
+        command = floor_wheel_speeds(self.limiter.limit(command, dt), p.min_wheel_speed, p.wheel_separation,
+                                     self.limiter.max_linear_speed, self.limiter.max_angular_speed)
+        return self._output(command, False, inputs.station_pose)
 
     def _confirm_charge(self, inputs: DockingInputs) -> None:
         """In contact, standing still: succeed once the battery current shows charging."""
@@ -576,22 +609,38 @@ class DockingStateMachine:
             self._notice = (f"{-min(gap, 0.0) + p.face_clearance:.2f} m too near the station's face to "
                             f"turn: moving straight {'back' if self._face_away_sign < 0 else 'forward'} first")
             return Twist2D(self._face_away_sign * p.undock_speed, 0.0)
-        yaw = inputs.odom_pose.yaw
-        if self._last_yaw is not None:
-            self._turned += abs(wrap_angle(yaw - self._last_yaw))
-        self._last_yaw = yaw
+        self._count_turn(inputs.odom_pose)
         if self._turned >= p.search_turns * TWO_PI:
             raise StationNotFoundError(f"centre marker not seen in {p.search_turns:g} turns")
         if self._active_time > p.search_timeout:
             raise StationNotFoundError(f"centre marker not seen in {p.search_timeout:g} s of searching")
-        if p.search_pause > 0.0:         # stop and look after every search_step
-            if self._pause_until is None and self._turned - self._step_from >= p.search_step:
-                self._pause_until = inputs.now + p.search_pause
-            if self._pause_until is not None:
-                if inputs.now < self._pause_until:
-                    return STOP
-                self._pause_until, self._step_from = None, self._turned
-        return Twist2D(0.0, p.search_angular_speed)
+        if not inputs.now - inputs.last_camera_frame <= p.camera_frame_max_age:
+            self._notice = "searching: no camera frame for more than " \
+                           f"{p.camera_frame_max_age:g} s: standing still until the camera delivers"
+            return STOP
+        if self._looking(inputs.now):
+            return STOP
+        return Twist2D(0.0, self.turn_rate(p.search_angular_speed))
+
+    def _count_turn(self, odom: Pose2D) -> None:
+        """Add the yaw turned since the last period to ``_turned``."""
+        if self._last_yaw is not None:
+            self._turned += abs(wrap_angle(odom.yaw - self._last_yaw))
+        self._last_yaw = odom.yaw
+
+    def _looking(self, now: float) -> bool:
+        """Stop and look: True while the turn pauses, ``search_pause`` after every
+        ``search_step`` turned (never with search_pause 0: a steady turn)."""
+        p = self.params
+        if p.search_pause <= 0.0:
+            return False
+        if self._pause_until is None and self._turned - self._step_from >= p.search_step:
+            self._pause_until = now + p.search_pause
+        if self._pause_until is not None:
+            if now < self._pause_until:
+                return True
+            self._pause_until, self._step_from = None, self._turned
+        return False
 
     def _blind(self, inputs: DockingInputs) -> Optional[Twist2D]:
         """None while the approach may go on: markers seen within ``markers_lost_timeout``, or a
@@ -624,11 +673,16 @@ class DockingStateMachine:
         if inputs.now - self._reacquire_since > p.reacquire_timeout:
             raise MarkersLostError(f"{lost}, and a {p.reacquire_timeout:g} s re-acquire turn toward the "
                                    f"estimated station found nothing")
-        # Turn in place toward the station's centre, as estimated, at the searching rate.
+        # Turn in place toward the station's centre, as estimated, at the searching rate (in
+        # bursts the weak motors can do, stopping to look as the search does).
         robot = inputs.station_pose
         error = wrap_angle(robot.bearing_to(0.0, 0.0) - robot.yaw)
         self._notice = f"markers lost: turning {math.degrees(error):.0f} deg toward the estimated station"
-        return Twist2D(0.0, max(-p.search_angular_speed, min(p.search_angular_speed, p.heading_gain * error)))
+        self._count_turn(pose)
+        if abs(error) < REACQUIRE_FACING or self._looking(inputs.now):
+            return STOP
+        rate = max(-p.search_angular_speed, min(p.search_angular_speed, p.heading_gain * error))
+        return Twist2D(0.0, math.copysign(self.turn_rate(rate), error))
 
     def _docking(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
@@ -644,9 +698,15 @@ class DockingStateMachine:
         robot = inputs.station_pose
         if distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance:
             plates_y = self._plates(robot)[1]
-            beside = abs(plates_y) > p.contact_tolerance     # at the face's depth, but beside it
-            misaligned = (f"plates {plates_y:+.2f} m beside the station's" if beside
-                          else self.misalignment(robot))
+            heading_off = wrap_angle(robot.yaw - math.pi)
+            # At the face's depth, but beside it, or turned so far that the plates cannot meet.
+            if abs(plates_y) > p.contact_tolerance:
+                beside = f"plates {plates_y:+.2f} m beside the station's"
+            elif abs(heading_off) > p.contact_heading_tolerance:
+                beside = f"heading {math.degrees(heading_off):+.0f} deg off facing the station"
+            else:
+                beside = ""
+            misaligned = beside or self.misalignment(robot)
             if misaligned and self.retries < p.max_retries:
                 self._retry(f"{misaligned} at the mating start: backing off to try again")
                 return STOP

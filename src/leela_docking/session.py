@@ -183,6 +183,7 @@ class DockingSession:
         self._closed_since: Optional[float] = None
         self.dropped: Dict[str, int] = collections.Counter()
         self._detections = collections.deque()
+        self.last_camera_frame = -math.inf      # arrival of the last camera frame, markers or not
         # The mux hand-over: which input the mux announced last, whether we hold it.
         self.mux_selected = ""
         self._mux_own = ""
@@ -215,6 +216,7 @@ class DockingSession:
         self.odometry.clear()
         self._odometry_forgotten_at = now
         self.tracker.last_seen = self.tracker.last_centre_seen = -math.inf
+        self.last_camera_frame = -math.inf
         self._detections.clear()
         if self._mux_unreachable_since is not None:
             self._mux_unreachable_since = now
@@ -260,6 +262,7 @@ class DockingSession:
                    detections: Sequence[MarkerDetection]) -> List[Tuple[str, str]]:
         """One camera frame's detections. Returns (reason, text) for each one dropped."""
         self._clock(now)
+        self.last_camera_frame = now
         problems: List[Tuple[str, str]] = []
 
         def reject(reason: str, marker_id: int, text: str) -> None:
@@ -417,7 +420,8 @@ class DockingSession:
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
                              self.tracker.last_centre_seen, self.tracker.markers_visible,
                              obstacle, endstop, closed_for, current, voltage, note, endstop_note,
-                             self.battery.time, prior)
+                             battery_time=self.battery.time, prior_station_pose=prior,
+                             last_camera_frame=self.last_camera_frame)
 
     def step(self, now: float) -> DockingOutput:
         """One control period: the state machine's output (zero and a result on a lost mux)."""

@@ -17,6 +17,14 @@ DOCKING_INPUT = "/cmd_vel_docking"
 
 
 class DockingScenarios(Scenario):
+    # The core's floor under each wheel's speed and the wheels' separation (its parameters).
+    min_wheel_speed = 0.0
+    wheel_separation = 1.0
+
+    @classmethod
+    def setUpClass(cls):
+        cls.min_wheel_speed = float(rospy.get_param("leela_docking_core/min_wheel_speed"))
+        cls.wheel_separation = float(rospy.get_param("leela_docking_core/wheel_separation"))
 
     def test_dock_from_approach_point(self):
         w = self.world
@@ -68,11 +76,15 @@ class DockingScenarios(Scenario):
         turned = yaw_travel([p for _, p in w.truth.since(t0)])
         self.assertLessEqual(turned, 2 * 2 * math.pi + 0.1, "searched more than two full turns")
         self.assertGreater(turned, 1.5 * 2 * math.pi, "gave up long before two full turns")
+        # The search turns in bursts the weak motors can do (each wheel at min_wheel_speed at
+        # least), stopping to look between them.
+        burst = max(0.15, 2.0 * self.min_wheel_speed / self.wheel_separation)
         for name, recorder in (("cmd_vel_docking", w.cmd_docking), ("/cmd_vel", w.cmd_vel)):
             commands = [c for _, c in recorder.since(t0, t1)]
             self.assertTrue(commands, f"no command on {name} during the search")
-            self.assertLessEqual(max(abs(c[1]) for c in commands), 0.15 + 1e-6,
-                                 f"{name}: searched faster than 0.15 rad/s")
+            self.assertLessEqual(max(abs(c[1]) for c in commands), burst + 1e-6,
+                                 f"{name}: searched faster than {burst:.3f} rad/s")
+            self.assertTrue(any(c == (0.0, 0.0) for c in commands), f"{name}: never stopped to look")
             self.assertLessEqual(max(abs(c[0]) for c in commands), 1e-6,
                                  f"{name}: drove while searching")
         end = w.pose()

@@ -135,18 +135,49 @@ def test_variant_2a_passes_through_the_target_point():
     assert closest <= DockingParams().target_tolerance + 0.01
 
 
-def test_commands_respect_speed_and_acceleration_limits():
-    w = World(robot=Pose2D(0.80, 0.1, math.pi + 0.2))
+@pytest.mark.parametrize("min_wheel_speed", [0.0, 0.04])
+def test_commands_respect_speed_and_acceleration_limits(min_wheel_speed):
+    """Speed limits always; acceleration limits except where the wheel floor lifts a wheel to
+    min_wheel_speed at once (weak motors start no slower)."""
+    w = World(robot=Pose2D(0.80, 0.1, math.pi + 0.2), min_wheel_speed=min_wheel_speed)
     w.run(0)
     p = w.params
     previous = Twist2D()
     for out in w.commands:
         assert abs(out.command.linear) <= p.cruise_speed + 1e-9
         assert abs(out.command.angular) <= p.max_angular_speed + 1e-9
-        if out.command != Twist2D():   # stops are immediate on purpose
+        floor_jump = min_wheel_speed > 0 and previous == Twist2D()
+        if out.command != Twist2D() and not floor_jump:   # stops are immediate on purpose
             assert abs(out.command.linear - previous.linear) <= p.max_linear_accel * DT + 1e-9
             assert abs(out.command.angular - previous.angular) <= p.max_angular_accel * DT + 1e-9
         previous = out.command
+
+
+def wheels(command, p):
+    half = 0.5 * p.wheel_separation * command.angular
+    return command.linear - half, command.linear + half
+
+
+@pytest.mark.parametrize("start, visible", [
+    (Pose2D(0.80, 0.1, math.pi + 0.2), True),           # an approach
+    (Pose2D(1.2, 0.5, math.pi + 0.6), True),            # a curve from off the normal
+    (Pose2D(0.8, 0.0, math.pi + 2.0), True),            # a search turn first
+    (Pose2D(0.8, 0.0, 0.0), False),                     # searching, never finding it
+])
+def test_no_wheel_is_asked_for_less_than_its_breakaway(start, visible):
+    """Every command of a goal: each wheel 0 or at least min_wheel_speed."""
+    w = World(robot=start)
+    w.visible = visible
+    w.run(0)
+    p = w.params
+    speeds = [abs(u) for o in w.commands for u in wheels(o.command, p)]
+    assert all(u == 0.0 or u >= p.min_wheel_speed - 1e-9 for u in speeds)
+    assert any(u > 0 for u in speeds)
+    w = World(robot=DOCKED)
+    w.endstop = True
+    assert w.run(2).result == DockingResult.SUCCESS
+    assert all(u == 0.0 or abs(u) >= p.min_wheel_speed - 1e-9
+               for o in w.commands for u in wheels(o.command, p))
 
 
 def test_station_out_of_view_is_found_by_rotation():
@@ -177,10 +208,13 @@ def test_the_search_stops_and_looks_after_every_step():
                 steps.append(turned)
             turned = 0.0
             still += 1
+    rate = w.sm.turn_rate(p.search_angular_speed)   # the bursts the weak motors can turn
+    assert rate > p.search_angular_speed
     assert len(steps) >= 20 and len(pauses) >= 20
-    assert all(step <= p.search_step + p.search_angular_speed * DT + 1e-9 for step in steps)
+    # (odometry shows the turn one period late, and the motors lag: up to two periods beyond)
+    assert all(step <= p.search_step + 2 * rate * DT + 1e-9 for step in steps)
     assert all(pause >= p.search_pause - DT - 1e-9 for pause in pauses)
-    assert max(abs(o.command.angular) for o in w.commands) <= p.search_angular_speed + 1e-9
+    assert max(abs(o.command.angular) for o in w.commands) <= rate + 1e-9
     assert all(o.command.linear == 0.0 for o in w.commands)
 
 
@@ -325,8 +359,8 @@ def test_endstop_pulse_while_searching_is_not_success():
         out = w.step()
         assert out.result is None and out.command == Twist2D()
     w.endstop = False
-    out = w.step()
-    out = w.step()
+    outs = [w.step() for _ in range(int(w.params.search_pause / DT) + 3)]   # it looks first
+    out = outs[-1]
     assert out.result is None and out.state == DockingState.SEARCHING_STATION and out.command.angular > 0
 
 
@@ -542,16 +576,16 @@ def test_a_blind_leg_past_its_limit_is_markers_lost_without_a_re_acquire_turn(li
 def test_the_re_acquire_turn_faces_the_estimated_station_and_finds_it():
     """Blind too long: the robot turns in place toward where the estimate puts the station, sees
     it again and docks."""
-    w = World(robot=Pose2D(0.9, 0.1, math.pi), reacquire_timeout=30.0)
+    # (without the wheel floor: with it, the blind leg itself turns the robot to face the station)
+    w = World(robot=Pose2D(0.9, 0.1, math.pi), reacquire_timeout=30.0, min_wheel_speed=0.0)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
     w.robot = Pose2D(w.robot.x, w.robot.y, w.robot.yaw + math.radians(70))   # a bump
     w.visible = False                                                           # and a blackout
     drive_until(w, lambda o: "turning" in o.notice)
-    for _ in range(5):                  # past the ramp from the approach's own turn rate
-        out = w.step()
     toward = wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)
+    out = drive_until(w, lambda o: abs(o.command.angular) > 0)
     assert "turning" in out.notice and out.command.linear == 0.0
-    assert 0.0 < abs(out.command.angular) <= w.params.search_angular_speed + 1e-9
+    assert 0.0 < abs(out.command.angular) <= w.sm.turn_rate(w.params.search_angular_speed) + 1e-9
     assert math.copysign(1.0, out.command.angular) == math.copysign(1.0, toward)
     turned_at = w.robot
     drive_until(w, lambda o: abs(wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)) < 0.05)
@@ -773,7 +807,7 @@ def test_undock_is_still_docked_when_the_markers_show_the_robot_at_the_station()
 
 
 def test_undock_turns_its_heading_back_slowly():
-    w = World(robot=Pose2D(DOCKED.x, 0.0, math.pi + 0.3))
+    w = World(robot=Pose2D(DOCKED.x, 0.0, math.pi + 0.3), min_wheel_speed=0.0)
     w.endstop = True
     w.sm.start(2, w.now)
     w.step()
@@ -833,8 +867,8 @@ def test_no_turn_in_place_at_the_face(endstop_known, prior):
     w.sm.start(0, w.now)
     outs = [w.step() for _ in range(60)]
     first_turn = next((i for i, o in enumerate(outs) if abs(o.command.angular) > 1e-9), None)
-    if not prior:
-        assert first_turn is not None and first_turn < 5
+    if not prior:   # it looks (search_pause), then turns
+        assert first_turn is not None and first_turn < 5 + w.params.search_pause / DT
         return
     assert first_turn is not None, "it never went on to search"
     gap = w.sm.face_gap(w.robot)
@@ -929,3 +963,64 @@ def test_moving_off_the_face_is_bounded_when_the_estimate_is_wrong():
     assert any(abs(o.command.angular) > 0 for o in outs)
     limit = 2.0 * (w.params.robot_turn_radius + w.params.face_clearance)
     assert start.distance_to(w.robot.x, w.robot.y) <= limit + 0.05
+
+
+def test_the_wheel_floor_keeps_the_path_or_stops_the_wheel():
+    from leela_docking.control import floor_wheel_speeds
+    b = 0.24
+    assert floor_wheel_speeds(Twist2D(0.0, 0.2), 0.04, b) == pytest.approx((0.0, 2 * 0.04 / b))
+    assert floor_wheel_speeds(Twist2D(0.0, 0.05), 0.04, b) == (0.0, 0.0)        # a ramp's end: stop
+    assert floor_wheel_speeds(Twist2D(0.03, 0.0), 0.04, b) == pytest.approx((0.04, 0.0))
+    v, w = floor_wheel_speeds(Twist2D(0.04, 0.1), 0.04, b)
+    assert w / v == pytest.approx(0.1 / 0.04)                                  # the same arc
+    v, w = floor_wheel_speeds(Twist2D(0.03, 0.5), 0.04, b, max_angular=0.5)     # would exceed 0.5
+    assert abs(w) <= 0.5 and min(abs(v - w * b / 2), abs(v + w * b / 2)) == 0.0  # pivots instead
+    assert floor_wheel_speeds(Twist2D(0.01, 0.0), 0.0, b) == (0.01, 0.0)       # 0: no floor
+
+
+@pytest.mark.parametrize("value", [-0.01, math.nan, 0.2])
+def test_a_bad_minimum_wheel_speed_is_refused_by_name(value):
+    with pytest.raises(ConfigError) as err:
+        DockingParams.from_params({"min_wheel_speed": value}, "~")
+    assert "~min_wheel_speed" in str(err.value)
+
+
+def test_a_mating_start_turned_past_the_contact_heading_is_no_mating_start():
+    """At the mating start distance, plates within the lateral tolerance, but 70 deg off facing
+    the station: the plates cannot meet; no retry left: the guidance goes on, no mating."""
+    robot = Pose2D(MATING_X + 0.03 * math.cos(math.radians(70)), 0.0, math.pi + math.radians(70))
+    w = World(robot=robot, max_retries=0)
+    w.sm.start(0, 0.0)
+    assert w.step().state != DockingState.MATING
+
+
+def test_the_re_acquire_turn_turns_in_bursts_the_motors_can_do():
+    """The markers lost with the robot turned 90 deg away, no blind leg: the re-acquire turn
+    asks each wheel for at least min_wheel_speed, and stops to look after each step."""
+    w = World(robot=Pose2D(0.9, 0.0, math.pi), reacquire_timeout=30.0, blind_time=0.0, blind_distance=0.0)
+    w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
+    w.robot = Pose2D(w.robot.x, w.robot.y, w.robot.yaw + math.radians(90))
+    w.visible = False
+    outs = [w.step() for _ in range(60)]
+    turning = [o for o in outs if "turning" in o.notice]
+    assert turning and any(o.command == Twist2D() for o in turning)          # pauses to look
+    p = w.params
+    assert all(u == 0.0 or abs(u) >= p.min_wheel_speed - 1e-9 for o in outs for u in wheels(o.command, p))
+    assert abs(wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)) < math.radians(45)
+
+
+def test_the_search_waits_for_the_camera_and_looks_first():
+    """A camera that has not delivered a frame yet (started late, or dead): the search stands
+    still instead of turning past the station unseen; once frames come it looks first, then turns."""
+    w = World(robot=Pose2D(0.8, 0.0, 0.0))            # facing away
+    w.visible = False
+    frames = {"last": -math.inf}
+    w.inputs = lambda: World.inputs(w)._replace(last_camera_frame=frames["last"])
+    w.sm.start(0, w.now)
+    outs = [w.step() for _ in range(30)]
+    assert all(o.command == Twist2D() for o in outs)
+    assert "no camera frame" in outs[-1].notice
+    start = w.now
+    w.inputs = lambda: World.inputs(w)._replace(last_camera_frame=w.now)
+    out = drive_until(w, lambda o: abs(o.command.angular) > 0)
+    assert w.now - start >= w.params.search_pause - DT

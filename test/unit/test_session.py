@@ -344,3 +344,10 @@ def test_the_station_memory_is_the_last_contact_carried_by_odometry():
     prior = s.inputs(t).prior_station_pose
     assert prior is not None and prior.distance_to(docked.x, docked.y) < 1e-9
     assert s.machine.face_gap(prior) < 0.0
+
+
+def test_camera_frames_without_markers_count_as_the_camera_delivering():
+    s = fed()
+    assert s.inputs(10.0).last_camera_frame == -math.inf
+    s.on_markers(10.0, 9.98, [])
+    assert s.inputs(10.1).last_camera_frame == 10.0

@@ -28,7 +28,11 @@ MOUNT = LaserMount.from_transform(GEOMETRY.base_T_laser)
 WORLD = WorldParams(robot_connector_x=GEOMETRY.connector_x)
 LIDAR = LidarParams()
 IDEAL = MotorParams(time_constant=0.0, max_linear_acceleration=1e6, max_angular_acceleration=1e6,
-                    linear_noise=0.0, angular_noise=0.0, angular_noise_per_speed=0.0)
+                    linear_noise=0.0, angular_noise=0.0, angular_noise_per_speed=0.0,
+                    deadband=0.0, gain_asymmetry=0.0, command_resolution=0.0)
+# The default motors without the wheels' gain errors, so that a straight command drives straight
+# (into a station's face, closing its endstop); deadband, quantisation and slip as the default.
+STRAIGHT = MotorParams(gain_asymmetry=0.0)
 DT = 0.02
 
 
@@ -77,9 +81,9 @@ def test_separation_of_two_boxes_side_by_side_turned_and_overlapping():
 def test_each_robot_draws_what_a_lone_simulator_of_its_seed_draws():
     seed = 11
     starts = {"a": STATIONS.get("room301").approach_pose(), "b": Pose2D(2.8, 0.8, 0.0)}
-    f = fleet(starts, seed=seed)
+    f = fleet(starts, STRAIGHT, seed=seed)
     assert robot_seed(seed, 0) == seed and robot_seed(seed, 1) not in (seed, robot_seed(seed, 2))
-    lone = {name: Simulator(list(STATIONS), pose, None, WORLD, robot_seed(seed, i), LIDAR,
+    lone = {name: Simulator(list(STATIONS), pose, STRAIGHT, WORLD, robot_seed(seed, i), LIDAR,
                             room=ROOM) for i, (name, pose) in enumerate(starts.items())}
     plan = [(4.0, {"a": (0.2, 0.0), "b": (0.2, -0.4)}),       # a drives into room301's face
             (2.0, {"a": (-0.1, 0.5), "b": (0.1, 0.3)}),
@@ -115,6 +119,17 @@ def test_each_robot_draws_what_a_lone_simulator_of_its_seed_draws():
                 occluded += differ.sum()
     assert blocked > 0 and touched > 0 and occluded > 0    # the face, the endstop and b were met
     assert f.collisions == 0
+
+
+def test_each_robot_has_the_wheel_gains_of_a_lone_simulator_of_its_seed():
+    seed = 11
+    starts = {"a": STATIONS.get("room301").approach_pose(), "b": Pose2D(2.8, 0.8, 0.0),
+              "c": Pose2D(2.8, 2.0, 0.0)}
+    f = fleet(starts, seed=seed)                    # the default motors: gain errors drawn
+    gains = [f.robots[name].drive.wheel_gains for name in starts]
+    assert gains == [Simulator(list(STATIONS), pose, None, WORLD, robot_seed(seed, i), LIDAR,
+                               room=ROOM).drive.wheel_gains for i, pose in enumerate(starts.values())]
+    assert len(set(gains)) == 3 and all(g != (1.0, 1.0) for g in gains)
 
 
 # -- bodies block each other ------------------------------------------------------------------------

@@ -72,6 +72,34 @@ def test_a_bad_value_is_reported_with_its_name(config):
         dataclass_from_params(motor_cls, bad, prefix="leela_simulator/motor/", checks=motor_checks)
 
 
+def test_the_motor_section_passes_the_checks_across_its_fields(config):
+    from leela_docking.sim.diff_drive import MOTOR_CHECKS, MotorParams, check_motor_params
+    section = config["leela_simulator"]["motor"]
+    params = dataclass_from_params(MotorParams, section, prefix="leela_simulator/motor/",
+                                   checks=MOTOR_CHECKS)
+    check_motor_params(params, "leela_simulator/motor/")
+    assert params.deadband > 0.0 and params.gain_asymmetry > 0.0    # the default is a weak robot
+
+
+@pytest.mark.parametrize("name, value", [("deadband", -0.001), ("breakaway_ratio", 0.99),
+                                         ("gain_asymmetry", -0.01), ("command_resolution", -1e-3),
+                                         ("deadband", float("inf")), ("gain_asymmetry", float("nan"))])
+def test_a_bad_weak_motor_value_is_reported_with_its_name(config, name, value):
+    from leela_docking.sim.diff_drive import MOTOR_CHECKS, MotorParams
+    bad = dict(config["leela_simulator"]["motor"], **{name: value})
+    with pytest.raises(ConfigError, match=f"leela_simulator/motor/{name}"):
+        dataclass_from_params(MotorParams, bad, prefix="leela_simulator/motor/", checks=MOTOR_CHECKS)
+
+
+def test_a_deadband_above_the_top_speed_is_reported_with_its_name(config):
+    from leela_docking.sim.diff_drive import MOTOR_CHECKS, MotorParams, check_motor_params
+    section = dict(config["leela_simulator"]["motor"], deadband=0.7, max_linear_speed=0.6)
+    params = dataclass_from_params(MotorParams, section, prefix="leela_simulator/motor/",
+                                   checks=MOTOR_CHECKS)
+    with pytest.raises(ConfigError, match="leela_simulator/motor/deadband"):
+        check_motor_params(params, "leela_simulator/motor/")
+
+
 def test_the_lidar_section_passes_the_checks_across_its_fields(config):
     from leela_docking.sim.lidar import LIDAR_CHECKS, LidarParams, check_lidar_params
     section = config["leela_simulator"]["lidar"]

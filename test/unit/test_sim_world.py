@@ -20,7 +20,8 @@ STATION = Station(name="s", pose=Pose2D(1.0, 2.0, 0.7),
                   contact_lateral_tolerance=0.025, contact_yaw_tolerance=0.14)
 RCX = 0.18
 IDEAL = MotorParams(time_constant=0.0, max_linear_acceleration=1e6, max_angular_acceleration=1e6,
-                    linear_noise=0.0, angular_noise=0.0, angular_noise_per_speed=0.0)
+                    linear_noise=0.0, angular_noise=0.0, angular_noise_per_speed=0.0,
+                    deadband=0.0, gain_asymmetry=0.0, command_resolution=0.0)
 
 
 def robot_at(distance, lateral=0.0, yaw_error=0.0):

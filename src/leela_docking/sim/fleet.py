@@ -24,9 +24,10 @@ battery), all among the same stations in the same room. What it adds is between 
   keeps them).
 
 Seeds: robot ``i`` gets the seed ``robot_seed(seed, i)``: robot 0 ``seed`` itself, so it draws
-exactly what a lone ``Simulator(seed=seed)`` would: the same motor and lidar noise, so the same
-poses for the same commands as long as no other robot blocks it, and scans that differ only in
-the beams another robot stops. The others get a seed derived from (seed, i).
+exactly what a lone ``Simulator(seed=seed)`` would: the same wheel gains, motor and lidar noise,
+so the same poses for the same commands as long as no other robot blocks it, and scans that
+differ only in the beams another robot stops. The others get a seed derived from (seed, i), so
+each robot has motors of its own.
 
 Pure Python + numpy, no rospy. The overlap test is the separating-axis test of two rectangles
 (after a bounding-circle check); the other robots' bodies are drawn into a robot's lidar world

@@ -26,7 +26,9 @@ class NavigationParams:
     max_linear_speed: float = 0.4       # m/s, cruise speed
     min_linear_speed: float = 0.05      # m/s, slowest forward speed while driving
     max_angular_speed: float = 0.8      # rad/s, turning speed limit
-    min_angular_speed: float = 0.1      # rad/s, slowest turn while turning in place
+    min_angular_speed: float = 0.15     # rad/s, slowest turn while turning in place (weak motors: a
+                                        #   slower one does not break the wheels away; the thesis'
+                                        #   search turn, 0.15 rad/s, does on Leela)
     linear_gain: float = 1.0            # 1/s, v = gain * distance (before limits)
     angular_gain: float = 2.0           # 1/s, w = gain * heading error (before limits)
     turn_in_place_angle: float = 0.5    # rad, heading error above which the robot turns in place

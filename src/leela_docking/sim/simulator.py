@@ -1,5 +1,9 @@
 """The simulated robot in its world: motors, ground truth, odometry and the dock endstop.
 
+The motors (``diff_drive.py``) are Leela's weak ones by default: wheels that do not start below
+their breakaway nor keep turning below their deadband, each with its own gain error (drawn from
+the seed's motor stream before any slip noise) and quantised commands.
+
 Ground truth (map_T_base) moves with the executed velocity and is stopped by station faces.
 Odometry (odom_T_base) integrates the motor velocity, what the encoders measure, so it drifts
 from the truth by the slip noise only. Odometry starts at (and is reset to) the ground truth,

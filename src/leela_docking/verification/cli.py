@@ -3,12 +3,16 @@
     bash bench/verify [--suite thesis|wide|faults|all] [--runs N] [--camera fake|rendered]
                       [--guidance V] [--workers N] [--scheduler ADDRESS] [--replay RUN_ID]
                       [--out DIR] [--compare RESULTS_FILE]
+                      [--sweep SECTION.FIELD=START:STOP:STEP | SECTION.FIELD=V1,V2,...]
 
 Progress (with an ETA) goes to stderr; the report folder gets runs.jsonl (one record per run),
 summary.md and the plots; the last line printed is the RESULT line (one per suite, the
-combined one last for ``--suite all``). Exit 0 after a correct evaluation (whatever the success
-rate: the figures are the verdict), 2 for bad arguments or an unusable suite file, 1 when the
-evaluation itself could not be done (e.g. an unreachable scheduler).
+combined one last for ``--suite all``). ``--sweep`` runs one suite once per value of one
+parameter (sweep.py), the same runs for every value: a SWEEP line per value, sweep.md and
+sweep.png in the report folder (each value's runs.jsonl in a sub-folder of it), the RESULT line
+of all the runs last. Exit 0 after a correct evaluation (whatever the success rate: the figures
+are the verdict), 2 for bad arguments or an unusable suite file, 1 when the evaluation itself
+could not be done (e.g. an unreachable scheduler).
 """
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ import time
 from typing import Any, Dict, List, Optional, Sequence
 
 from ..guidance import VARIANTS as GUIDANCE_VARIANTS
-from . import report, runner, suites
+from . import report, runner, suites, sweep
 
 DEFAULT_SUITES = ("thesis", "wide", "faults")
 DEFAULT_OUT = os.path.normpath(os.path.join(runner.CONFIG_DIR, "..", "verify-results"))
@@ -46,6 +50,10 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     ap.add_argument("--compare", default=None, metavar="RESULTS_FILE",
                     help="a robot's records (JSON lines) beside a simulated run of the suite (compare.py)")
+    ap.add_argument("--sweep", default=None, metavar="SECTION.FIELD=VALUES",
+                    help="run the suite once per value of one parameter: START:STOP:STEP (STOP included "
+                         "when on the grid) or V1,V2,...; SECTION one of " + ", ".join(sweep.SECTIONS) +
+                         " (e.g. motor.linear_noise=0:0.04:0.01, docking.cruise_speed=0.1,0.15)")
     args = ap.parse_args(argv)
     if args.runs is not None and args.runs < 1:
         ap.error(f"--runs must be >= 1, got {args.runs}")
@@ -172,8 +180,118 @@ def find_run(run_id: str, args):
     return suites.draw_runs(suite, 1, _stations(), args.camera, args.guidance, first=int(index))[0], None
 
 
+def sweep_conflict(args) -> Optional[str]:
+    """What --sweep cannot be used with, among the arguments given (None: nothing)."""
+    for option, given in (("--replay", args.replay), ("--ros", args.ros), ("--compare", args.compare)):
+        if given is not None:
+            return f"--sweep cannot be used with {option}"
+    if args.suite == "all":
+        return "--sweep runs one suite (not --suite all)"
+    return None
+
+
+def _report_folder_and_executor(args: argparse.Namespace, label: str):
+    """The report folder (``--out``, else ``verify-results/<label>-<time>``, made), the time
+    stamp and the executor (``_executor``); None, the error said, when the scheduler cannot be
+    reached."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = args.out or os.path.join(DEFAULT_OUT, f"{label}-{stamp}")
+    os.makedirs(out, exist_ok=True)
+    try:
+        return out, stamp, _executor(args)
+    except ConnectionError as error:
+        print(f"verify: {error}", file=sys.stderr)
+        return None
+
+
+def _executor(args):
+    """(client or None, executor or None: in-process, workers, where). ConnectionError for an
+    unreachable scheduler."""
+    if args.scheduler:
+        client, executor = runner.dask_executor(args.scheduler)
+        return client, executor, 0, (f"Dask scheduler {args.scheduler} "
+                                     f"({len(client.scheduler_info().get('workers', {}))} workers)")
+    workers = args.workers or os.cpu_count() or 1
+    executor = runner.local_executor(workers) if workers > 1 else None
+    return None, executor, workers, f"{workers} local process(es)" if workers > 1 else "in-process"
+
+
+def run_sweep(args, argv: Optional[Sequence[str]]) -> int:
+    """--sweep: the suite's runs once per value; SWEEP lines, sweep.md, sweep.png, RESULT."""
+    try:
+        plan = sweep.parse_sweep(args.sweep)
+        suite = suites.load_suite(args.suite, _stations())
+        runs = args.runs or suite["runs"]
+        batches = sweep.configurations(plan, suite, runs, _stations(), args.camera, args.guidance)
+    except ValueError as error:             # SweepError, SuiteError, ConfigError
+        print(f"verify: {error}", file=sys.stderr)
+        return 2
+    name = suite["name"]
+    prepared = _report_folder_and_executor(args, f"{name}-sweep-{plan.param}")
+    if prepared is None:
+        return 1
+    out, stamp, (client, executor, _workers, where) = prepared
+    values = [v for v, _ in batches]
+    print(f"verify: suite {name}, --sweep {plan.param} over {len(values)} values "
+          f"({', '.join(sweep.value_text(v) for v in values)}), {runs} runs each, camera {args.camera}, "
+          f"on {where}; report in {out}", file=sys.stderr, flush=True)
+    progress = Progress(len(values) * runs, f"{name} --sweep {plan.param}", args.quiet)
+    by_value: Dict[str, List[Dict[str, Any]]] = {sweep.value_text(v): [] for v in values}
+    try:
+        for record in runner.run_many([c for _, configs in batches for c in configs], executor, args.wall_limit):
+            by_value[sweep.value_text(record["config"]["sweep"]["value"])].append(record)
+            progress.update(record)
+    finally:
+        if executor is not None and client is None:
+            executor.shutdown()
+        if client is not None:
+            client.close()
+    rows = []
+    for value in values:
+        records = sorted(by_value[sweep.value_text(value)], key=lambda r: r.get("config", {}).get("index", 0))
+        folder = os.path.join(out, sweep.folder_name(plan, value))
+        os.makedirs(folder, exist_ok=True)
+        report.write_jsonl(os.path.join(folder, f"{name}_runs.jsonl"), records)
+        rows.append((value, records, report.summarize(records)))
+    everything = [r for _, records, _ in rows for r in records]
+    total = report.summarize(everything)
+    plot = os.path.join(out, "sweep.png")
+    try:
+        report.plot_sweep([float(v) for v, _, _ in rows], [s for _, _, s in rows], plot,
+                          f"{name}: --sweep {plan.param} ({runs} runs per value)", plan.param)
+    except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
+        print(f"verify: could not plot the sweep: {error}", file=sys.stderr)
+        plot = ""
+    meta = {"command": "bash bench/verify " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "suite": name, "parameter": plan.param, "values": ", ".join(sweep.value_text(v) for v in values),
+            "runs per value": f"{runs} (the same run ids, seeds and starts for every value)",
+            "camera": args.camera, "guidance": args.guidance or "config/docking.yaml's",
+            "executor": where, "date": stamp,
+            "records": f"<{plan.param}=VALUE>/{name}_runs.jsonl (replay: bash bench/verify --replay RUN_ID "
+                       f"--out {out}/{plan.param}=VALUE)"}
+    table = [(sweep.value_text(v), s) for v, _, s in rows]
+    with open(os.path.join(out, "sweep.md"), "w") as f:
+        f.write(report.sweep_markdown(f"bench/verify --sweep {plan.param}: suite {name}", plan.param, table,
+                                      meta, plot))
+    summaries = {f"{name} {plan.param}={v}": s for v, s in table}
+    summaries[f"{name} (all values)"] = total
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write(report.markdown("bench/verify", summaries, meta, [plot] if plot else []))
+    print(f"verify: sweep table {os.path.join(out, 'sweep.md')}", file=sys.stderr)
+    for v, s in table:
+        print(report.sweep_line(name, plan.param, v, s), flush=True)
+    print(report.result_line(name, total), flush=True)
+    return 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(argv)
+    if args.sweep is not None:
+        conflict = sweep_conflict(args)
+        if conflict:
+            print(f"verify: {conflict}", file=sys.stderr)
+            return 2
+        return run_sweep(args, argv)
     if args.compare:
         from . import compare
         return compare.main(args, argv if argv is not None else sys.argv[1:])
@@ -182,7 +300,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return replay(args)
         names = list(DEFAULT_SUITES) if args.suite == "all" else [args.suite]
         for name in names:                       # refuse a bad suite before any run
-            suites.load_suite(name, _stations())
+            suite = suites.load_suite(name, _stations())
+            # Every check a run makes (the values of the noise sections too): one world built.
+            runner.build_world(suites.draw_runs(suite, 1, _stations(), args.camera, args.guidance)[0])
         if args.ros:
             from . import ros_runner
             for name in names:
@@ -195,21 +315,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except RuntimeError as error:           # ros_runner.RosRunError
         print(f"verify: {error}", file=sys.stderr)
         return 2
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = args.out or os.path.join(DEFAULT_OUT, f"{args.suite if args.suite != 'all' else 'all'}-{stamp}")
-    os.makedirs(out, exist_ok=True)
-    client = None
-    try:
-        if args.scheduler:
-            client, executor = runner.dask_executor(args.scheduler)
-            where = f"Dask scheduler {args.scheduler} ({len(client.scheduler_info().get('workers', {}))} workers)"
-        else:
-            workers = args.workers or os.cpu_count() or 1
-            executor = runner.local_executor(workers) if workers > 1 else None
-            where = f"{workers} local process(es)" if workers > 1 else "in-process"
-    except ConnectionError as error:
-        print(f"verify: {error}", file=sys.stderr)
+    prepared = _report_folder_and_executor(args, args.suite)
+    if prepared is None:
         return 1
+    out, stamp, (client, executor, workers, where) = prepared
     print(f"verify: suites {', '.join(names)}, camera {args.camera}, on {where}; report in {out}",
           file=sys.stderr, flush=True)
     results = []

@@ -78,6 +78,40 @@ def result_line(suite: str, s: Mapping[str, Any]) -> str:
             f"yaw_deg_p99={_f(s['yaw_deg_p99'], 2)} dock_s_p50={_f(s['dock_s_p50'], 1)} rtf={_f(s['rtf'], 0)}")
 
 
+def failure_counts(s: Mapping[str, Any]) -> str:
+    """``CLASS:n,CLASS:n`` of a summary's failure classes (most first), ``none`` without any."""
+    return ",".join(f"{c}:{len(ids)}" for c, ids in s["failures"].items()) or "none"
+
+
+def sweep_line(suite: str, param: str, value: str, s: Mapping[str, Any]) -> str:
+    """One value of ``bench/verify --sweep``: the RESULT line's figures of its runs."""
+    return (f"SWEEP suite={suite} param={param} value={value} runs={s['runs']} success={s['success']}/{s['runs']} "
+            f"ci95_low={_f(100 * s['ci95_low'], 1)} lateral_mm_p99={_f(s['lateral_mm_p99'], 2)} "
+            f"yaw_deg_p99={_f(s['yaw_deg_p99'], 2)} dock_s_p50={_f(s['dock_s_p50'], 1)} "
+            f"failures={failure_counts(s)}")
+
+
+def sweep_markdown(title: str, param: str, rows: Sequence["tuple[str, Mapping[str, Any]]"],
+                   meta: Mapping[str, Any], plot: str = "") -> str:
+    """sweep.md: one table row per value of the swept parameter (``rows``: (value, summary))."""
+    lines = [f"# {title}", ""]
+    for key, value in meta.items():
+        lines.append(f"- {key}: {value}")
+    lines += ["", f"| {param} | runs | success | 95 % CI | lateral mm p50 / p99 | yaw deg p50 / p99 | "
+                  "dock s p50 / p90 | failures |",
+              "|---|---|---|---|---|---|---|---|"]
+    for value, s in rows:
+        failures = ", ".join(f"{c} {len(ids)}" for c, ids in s["failures"].items()) or "-"
+        lines.append(f"| {value} | {s['runs']} | {s['success']} ({_f(100 * s['rate'], 1)} %) | "
+                     f"{_f(100 * s['ci95_low'], 1)}-{_f(100 * s['ci95_high'], 1)} % | "
+                     f"{_f(s['lateral_mm_p50'], 2)} / {_f(s['lateral_mm_p99'], 2)} | "
+                     f"{_f(s['yaw_deg_p50'], 2)} / {_f(s['yaw_deg_p99'], 2)} | "
+                     f"{_f(s['dock_s_p50'], 1)} / {_f(s['dock_s_p90'], 1)} | {failures} |")
+    if plot:
+        lines += ["", f"![sweep]({os.path.basename(plot)})"]
+    return "\n".join(lines) + "\n"
+
+
 def write_jsonl(path: str, records: Iterable[Mapping[str, Any]]) -> None:
     with open(path, "w") as f:
         for r in records:
@@ -231,3 +265,32 @@ def write_plots(records: Sequence[Mapping[str, Any]], folder: str, suite: str) -
     plot_error_histograms(records, paths[1], f"{suite}: alignment at contact (successful runs)")
     plot_failure_paths(records, paths[2], f"{suite}: paths of failed runs")
     return paths
+
+
+def plot_sweep(values: Sequence[float], summaries: Sequence[Mapping[str, Any]], path: str, title: str,
+               param: str) -> None:
+    """Success rate with its Wilson 95 % interval (above) and the median dock time of the
+    successful runs (below) against the swept value."""
+    plt = _pyplot()
+    order = sorted(range(len(values)), key=lambda i: values[i])
+    x = np.array([values[i] for i in order], dtype=float)
+    ss = [summaries[i] for i in order]
+    rate = np.array([100 * s["rate"] for s in ss])
+    low = np.array([100 * s["ci95_low"] for s in ss])
+    high = np.array([100 * s["ci95_high"] for s in ss])
+    dock = np.array([s["dock_s_p50"] for s in ss], dtype=float)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    top.fill_between(x, low, high, color="tab:blue", alpha=0.2, label="Wilson 95 % interval")
+    # (clipped: at 0 or N of N successes the bound equals the rate but for rounding)
+    top.errorbar(x, rate, yerr=[np.maximum(rate - low, 0.0), np.maximum(high - rate, 0.0)], fmt="o-",
+                 color="tab:blue", capsize=3,
+                 label="success rate")
+    top.set_ylabel("success (%)")
+    top.set_ylim(0, 105)
+    top.grid(alpha=0.3)
+    top.legend(loc="lower left", fontsize=8)
+    bottom.plot(x, dock, "o-", color="tab:orange")
+    bottom.set_ylabel("dock time p50 (s, docked runs)")
+    bottom.set_xlabel(param)
+    bottom.grid(alpha=0.3)
+    save_figure(plt, fig, path, title)

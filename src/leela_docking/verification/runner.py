@@ -30,6 +30,7 @@ from ..session import DockingSession, read_core_params
 from ..session_log import SessionRecorder
 from ..sim.camera_model import mount_error
 from ..robot_model import load_robot_geometry
+from ..sim.diff_drive import check_motor_params
 from ..sim.lidar import check_lidar_params
 from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
 from ..sim.node_params import NODES
@@ -94,6 +95,7 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     world_params = _model("leela_simulator", "world", {})
     lidar = _model("leela_simulator", "lidar", {})
     check_lidar_params(lidar, "leela_simulator/lidar/")
+    check_motor_params(motor, "leela_simulator/motor/")
     battery = _model("leela_simulator", "battery", {})
     camera_params = _model("fake_marker", "camera", noise.get("camera", {}))
     navigation = _model("fake_move_base", "navigation", noise.get("navigation", {}))

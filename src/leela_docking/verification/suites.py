@@ -228,12 +228,16 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
     return suite
 
 
-def _noise_fields(section: str) -> List[str]:
+def noise_class(section: str):
+    """The model dataclass of a ``noise`` section (one of NOISE_SECTIONS)."""
     from ..sim.camera_model import CameraParams
     from ..sim.diff_drive import MotorParams
     from ..sim.navigation_standin import NavigationParams
-    cls = {"camera": CameraParams, "motor": MotorParams, "navigation": NavigationParams}[section]
-    return [f.name for f in fields(cls)]
+    return {"camera": CameraParams, "motor": MotorParams, "navigation": NavigationParams}[section]
+
+
+def _noise_fields(section: str) -> List[str]:
+    return [f.name for f in fields(noise_class(section))]
 
 
 def load_suite(name_or_path: str, stations=None) -> Dict[str, Any]:
