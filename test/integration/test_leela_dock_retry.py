@@ -11,11 +11,11 @@ import sys
 import rospy
 import roslib.packages
 from actionlib_msgs.msg import GoalStatus
-from move_base_msgs.msg import MoveBaseActionGoal, MoveBaseActionResult
+from move_base_msgs.msg import MoveBaseActionResult
 
 from scenario import Recorder, Scenario, run_scenarios
 from leela_docking.geometry import Pose2D
-from leela_docking.msg import leela_dockingActionGoal
+from leela_docking.msg import leela_dockingActionResult
 
 
 class LeelaDockRetry(Scenario):
@@ -32,10 +32,12 @@ class LeelaDockRetry(Scenario):
     def test_leela_dock_retries_after_move_base_failure_and_leela_undock_returns_to_the_start(self):
         w = self.world
         self.assertEqual(rospy.get_param("/fake_move_base/fail_first_goals"), 1)
-        move_base_goals = Recorder("/move_base/goal", MoveBaseActionGoal)
         move_base_results = Recorder("/move_base/result", MoveBaseActionResult, lambda m: m.status.status)
-        docking_goals = Recorder("/leela_docking/goal", leela_dockingActionGoal,
-                                 lambda m: m.goal.docking_command)
+        # The server's results, not the clients' goals: a client node is new, and its first
+        # message can go out before this recorder is connected to it; the server's publisher
+        # has been connected since the start.
+        docking_results = Recorder("/leela_docking/result", leela_dockingActionResult,
+                                   lambda m: (m.result.docking_result, m.result.message))
         start = Pose2D(1.5, -0.2, 0.5)          # 1 m off the approach point, facing away
         self.start_at(start)
         # The thesis' way: the approach point given (without it leela_dock asks a station manager).
@@ -44,12 +46,15 @@ class LeelaDockRetry(Scenario):
         self.assertEqual(process.returncode, 0, "leela_dock did not dock:\n" + process.stdout[-3000:])
         # leela_dock has exited, seconds after it sent its last goal: wait for the messages to
         # be here (not for time to pass), then check that there were no more than these.
-        self.assertTrue(w.delivered(lambda: len(move_base_goals.since()) >= 2 and len(move_base_results.since()) >= 2
-                                    and len(docking_goals.since()) >= 1),
-                        "leela_dock's goals or move_base's results did not arrive")
-        self.assertEqual(len(move_base_goals.since()), 2, "move_base did not receive exactly 2 goals")
-        self.assertEqual([s for _, s in move_base_results.since()], [GoalStatus.ABORTED, GoalStatus.SUCCEEDED])
-        self.assertEqual([c for _, c in docking_goals.since()], [0], "expected exactly one dock goal")
+        self.assertTrue(w.delivered(lambda: len(move_base_results.since()) >= 2
+                                    and len(docking_results.since()) >= 1),
+                        "move_base's or the docking core's results did not arrive")
+        self.assertEqual([s for _, s in move_base_results.since()], [GoalStatus.ABORTED, GoalStatus.SUCCEEDED],
+                         "move_base did not end exactly 2 goals, the first aborted")
+        results = [r for _, r in docking_results.since()]
+        self.assertEqual(len(results), 1, f"expected exactly one dock goal, got the results {results}")
+        self.assertEqual(results[0][0], 0, results)
+        self.assertTrue(results[0][1].startswith("docked"), results)
         self.assert_docked()
         self.assert_still()
         self.assert_mux_released()
@@ -58,8 +63,13 @@ class LeelaDockRetry(Scenario):
 
         process = self.run_client("leela_undock", "_return_to_start:=true")
         self.assertEqual(process.returncode, 0, "leela_undock did not return:\n" + process.stdout[-3000:])
-        self.assertTrue(w.delivered(lambda: len(move_base_goals.since()) >= 3), "no move_base goal to the start")
-        self.assertEqual([c for _, c in docking_goals.since()], [0, 2], "expected a dock and an undock goal")
+        self.assertTrue(w.delivered(lambda: len(move_base_results.since()) >= 3), "no move_base goal to the start")
+        self.assertEqual(move_base_results.since()[-1][1], GoalStatus.SUCCEEDED)
+        self.assertTrue(w.delivered(lambda: len(docking_results.since()) >= 2), "no result of the undock goal")
+        results = [r for _, r in docking_results.since()]
+        self.assertEqual(len(results), 2, f"expected a dock and an undock goal, got the results {results}")
+        self.assertEqual(results[1][0], 0, results)
+        self.assertTrue(results[1][1].startswith("undocked"), results)
         self.assert_still()
         end = w.pose()
         # fake_move_base aims off its goal like move_base (4 cm, 2 deg sigma per axis).
