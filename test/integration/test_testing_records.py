@@ -25,7 +25,10 @@ WALL_LIMIT = 240.0         # s: a cycle takes about 10 s of wall time at real_ti
 # away, 1.75 deg of rotation noise per marker and frame (config/simulation.yaml), ~1 deg fused
 # over three, ~0.5 deg after the tracker's smoothing (0.4): 2 deg is four sigmas (1.15 deg seen).
 LATERAL_MM = 5.0
-LONGITUDINAL_MM = 5.0
+# Longitudinal: the last ~0.15 m to the face are driven on the odometry-carried estimate (the
+# markers are too near to be seen), whose slip is 2 % of the distance (sigma, simulation.yaml):
+# 3 mm there, and the wheels' gain errors add to it; 12 mm is four sigmas (5.3 mm seen).
+LONGITUDINAL_MM = 12.0
 YAW_DEG = 2.0
 
 
