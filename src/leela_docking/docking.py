@@ -368,6 +368,8 @@ class DockingStateMachine:
         self._release_wait_since: Optional[float] = None  # undock driven, waiting for the endstop to open
         self._clearing_face: Optional[Pose2D] = None     # searching: odom pose the move off the face began
         self._face_given_up = False                      # searching: moved off the face as far as allowed
+        self._face_away_sign = -1.0                      # searching: -1 back off the face, +1 forward
+        self._face_estimate: Optional[Pose2D] = None     # searching: station_T_base the move is judged by
 
     # Times the machine keeps, shifted with the clock when it steps back (``_rebase``).
     _TIMES = ("_last_now", "_goal_started", "_obstacle_since", "_pause_until",
