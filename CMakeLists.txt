@@ -59,6 +59,7 @@ catkin_install_python(
     nodes/dock_connector_emulator
     nodes/lidarSubscriber
     nodes/cmd_vel_watchdog
+    nodes/cmd_vel_standby
     nodes/station_manager
     nodes/leela_docking_fleet_report
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}

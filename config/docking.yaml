@@ -6,6 +6,8 @@
 
 station: room301               # which station of config/stations.yaml to dock to
 base_frame: base_link
+map_frame: map                 # amcl's frame: map -> base_link tells the search where the
+                               #   station should be (STATION_OCCLUDED); "" = not used
 control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
 use_mux: true                  # take the mux_cmdvel input while driving, hand it back after
 mux_service: mux_cmdvel/select
@@ -38,7 +40,7 @@ marker_stamp_tolerance: 0.5    # s a detection's stamp may lie outside the odome
                                #   (else dropped)
 marker_range_per_size: 80.0    # detections farther than this x marker side are dropped
                                #   (50 mm: 4.0 m; Alvar in thesis Table 6.3: 2.5 m)
-obstacle_max_age: 0.5          # s, older obstacle_detected -> obstacle in both zones
+obstacle_max_age: 0.5          # s, older obstacle_detected -> every zone, unknown (15)
                                #   (5 scans at 10 Hz)
 endstop_max_age: 3.0           # s, older dock_endstop -> unknown
                                #   (3 slow polls of dock_connector at 1 Hz)
@@ -47,6 +49,9 @@ battery_max_age: 3.0           # s, older battery_state -> no charging current k
 mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives
                                #   (holds it) -> MUX_UNAVAILABLE
 rate_window: 5.0               # s over which diagnostics count detections per second
+localisation_max_age: 0.5      # s, an older map -> base_link (amcl through odometry) is not
+                               #   used: the map's view of the station (where the search
+                               #   looks, STATION_OCCLUDED) is then unknown
 
 # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
 # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
@@ -61,7 +66,9 @@ guidance_view_angle: 0.4       # rad, 2b/3b: max angle between driving direction
 # controller and opennav_docking use it, with their default gains.
 graceful_k_phi: 3.0            # 1, weight of the target's orientation in the reference heading
 graceful_k_delta: 2.0          # 1, gain of the heading toward the reference heading
-graceful_beta: 0.4             # 1, how fast the speed falls with the path's curvature ...
+graceful_beta: 0.2             # 1, how fast the speed falls with the path's curvature ...
+                               #   (opennav: 0.4 at 0.10-0.25 m/s; 0.2 keeps 0.12 m/s on a
+                               #   0.5 m radius at the 0.25 m/s cruise)
 graceful_lambda: 2.0           # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
 graceful_final_distance: 0.1   # m before the mating point: the staging point on the normal,
                                #   where the final leg starts ...
@@ -76,6 +83,17 @@ search_angular_speed: 0.15     # rad/s, rotation while searching
 search_turns: 2.0              # full turns before STATION_NOT_FOUND
 search_timeout: 120.0          # s of searching before STATION_NOT_FOUND
                                #   (2 turns with their pauses: ~100 s)
+# With the robot localised (map -> base_link), the map says where the station should be: the
+# search turns toward it by the shorter way, and looks while it should be in view.
+map_view_angle: 0.35           # rad off the camera axis (half the 60 deg field of view,
+                               #   less amcl's few degrees and the markers' width) ...
+map_view_distance: 2.3         # m, ... and this near (50 mm markers: 2.5 m, less amcl's
+                               #   error and the camera ahead of base_link) with the face
+                               #   toward the robot (map_face_angle), the station counts as in
+                               #   view: the search stands and looks ...
+map_face_angle: 1.0            # rad, the robot at most this far off the face normal ...
+occluded_timeout: 2.0          # s, ... and no marker of it in this long of camera frames
+                               #   -> STATION_OCCLUDED (a body between, or the station moved)
 search_step: 0.5               # rad turned between two pauses of the search ...
 search_pause: 0.6              # s standing still: the real detector misses far, oblique markers
                                #   in the motion blur of the turn (0: a steady turn, the thesis);
@@ -92,7 +110,8 @@ reacquire_timeout: 10.0        # s of turning toward the estimated station befor
                                #   MARKERS_LOST (0: none, the thesis)
 docking_timeout: 90.0          # s for the approach to the mating start -> DOCKING_TIMEOUT
 mating_start_distance: 0.06    # m before contact where the approach turns into MATING
-mating_speed: 0.04             # m/s, forward speed while mating
+mating_speed: 0.06             # m/s, forward speed while mating (the plates' springs take
+                               #   it; the motor model's lag stops the robot in 1 cm)
 mating_timeout: 15.0           # s of mating without contact -> back off, MATING_TIMEOUT
 max_retries: 2                 # re-approaches after a bad alignment at the mating start or
                                #   a mating timeout, before a failure is reported
@@ -102,7 +121,8 @@ precontact_margin: 0.8         # 1: mating starts only if the plates are predict
                                #   (else a retry, if any is left) ...
 precontact_yaw: 0.02           # rad, ... and the heading within this (0: precontact_margin x
                                #   the station's contact_yaw_tolerance)
-retry_distance: 0.3            # m from the mating point the robot backs off to before it retries
+retry_distance: 0.4            # m from the mating point the robot backs off to before it retries
+                               #   (room for the approach to line up again at its speed)
 undock_distance: 0.5           # m to drive back when undocking
 undock_speed: 0.1              # m/s, backward speed
 undock_timeout: 20.0           # s for the undock distance -> UNDOCK_TIMEOUT
@@ -114,6 +134,18 @@ undock_estimate_tolerance: 0.2 # m: an undock succeeds only with the endstop ope
                                #   plates at least undock_distance minus this from the
                                #   station's (wheels slipping against the connector, or
                                #   odometry restarting, drive no distance) -> else STILL_DOCKED
+# Each command is gated by the lidar zone of its motion: forward by the dock zone, backward by
+# the undock zone, a turn in place by the turning circle (obstacle_detected bit 4).
+lidar_turn_zone: true          # false: turns in place are gated by the dock zone (a
+                               #   lidarSafety that publishes only the thesis' 0..3)
+turn_backoff_distance: 0.3     # m a robot too near something to turn backs away (straight,
+                               #   undock zone clear) per goal, then turns ...
+turn_blocked_timeout: 5.0      # s, ... and with no room to turn nor to back away, waits this
+                               #   long -> APPROACH_BLOCKED
+approach_blocked_timeout: 5.0  # s a body in the way stops the approach (DOCKING_STATION:
+                               #   the dock zone, or the undock zone backing off for a retry)
+                               #   -> APPROACH_BLOCKED: leela_dock then has move_base plan
+                               #   round it (0: wait obstacle_timeout instead)
 obstacle_timeout: 30.0         # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT ...
 obstacle_window: 60.0          # s, ... counted as blocked time within this window: an
                                #   obstacle at the edge of the zone that flickers on and off
@@ -122,12 +154,18 @@ goal_timeout: 600.0            # s from a goal's start to its end, whatever it w
                                #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
                                #   UNDOCK_TIMEOUT for an UNDOCK goal
 odometry_timeout: 1.0          # s without odometry while active -> ODOMETRY_LOST
-cruise_speed: 0.1              # m/s, forward speed of the approach
-min_speed: 0.03                # m/s, slowest approach speed (weak motors stall below)
-slowdown_distance: 0.25        # m before the mating start where the approach slows down
+cruise_speed: 0.25             # m/s, forward speed of the approach (Leela cruises at 0.5,
+                               #   SPEC 1; opennav's graceful docking at 0.10-0.25)
+min_speed: 0.05                # m/s, slowest approach speed (weak motors stall below; above
+                               #   min_wheel_speed so that a straight crawl needs no floor)
+slowdown_distance: 0.4         # m before the mating start where the approach slows down
+                               #   (from the cruise speed to min_speed: 1.6 s at 0.25 m/s, and
+                               #   the estimate settles at the slow end)
 heading_gain: 1.5              # 1/s, P gain on the heading error
-max_angular_speed: 0.5         # rad/s
-turn_in_place_error: 0.35      # rad, turn without driving above this heading error
+max_angular_speed: 0.8         # rad/s (the motor model allows 2.0)
+turn_in_place_error: 0.1       # rad, turn without driving above this heading error (the
+                               #   final leg: a larger one driven off sweeps the plates
+                               #   aside and arrives turned, 0.35 gave yaw p99 1.5 deg)
 max_linear_accel: 0.4          # m/s^2
 # Weak motors: a standing wheel commanded slower than its breakaway does not start, a turning one
 # slower than its deadband stops. No command asks a wheel for a speed between zero and this: a

@@ -33,18 +33,22 @@
 
 aD: 0.35                       # m, dock zone front (ahead of the lidar): the robot drives forward
                                #    while approaching and mating; 17 cm ahead of the body's front =
-                               #    the 4.5 cm stopping distance plus ~12 cm for something moving
-                               #    towards the robot (a foot at 0.4 m/s over those 0.3 s). Needs the
-                               #    mask (the face is nearer at contact). Anything beside the station
-                               #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also
-                               #    stops the mating: a wall behind a 0.20 m deep station is 0.38 m
-                               #    away, outside.
-bD: 0.25                       # m, dock zone sides (left and right): turning in place (search,
-                               #    guidance 2a), the body's corners sweep a 0.228 m circle; 0.25
-                               #    holds it beside, behind and (aD) ahead
-cD: 0.25                       # m, dock zone back (behind the lidar): the turning circle again; the
-                               #    robot never backs up while docking (the back-off after a failed
-                               #    mating uses the undock zone)
+                               #    the ~10 cm stopping distance at the 0.25 m/s cruise (a scan and a
+                               #    control period of latency, the motors' lag; 4.5 cm at 0.10 m/s,
+                               #    where the approach slows down near the station) plus ~7 cm for
+                               #    something moving towards the robot. Needs the mask (the face is
+                               #    nearer at contact). Anything beside the station within 17 cm
+                               #    ahead of its face and 20 cm (bD) of the lidar also stops the
+                               #    mating: a wall behind a 0.20 m deep station is 0.38 m away,
+                               #    outside.
+bD: 0.2                        # m, dock zone sides (left and right): 6 cm beside the body, for the
+                               #    approach's curves (turns in place are judged by the turning
+                               #    circle, turn_clearance, not by these rectangles)
+cD: 0.17                       # m, dock zone back (behind the lidar), 1 cm short of the body's back
+                               #    (0.18 m): driving forward, what is behind does not matter (the
+                               #    back-off after a failed mating uses the undock zone); only
+                               #    something over the body is flagged. A wall 0.3 m behind a robot
+                               #    that starts its approach there does not stop it
 aU: 0.17                       # m, undock zone front, 1 cm short of the body's front (0.18 m): the
                                #    robot backs away from what is in front (the station); only
                                #    something over the body (a hand) is flagged. It also lets an
@@ -71,6 +75,10 @@ max_unknown_gap: 0.05          # rad (~3 deg; 0.05 holds 2 bins), a run of 1-deg
                                #   leave single bins empty in every scan. A wider run is unknown:
                                #   both zones, 3 (fail safe: a NaN sector behind a robot backing out
                                #   must not read as clear)
+turn_clearance: 0.03           # m beyond the circle the body's corners sweep turning in place about
+                               #    base_link (its radius from the URDF's base_link box: 0.228 m):
+                               #    a return inside sets bit 4 (TURN_ZONE) of obstacle_detected, which
+                               #    gates the core's turns in place (the rectangles gate driving)
 publish_zones: true            # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
                                #   for rviz
 

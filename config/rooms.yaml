@@ -19,8 +19,9 @@ rooms:
     # The test loop's far points per station, [x, y, yaw]: the first is where every cycle starts
     # (a single far point), all of them with leela_docking_testing's triple (one at random per
     # cycle). Each is >= 0.6 m from every wall and from both stations' bodies, with a straight
-    # line to the station's approach point that keeps the robot clear of the stations (the
-    # simulation's move_base stand-in drives straight).
+    # line to the station's approach point that keeps the robot clear of the stations (so the
+    # simulation's move_base stand-in drives it straight, as the thesis' legs; it plans round the
+    # bodies only where the line is not clear).
     far_points:
       room301:                       # Station 1, approached from B as in the thesis' first set
         - [1.6, 0.4, 0.0]            # B: the far point of the thesis' first set

@@ -85,17 +85,23 @@ leela_simulator:
     float_voltage: 13.6            # V, held after completion (SLA standby use: 13.5-13.8 V)
     max_step: 1.0                  # s, longest integration step of the state of charge
   world:
-    # The robot's plates ahead of base_link come from /robot_description (config/leela.urdf:
-    # connector_joint), as for the docking core; each station's face blocks the robot across its
-    # face_width (config/stations.yaml). Neither is a parameter here.
+    # The robot's plates ahead of base_link and its footprint come from /robot_description
+    # (config/leela.urdf: connector_joint, base_link's box), as for the docking core; each
+    # station's face blocks the plates across its face_width, its body (config/stations.yaml)
+    # and the room's walls (config/rooms.yaml) the footprint. None is a parameter here.
     contact_distance: 0.005        # m, plates within this of the station face touch
+    face_compliance: 0.05          # m, the footprint may press this far into a station's
+                                   #   face (the plates' springs, the face's give): with the
+                                   #   plates at the face 20 deg off its normal, the front
+                                   #   corners of the 0.28 m wide body are 4.8 cm behind it
   lidar:
     # The simulated RPLidar A1 on /scan (sensor_msgs/LaserScan, REP-117 readings): angle_min -pi,
     # angle_max pi, 355..362 beams a scan, each cast a little off its nominal angle. It sees the
     # room's walls (config/rooms.yaml), one box per station (its body in config/stations.yaml,
     # face_width x depth; the front side = the marker face) and the obstacles below or on
     # /simulator/obstacles (visualization_msgs/Marker, at run time). The robot's body is below the
-    # scan plane and not in the world. Nothing here stops the robot: it is sensed only.
+    # scan plane and not in the world. The obstacles are sensed only: they do not stop the robot
+    # (the walls and the stations' bodies do: world).
     beams_min: 355                 # 1, fewest beams of a scan (the A1: about 360 a turn)
     beams_max: 362                 # 1, most beams of a scan (drawn uniformly per scan)
     angle_jitter_deg: 0.1          # deg, sigma of each beam's true angle off its nominal one
@@ -142,6 +148,9 @@ fake_marker:
     mount_lateral_error: 0.002     # m, sigma of its sideways offset
 
 fake_move_base:
+  # stations_file: set by the launch file (default: this package's config/stations.yaml)
+  # rooms_file, room: the room (default: this package's config/rooms.yaml, its first room), as
+  #   leela_simulator's: the planner keeps the robot off the stations' bodies and the walls.
   control_rate: 10.0             # Hz (sim), cmd_vel_nav while a goal is active
   time_limit: 60.0               # sim s, abort a goal not reached by then
   fail_first_goals: 0            # 1, abort this many goals first (tests of retries)
@@ -163,3 +172,6 @@ fake_move_base:
     # Aim offset like move_base's imprecision (thesis 7.3.3: 5-10 cm, < 5 deg).
     position_sigma: 0.04           # m, sigma of the aim offset per axis
     yaw_sigma_deg: 2.0             # deg, sigma of the aim offset in yaw
+    clearance: 0.05                # m, kept between the robot's turning circle (the URDF
+                                   #   footprint's farthest corner) and the stations' bodies
+                                   #   and the walls, planning round them

@@ -51,8 +51,9 @@
   <node pkg="joint_state_publisher" type="joint_state_publisher" name="joint_state_publisher"/>
   <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
 
-  <!-- Motor board (keeps executing the last /cmd_vel, which only cmd_vel_watchdog publishes)
-       and odometry: the robot's own driver. -->
+  <!-- Motor board (keeps executing the last /cmd_vel, which only cmd_vel_watchdog publishes,
+       and cmd_vel_standby's zeros while the watchdog is dead or hung) and odometry: the robot's
+       own driver. -->
   <node pkg="$(arg driver_pkg)" type="$(arg motor_driver_type)" name="leela_USB" output="screen">
     <param name="port" value="/dev/usbLeela"/>
   </node>
@@ -115,8 +116,8 @@
     <param name="stations_file" value="$(arg stations_file)"/>
   </node>
 
-  <!-- This package's nodes: mux_cmdvel, cmd_vel_watchdog, leela_docking_core, lidarSafety,
-       dock_connector. -->
+  <!-- This package's nodes: mux_cmdvel, cmd_vel_watchdog, cmd_vel_standby, leela_docking_core,
+       lidarSafety, dock_connector. -->
   <include file="$(find leela_docking)/launch/include/leela_docking_nodes.launch">
     <arg name="stations_file" value="$(arg stations_file)"/>
     <arg name="station" value="$(arg station)"/>

@@ -6,7 +6,8 @@
      (the core selects it while it drives and hands the previous input back afterwards). The
      watchdog forwards cmd_vel_mux to cmd_vel, the motor driver's input, and commands zero there
      0.3 s after the last command (repeated at 20 Hz): the motor board repeats its last command
-     forever, so a docking core, mux or client that dies or hangs must not leave it driving. -->
+     forever, so a docking core, mux or client that dies or hangs must not leave it driving. The
+     standby commands zero there while the watchdog itself is dead or hung. -->
 <launch>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="station" default="room301"/>
@@ -16,6 +17,7 @@
   <arg name="thesis_behaviour" default="false"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
   <arg name="watchdog_params" default="$(find leela_docking)/config/cmd_vel_watchdog.yaml"/>
+  <arg name="standby_params" default="$(find leela_docking)/config/cmd_vel_standby.yaml"/>
   <!-- lidarSafety reads `scan`; without a lidar it reports an obstacle (fail safe), so a setup
        without one (or a test that publishes obstacle_detected itself) sets lidar:=false. -->
   <arg name="lidar" default="true"/>
@@ -29,9 +31,15 @@
   <node pkg="topic_tools" type="mux" name="mux_cmdvel" respawn="true"
         args="cmd_vel_mux cmd_vel_nav cmd_vel_docking mux:=mux_cmdvel"/>
 
-  <!-- cmd_vel_mux -> cmd_vel; the only publisher on cmd_vel. -->
+  <!-- cmd_vel_mux -> cmd_vel; the only publisher on cmd_vel while it lives. -->
   <node pkg="leela_docking" type="cmd_vel_watchdog" name="cmd_vel_watchdog" respawn="true" output="screen">
     <rosparam command="load" file="$(arg watchdog_params)"/>
+  </node>
+
+  <!-- Zero on cmd_vel 0.25 s (wall time) after the watchdog's last message or heartbeat, until
+       it is heard again: kill -9 (until the respawn) or SIGSTOP of the watchdog. -->
+  <node pkg="leela_docking" type="cmd_vel_standby" name="cmd_vel_standby" respawn="true" output="screen">
+    <rosparam command="load" file="$(arg standby_params)"/>
   </node>
 
   <node pkg="leela_docking" type="leela_docking_core" name="leela_docking_core" output="screen">

@@ -19,6 +19,9 @@
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
 
   <param name="tf_prefix" value="$(arg robot)"/>
+  <!-- The camera (fake_marker or camera_renderer) sees the other robots and the run-time
+       obstacles on the site's simulator's simulator/bodies. -->
+  <remap from="simulator/bodies" to="/simulator/bodies"/>
   <include file="$(find leela_docking)/launch/include/simulation_world.launch">
     <arg name="simulator" value="false"/>
     <arg name="seed" value="$(arg seed)"/>

@@ -59,6 +59,7 @@
   </group>
 
   <node pkg="leela_docking" type="fake_move_base" name="fake_move_base" output="screen">
+    <param name="stations_file" value="$(arg stations_file)"/>
     <param name="seed" value="$(eval int(arg('seed')) + 2)"/>
     <remap from="cmd_vel_nav" to="$(arg nav_cmd_vel)"/>
   </node>

@@ -34,7 +34,7 @@ from .sim.render.params import RENDER_MOVED, CameraRendererNodeParams, RenderPar
 from .sim.world import WORLD_MOVED, WorldParams
 from .site.manager import StationManagerParams
 from .testing_loop import TESTING_MOVED, TestingParams
-from .watchdog import WatchdogParams
+from .watchdog import StandbyParams, WatchdogParams
 
 GENERATED_NOTE = """
 
@@ -66,6 +66,16 @@ convention of diff_drive_controller's cmd_vel_timeout and twist_mux's timeouts).
 core and move_base (controller_frequency) send at 10 Hz: a timeout of 0.3 s trips only when
 two messages in a row are missing. A teleop node must publish continuously (e.g.
 teleop_twist_keyboard _repeat_rate:=10, teleop_twist_joy's autorepeat), not only on key events.""" + GENERATED_NOTE, (Block(WatchdogParams),)),
+    ParamFile("cmd_vel_standby.yaml", """
+Parameters of cmd_vel_standby (private namespace): the fail-safe for a cmd_vel_watchdog that is
+killed (until roslaunch respawns it) or hung (SIGSTOP). It publishes nothing while another node
+speaks on cmd_vel or the watchdog's heartbeat comes; after silence_timeout of wall time with
+neither it publishes a zero Twist on cmd_vel at rate, and falls silent again as soon as another
+node is heard. Both are wall time (monotonic): ROS time may stop. A zero reaches cmd_vel at
+most silence_timeout + 1/rate (0.3 s here) after the watchdog's last sign of life, plus the
+message latency; the node refuses values that make it more than 0.5 s. Every name is checked
+at start-up: a misspelt or out-of-range one stops the node with its name. (diagnostic_period,
+s, is diagnostic_updater's own private parameter and is accepted too.)""" + GENERATED_NOTE, (Block(StandbyParams),)),
     ParamFile("dock_connector.yaml", """
 Parameters of dock_connector (private namespace). Units in the comments.
 Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.

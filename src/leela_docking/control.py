@@ -31,7 +31,9 @@ class HeadingControllerParams:
     slowdown_distance: float = 0.25      # m, start slowing down this far from the goal
     heading_gain: float = 1.5            # 1/s, P gain: angular speed per rad of heading error
     max_angular_speed: float = 0.5       # rad/s
-    turn_in_place_error: float = 0.35    # rad, above this heading error turn without driving
+    turn_in_place_error: float = 0.35    # rad, above this heading error turn without driving ...
+    min_turn_rate: float = 0.0           # rad/s, ... at least this fast (weak motors: a slower turn
+                                         #   in place asks the wheels for less than their breakaway)
 
 
 def heading_control(heading_error: float, distance: float, params: HeadingControllerParams,
@@ -45,7 +47,8 @@ def heading_control(heading_error: float, distance: float, params: HeadingContro
     """
     cruise = params.cruise_speed if speed is None else speed
     if abs(heading_error) > params.turn_in_place_error:
-        return Twist2D(0.0, clamp(params.heading_gain * heading_error, params.max_angular_speed))
+        rate = max(params.heading_gain * abs(heading_error), params.min_turn_rate)
+        return Twist2D(0.0, math.copysign(min(rate, params.max_angular_speed), heading_error))
     taper = min(1.0, max(0.0, distance) / params.slowdown_distance) if params.slowdown_distance > 0 else 1.0
     linear = max(min(params.min_speed, cruise), cruise * taper)
     angular = clamp(params.heading_gain * heading_error + linear * curvature, params.max_angular_speed)

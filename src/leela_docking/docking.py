@@ -25,15 +25,15 @@ from typing import NamedTuple, Optional, Tuple
 from .config import dataclass_from_params, in_range, non_negative, one_of, positive
 from .control import (STOP, HeadingControllerParams, Twist2D, VelocityLimiter, floor_wheel_speeds,
                       heading_control)
-from .errors import (ConfigError, ConnectorUnavailableError, DockingCommand, DockingError, DockingResult,
+from .errors import (ApproachBlockedError, ConfigError, ConnectorUnavailableError, DockingCommand, DockingError, DockingResult,
                      DockingState, DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
                      NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
-                     StationNotFoundError, StillDockedError, UndockTimeoutError)
+                     StationNotFoundError, StationOccludedError, StillDockedError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, GracefulParams, distance_to_mating, make_guidance
 from .robot_model import (CONNECTOR_X_HOME, TURN_RADIUS_HOME, RobotGeometry, default_connector_x,
                           default_turn_radius)
-from .safety import DOCK_ZONE, UNDOCK_ZONE
+from .safety import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE, UNKNOWN
 from .station import Station
 
 BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distance driven at most
@@ -62,7 +62,9 @@ class DockingParams:
     # controller and opennav_docking use it, with their default gains.
     graceful_k_phi: float = 3.0           # 1, weight of the target's orientation in the reference heading
     graceful_k_delta: float = 2.0         # 1, gain of the heading toward the reference heading
-    graceful_beta: float = 0.4            # 1, how fast the speed falls with the path's curvature ...
+    graceful_beta: float = 0.2            # 1, how fast the speed falls with the path's curvature ...
+                                          #   (opennav: 0.4 at 0.10-0.25 m/s; 0.2 keeps 0.12 m/s on a
+                                          #   0.5 m radius at the 0.25 m/s cruise)
     graceful_lambda: float = 2.0          # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
     graceful_final_distance: float = 0.10  # m before the mating point: the staging point on the normal,
                                           #   where the final leg starts ...
@@ -87,6 +89,17 @@ class DockingParams:
     search_turns: float = 2.0             # full turns before STATION_NOT_FOUND
     search_timeout: float = 120.0         # s of searching before STATION_NOT_FOUND
                                           #   (2 turns with their pauses: ~100 s)
+    # With the robot localised (map -> base_link), the map says where the station should be: the
+    # search turns toward it by the shorter way, and looks while it should be in view.
+    map_view_angle: float = 0.35          # rad off the camera axis (half the 60 deg field of view,
+                                          #   less amcl's few degrees and the markers' width) ...
+    map_view_distance: float = 2.3        # m, ... and this near (50 mm markers: 2.5 m, less amcl's
+                                          #   error and the camera ahead of base_link) with the face
+                                          #   toward the robot (map_face_angle), the station counts as in
+                                          #   view: the search stands and looks ...
+    map_face_angle: float = 1.0           # rad, the robot at most this far off the face normal ...
+    occluded_timeout: float = 2.0         # s, ... and no marker of it in this long of camera frames
+                                          #   -> STATION_OCCLUDED (a body between, or the station moved)
     search_step: float = 0.5              # rad turned between two pauses of the search ...
     search_pause: float = 0.6             # s standing still: the real detector misses far, oblique markers
                                           #   in the motion blur of the turn (0: a steady turn, the thesis);
@@ -103,7 +116,8 @@ class DockingParams:
                                           #   MARKERS_LOST (0: none, the thesis)
     docking_timeout: float = 90.0         # s for the approach to the mating start -> DOCKING_TIMEOUT
     mating_start_distance: float = 0.06   # m before contact where the approach turns into MATING
-    mating_speed: float = 0.04            # m/s, forward speed while mating
+    mating_speed: float = 0.06            # m/s, forward speed while mating (the plates' springs take
+                                          #   it; the motor model's lag stops the robot in 1 cm)
     mating_timeout: float = 15.0          # s of mating without contact -> back off, MATING_TIMEOUT
     max_retries: int = 2                  # re-approaches after a bad alignment at the mating start or
                                           #   a mating timeout, before a failure is reported
@@ -113,7 +127,8 @@ class DockingParams:
                                           #   (else a retry, if any is left) ...
     precontact_yaw: float = 0.02          # rad, ... and the heading within this (0: precontact_margin x
                                           #   the station's contact_yaw_tolerance)
-    retry_distance: float = 0.30          # m from the mating point the robot backs off to before it retries
+    retry_distance: float = 0.40          # m from the mating point the robot backs off to before it retries
+                                          #   (room for the approach to line up again at its speed)
     undock_distance: float = 0.50         # m to drive back when undocking
     undock_speed: float = 0.10            # m/s, backward speed
     undock_timeout: float = 20.0          # s for the undock distance -> UNDOCK_TIMEOUT
@@ -125,6 +140,18 @@ class DockingParams:
                                           #   plates at least undock_distance minus this from the
                                           #   station's (wheels slipping against the connector, or
                                           #   odometry restarting, drive no distance) -> else STILL_DOCKED
+    # Each command is gated by the lidar zone of its motion: forward by the dock zone, backward by
+    # the undock zone, a turn in place by the turning circle (obstacle_detected bit 4).
+    lidar_turn_zone: bool = True          # false: turns in place are gated by the dock zone (a
+                                          #   lidarSafety that publishes only the thesis' 0..3)
+    turn_backoff_distance: float = 0.30   # m a robot too near something to turn backs away (straight,
+                                          #   undock zone clear) per goal, then turns ...
+    turn_blocked_timeout: float = 5.0     # s, ... and with no room to turn nor to back away, waits this
+                                          #   long -> APPROACH_BLOCKED
+    approach_blocked_timeout: float = 5.0  # s a body in the way stops the approach (DOCKING_STATION:
+                                          #   the dock zone, or the undock zone backing off for a retry)
+                                          #   -> APPROACH_BLOCKED: leela_dock then has move_base plan
+                                          #   round it (0: wait obstacle_timeout instead)
     obstacle_timeout: float = 30.0        # s of waiting for an obstacle to clear -> OBSTACLE_TIMEOUT ...
     obstacle_window: float = 60.0         # s, ... counted as blocked time within this window: an
                                           #   obstacle at the edge of the zone that flickers on and off
@@ -133,12 +160,18 @@ class DockingParams:
                                           #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
                                           #   UNDOCK_TIMEOUT for an UNDOCK goal
     odometry_timeout: float = 1.0         # s without odometry while active -> ODOMETRY_LOST
-    cruise_speed: float = 0.10            # m/s, forward speed of the approach
-    min_speed: float = 0.03               # m/s, slowest approach speed (weak motors stall below)
-    slowdown_distance: float = 0.25       # m before the mating start where the approach slows down
+    cruise_speed: float = 0.25            # m/s, forward speed of the approach (Leela cruises at 0.5,
+                                          #   SPEC 1; opennav's graceful docking at 0.10-0.25)
+    min_speed: float = 0.05               # m/s, slowest approach speed (weak motors stall below; above
+                                          #   min_wheel_speed so that a straight crawl needs no floor)
+    slowdown_distance: float = 0.40       # m before the mating start where the approach slows down
+                                          #   (from the cruise speed to min_speed: 1.6 s at 0.25 m/s, and
+                                          #   the estimate settles at the slow end)
     heading_gain: float = 1.5             # 1/s, P gain on the heading error
-    max_angular_speed: float = 0.5        # rad/s
-    turn_in_place_error: float = 0.35     # rad, turn without driving above this heading error
+    max_angular_speed: float = 0.8        # rad/s (the motor model allows 2.0)
+    turn_in_place_error: float = 0.10     # rad, turn without driving above this heading error (the
+                                          #   final leg: a larger one driven off sweeps the plates
+                                          #   aside and arrives turned, 0.35 gave yaw p99 1.5 deg)
     max_linear_accel: float = 0.4         # m/s^2
     # Weak motors: a standing wheel commanded slower than its breakaway does not start, a turning one
     # slower than its deadband stops. No command asks a wheel for a speed between zero and this: a
@@ -191,7 +224,11 @@ class DockingParams:
                            "undock_docked_distance")
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "robot_turn_radius": non_negative,
-                       "face_clearance": non_negative, "undock_estimate_tolerance": non_negative,
+                       "face_clearance": non_negative, "turn_backoff_distance": non_negative,
+                       "map_view_angle": in_range(0, math.pi / 2, low_open=True),
+                       "map_view_distance": positive, "map_face_angle": in_range(0, math.pi / 2, low_open=True),
+                       "occluded_timeout": positive,
+                       "turn_blocked_timeout": positive, "approach_blocked_timeout": non_negative, "undock_estimate_tolerance": non_negative,
                        "charge_confirm_time": non_negative, "discharge_tolerance": non_negative,
                        "min_wheel_speed": non_negative, "wheel_separation": positive,
                        "camera_frame_max_age": positive,
@@ -228,8 +265,10 @@ class DockingParams:
                               self.min_speed, self.max_angular_speed)
 
     def heading_params(self) -> HeadingControllerParams:
+        min_turn_rate = 2.0 * self.min_wheel_speed / self.wheel_separation
         return HeadingControllerParams(self.cruise_speed, self.min_speed, self.slowdown_distance,
-                                       self.heading_gain, self.max_angular_speed, self.turn_in_place_error)
+                                       self.heading_gain, self.max_angular_speed, self.turn_in_place_error,
+                                       min_turn_rate)
 
 
 class DockingInputs(NamedTuple):
@@ -259,6 +298,8 @@ class DockingInputs(NamedTuple):
                                           #   (inf: not given, frames count as arriving)
     prior_station_pose: Optional[Pose2D] = None  # station_T_base from before the goal (the last
                                           #   estimate or contact), for the no-turn-at-the-face rule only
+    map_station_pose: Optional[Pose2D] = None  # station_T_base by the localisation and the stations
+                                          #   file (None: unknown or stale), for the search only
 
 
 class DockingOutput(NamedTuple):
@@ -326,6 +367,7 @@ class DockingStateMachine:
         self._goal_started = now
         self._blocked_log: deque = deque()  # (time, s blocked) of the periods the goal waited
         self._blocked_total = 0.0
+        self._room_backed = 0.0             # m backed away to make room for a turn, this goal
         self._enter(DockingState.SEARCHING_STATION if command == DockingCommand.DOCK
                     else DockingState.UNDOCKING)
 
@@ -370,11 +412,16 @@ class DockingStateMachine:
         self._face_given_up = False                      # searching: moved off the face as far as allowed
         self._face_away_sign = -1.0                      # searching: -1 back off the face, +1 forward
         self._face_estimate: Optional[Pose2D] = None     # searching: station_T_base the move is judged by
+        self._turn_blocked_since: Optional[float] = None  # a turn in place blocked, no room to back away
+        self._approach_blocked_since: Optional[float] = None  # the approach's dock zone blocked
+        self._room_from: Optional[Pose2D] = None         # odom pose the current back-away began at
+        self._in_view_since: Optional[float] = None      # searching: the map's station in view, unseen
+        self._search_direction: Optional[float] = None   # searching: +1 left, -1 right, once chosen
 
     # Times the machine keeps, shifted with the clock when it steps back (``_rebase``).
     _TIMES = ("_last_now", "_goal_started", "_obstacle_since", "_pause_until",
               "_contact_at", "_endstop_unknown_since", "_reacquire_since", "_charging_since",
-              "_release_wait_since")
+              "_release_wait_since", "_turn_blocked_since", "_approach_blocked_since", "_in_view_since")
 
     def _rebase(self, shift: float) -> None:
         """The caller's clock stepped by ``shift`` s (< 0: back): keep every duration the machine
@@ -477,8 +524,6 @@ class DockingStateMachine:
                 self._check_docked_for_undock(inputs)
             if self.state == DockingState.SEARCHING_STATION and not self._debouncing:
                 self._clear_face_first(inputs)
-            if self._blocked_by_obstacle(inputs, dt):
-                return self._output(self.limiter.stop(), True, inputs.station_pose)
             self._active_time += dt
             handler = {DockingState.SEARCHING_STATION: self._searching,
                        DockingState.DOCKING_STATION: self._docking,
@@ -486,6 +531,17 @@ class DockingStateMachine:
                        DockingState.UNDOCKING: self._undocking}[self.state]
             self._halt = False
             command = handler(inputs)
+            if command is not None and not self._halt:
+                before = self.limiter.last
+                wanted = self._motion_zone(command)     # the motion asked for, even while ramping
+                shaped = self._shape(command, dt)
+                command = self._gate(inputs, shaped, wanted, dt)
+                if command is None:           # blocked: wait, and the wait is no time moving
+                    self._active_time -= dt
+                    return self._output(self.limiter.stop(), True, inputs.station_pose)
+                if command is not shaped:     # a move back to make room for the turn instead
+                    self.limiter.last = before
+                    command = self._shape(command, dt)
         except DockingError as error:
             if self.state == DockingState.MATING and isinstance(error, MatingTimeoutError):
                 if self.retries < self.params.max_retries and inputs.station_pose is not None:
@@ -503,9 +559,6 @@ class DockingStateMachine:
             return self._output(self.limiter.stop(), False, inputs.station_pose)
         if command is None or self._halt:  # the goal ended, or a stop that must not ramp
             return self._output(self.limiter.stop(), False, inputs.station_pose)
-        p = self.params
-        command = floor_wheel_speeds(self.limiter.limit(command, dt), p.min_wheel_speed, p.wheel_separation,
-                                     self.limiter.max_linear_speed, self.limiter.max_angular_speed)
         return self._output(command, False, inputs.station_pose)
 
     def _confirm_charge(self, inputs: DockingInputs) -> None:
@@ -566,37 +619,89 @@ class DockingStateMachine:
         raise NotDockedError(f"not docked (endstop {endstop}, {where}): undock refused; set "
                              f"undock_when_not_docked to drive back anyway")
 
-    def _zone(self) -> int:
-        """The lidar zone of the direction the robot moves in now."""
-        if self.state == DockingState.UNDOCKING or self._backing_off:
-            return UNDOCK_ZONE
-        if self._clearing_face is not None:
-            return UNDOCK_ZONE if self._face_away_sign < 0 else DOCK_ZONE
-        return DOCK_ZONE
-
-    def _blocked_by_obstacle(self, inputs: DockingInputs, dt: float) -> bool:
-        """True while the active zone is blocked; OBSTACLE_TIMEOUT once the goal has waited
-        ``obstacle_timeout`` in all within the last ``obstacle_window`` (a flickering obstacle
-        does not restart the count)."""
+    def _shape(self, command: Twist2D, dt: float) -> Twist2D:
+        """``command`` within the speed and acceleration limits, no wheel below its floor."""
         p = self.params
-        zone = self._zone()
+        return floor_wheel_speeds(self.limiter.limit(command, dt), p.min_wheel_speed, p.wheel_separation,
+                                  self.limiter.max_linear_speed, self.limiter.max_angular_speed)
+
+    def _motion_zone(self, command: Twist2D) -> int:
+        """The lidar zone of the motion ``command`` asks for (0: none, standing still)."""
+        if command.linear > 1e-9:
+            return DOCK_ZONE
+        if command.linear < -1e-9:
+            return UNDOCK_ZONE
+        if command.angular != 0.0:
+            return TURN_ZONE if self.params.lidar_turn_zone else DOCK_ZONE
+        return 0
+
+    def _gate(self, inputs: DockingInputs, command: Twist2D, wanted: int, dt: float) -> Optional[Twist2D]:
+        """``command`` if the lidar zone of its motion is clear; a straight move back instead of a
+        turn in place too near something (``_make_room``); None while the robot must wait.
+        APPROACH_BLOCKED once the approach or a turn with no room is blocked past its short limit,
+        OBSTACLE_TIMEOUT once the goal has waited ``obstacle_timeout`` in all within the last
+        ``obstacle_window`` (a flickering obstacle does not restart the count)."""
+        p = self.params
+        zones = wanted | self._motion_zone(command)   # a ramp still carries the previous motion
         log = self._blocked_log
         while log and log[0][0] < inputs.now - p.obstacle_window:
             self._blocked_total -= log.popleft()[1]
-        if not inputs.obstacle & zone:
-            self._obstacle_since = None
-            return False
+        blocked = inputs.obstacle & zones
+        if not blocked:
+            self._obstacle_since = self._turn_blocked_since = self._approach_blocked_since = None
+            if zones != UNDOCK_ZONE:
+                self._room_from = None
+            return command
+        note = f" ({inputs.obstacle_note})" if inputs.obstacle_note else ""
+        zone = DOCK_ZONE if blocked & DOCK_ZONE else (UNDOCK_ZONE if blocked & UNDOCK_ZONE else TURN_ZONE)
+        # An unknown lidar (silent, blind, stale: fail safe) is not a body in the way: no short
+        # limit, no back-away; the goal waits obstacle_timeout.
+        unknown = bool(inputs.obstacle & UNKNOWN) or bool(inputs.obstacle_note)
+        if unknown:
+            pass
+        elif zone == TURN_ZONE:
+            room = self._make_room(inputs)
+            if room is not None:
+                return room
+            if self._turn_blocked_since is None:
+                self._turn_blocked_since = inputs.now
+            elif inputs.now - self._turn_blocked_since > p.turn_blocked_timeout:
+                raise ApproachBlockedError(
+                    f"no room to turn in place: something within {p.robot_turn_radius:.2f} m of base_link "
+                    f"(the turning circle) for {p.turn_blocked_timeout:g} s, and no way back "
+                    f"({self._room_backed:.2f} m of {p.turn_backoff_distance:g} m backed away){note}")
+        elif self.state == DockingState.DOCKING_STATION and p.approach_blocked_timeout > 0.0:
+            if self._approach_blocked_since is None:
+                self._approach_blocked_since = inputs.now
+            elif inputs.now - self._approach_blocked_since > p.approach_blocked_timeout:
+                way = "backing off for a retry: a body in the undock zone" if zone == UNDOCK_ZONE \
+                    else "a body in the dock zone"
+                raise ApproachBlockedError(f"approach blocked ({way}) for {p.approach_blocked_timeout:g} s{note}")
         if self._obstacle_since is None:
             self._obstacle_since = inputs.now
         else:
             log.append((inputs.now, dt))
             self._blocked_total += dt
         if self._blocked_total > p.obstacle_timeout + 1e-9:
-            note = f" ({inputs.obstacle_note})" if inputs.obstacle_note else ""
-            raise ObstacleTimeoutError(f"obstacle in the {'undock' if zone == UNDOCK_ZONE else 'dock'} "
-                                       f"zone for more than {p.obstacle_timeout:g} s within "
-                                       f"{p.obstacle_window:g} s{note}")
-        return True
+            name = {DOCK_ZONE: "dock zone", UNDOCK_ZONE: "undock zone", TURN_ZONE: "turning circle"}[zone]
+            raise ObstacleTimeoutError(f"obstacle in the {name} for more than {p.obstacle_timeout:g} s "
+                                       f"within {p.obstacle_window:g} s{note}")
+        return None
+
+    def _make_room(self, inputs: DockingInputs) -> Optional[Twist2D]:
+        """Straight back (undock zone clear) to make room for a blocked turn in place, up to
+        ``turn_backoff_distance`` per goal; None when that cannot be."""
+        p = self.params
+        odom = inputs.odom_pose
+        if self._room_from is not None:
+            self._room_backed += self._room_from.distance_to(odom.x, odom.y)
+        self._room_from = odom
+        if inputs.obstacle & UNDOCK_ZONE or self._room_backed >= p.turn_backoff_distance:
+            self._room_from = None
+            return None
+        self._notice = (f"too near something to turn in place: backing away "
+                        f"({self._room_backed:.2f} of {p.turn_backoff_distance:g} m)")
+        return Twist2D(-max(p.undock_speed, p.min_wheel_speed), 0.0)
 
     def _searching(self, inputs: DockingInputs) -> Optional[Twist2D]:
         p = self.params
@@ -619,10 +724,56 @@ class DockingStateMachine:
         if not inputs.now - inputs.last_camera_frame <= p.camera_frame_max_age:
             self._notice = "searching: no camera frame for more than " \
                            f"{p.camera_frame_max_age:g} s: standing still until the camera delivers"
+            self._in_view_since = None     # no frames: nothing is learnt about the view
             return STOP
+        if self._map_view(inputs):
+            return STOP                # the map says it is in view: stand and look
         if self._looking(inputs.now):
             return STOP
-        return Twist2D(0.0, self.turn_rate(p.search_angular_speed))
+        return Twist2D(0.0, self._search_sense(inputs) * self.turn_rate(p.search_angular_speed))
+
+    def map_view(self, station_pose: Pose2D) -> Tuple[bool, float, float]:
+        """(in view, bearing rad off the robot's heading, distance m) of the station's centre for
+        the robot at ``station_pose`` (station_T_base, from the map)."""
+        p = self.params
+        distance = math.hypot(station_pose.x, station_pose.y)
+        bearing = wrap_angle(station_pose.bearing_to(0.0, 0.0) - station_pose.yaw)
+        off_normal = abs(math.atan2(station_pose.y, station_pose.x))
+        return (abs(bearing) <= p.map_view_angle and distance <= p.map_view_distance
+                and station_pose.x > 0.0 and off_normal <= p.map_face_angle), bearing, distance
+
+    def _map_view(self, inputs: DockingInputs) -> bool:
+        """True while the map puts the station in view and the robot stands looking for it;
+        STATION_OCCLUDED after ``occluded_timeout`` of camera frames without a marker of it."""
+        p = self.params
+        mapped = inputs.map_station_pose
+        seen_lately = inputs.now - inputs.last_marker_seen <= p.centre_marker_max_age
+        if mapped is None or seen_lately:
+            self._in_view_since = None
+            return False
+        in_view, bearing, distance = self.map_view(mapped)
+        if not in_view:
+            self._in_view_since = None
+            return False
+        if self._in_view_since is None:
+            self._in_view_since = inputs.now
+        elif inputs.now - self._in_view_since > p.occluded_timeout:
+            raise StationOccludedError(
+                f"the map puts station '{self.station.name}' in view ({distance:.1f} m ahead, "
+                f"{math.degrees(bearing):+.0f} deg off the camera axis), but no marker of it was seen in "
+                f"{p.occluded_timeout:g} s of camera frames: a body between, or the station is not "
+                f"where the stations file says")
+        self._notice = f"searching: the map puts the station {distance:.1f} m ahead: looking"
+        return True
+
+    def _search_sense(self, inputs: DockingInputs) -> float:
+        """+1 (left) or -1, chosen at the search's first turn: toward the map's station by the
+        shorter way, else left."""
+        if self._search_direction is None:
+            mapped = inputs.map_station_pose
+            bearing = wrap_angle(mapped.bearing_to(0.0, 0.0) - mapped.yaw) if mapped is not None else 0.0
+            self._search_direction = -1.0 if bearing < 0.0 else 1.0
+        return self._search_direction
 
     def _count_turn(self, odom: Pose2D) -> None:
         """Add the yaw turned since the last period to ``_turned``."""
@@ -698,8 +849,12 @@ class DockingStateMachine:
         if self._active_time > p.docking_timeout:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose
-        if distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance:
-            plates_y = self._plates(robot)[1]
+        plates_y = self._plates(robot)[1]
+        # At the face's depth: the mating start, unless beside the face altogether (a start beside
+        # the station): then the guidance curves out and back onto the normal first.
+        half_face = self.station.face_width / 2.0
+        if (distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance
+                and abs(plates_y) <= half_face and abs(robot.y) <= half_face):
             heading_off = wrap_angle(robot.yaw - math.pi)
             # At the face's depth, but beside it, or turned so far that the plates cannot meet.
             if abs(plates_y) > p.contact_tolerance:

@@ -45,6 +45,10 @@ class DockingResult(IntEnum):
     STILL_DOCKED = 14        # UNDOCK drove its distance by odometry, but the endstop or the markers say
                              #   the robot is still at the station
     TIME_STOPPED = 15        # ROS time stopped advancing mid-goal (use_sim_time true without /clock?)
+    APPROACH_BLOCKED = 16    # no way on: a body in the dock zone of the approach, or in the turning
+                             #   circle with no room to back away, past a short limit
+    STATION_OCCLUDED = 17    # the map puts the station in the camera's view, yet no marker is seen
+                             #   (a body between, or the station not where the stations file says)
 
 
 class DockingError(Exception):
@@ -75,6 +79,8 @@ ConnectorUnavailableError = _error_class(DockingResult.CONNECTOR_UNAVAILABLE)
 NotDockedError = _error_class(DockingResult.NOT_DOCKED)
 StillDockedError = _error_class(DockingResult.STILL_DOCKED)
 TimeStoppedError = _error_class(DockingResult.TIME_STOPPED)
+ApproachBlockedError = _error_class(DockingResult.APPROACH_BLOCKED)
+StationOccludedError = _error_class(DockingResult.STATION_OCCLUDED)
 
 
 class ConfigError(ValueError):

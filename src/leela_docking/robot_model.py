@@ -38,6 +38,8 @@ CONNECTOR_FRAME = "connector_link"
 # What a parameter that used to hold the connector offset is told (config.reject_moved).
 CONNECTOR_X_HOME = ("the robot's contact plates are connector_joint's x in the URDF "
                     "(/robot_description, else config/leela.urdf)")
+FOOTPRINT_HOME = ("the robot's footprint is base_link's box in the URDF "
+                  "(/robot_description, else config/leela.urdf)")
 TURN_RADIUS_HOME = ("the robot's turning circle is the farthest corner of base_link's box in the URDF "
                     "(/robot_description, else config/leela.urdf)")
 
@@ -193,6 +195,11 @@ def load_robot_geometry(urdf_path: Optional[str] = None) -> RobotGeometry:
 def default_turn_radius() -> float:
     """radius of the package's URDF: the default of ``robot_turn_radius``."""
     return load_robot_geometry().radius
+
+
+def default_footprint() -> Tuple[float, float, float, float]:
+    """footprint of the package's URDF: the default of every ``robot_footprint`` field."""
+    return load_robot_geometry().footprint
 
 
 def default_connector_x() -> float:

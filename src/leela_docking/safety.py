@@ -59,6 +59,14 @@ NO_OBSTACLE = 0
 DOCK_ZONE = 1
 UNDOCK_ZONE = 2
 BOTH_ZONES = DOCK_ZONE | UNDOCK_ZONE
+# The project's addition: the circle the body sweeps turning in place about base_link (plus
+# turn_clearance). The thesis' codes 0..3 keep their meaning in the low bits.
+TURN_ZONE = 4
+ALL_ZONES = DOCK_ZONE | UNDOCK_ZONE | TURN_ZONE
+# Set with every zone when the lidar cannot tell (silent, an unknown sector, a stale code): the
+# core then waits for it, where a body seen in the way ends the goal sooner (APPROACH_BLOCKED).
+UNKNOWN = 8
+UNKNOWN_CODE = ALL_ZONES | UNKNOWN                 # 15: what a stale, silent or blind lidar means
 
 
 class Zone(NamedTuple):
@@ -109,6 +117,18 @@ def bin_limits(zone: Zone) -> np.ndarray:
         inside = (shifted >= low) & (shifted <= high)
         limits = np.where(inside, np.maximum(limits, math.hypot(cx, cy)), limits)
     return limits
+
+
+def circle_limits(radius: float, centre_x: float, centre_y: float) -> np.ndarray:
+    """The 360 limits (m) of a circle of ``radius`` about (``centre_x``, ``centre_y``) (m,
+    relative to the lidar; inside it): for each bin, the largest distance at which a ray of the
+    bin's directions leaves the circle (its edges and centre, padded as ``bin_limits``)."""
+    centres = np.arange(N_BINS) * BIN_WIDTH
+    directions = np.stack([centres - BIN_WIDTH / 2.0 - _BIN_PAD, centres, centres + BIN_WIDTH / 2.0 + _BIN_PAD])
+    along = np.cos(directions) * centre_x + np.sin(directions) * centre_y
+    inside = radius * radius - centre_x * centre_x - centre_y * centre_y
+    exit_distance = along + np.sqrt(np.maximum(along * along + inside, 0.0))
+    return np.maximum(exit_distance.max(axis=0), 0.0)
 
 
 class LidarMount(NamedTuple):
@@ -166,7 +186,7 @@ class Coverage(NamedTuple):
         more = (f"; {self.sectors} unknown sectors, {self.unknown_bins} deg in all"
                 if self.sectors > 1 else "")
         return (f"unknown sector: {self.widest_bins} deg without usable readings (bins "
-                f"{self.widest_first}..{last}{more}): both zones treated as blocked")
+                f"{self.widest_first}..{last}{more}): every zone treated as blocked")
 
 
 def gap_bins(max_gap: float) -> int:
@@ -279,20 +299,33 @@ def resample(ranges: Sequence[float], angle_min: float, angle_increment: float,
 class ZoneClassifier:
     """The precomputed limits of both zones and the 0..3 code of a resampled scan."""
 
-    def __init__(self, dock: Zone, undock: Zone):
+    def __init__(self, dock: Zone, undock: Zone, turn_radius: float = 0.0):
         self.dock = dock
         self.undock = undock
+        self.turn_radius = turn_radius
         self.dock_limits = bin_limits(dock)
         self.undock_limits = bin_limits(undock)
+        self._turn_limits: dict = {}   # the lidar's (x, y) in base_link -> circle_limits
         self._bins: dict = {}      # (n, angle_min, angle_increment, mount) -> beam_bins, covered
 
-    def classify(self, nearest: np.ndarray) -> int:
-        """Code of the 360 nearest ranges: a bit per zone with a reading nearer than its limit."""
+    def turn_limits(self, mount: LidarMount) -> np.ndarray:
+        """The turning circle's limits (about base_link, ``turn_radius``) seen from the lidar."""
+        key = (mount.x, mount.y)
+        limits = self._turn_limits.get(key)
+        if limits is None:
+            limits = self._turn_limits[key] = circle_limits(self.turn_radius, -mount.x, -mount.y)
+        return limits
+
+    def classify(self, nearest: np.ndarray, mount: LidarMount = LidarMount()) -> int:
+        """Code of the 360 nearest ranges: a bit per zone with a reading nearer than its limit
+        (the turning circle's only with a ``turn_radius``)."""
         code = NO_OBSTACLE
         if (nearest < self.dock_limits).any():
             code |= DOCK_ZONE
         if (nearest < self.undock_limits).any():
             code |= UNDOCK_ZONE
+        if self.turn_radius > 0.0 and (nearest < self.turn_limits(mount)).any():
+            code |= TURN_ZONE
         return code
 
     def resample_scan(self, ranges: Sequence[float], angle_min: float, angle_increment: float,
@@ -309,7 +342,7 @@ class ZoneClassifier:
         """The code of the readings alone: bins without a usable reading count as free here
         (``LidarSafetyCore.on_scan`` adds the unknown-sector rule, ``close_gaps``)."""
         resampled = self.resample_scan(ranges, angle_min, angle_increment, range_min, range_max, mount)
-        return self.classify(resampled.nearest), resampled
+        return self.classify(resampled.nearest, mount), resampled
 
     def _beam_bins(self, n: int, angle_min: float, angle_increment: float,
                    mount: LidarMount) -> Tuple[np.ndarray, np.ndarray]:
@@ -463,18 +496,22 @@ class LidarSafetyParams:
 
     aD: float = 0.35              # m, dock zone front (ahead of the lidar): the robot drives forward
                                   #    while approaching and mating; 17 cm ahead of the body's front =
-                                  #    the 4.5 cm stopping distance plus ~12 cm for something moving
-                                  #    towards the robot (a foot at 0.4 m/s over those 0.3 s). Needs the
-                                  #    mask (the face is nearer at contact). Anything beside the station
-                                  #    within 17 cm ahead of its face and 25 cm (bD) of the lidar also
-                                  #    stops the mating: a wall behind a 0.20 m deep station is 0.38 m
-                                  #    away, outside.
-    bD: float = 0.25              # m, dock zone sides (left and right): turning in place (search,
-                                  #    guidance 2a), the body's corners sweep a 0.228 m circle; 0.25
-                                  #    holds it beside, behind and (aD) ahead
-    cD: float = 0.25              # m, dock zone back (behind the lidar): the turning circle again; the
-                                  #    robot never backs up while docking (the back-off after a failed
-                                  #    mating uses the undock zone)
+                                  #    the ~10 cm stopping distance at the 0.25 m/s cruise (a scan and a
+                                  #    control period of latency, the motors' lag; 4.5 cm at 0.10 m/s,
+                                  #    where the approach slows down near the station) plus ~7 cm for
+                                  #    something moving towards the robot. Needs the mask (the face is
+                                  #    nearer at contact). Anything beside the station within 17 cm
+                                  #    ahead of its face and 20 cm (bD) of the lidar also stops the
+                                  #    mating: a wall behind a 0.20 m deep station is 0.38 m away,
+                                  #    outside.
+    bD: float = 0.20              # m, dock zone sides (left and right): 6 cm beside the body, for the
+                                  #    approach's curves (turns in place are judged by the turning
+                                  #    circle, turn_clearance, not by these rectangles)
+    cD: float = 0.17              # m, dock zone back (behind the lidar), 1 cm short of the body's back
+                                  #    (0.18 m): driving forward, what is behind does not matter (the
+                                  #    back-off after a failed mating uses the undock zone); only
+                                  #    something over the body is flagged. A wall 0.3 m behind a robot
+                                  #    that starts its approach there does not stop it
     aU: float = 0.17              # m, undock zone front, 1 cm short of the body's front (0.18 m): the
                                   #    robot backs away from what is in front (the station); only
                                   #    something over the body (a hand) is flagged. It also lets an
@@ -501,6 +538,10 @@ class LidarSafetyParams:
                                    #   leave single bins empty in every scan. A wider run is unknown:
                                    #   both zones, 3 (fail safe: a NaN sector behind a robot backing out
                                    #   must not read as clear)
+    turn_clearance: float = 0.03  # m beyond the circle the body's corners sweep turning in place about
+                                  #    base_link (its radius from the URDF's base_link box: 0.228 m):
+                                  #    a return inside sets bit 4 (TURN_ZONE) of obstacle_detected, which
+                                  #    gates the core's turns in place (the rectangles gate driving)
     publish_zones: bool = True    # visualization_msgs/Marker (LINE_LIST) of both rectangles on ~zones,
                                   #   for rviz
 
@@ -524,6 +565,7 @@ class LidarSafetyParams:
         checks["max_tilt"] = in_range(0.0, math.pi / 2, high_open=True, note="rad (pi/2)")
         checks["max_unknown_gap"] = in_range(0.0, math.pi, low_open=True, high_open=True, note="rad (pi)")
         checks["station_mask_margin"] = in_range(0.0, 0.5)
+        checks["turn_clearance"] = in_range(0.0, 0.5)
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
     def dock_zone(self) -> Zone:
@@ -553,12 +595,26 @@ class LidarSafetyCore:
     ``stations`` are the known station bodies (``Station``s); time in s on the caller's clock.
     """
 
-    def __init__(self, params: LidarSafetyParams, stations: Sequence = (), now: float = 0.0):
+    def __init__(self, params: LidarSafetyParams, stations: Sequence = (), now: float = 0.0,
+                 robot_radius: float = 0.0):
+        """``robot_radius`` (m): the circle the body sweeps turning in place (RobotGeometry.radius;
+        0: no TURN_ZONE bit, the thesis' 0..3)."""
         self.p = params
-        self.classifier = ZoneClassifier(params.dock_zone(), params.undock_zone())
+        turn_radius = robot_radius + params.turn_clearance if robot_radius > 0.0 else 0.0
+        self.classifier = ZoneClassifier(params.dock_zone(), params.undock_zone(), turn_radius)
+        self.unknown_code = UNKNOWN_CODE if turn_radius > 0.0 else BOTH_ZONES   # fail safe
         self.monitor = ScanMonitor(params.scan_timeout, now)
-        self.stations = ([(StationBox(*s.body()), station_pose_3d(*s.pose)) for s in stations]
-                         if params.mask_stations else [])
+        self._known = ([(getattr(s, "name", ""), StationBox(*s.body()), station_pose_3d(*s.pose)) for s in stations]
+                       if params.mask_stations else [])
+        self.mask_only(None)
+
+    def mask_only(self, name: Optional[str]) -> None:
+        """Mask only the body of station ``name`` (the one the core docks to or undocks from:
+        every other station's body is an obstacle like any other); None or an unknown name:
+        every known station's."""
+        chosen = [k for k in self._known if k[0] == name]
+        self.masked_station = name if chosen else None
+        self.stations = [(box, pose) for _, box, pose in (chosen or self._known)]
         self._station_T_map = [(box, pose.inverse()) for box, pose in self.stations]
 
     def on_scan(self, now: float, ranges: Sequence[float], angle_min: float, angle_max: float,
@@ -577,7 +633,7 @@ class LidarSafetyCore:
             self.monitor.accept(now)
             resampled = self.classifier.all_free(ranges.size, angle_min, angle_increment, mount)
             warning = close_gaps(resampled.nearest, resampled.covered, self.p.max_unknown_gap).warning()
-            return ScanVerdict(BOTH_ZONES if warning else NO_OBSTACLE, "",
+            return ScanVerdict(self.unknown_code if warning else NO_OBSTACLE, "",
                                0 if self.stations and map_T_lidar is not None else -1, resampled, warning)
         if self.stations and map_T_lidar is not None:
             masked = 0
@@ -598,9 +654,9 @@ class LidarSafetyCore:
         self.monitor.accept(now)
         coverage = close_gaps(resampled.nearest, resampled.covered, self.p.max_unknown_gap)
         if coverage.unknown_bins:
-            return ScanVerdict(BOTH_ZONES, "", masked, resampled, coverage.warning())
-        return ScanVerdict(self.classifier.classify(coverage.nearest), "", masked, resampled)
+            return ScanVerdict(self.unknown_code, "", masked, resampled, coverage.warning())
+        return ScanVerdict(self.classifier.classify(coverage.nearest, mount), "", masked, resampled)
 
     def silent(self, now: float) -> bool:
-        """No usable scan for more than scan_timeout: the output must be BOTH_ZONES."""
+        """No usable scan for more than scan_timeout: the output must be ``unknown_code``."""
         return self.monitor.silent(now)

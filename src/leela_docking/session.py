@@ -7,7 +7,7 @@ state machine. The node only feeds it (``on_*`` with the ROS clock's time) and r
 clock. Freshness is decided here, once:
 
 - ``obstacle_detected`` older than ``obstacle_max_age`` (or never received) counts as an
-  obstacle in both zones (code 3);
+  obstacle in every zone, unknown (code 15);
 - ``dock_endstop`` older than ``endstop_max_age`` (``endstop_max_age_mating`` while mating) is
   unknown: never "already docked", never "docked"; so is the endstop while the connector's
   battery_state says ``present`` False (dock_connector has no fresh frame: its endstop False is a
@@ -40,7 +40,7 @@ from .geometry import Pose2D, Transform3D
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
 from .robot_model import RobotGeometry
-from .safety import BOTH_ZONES
+from .safety import UNKNOWN_CODE
 from .station import Station, StationDatabase
 
 
@@ -52,6 +52,8 @@ class CoreNodeParams:
     stations_file: str = ""               # set by the launch file; default: config/stations.yaml here
     station: str = "room301"              # which station of config/stations.yaml to dock to
     base_frame: str = "base_link"
+    map_frame: str = "map"                # amcl's frame: map -> base_link tells the search where the
+                                          #   station should be (STATION_OCCLUDED); "" = not used
     control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
     use_mux: bool = True                  # take the mux_cmdvel input while driving, hand it back after
     mux_service: str = "mux_cmdvel/select"
@@ -90,7 +92,7 @@ class SessionParams:
                                           #   (else dropped)
     marker_range_per_size: float = 80.0   # detections farther than this x marker side are dropped
                                           #   (50 mm: 4.0 m; Alvar in thesis Table 6.3: 2.5 m)
-    obstacle_max_age: float = 0.5         # s, older obstacle_detected -> obstacle in both zones
+    obstacle_max_age: float = 0.5         # s, older obstacle_detected -> every zone, unknown (15)
                                           #   (5 scans at 10 Hz)
     endstop_max_age: float = 3.0          # s, older dock_endstop -> unknown
                                           #   (3 slow polls of dock_connector at 1 Hz)
@@ -99,6 +101,9 @@ class SessionParams:
     mux_lost_timeout: float = 0.5         # s the mux may be unreachable while the core drives
                                           #   (holds it) -> MUX_UNAVAILABLE
     rate_window: float = 5.0              # s over which diagnostics count detections per second
+    localisation_max_age: float = 0.5     # s, an older map -> base_link (amcl through odometry) is not
+                                          #   used: the map's view of the station (where the search
+                                          #   looks, STATION_OCCLUDED) is then unknown
 
 
 def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = None
@@ -184,6 +189,7 @@ class DockingSession:
         self.dropped: Dict[str, int] = collections.Counter()
         self._detections = collections.deque()
         self.last_camera_frame = -math.inf      # arrival of the last camera frame, markers or not
+        self.localisation = _Reading(None)      # map_T_base (amcl), for the map's view of the station
         # The mux hand-over: which input the mux announced last, whether we hold it.
         self.mux_selected = ""
         self._mux_own = ""
@@ -209,7 +215,7 @@ class DockingSession:
         self.clock_steps += 1
         self.last_clock_step = (f"time stepped back {back:.3f} s (to {now:.3f} s): every input stale "
                                 f"until it arrives again")
-        for reading in (self.obstacle, self.endstop, self.battery):
+        for reading in (self.obstacle, self.endstop, self.battery, self.localisation):
             reading.forget()
         self._closed_since = None
         self.connector_present = True
@@ -225,6 +231,14 @@ class DockingSession:
     def on_odometry(self, stamp: float, pose: Pose2D) -> None:
         self.odometry.add(stamp, pose)
 
+    def on_localisation(self, now: float, map_T_base: Pose2D) -> None:
+        """The robot's pose in the map (amcl's map -> base_link); a non-finite one is dropped."""
+        self._clock(now)
+        if not all(math.isfinite(v) for v in map_T_base):
+            self.drop("bad_localisation")
+            return
+        self.localisation.set(now, map_T_base)
+
     def on_endstop(self, now: float, closed: bool) -> None:
         self._clock(now)
         closed = bool(closed)
@@ -235,13 +249,15 @@ class DockingSession:
         self.endstop.set(now, closed)
 
     def on_obstacle(self, now: float, code: int) -> Optional[str]:
-        """Store an obstacle code; a code outside 0..3 counts as 3 (both zones). Returns a warning."""
+        """Store an obstacle code; a code outside 0..15 counts as 15 (every zone, unknown). Returns a
+        warning."""
         self._clock(now)
         warning = None
-        if not 0 <= code <= 3:
+        if not 0 <= code <= UNKNOWN_CODE:
             self.drop("bad_obstacle_code")
-            warning = f"obstacle_detected {code} is not 0..3: treated as 3 (both zones)"
-            code = BOTH_ZONES
+            warning = (f"obstacle_detected {code} is not 0..{UNKNOWN_CODE}: treated as {UNKNOWN_CODE} "
+                       f"(every zone, unknown)")
+            code = UNKNOWN_CODE
         self.obstacle.set(now, int(code))
         return warning
 
@@ -397,9 +413,9 @@ class DockingSession:
         if self.obstacle.fresh(now, p.obstacle_max_age):
             obstacle, note = self.obstacle.value, ""
         else:
-            obstacle = BOTH_ZONES
+            obstacle = UNKNOWN_CODE
             note = ("no obstacle_detected received yet" if math.isinf(self.obstacle.time) else
-                    f"obstacle_detected {self.obstacle.age(now):.1f} s old: both zones treated as blocked")
+                    f"obstacle_detected {self.obstacle.age(now):.1f} s old: every zone treated as blocked")
         max_age = p.endstop_max_age_mating if self.machine.state == DockingState.MATING else p.endstop_max_age
         connector_in_doubt = not self.connector_present and self.battery.fresh(now, p.battery_max_age)
         if connector_in_doubt:
@@ -417,11 +433,13 @@ class DockingSession:
                             else (math.nan, math.nan))
         prior = (self._prior.inverse().compose(odom_pose)
                  if self._prior is not None and odom_pose is not None else None)
+        mapped = (self.localisation.value.relative_to(self.machine.station.pose)
+                  if self.localisation.fresh(now, p.localisation_max_age) else None)
         return DockingInputs(now, odom_pose, odom_stamp, station_pose, self.tracker.last_seen,
                              self.tracker.last_centre_seen, self.tracker.markers_visible,
                              obstacle, endstop, closed_for, current, voltage, note, endstop_note,
                              battery_time=self.battery.time, prior_station_pose=prior,
-                             last_camera_frame=self.last_camera_frame)
+                             last_camera_frame=self.last_camera_frame, map_station_pose=mapped)
 
     def step(self, now: float) -> DockingOutput:
         """One control period: the state machine's output (zero and a result on a lost mux)."""

@@ -33,6 +33,11 @@ time does (plus the message latency); ``check_watchdog_params`` keeps both withi
 ``STOP_DEADLINE``. The checks are due at ``check_rate`` on whichever clock runs faster
 (``CheckPacer``). Time is an input (s); a command is the six components of a
 geometry_msgs/Twist, ``COMPONENTS`` in order.
+
+A watchdog that is itself killed or hung commands nothing: ``CommandStandby`` (the
+cmd_vel_standby node) commands zero once neither a cmd_vel message of another node nor the
+watchdog's heartbeat has come for ``silence_timeout`` of wall time, and falls silent as soon as
+one does.
 """
 from __future__ import annotations
 
@@ -393,3 +398,160 @@ class MuxSupervisor:
             return True
         self.withdrawn += 1
         return False
+
+
+# -- the standby for a dead or hung watchdog ------------------------------------------------------
+# Standby events (``StandbyOutput.event``), for the node's log.
+STOOD_IN = "stood in"          # the watchdog went silent: zero from now on
+NOT_HEARD_YET = "not heard"    # nobody heard since start (the watchdog not up yet): zero from now on
+STOOD_DOWN = "stood down"      # another node is heard again: silent from now on
+
+# s of wall time, the shortest silence_timeout: two periods of the watchdog's 20 Hz heartbeat.
+STANDBY_MIN_SILENCE = 0.1
+# A tick this many periods after the one before decides nothing on its own (see CommandStandby).
+LATE_TICKS = 3.0
+
+
+@dataclass(frozen=True)
+class StandbyParams:
+    """Parameters of the cmd_vel_standby node. The defaults, with their units, are written to
+    config/cmd_vel_standby.yaml from here (leela_docking.config_files)."""
+
+    # cmd_vel alone is no sign of life: while the watchdog forwards a slow sender (10 Hz of ROS
+    # time at a quarter of real time) it publishes only every 0.4 s of wall time. Its heartbeat
+    # comes at every check (20 Hz of wall time, or faster), whatever it forwards.
+    # silence_timeout + 1/rate must be <= 0.5 s: 0.3 s leaves 0.2 s for latency and scheduling.
+    silence_timeout: float = 0.25  # s of wall time with neither a cmd_vel message of another node
+                                   #   nor a watchdog heartbeat: zero is commanded (>= 0.1)
+    rate: float = 20.0             # Hz of wall time, the checks; while standing in, the zero is
+                                   #   repeated at this rate
+    heartbeat_topic: str = "cmd_vel_watchdog/heartbeat"  # std_msgs/Empty, one per watchdog check
+
+
+STANDBY_CHECKS = {
+    "silence_timeout": at_least(STANDBY_MIN_SILENCE, "s (two watchdog heartbeats at 20 Hz)"),
+    "rate": in_range(0, 1000, low_open=True, note="Hz"),
+}
+
+
+def check_standby_params(p: StandbyParams) -> Optional[Tuple[str, str]]:
+    """Checks across parameters: (name, problem) or None."""
+    worst = p.silence_timeout + 1.0 / p.rate
+    if worst > STOP_DEADLINE + 1e-9:
+        return ("silence_timeout", f"silence_timeout + 1/rate must be <= {STOP_DEADLINE:g} s (the "
+                f"latest zero after the watchdog fell silent), got {p.silence_timeout:g} + "
+                f"{1.0 / p.rate:g} = {worst:g} s")
+    return None
+
+
+@dataclass
+class StandbyCounts:
+    heard: int = 0          # cmd_vel messages of other nodes
+    heartbeats: int = 0     # watchdog heartbeats
+    own: int = 0            # its own cmd_vel messages, heard back (never a sign of life)
+    stand_ins: int = 0      # times it started commanding zero
+    zeros: int = 0          # zeros it commanded
+    late_ticks: int = 0     # ticks that decided nothing (LATE_TICKS)
+
+
+@dataclass(frozen=True)
+class StandbyOutput:
+    """The result of one call: ``zero``: publish a zero Twist now; what changed."""
+
+    zero: bool = False
+    event: Optional[str] = None
+    message: str = ""
+
+
+class CommandStandby:
+    """Commands zero while nobody else speaks on cmd_vel: the fail-safe for a cmd_vel_watchdog
+    that is killed (until it respawns) or hung, whose last command the motor board would repeat.
+
+    Call ``cmd_vel(wall, own, caller)`` for every cmd_vel message (``own``: this node published
+    it), ``heartbeat(wall, caller)`` for every watchdog heartbeat and ``tick(wall)`` at ``rate``;
+    publish a zero whenever an output's ``zero`` is true. ``wall``: monotonic wall time (s).
+    Silence counts from the last message of another node (before any: from the first tick); once
+    it exceeds ``silence_timeout``, every tick is a zero until another node is heard, then
+    nothing, at once. A tick more than LATE_TICKS periods after the previous one (this process
+    was not running: messages may wait unread) does not start a stand-in; the next one may.
+    """
+
+    def __init__(self, params: StandbyParams = StandbyParams()):
+        self.p = params
+        self.period = 1.0 / params.rate
+        self.last_heard: Optional[float] = None   # wall time of the last sign of another node
+        self.heard_from = ""                       # its caller id
+        self.started: Optional[float] = None       # wall time of the first tick
+        self.last_tick: Optional[float] = None
+        self.held = False                          # the previous tick was late and held
+        self.standing_in = False
+        self.stood_in_at: Optional[float] = None   # wall time of the current stand-in's start
+        self.zeros_now = 0                         # zeros of the current stand-in
+        self.counts = StandbyCounts()
+
+    def silence(self, wall: float) -> float:
+        """Wall seconds since another node was last heard (before any: since the first tick)."""
+        since = self.last_heard if self.last_heard is not None else self.started
+        return 0.0 if since is None else max(0.0, wall - since)
+
+    def cmd_vel(self, wall: float, own: bool, caller: str = "") -> StandbyOutput:
+        """A cmd_vel message; ``own``: published by this node (its caller id is ours)."""
+        _check_wall(wall)
+        if own:
+            self.counts.own += 1
+            return StandbyOutput()
+        self.counts.heard += 1
+        return self._heard(wall, caller)
+
+    def heartbeat(self, wall: float, caller: str = "") -> StandbyOutput:
+        """A heartbeat of the watchdog."""
+        _check_wall(wall)
+        self.counts.heartbeats += 1
+        return self._heard(wall, caller)
+
+    def tick(self, wall: float) -> StandbyOutput:
+        """A periodic check: zero while standing in, else nothing."""
+        _check_wall(wall)
+        if self.started is None:
+            self.started = wall
+        late = self.last_tick is not None and wall - self.last_tick > LATE_TICKS * self.period
+        self.last_tick = wall
+        if self.standing_in:
+            return self._zero()
+        if late and not self.held:
+            self.held = True
+            self.counts.late_ticks += 1
+            return StandbyOutput()
+        self.held = False
+        silent_for = self.silence(wall)
+        if silent_for <= self.p.silence_timeout:
+            return StandbyOutput()
+        self.standing_in, self.stood_in_at, self.zeros_now = True, wall, 0
+        self.counts.stand_ins += 1
+        if self.last_heard is None:
+            return self._zero(NOT_HEARD_YET, f"nobody heard on cmd_vel or the heartbeat for "
+                                             f"{silent_for:.2f} s since start: commanding zero at "
+                                             f"{self.p.rate:g} Hz")
+        return self._zero(STOOD_IN, f"{self.heard_from or 'the watchdog'} silent for {silent_for:.2f} s "
+                                    f"(silence_timeout {self.p.silence_timeout:g} s: dead or hung?): "
+                                    f"commanding zero at {self.p.rate:g} Hz")
+
+    def _heard(self, wall: float, caller: str) -> StandbyOutput:
+        silent_for = self.silence(wall)
+        self.last_heard, self.heard_from = wall, caller
+        if not self.standing_in:
+            return StandbyOutput()
+        self.standing_in = False
+        return StandbyOutput(False, STOOD_DOWN, f"{caller or 'another node'} heard after "
+                                                f"{silent_for:.2f} s of silence: silent again "
+                                                f"({self.zeros_now} zeros sent)")
+
+    def _zero(self, event: Optional[str] = None, message: str = "") -> StandbyOutput:
+        self.counts.zeros += 1
+        self.zeros_now += 1
+        return StandbyOutput(True, event, message)
+
+
+def _check_wall(wall: float) -> None:
+    if not math.isfinite(wall):
+        raise ValueError(f"time must be finite, got {wall!r}")

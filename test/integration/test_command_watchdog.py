@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """rostest node (command_watchdog.test, command_watchdog_core_killed.test): the command watchdog
 against faults, in the simulated world with the shared include (mux_cmdvel -> cmd_vel_mux ->
-cmd_vel_watchdog -> cmd_vel -> leela_simulator, whose motor model repeats the last command).
+cmd_vel_watchdog -> cmd_vel -> leela_simulator, whose motor model repeats the last command;
+cmd_vel_standby beside the watchdog).
 
 Whatever stops publishing mid-motion - the docking core killed (kill -9) or hung (SIGSTOP), the
 mux killed, a client on cmd_vel_nav going quiet - /cmd_vel must carry zero within 0.5 sim s of the
@@ -313,10 +314,10 @@ class CommandWatchdogFaults(WatchdogScenario):
         self.assertGreater(math.hypot(end.x - start.x, end.y - start.y), 0.15, "the robot did not drive")
 
     def test_f_watchdog_killed_respawns_and_stops(self):
-        """kill -9 of cmd_vel_watchdog itself while the robot turns: nothing reaches the motors
-        until it respawns (the motor board repeats the last command meanwhile); the respawned
-        watchdog commands zero before any command arrives, the robot stops, and teleop works
-        through it again."""
+        """kill -9 of cmd_vel_watchdog itself while the robot turns: cmd_vel_standby commands
+        zero within 0.5 s (the motor board would repeat the last command until the respawn); the
+        respawned watchdog takes over, the robot stays stopped, and teleop works through it
+        again. (The wall-clock bound is command_watchdog_standby.test's.)"""
         w = self.world
         self.start_at(w.station_pose(1.6))
         self.assertTrue(self.teleop.connected(w))
@@ -326,14 +327,10 @@ class CommandWatchdogFaults(WatchdogScenario):
         self.assertIsNotNone(old)
         os.kill(old, signal.SIGKILL)
         t_fault = rospy.get_time()
+        t_zero = self.assert_zero_in_time("watchdog kill -9 (standby)", t_fault)
         self.teleop.stop()
-        self.assertTrue(w.wait(lambda: self.first_zero_after(t_fault) is not None, 60.0),
-                        "no zero on /cmd_vel after the watchdog was killed")
-        t_zero = self.first_zero_after(t_fault)
-        before = [t for t, c in w.cmd_vel.since(t_fault - 5.0, t_zero) if c != (0.0, 0.0)]
-        self.assertTrue(before, "no non-zero command on /cmd_vel before the fault")
-        type(self).latencies["watchdog kill -9 (respawn)"] = (t_zero - t_fault, t_zero - max(before))
-        self.assertNotIn(node_pid("/cmd_vel_watchdog"), (None, old), "not a new watchdog")
+        self.assertTrue(w.wait(lambda: node_pid("/cmd_vel_watchdog") not in (None, old), 30.0),
+                        "cmd_vel_watchdog did not respawn")
         self.assert_stays_stopped(t_zero)
         start = w.pose()
         self.teleop.start(0.0, 0.3, duration=1.5)

@@ -14,7 +14,8 @@ from leela_docking.errors import DockingCommand, DockingResult, DockingState
 
 ROBOT = "leela2"
 ROBOT_NODES = ("leela_simulator", "robot_state_publisher", "camera_renderer", "marker_detector",
-               "fake_move_base", "mux_cmdvel", "cmd_vel_watchdog", "leela_docking_core", "lidarSafety")
+               "fake_move_base", "mux_cmdvel", "cmd_vel_watchdog", "cmd_vel_standby", "leela_docking_core",
+               "lidarSafety")
 # (topic_tools mux advertises cmd_vel_mux only once an input has spoken.)
 ROBOT_TOPICS = ("odom", "cmd_vel", "cmd_vel_nav", "cmd_vel_docking", "scan", "dock_endstop",
                 "obstacle_detected", "ar_pose_marker", "cv_camera/image_raw", "cv_camera/camera_info",

@@ -87,7 +87,7 @@ class FailSafe(Scenario):
         self.start_at(w.station_pose(0.98, 0.0, turned=math.pi))
         w.send_goal(DockingCommand.DOCK)
         self.wait_for_state(DockingState.SEARCHING_STATION, 10.0)
-        self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and w.cmd_docking.latest[1] > 0.05, 5.0),
+        self.assertTrue(w.wait(lambda: w.cmd_docking.latest is not None and abs(w.cmd_docking.latest[1]) > 0.05, 5.0),
                         "the robot is not turning to search")
         t0 = self.pulse_endstop(1.0)
         t1 = rospy.get_time()

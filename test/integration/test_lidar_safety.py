@@ -66,10 +66,17 @@ def station_sides(robot):
 
 
 # Obstacles: (x, y, radius) in base_link, metres (lidar at the origin).
-DOCK_ONLY = [(0.0, 0.225, 0.015)]        # beside: in bD 0.25, not in bU 0.20
-UNDOCK_ONLY = [(-0.35, 0.0, 0.02)]       # behind: in cU 0.45, not in cD 0.25
+DOCK_ONLY = [(0.29, 0.10, 0.015)]        # ahead and aside: in aD 0.35, not in aU 0.17, 0.29 m from
+                                         #   base_link: outside the turning circle (0.258 m)
+UNDOCK_ONLY = [(-0.35, 0.0, 0.02)]       # behind: in cU 0.45, not in cD 0.17 nor the turning circle
 BOTH = DOCK_ONLY + UNDOCK_ONLY
-AHEAD = [(0.25, 0.0, 0.02)]              # 7 cm ahead of the body: in aD 0.35, not in aU 0.17
+AHEAD = [(0.30, 0.0, 0.02)]              # 10 cm ahead of the body: in aD 0.35, not in aU 0.17, nor
+                                         #   in the turning circle
+BESIDE = [(0.0, 0.19, 0.005)]            # 5 cm beside the body: both rectangles and the turning circle
+TURN = 4                                 # the turning circle's bit
+ALL = 7                                  # every zone: a body all round (a real reading)
+UNKNOWN = 15                             # every zone and the unknown bit: what a silent or blind
+                                         #   lidar gives (fail safe)
 
 
 def ray_distance(direction, obstacles, segments=()):
@@ -271,8 +278,10 @@ class LidarSafetyTest(unittest.TestCase):
     # -- the cases -------------------------------------------------------------------------
     def test_1_zones(self):
         # (obstacles, robot pose in the map if the station is in the scan, code)
+        # Docked, ahead is the station's body: the dock-only obstacle stands in its mask.
         for obstacles, robot, code in ((DOCK_ONLY, None, 1), (UNDOCK_ONLY, None, 2), (BOTH, None, 3),
-                                       (AHEAD, None, 1), ((), docked(), 0), (BOTH, docked(), 3),
+                                       (AHEAD, None, 1), (BESIDE, None, ALL), ((), docked(), 0),
+                                       (BOTH, docked(), 2), (BESIDE, docked(), ALL),
                                        ((), docked(math.radians(5.0)), 0),
                                        ((), docked(math.radians(-5.0)), 0),
                                        (UNDOCK_ONLY, docked(math.radians(5.0)), 2),
@@ -300,18 +309,19 @@ class LidarSafetyTest(unittest.TestCase):
             lambda s, v: v.get("station mask active") == "True"
             and int(v.get("returns masked in the last scan", "0")) > 0)
         self.assertIn("at the scan's stamp", values["station mask"])
-        # Localisation stops: after mask_tf_max_age the face's edge is in both zones.
+        # Localisation stops: after mask_tf_max_age the face's edge is in both zones and the
+        # turning circle.
         mark = self.log_mark()
         self.send(lambda n: rplidar_scan((), robot, n), None)
-        self.wait_for_code(3)
+        self.wait_for_code(ALL)
         self.wait_for_log("station mask off", mark)
         values = self.wait_for_diagnostics(
             lambda s, v: s.level == DiagnosticStatus.WARN and v.get("station mask active") == "False")
         self.assertEqual(values["returns masked in the last scan"], "0")
-        # Aligned, without the mask, the face is in the dock zone (aD 0.35) only.
+        # Aligned, without the mask, the face is in the dock zone (aD 0.35) and the turning circle.
         robot = docked()
         self.send(lambda n: rplidar_scan((), robot, n), None)
-        self.wait_for_code(1)
+        self.wait_for_code(1 | TURN)
         # Localised again: masked.
         self.send(lambda n: rplidar_scan((), robot, n), robot)
         self.wait_for_code(0)
@@ -331,9 +341,9 @@ class LidarSafetyTest(unittest.TestCase):
         # A finite reading below range_min is invalid (REP-117): ignored.
         self.send(lambda n: rplidar_scan(n=n, override=lambda j, r: 0.05 if j % 4 == 0 else r))
         self.wait_for_code(0)
-        # -inf: too close to measure: an obstacle in both zones (fail safe).
+        # -inf: too close to measure: an obstacle in every zone (fail safe).
         self.send(lambda n: rplidar_scan(n=n, override=lambda j, r: -INF if j == 40 else r))
-        self.wait_for_code(3)
+        self.wait_for_code(ALL)
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
 
@@ -374,7 +384,7 @@ class LidarSafetyTest(unittest.TestCase):
         self.assertIn(values["last rejection"].split(" ")[0], ("scan", "none"))
         # Only unusable scans for longer than scan_timeout: as silent as no scans at all.
         self.send(zero_beams)
-        self.wait_for_code(3)
+        self.wait_for_code(UNKNOWN)
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
 
@@ -383,7 +393,7 @@ class LidarSafetyTest(unittest.TestCase):
         self.wait_for_code(0)
         mark = self.log_mark()     # test_4 logged "no usable scan" too: only this silence's counts
         self.send(None)
-        self.wait_for_code(3)
+        self.wait_for_code(UNKNOWN)
         self.wait_for_log("no usable scan", mark)
         values = self.wait_for_diagnostics(lambda s, v: s.level == DiagnosticStatus.ERROR)
         self.assertEqual(values["silent"], "True")
@@ -396,14 +406,14 @@ class LidarSafetyTest(unittest.TestCase):
         self.assertGreater(float(values["scan rate (Hz)"]), 0.0)
 
     def test_6_missing_transform(self):
-        # Scans of a frame tf does not know: ignored with a warning, 3 after scan_timeout.
+        # Scans of a frame tf does not know: ignored with a warning, 7 after scan_timeout.
         def unknown_frame(n):
             scan = rplidar_scan(n=n)
             scan.header.frame_id = "laser_nowhere"
             return scan
         mark = self.log_mark()
         self.send(unknown_frame)
-        self.wait_for_code(3)
+        self.wait_for_code(UNKNOWN)
         self.wait_for_log("no transform base_link -> laser_nowhere", mark)
         self.send(lambda n: rplidar_scan(n=n))
         self.wait_for_code(0)
@@ -422,12 +432,12 @@ class LidarSafetyTest(unittest.TestCase):
         self.wait_for_code(0)
         mark = self.log_mark()
         self.send(rear_nan)
-        self.wait_for_code(3)
+        self.wait_for_code(UNKNOWN)
         self.wait_for_log("unknown sector", mark)
         values = self.wait_for_diagnostics(
             lambda s, v: s.level == DiagnosticStatus.WARN and "unknown sector" in s.message
             and v.get("unknown sector", "none") != "none")
-        self.assertIn("both zones treated as blocked", values["unknown sector"])
+        self.assertIn("every zone treated as blocked", values["unknown sector"])
         self.assertGreater(int(values["scans with an unknown sector"]), 0)
         # Readings back: clear again, and the diagnostics say so.
         self.send(lambda n: rplidar_scan(n=n))

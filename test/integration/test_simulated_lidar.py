@@ -8,7 +8,9 @@ Each test teleports the robot, clears the run-time obstacles and checks /obstacl
 0 at the approach point and docked (the station face against the plates, aligned or turned by
 4 deg: masked), 1 for a box 0.25 m ahead of the robot at the approach point, 2 for a box or a
 person's legs just behind the robot, 1 for a box beside it, 3 for both, 0 once removed; and the
-scan itself (frame, beam counts, angles, the range to the face and the rate in sim time).
+scan itself (frame, beam counts, angles, the range to the face and the rate in sim time). The
+same obstacles reach the camera (simulator/bodies, fake_marker): a box in front of the station
+hides its markers on /ar_pose_marker, until it is removed.
 """
 import math
 import sys
@@ -25,6 +27,7 @@ from std_msgs.msg import UInt8
 from visualization_msgs.msg import Marker
 
 from leela_docking.geometry import Pose2D, quaternion_from_yaw, wrap_angle
+from leela_docking.msg import ArMarkers
 from leela_docking.robot_model import load_robot_geometry
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
@@ -33,13 +36,14 @@ from leela_docking.station import StationDatabase
 CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 SETTLE = 1.0             # sim s after a change: a few scans (10 Hz) pass through lidarSafety
 HOLD = 2.0               # sim s over which the expected code must hold in every message
-BOX_IDS = {"behind": 1, "beside": 2, "ahead": 3}
+BOX_IDS = {"behind": 1, "beside": 2, "ahead": 3, "screen": 4}
 
 
 class SimulatedLidar(unittest.TestCase):
     lock = threading.Lock()
     codes = []            # (sim time, code) of /obstacle_detected
     scans = []            # (sim time, LaserScan)
+    seen = []             # (sim time, marker ids) of /ar_pose_marker
     truth = None
 
     @classmethod
@@ -52,6 +56,7 @@ class SimulatedLidar(unittest.TestCase):
         rospy.Subscriber("/obstacle_detected", UInt8, cls.on_code, queue_size=50)
         rospy.Subscriber("/scan", LaserScan, cls.on_scan, queue_size=50)
         rospy.Subscriber("/base_pose_ground_truth", Odometry, cls.on_truth, queue_size=5)
+        rospy.Subscriber("/ar_pose_marker", ArMarkers, cls.on_markers, queue_size=50)
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline and (cls.truth is None or not cls.codes):
             time.sleep(0.1)
@@ -67,6 +72,12 @@ class SimulatedLidar(unittest.TestCase):
         with cls.lock:
             cls.scans.append((rospy.get_time(), msg))
             del cls.scans[:-200]
+
+    @classmethod
+    def on_markers(cls, msg):
+        with cls.lock:
+            cls.seen.append((rospy.get_time(), sorted(m.id for m in msg.markers)))
+            del cls.seen[:-200]
 
     @classmethod
     def on_truth(cls, msg):
@@ -152,7 +163,8 @@ class SimulatedLidar(unittest.TestCase):
         self.assert_code(0, "at the approach point")
 
     def test_box_behind_is_in_the_undock_zone_then_removed(self):
-        # 0.35 m behind the lidar: inside cU 0.45, beyond cD 0.25. Placed in the map frame.
+        # 0.35 m behind the lidar: inside cU 0.45, beyond cD 0.17 and the turning circle (0.258 m).
+        # Placed in the map frame.
         start = self.station.approach_pose()
         self.start_at(start)
         x, y = start.transform_point(-0.35, 0.0)
@@ -162,27 +174,31 @@ class SimulatedLidar(unittest.TestCase):
         self.assert_code(0, "box behind removed")
 
     def test_box_ahead_is_in_the_dock_zone_then_removed(self):
-        # 0.25 m ahead of the lidar (7 cm ahead of the body) at the approach point, 0.55 m from
-        # the station's face: inside aD 0.35 (the front is watched), beyond aU 0.17.
+        # 0.30 m ahead of the lidar (10 cm ahead of the body) at the approach point, 0.5 m from
+        # the station's face: inside aD 0.35 (the front is watched), beyond aU 0.17 and the
+        # turning circle (0.258 m).
         self.start_at(self.station.approach_pose())
-        box = self.box("ahead", 0.25, 0.0, 0.04, 0.06)
+        box = self.box("ahead", 0.30, 0.0, 0.04, 0.06)
         self.assert_code(1, "box ahead")
         self.remove(box)
         self.assert_code(0, "box ahead removed")
 
-    def test_box_beside_is_in_the_dock_zone_then_removed(self):
-        # 0.225 m to the left of the lidar: inside bD 0.25, beyond bU 0.20.
+    def test_box_beside_is_in_the_turning_circle_then_removed(self):
+        # 0.225 m to the left of the lidar: beyond bD and bU 0.20, inside the circle the body
+        # sweeps turning in place (0.228 m + turn_clearance 0.03): bit 4 alone.
         self.start_at(self.station.approach_pose())
         box = self.box("beside", 0.0, 0.225, 0.08, 0.02)
-        self.assert_code(1, "box beside")
+        self.assert_code(4, "box beside")
         self.remove(box)
         self.assert_code(0, "box beside removed")
 
-    def test_boxes_behind_and_beside_are_in_both_zones(self):
+    def test_boxes_behind_ahead_and_beside_are_in_every_zone(self):
         self.start_at(self.station.approach_pose())
         self.box("behind", -0.35, 0.0, 0.06, 0.06)
+        self.box("ahead", 0.30, 0.0, 0.04, 0.06)
+        self.assert_code(3, "boxes behind and ahead")
         self.box("beside", 0.0, -0.225, 0.08, 0.02)
-        self.assert_code(3, "boxes behind and beside")
+        self.assert_code(7, "boxes behind, ahead and beside")
         m = Marker()
         m.action = Marker.DELETEALL
         self.obstacle_pub.publish(m)
@@ -215,6 +231,26 @@ class SimulatedLidar(unittest.TestCase):
         # contact_yaw_tolerance, the most the endstop still closes at.
         self.start_at(self.mating_pose(-math.radians(8.0)))
         self.assert_code(0, "docked, 8 deg off")
+
+    def test_a_box_before_the_station_hides_its_markers_from_the_camera(self):
+        # 0.3 m ahead of the camera, 0.5 m wide and 1 m tall: fake_marker sees it on
+        # simulator/bodies and reports no marker behind it; removed, the three again.
+        self.start_at(self.station.approach_pose())
+        ids = sorted(self.station.marker_ids)
+
+        def markers_over_hold():
+            self.sleep(SETTLE)
+            t0 = rospy.get_time()
+            self.sleep(HOLD)
+            with self.lock:
+                return [m for t, m in self.seen if t >= t0]
+        self.assertIn(ids, markers_over_hold())
+        screen = self.box("screen", 0.45, 0.0, 0.04, 0.5)
+        seen = markers_over_hold()
+        self.assertGreater(len(seen), 10)
+        self.assertEqual([m for m in seen if m], [], "markers seen through the box")
+        self.remove(screen)
+        self.assertIn(ids, markers_over_hold())
 
     def test_scan_messages(self):
         self.start_at(self.station.approach_pose())

@@ -9,6 +9,7 @@ from leela_docking.control import Twist2D
 from leela_docking.docking import BACK_OFF_LIMIT, DockingInputs, DockingParams, DockingStateMachine
 from leela_docking.errors import ConfigError, DockingResult, DockingState, InvalidCommandError
 from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.safety import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE
 from leela_docking.station import StationDatabase
 
 STATION = StationDatabase.from_yaml_file(
@@ -42,6 +43,7 @@ class World:
         self.endstop_note = ""       # why it is unknown, as the session says
         self.closed_since = None
         self.last_seen = self.last_centre = -math.inf
+        self.localised = False       # True: the map's station pose (the true one) is given
         self.commands = []
 
     def faces_station(self):
@@ -64,7 +66,8 @@ class World:
                              self.last_seen, self.last_centre, 3 if self.last_seen == self.now else 0,
                              self.obstacle, endstop,
                              self.now - self.closed_since if endstop else 0.0, current, voltage,
-                             endstop_note="" if self.endstop_known else self.endstop_note)
+                             endstop_note="" if self.endstop_known else self.endstop_note,
+                             map_station_pose=self.robot if self.localised else None)
 
     def step(self):
         out = self.sm.step(self.inputs())
@@ -263,7 +266,8 @@ def test_obstacle_stops_then_resumes():
 
 
 def test_obstacle_that_stays_times_out():
-    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0)
+    # (approach_blocked_timeout 0: the approach waits too, as mating and undocking do)
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0, approach_blocked_timeout=0.0)
     w.sm.start(0, 0.0)
     drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
     w.obstacle = 3
@@ -559,7 +563,8 @@ def test_a_blind_leg_within_its_limits_goes_on_to_dock():
 
 @pytest.mark.parametrize("limit", ["blind_time", "blind_distance"])
 def test_a_blind_leg_past_its_limit_is_markers_lost_without_a_re_acquire_turn(limit):
-    kw = dict(blind_time=20.0, blind_distance=2.0, reacquire_timeout=0.0)
+    # At 0.1 m/s the 0.2 m limit comes after markers_lost_timeout (1.5 s), where blindness starts.
+    kw = dict(blind_time=20.0, blind_distance=2.0, reacquire_timeout=0.0, cruise_speed=0.1)
     kw[limit] = {"blind_time": 3.0, "blind_distance": 0.2}[limit]
     w = World(robot=Pose2D(1.2, 0.0, math.pi), **kw)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
@@ -576,8 +581,10 @@ def test_a_blind_leg_past_its_limit_is_markers_lost_without_a_re_acquire_turn(li
 def test_the_re_acquire_turn_faces_the_estimated_station_and_finds_it():
     """Blind too long: the robot turns in place toward where the estimate puts the station, sees
     it again and docks."""
-    # (without the wheel floor: with it, the blind leg itself turns the robot to face the station)
-    w = World(robot=Pose2D(0.9, 0.1, math.pi), reacquire_timeout=30.0, min_wheel_speed=0.0)
+    # (no blind leg, and a slow turn: otherwise the approach itself turns the robot back to face
+    # the station within markers_lost_timeout)
+    w = World(robot=Pose2D(0.9, 0.1, math.pi), reacquire_timeout=30.0, min_wheel_speed=0.0,
+              blind_time=0.0, blind_distance=0.0, max_angular_speed=0.3)
     w.run(0, until=lambda o: o.state == DockingState.DOCKING_STATION)
     w.robot = Pose2D(w.robot.x, w.robot.y, w.robot.yaw + math.radians(70))   # a bump
     w.visible = False                                                           # and a blackout
@@ -894,7 +901,7 @@ def test_moving_off_the_face_is_gated_by_the_undock_zone():
 
 def test_a_flickering_obstacle_times_out_on_blocked_time_within_the_window():
     """29.9 s blocked, 0.1 s clear, over and over: OBSTACLE_TIMEOUT, not a goal alive for hours."""
-    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), approach_blocked_timeout=0.0)
     w.sm.start(0, 0.0)
     drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
     t0 = w.now
@@ -909,7 +916,7 @@ def test_a_flickering_obstacle_times_out_on_blocked_time_within_the_window():
 
 def test_the_goal_deadline_ends_any_goal():
     w = World(robot=Pose2D(1.0, 0.0, math.pi), goal_timeout=20.0, obstacle_timeout=15.0,
-              obstacle_window=15.0)
+              obstacle_window=15.0, approach_blocked_timeout=0.0)
     w.sm.start(0, 0.0)
     for k in range(100000):
         w.obstacle = 3 if (k // 100) % 2 == 0 else 0    # 10 s blocked, 10 s clear ...
@@ -928,7 +935,7 @@ def test_the_goal_deadline_ends_any_goal():
 
 def test_a_clock_step_back_keeps_the_limits_counting():
     """The machine's own timers follow the caller's clock back: the obstacle wait still ends."""
-    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0)
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=5.0, approach_blocked_timeout=0.0)
     w.sm.start(0, 100.0)
     w.now = 100.0
     drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION)
@@ -978,7 +985,7 @@ def test_the_wheel_floor_keeps_the_path_or_stops_the_wheel():
     assert floor_wheel_speeds(Twist2D(0.01, 0.0), 0.0, b) == (0.01, 0.0)       # 0: no floor
 
 
-@pytest.mark.parametrize("value", [-0.01, math.nan, 0.2])
+@pytest.mark.parametrize("value", [-0.01, math.nan, 0.3])   # 0.3: above every speed limit
 def test_a_bad_minimum_wheel_speed_is_refused_by_name(value):
     with pytest.raises(ConfigError) as err:
         DockingParams.from_params({"min_wheel_speed": value}, "~")
@@ -1024,3 +1031,163 @@ def test_the_search_waits_for_the_camera_and_looks_first():
     w.inputs = lambda: World.inputs(w)._replace(last_camera_frame=w.now)
     out = drive_until(w, lambda o: abs(o.command.angular) > 0)
     assert w.now - start >= w.params.search_pause - DT
+
+
+# -- the zone of each motion: turning circle, approach blocked -------------------------------------
+FACING_AWAY = Pose2D(1.0, 0.0, 0.0)     # 1 m out on the normal, the station behind: search turns
+
+
+def test_a_turn_in_place_is_gated_by_the_turning_circle_not_the_dock_zone():
+    """Something ahead in the dock zone but clear of the circle the body sweeps: the search turns."""
+    w = World(robot=FACING_AWAY)
+    w.obstacle = DOCK_ZONE
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.command.angular != 0.0, limit=50)
+    assert out.command.linear == 0.0 and not out.waiting_for_obstacle
+    w.obstacle = 0                          # (the approach would be blocked by it)
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+def test_the_dock_zone_gates_turns_without_the_lidars_turning_circle():
+    w = World(robot=FACING_AWAY, lidar_turn_zone=False)
+    w.obstacle = DOCK_ZONE
+    w.sm.start(0, w.now)
+    outs = [w.step() for _ in range(30)]
+    assert all(o.command == Twist2D() for o in outs) and outs[-1].waiting_for_obstacle
+
+
+def test_too_near_something_to_turn_the_robot_backs_away_first_then_turns():
+    w = World(robot=FACING_AWAY)
+    w.obstacle = TURN_ZONE                  # a wall within the turning circle, nothing behind
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.command.linear < 0.0, limit=50)
+    assert out.command.angular == 0.0 and "backing away" in out.notice
+    start = w.robot
+    drive_until(w, lambda o: start.distance_to(w.robot.x, w.robot.y) > 0.1)
+    w.obstacle = 0                          # far enough from it now: the turn (once the ramp ends)
+    drive_until(w, lambda o: o.command.angular != 0.0 and o.command.linear == 0.0, limit=50)
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+@pytest.mark.parametrize("behind", [True, False])
+def test_no_room_to_turn_ends_approach_blocked_in_seconds(behind):
+    """The turning circle blocked for good; behind it blocked too, or clear but the back-away
+    used up: APPROACH_BLOCKED after turn_blocked_timeout, never the 30 s obstacle timeout."""
+    w = World(robot=FACING_AWAY)
+    w.obstacle = TURN_ZONE | (UNDOCK_ZONE if behind else 0)
+    w.sm.start(0, w.now)
+    start, t0 = w.robot, w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.APPROACH_BLOCKED and "no room to turn" in out.message
+    backed = start.distance_to(w.robot.x, w.robot.y)
+    if behind:
+        assert backed == 0.0 and w.now - t0 <= w.params.turn_blocked_timeout + 1.0
+    else:
+        assert w.params.turn_backoff_distance - 0.02 <= backed <= w.params.turn_backoff_distance + 0.03
+        assert w.now - t0 <= w.params.turn_blocked_timeout + 6.0
+    assert all(o.command.angular == 0.0 for o in w.commands)       # it never turned
+
+
+def test_a_body_in_the_approach_ends_approach_blocked_after_its_limit():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION and o.command.linear > 0.0)
+    w.obstacle = DOCK_ZONE
+    t0 = w.now
+    waiting = w.step()
+    assert waiting.waiting_for_obstacle and waiting.command == Twist2D()
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.APPROACH_BLOCKED and "dock zone" in out.message
+    assert w.params.approach_blocked_timeout <= w.now - t0 <= w.params.approach_blocked_timeout + 2 * DT
+
+
+def test_a_body_that_leaves_the_approach_in_time_is_waited_for():
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION and o.command.linear > 0.0)
+    w.obstacle = DOCK_ZONE
+    for _ in range(int(0.8 * w.params.approach_blocked_timeout / DT)):
+        assert w.step().waiting_for_obstacle
+    w.obstacle = 0
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+@pytest.mark.parametrize("name, value", [("turn_backoff_distance", -0.1), ("turn_blocked_timeout", 0.0),
+                                         ("approach_blocked_timeout", math.nan)])
+def test_bad_turn_and_approach_limits_are_refused_by_name(name, value):
+    with pytest.raises(ConfigError) as err:
+        DockingParams.from_params({name: value}, "~")
+    assert "~" + name in str(err.value)
+
+
+# -- the map's view of the station: where the search looks, STATION_OCCLUDED -----------------------
+def test_a_station_in_view_by_the_map_but_unseen_is_occluded_within_seconds():
+    """Localised, the station 1.5 m ahead, no marker (a body between): the robot stands and looks,
+    then STATION_OCCLUDED after occluded_timeout; it never turns away."""
+    w = World(robot=Pose2D(1.5, 0.0, math.pi))
+    w.visible, w.localised = False, True
+    t0 = w.now
+    out = w.run(0)
+    assert out.result == DockingResult.STATION_OCCLUDED and "1.5 m ahead" in out.message
+    assert w.now - t0 <= w.params.occluded_timeout + 0.5
+    assert all(o.command == Twist2D() for o in w.commands)
+
+
+def test_without_localisation_an_unseen_station_is_searched_for_as_before():
+    w = World(robot=Pose2D(1.5, 0.0, math.pi), search_turns=0.5)
+    w.visible = False
+    out = w.run(0)
+    assert out.result == DockingResult.STATION_NOT_FOUND
+    assert any(o.command.angular != 0.0 for o in w.commands)
+
+
+@pytest.mark.parametrize("side, sense", [(1.0, -1.0), (-1.0, 1.0)])
+def test_the_search_turns_toward_the_maps_station_by_the_shorter_way(side, sense):
+    """The station 90 deg to the robot's right (side +1: the robot at the normal, heading +y turned
+    so that the station is on its right): the first turn goes right."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi + side * math.pi / 2))
+    w.localised = True
+    w.sm.start(0, w.now)
+    out = drive_until(w, lambda o: o.command.angular != 0.0, limit=50)
+    assert math.copysign(1.0, out.command.angular) == sense
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
+
+
+def test_a_station_seen_while_localised_docks_as_before():
+    w = World(robot=Pose2D(1.2, 0.1, math.pi))
+    w.localised = True
+    assert w.run(0).result == DockingResult.SUCCESS
+
+
+@pytest.mark.parametrize("name, value", [("map_view_angle", 0.0), ("map_view_distance", -1.0),
+                                         ("occluded_timeout", math.inf), ("map_face_angle", 2.0)])
+def test_bad_map_view_parameters_are_refused_by_name(name, value):
+    with pytest.raises(ConfigError) as err:
+        DockingParams.from_params({name: value}, "~")
+    assert "~" + name in str(err.value)
+
+
+@pytest.mark.parametrize("code", [15])
+def test_an_unknown_lidar_waits_the_obstacle_timeout_not_the_short_limits(code):
+    """15 (every zone and the unknown bit) is what a silent or blind lidar gives: the approach
+    waits obstacle_timeout (no APPROACH_BLOCKED after 5 s, no back-away), then OBSTACLE_TIMEOUT."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi), obstacle_timeout=8.0)
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION and o.command.linear > 0.0)
+    w.obstacle = code
+    t0 = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.OBSTACLE_TIMEOUT and w.now - t0 >= 8.0
+    assert all(o.command.linear >= 0.0 for o in w.commands)
+
+
+def test_a_real_body_in_every_zone_is_approach_blocked_in_seconds():
+    """7 (a corner: walls in every zone, measured) is a body in the way, not an unknown lidar."""
+    w = World(robot=Pose2D(1.0, 0.0, math.pi))
+    w.sm.start(0, w.now)
+    drive_until(w, lambda o: o.state == DockingState.DOCKING_STATION and o.command.linear > 0.0)
+    w.obstacle = 7
+    t0 = w.now
+    out = drive_until(w, lambda o: o.result is not None)
+    assert out.result == DockingResult.APPROACH_BLOCKED
+    assert w.now - t0 <= w.params.approach_blocked_timeout + 2 * DT

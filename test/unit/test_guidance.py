@@ -125,7 +125,8 @@ def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_
     a = math.radians(off_normal_deg)
     x, y = distance * math.cos(a), distance * math.sin(a)
     facing = math.atan2(-y, -x)
-    params = GracefulParams()
+    from leela_docking.docking import DockingParams
+    params = DockingParams().graceful_params()       # the law as the core runs it
     g = make_guidance("graceful", 0.45, 0.05, graceful=params)
     handover, end = drive(g, Pose2D(x, y, wrap_angle(facing + math.radians(heading_off_deg))))
     assert handover is not None, "the final leg never started"

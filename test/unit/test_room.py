@@ -73,15 +73,15 @@ def test_each_station_is_dockable_in_geometry_terms(name):
     undocked = mating.compose(Pose2D(-0.5, 0.0, 0.0))
     for pose in (mating, undocked):
         assert ROOM.clearance(pose.x, pose.y) >= ROBOT.radius, pose
-    # From the approach point the camera sees the station's three markers (from C also Station
-    # 1's, 2.45 m away: another station's, which the core leaves aside).
+    # From the approach point the camera sees the station's three markers (from C not Station 1's,
+    # 2.45 m away: Station 2's body stands in the line of sight, sim.occlusion).
     c, s = math.cos(approach.yaw), math.sin(approach.yaw)
     map_T_base = Transform3D(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]), np.array([approach.x, approach.y, 0.0]))
     seen = observe_markers(STATIONS, map_T_base.compose(ROBOT.base_T_camera), CameraParams())
     assert set(station.marker_ids) <= {o.marker_id for o in seen}
     # Every far point: inside the room, clear of the walls and of both stations, and a straight
     # drive to the approach point (and back out from the undocked pose) clear of both bodies by
-    # more than the robot's turning radius (fake_move_base drives straight).
+    # more than the robot's turning radius (fake_move_base plans round the stations).
     far = ROOM.far_points_of(name)
     assert len(far) == 3
     for point in far:

@@ -32,6 +32,7 @@ SIMULATION = FILES["simulation.yaml"]
 NODE_DEFAULTS = {     # node name -> its private parameters' defaults
     "leela_docking_core": FILES["docking.yaml"],
     "cmd_vel_watchdog": FILES["cmd_vel_watchdog.yaml"],
+    "cmd_vel_standby": FILES["cmd_vel_standby.yaml"],
     "lidarSafety": FILES["lidar_safety.yaml"],
     "dock_connector": FILES["dock_connector.yaml"],
     "marker_detector": FILES["marker_detector.yaml"],

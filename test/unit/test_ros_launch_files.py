@@ -31,6 +31,7 @@ def test_robot_bringup_starts_every_node_of_thesis_7_3_2():
         "dock_connector": ("leela_docking", "dock_connector"),
         "mux_cmdvel": ("topic_tools", "mux"),
         "cmd_vel_watchdog": ("leela_docking", "cmd_vel_watchdog"),
+        "cmd_vel_standby": ("leela_docking", "cmd_vel_standby"),
         "joint_state_publisher": ("joint_state_publisher", "joint_state_publisher"),
         "robot_state_publisher": ("robot_state_publisher", "robot_state_publisher"),
         "leela_USB": ("leela_driver", "leela_USB"),
@@ -136,10 +137,25 @@ def test_robot_starts_docked_where_the_station_says():
 
 def test_shared_include_options():
     _, nodes = load("include/leela_docking_nodes.launch")
-    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "leela_docking_core", "lidarSafety",
-                          "dock_connector"}
+    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "cmd_vel_standby", "leela_docking_core",
+                          "lidarSafety", "dock_connector"}
     _, nodes = load("include/leela_docking_nodes.launch", "lidar:=false", "connector:=false")
-    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "leela_docking_core"}
+    assert set(nodes) == {"mux_cmdvel", "cmd_vel_watchdog", "cmd_vel_standby", "leela_docking_core"}
+
+
+def test_the_standby_watches_the_watchdog_with_its_shipped_parameters():
+    """cmd_vel_standby beside the watchdog: it respawns, publishes on the watchdog's cmd_vel and
+    listens to its heartbeat (both relative names, no remaps), with the defaults."""
+    from leela_docking.config import dataclass_from_params
+    from leela_docking.watchdog import STANDBY_CHECKS, StandbyParams, check_standby_params
+    config, nodes = load("include/leela_docking_nodes.launch")
+    standby = nodes["cmd_vel_standby"]
+    assert standby.respawn and not standby.remap_args and not nodes["cmd_vel_watchdog"].remap_args
+    private = {k.split("/")[-1]: v.value for k, v in config.params.items()
+               if k.startswith("/cmd_vel_standby/")}
+    p = dataclass_from_params(StandbyParams, private, checks=STANDBY_CHECKS)
+    assert check_standby_params(p) is None and p == StandbyParams()
+    assert p.heartbeat_topic == "cmd_vel_watchdog/heartbeat"   # the watchdog's ~heartbeat
 
 
 def test_the_watchdog_is_the_only_way_from_the_mux_to_the_motors():
@@ -159,7 +175,7 @@ def test_the_watchdog_is_the_only_way_from_the_mux_to_the_motors():
     for launch in ("leela_docking_301.launch", "leela_docking_simulation.launch"):
         args = ("headless:=true",) if "simulation" in launch else ()
         _, nodes = load(launch, *args)
-        assert "cmd_vel_watchdog" in nodes, launch
+        assert {"cmd_vel_watchdog", "cmd_vel_standby"} <= set(nodes), launch
         onto_cmd_vel = [n.name for n in nodes.values() for _, to in n.remap_args if to in ("cmd_vel", "/cmd_vel")]
         assert onto_cmd_vel == [], f"{launch}: remapped onto cmd_vel, past the watchdog"
 

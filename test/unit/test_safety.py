@@ -11,8 +11,9 @@ from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
 from leela_docking.robot_model import load_robot_geometry
 from leela_docking.geometry import wrap_angle
-from leela_docking.safety import (BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
-                                  UNDOCK_ZONE, LidarMount, LidarSafetyParams, ScanMonitor,
+from leela_docking.safety import (ALL_ZONES, UNKNOWN_CODE, BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
+                                  TURN_ZONE, UNDOCK_ZONE, LidarMount, LidarSafetyCore,
+                                  LidarSafetyParams, ScanMonitor, circle_limits,
                                   StationBox, Zone, ZoneClassifier, bin_limits, bin_of,
                                   in_stations, mask_stations, ray_limit, resample, scan_problem,
                                   station_pose_3d)
@@ -332,11 +333,13 @@ BODY_FRONT, BODY_SIDE = ROBOT.footprint[1], ROBOT.footprint[3]
 
 @pytest.mark.parametrize("point, code", [
     ((0.5, 0.0), NO_OBSTACLE),                    # ahead, beyond the body: the docking way
-    ((0.0, 0.22), DOCK_ZONE),                     # beside: hit by a corner when turning in place
-    ((-0.20, 0.22), DOCK_ZONE),
+    ((0.30, 0.0), DOCK_ZONE),                     # 12 cm ahead of the body: in the way driving on
+    ((0.0, 0.19), BOTH_ZONES),                    # 5 cm beside the body
+    ((0.0, 0.22), NO_OBSTACLE),                   # 8 cm beside: only the turning circle's (below)
+    ((-0.20, 0.22), NO_OBSTACLE),
     ((-0.35, 0.0), UNDOCK_ZONE),                  # 17 cm behind the body: in the way backing out
     ((-0.43, 0.15), UNDOCK_ZONE),
-    ((-0.22, 0.0), BOTH_ZONES),                   # 4 cm behind the body
+    ((-0.22, 0.0), UNDOCK_ZONE),                  # 4 cm behind the body: not driving forward
     ((0.0, -0.17), BOTH_ZONES),                   # 3 cm beside the body
     ((0.16, 0.0), BOTH_ZONES),                    # over the body's front (e.g. a hand)
     ((-0.30, 0.23), NO_OBSTACLE),                 # beside and behind both
@@ -362,14 +365,20 @@ def test_station_face_at_contact_is_an_obstacle_without_the_mask(mount):
 
 def test_default_zones_cover_the_footprint_turning_circle_behind_and_beside():
     # Turning in place, the body's corners sweep a circle of radius hypot(0.18, 0.14) = 0.228 m;
-    # the dock zone holds that circle everywhere except ahead (where the station is).
+    # the turning circle (TURN_ZONE) holds it everywhere, ahead too (the station is masked).
+    from leela_docking.docking import DockingParams
+    from leela_docking.sim.diff_drive import MotorParams
     radius = math.hypot(BODY_FRONT, BODY_SIDE)
-    zone = DEFAULTS.dock_zone()
+    classifier = ZoneClassifier(DEFAULTS.dock_zone(), DEFAULTS.undock_zone(), radius + DEFAULTS.turn_clearance)
+    limits = classifier.turn_limits(LidarMount())
     for angle in np.radians(np.arange(0, 360, 1.0)):
-        x, y = radius * math.cos(angle), radius * math.sin(angle)
-        assert inside(zone, x, y), (x, y)      # ahead too, now that the station is masked
-    # Driving forward at 0.10 m/s: ~4.5 cm stopping distance (0.3 s + v^2 / 2 / 0.4) and more.
-    assert DEFAULTS.aD - BODY_FRONT > 0.3 * 0.10 + 0.10 ** 2 / 2 / 0.4 + 0.10
+        assert limits[bin_of(angle)] > radius, math.degrees(angle)
+    # Driving forward at the cruise speed: a scan, its latency and a control period (0.22 s), the
+    # motors' lag (the core's stop is at once), and 5 cm more.
+    cruise = DockingParams().cruise_speed
+    assert DEFAULTS.aD - BODY_FRONT > 0.22 * cruise + cruise * MotorParams().time_constant + 0.05
+    # Driving forward, 6 cm beside the body for the approach's curves.
+    assert DEFAULTS.bD - BODY_SIDE == pytest.approx(0.06)
     # The undock zone's front stays just inside the body: the face at contact is outside it.
     assert DEFAULTS.aU < BODY_FRONT
     # Backing out at the undock zone: 27 cm clear behind the body.
@@ -504,7 +513,7 @@ def test_docked_the_mask_does_not_hide_obstacles_away_from_the_station():
     pose = docked(math.radians(5.0))
     scan = cast_box(BODY, pose)
     for point, code in (((-0.35, 0.0), UNDOCK_ZONE),          # behind
-                        ((0.0, 0.22), DOCK_ZONE),             # beside
+                        ((0.05, 0.19), BOTH_ZONES),           # beside
                         ((0.16, 0.0), BOTH_ZONES)):           # over the body's front: 2 cm from the face
         j = int(round((math.atan2(point[1], point[0]) + math.pi) / scan["angle_increment"]))
         with_obstacle = dict(scan, ranges=list(scan["ranges"]))
@@ -626,8 +635,8 @@ SHAPES = {
 @pytest.mark.parametrize("shape", sorted(SHAPES))
 @pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
 @pytest.mark.parametrize("points, code", [
-    ([(0.0, 0.22)], DOCK_ZONE), ([(-0.35, 0.01)], UNDOCK_ZONE),
-    ([(0.0, 0.22), (-0.35, 0.01)], BOTH_ZONES), ([(1.0, 0.0)], NO_OBSTACLE),
+    ([(0.25, 0.15)], DOCK_ZONE), ([(-0.35, 0.01)], UNDOCK_ZONE),
+    ([(0.25, 0.15), (-0.35, 0.01)], BOTH_ZONES), ([(1.0, 0.0)], NO_OBSTACLE),
 ])
 def test_every_scan_shape_gives_the_same_code(shape, mount, points, code):
     n, angle_min, inc = SHAPES[shape]
@@ -719,7 +728,7 @@ def test_359_nan_and_one_return_report_both_zones_with_the_reason():
     verdict = core_verdict(scan)
     assert verdict.code == BOTH_ZONES
     assert verdict.warning.startswith("unknown sector: 359 deg without usable readings (bins ")
-    assert verdict.warning.endswith("): both zones treated as blocked")
+    assert verdict.warning.endswith("): every zone treated as blocked")
     assert verdict.resampled.usable_beams == 1 and verdict.resampled.empty_bins == 359
 
 
@@ -730,7 +739,7 @@ def test_a_40_degree_nan_sector_behind_the_robot_reports_both_zones(mount, n):
     scan = set_sector(plain_scan(n), mount, 180.0, 40.0, NAN)
     verdict = core_verdict(scan, mount)
     assert verdict.code == BOTH_ZONES
-    assert "unknown sector: " in verdict.warning and "both zones treated as blocked" in verdict.warning
+    assert "unknown sector: " in verdict.warning and "every zone treated as blocked" in verdict.warning
     width = int(verdict.warning.split("unknown sector: ")[1].split(" deg")[0])
     assert 39 <= width <= 42
     first, last = (int(b) for b in verdict.warning.split("(bins ")[1].split(")")[0].split(".."))
@@ -760,24 +769,26 @@ def test_a_two_degree_nan_gap_is_closed_by_its_neighbours():
     verdict = core_verdict(scan)
     assert verdict.resampled.empty_bins == 2
     assert verdict.code == NO_OBSTACLE and verdict.warning == ""
-    # Something 0.2 m behind the lidar on both sides of the gap: in both zones, and the gap
-    # takes its range (bounded by its neighbours).
+    # Something 0.2 m behind the lidar on both sides of the gap: in the undock zone (behind the
+    # dock zone's back, 0.17 m), and the gap takes its range (bounded by its neighbours).
     scan["ranges"][178] = scan["ranges"][181] = 0.2
     verdict = core_verdict(scan)
-    assert verdict.code == BOTH_ZONES and verdict.warning == ""
+    assert verdict.code == UNDOCK_ZONE and verdict.warning == ""
     closed = close_gaps(verdict.resampled.nearest, verdict.resampled.covered, DEFAULTS.max_unknown_gap)
     assert list(closed.nearest[178:182]) == [0.2] * 4
-    # The gap's own directions count: at the dock zone's front-left corner (35.5 deg) the bins
-    # beside a gap over bins 35 and 36 reach less far than the corner's bins.
+    # The gap's own directions count: at the dock zone's front-left corner the bins beside a
+    # two-bin gap over the corner reach less far than the corner's bins.
     corner = math.degrees(math.atan2(DEFAULTS.bD, DEFAULTS.aD))
-    assert 35.0 < corner < 36.5
-    r = 0.428          # beyond the limits of bins 34 and 37, within those of bins 35 and 36
-    assert LEELA.dock_limits[34] < r and LEELA.dock_limits[37] < r
-    assert LEELA.dock_limits[35] > r and LEELA.dock_limits[36] > r
+    c0 = int(math.floor(corner))
+    c1, before, after = c0 + 1, c0 - 1, c0 + 2
+    limits = LEELA.dock_limits
+    r = 0.5 * (max(limits[before], limits[after]) + min(limits[c0], limits[c1]))
+    assert limits[before] < r and limits[after] < r     # beyond the neighbours' limits ...
+    assert limits[c0] > r and limits[c1] > r            # ... within those of the gap's bins
     scan = one_degree_scan()
-    scan["ranges"][34] = scan["ranges"][37] = r
+    scan["ranges"][before] = scan["ranges"][after] = r
     assert core_verdict(scan).code == NO_OBSTACLE
-    scan["ranges"][35] = scan["ranges"][36] = NAN
+    scan["ranges"][c0] = scan["ranges"][c1] = NAN
     verdict = core_verdict(scan)
     assert verdict.code == DOCK_ZONE and verdict.warning == ""
 
@@ -806,7 +817,7 @@ def test_several_unknown_sectors_name_the_widest():
     verdict = core_verdict(scan)
     assert verdict.code == BOTH_ZONES
     assert verdict.warning == ("unknown sector: 30 deg without usable readings (bins 100..129; "
-                               "3 unknown sectors, 39 deg in all): both zones treated as blocked")
+                               "3 unknown sectors, 39 deg in all): every zone treated as blocked")
 
 
 @pytest.mark.parametrize("mount", [LidarMount(), YAW_PI])
@@ -972,3 +983,92 @@ def test_the_core_judges_a_scan_as_its_parts_do(choices, x, y, yaw, all_free):
     coverage = close_gaps(expected.nearest, expected.covered, LidarSafetyParams().max_unknown_gap)
     assert verdict.warning == coverage.warning()
     assert verdict.code == (BOTH_ZONES if coverage.unknown_bins else LEELA.classify(coverage.nearest))
+
+
+# -- the turning circle (TURN_ZONE) ------------------------------------------------------------
+def _point_scan(x, y, n=720):
+    """A 360-degree scan (lidar at base_link) with one return at base_link (x, y), all else free."""
+    ranges = np.full(n, np.inf)
+    angle = math.atan2(y, x) % (2 * math.pi)
+    ranges[int(round(angle / (2 * math.pi / n))) % n] = math.hypot(x, y)
+    return ranges, 0.0, 2 * math.pi / n
+
+
+@pytest.mark.parametrize("bearing_deg", [0, 45, 90, 135, 180, 270])
+def test_the_turning_circle_flags_a_return_inside_it_only(bearing_deg):
+    radius = load_robot_geometry().radius
+    params = LidarSafetyParams()
+    core = LidarSafetyCore(params, (), 0.0, radius)
+    a = math.radians(bearing_deg)
+    for distance, inside_circle in ((radius + params.turn_clearance - 0.01, True),
+                                    (radius + params.turn_clearance + 0.01, False)):
+        ranges, amin, inc = _point_scan(distance * math.cos(a), distance * math.sin(a))
+        verdict = core.on_scan(0.0, ranges, amin, amin + inc * (len(ranges) - 1), inc, 0.05, 12.0,
+                               LidarMount(), None)
+        assert bool(verdict.code & TURN_ZONE) == inside_circle, (distance, verdict.code)
+
+
+def test_a_wall_ahead_in_the_dock_zone_but_outside_the_circle_leaves_turning_free():
+    core = LidarSafetyCore(LidarSafetyParams(), (), 0.0, load_robot_geometry().radius)
+    ranges, amin, inc = _point_scan(0.32, 0.0)          # 0.32 m ahead: dock zone (aD 0.35)
+    code = core.on_scan(0.0, ranges, amin, amin + inc * (len(ranges) - 1), inc, 0.05, 12.0,
+                        LidarMount(), None).code
+    assert code & DOCK_ZONE and not code & TURN_ZONE
+
+
+def test_the_circle_is_about_base_link_wherever_the_lidar_sits():
+    """A lidar 0.10 m ahead of base_link, a 0.25 m circle: it ends 0.15 m ahead of the lidar and
+    0.35 m behind it."""
+    limits = circle_limits(0.25, -0.10, 0.0)
+    assert limits[bin_of(0.0)] == pytest.approx(0.15, abs=0.005)
+    assert limits[bin_of(math.pi)] == pytest.approx(0.35, abs=0.005)
+    assert limits[bin_of(math.pi / 2)] == pytest.approx(math.sqrt(0.25 ** 2 - 0.10 ** 2), abs=0.01)
+
+
+def test_without_a_robot_radius_the_codes_are_the_thesis_0_to_3():
+    core = LidarSafetyCore(LidarSafetyParams(), (), 0.0)
+    ranges, amin, inc = _point_scan(0.05, 0.05)
+    assert core.on_scan(0.0, ranges, amin, amin + inc * (len(ranges) - 1), inc, 0.01, 12.0,
+                        LidarMount(), None).code == BOTH_ZONES
+    assert core.unknown_code == BOTH_ZONES
+    assert LidarSafetyCore(LidarSafetyParams(), (), 0.0, 0.228).unknown_code == UNKNOWN_CODE
+
+
+def test_an_unknown_sector_blocks_the_turning_circle_too():
+    core = LidarSafetyCore(LidarSafetyParams(), (), 0.0, load_robot_geometry().radius)
+    ranges = np.full(720, np.nan)        # nothing measured anywhere
+    ranges[:10] = 5.0
+    inc = 2 * math.pi / 720
+    verdict = core.on_scan(0.0, ranges, 0.0, inc * 719, inc, 0.05, 12.0, LidarMount(), None)
+    assert verdict.code == UNKNOWN_CODE
+
+
+def test_a_bad_turn_clearance_is_refused_by_name():
+    with pytest.raises(ConfigError) as err:
+        LidarSafetyParams.from_params({"turn_clearance": -0.01}, "~")
+    assert "~turn_clearance" in str(err.value)
+
+
+def test_only_the_goals_station_is_masked_once_named():
+    """Docking to room301, the free-standing room301_middle is an obstacle like any other."""
+    from leela_docking.station import StationDatabase
+    from leela_docking.sim.lidar import LaserMount, LidarParams, LidarWorld, SimulatedLidar
+    stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
+                                                           "stations.yaml"))
+    middle = stations.get("room301_middle")
+    # Behind room301_middle (it faces +x), facing it: its back 0.28 m ahead of base_link.
+    assert middle.pose.yaw == 0.0
+    robot = Pose2D(middle.pose.x - middle.depth - 0.28, middle.pose.y, 0.0)
+    lidar = SimulatedLidar(LidarParams(), np.random.default_rng(1))
+    world = LidarWorld.from_params(LidarParams(), list(stations))
+    scan = lidar.scan(world, robot, LaserMount.planar())
+    core = LidarSafetyCore(LidarSafetyParams(), list(stations), 0.0, load_robot_geometry().radius)
+    map_T_lidar = station_pose_3d(robot.x, robot.y, robot.yaw)
+    args = (scan.ranges, scan.angle_min, scan.angle_max, scan.angle_increment, scan.range_min,
+            scan.range_max, LidarMount(), map_T_lidar)
+    assert not core.on_scan(0.0, *args).code & DOCK_ZONE           # every station masked
+    core.mask_only("room301")
+    assert core.masked_station == "room301"
+    assert core.on_scan(0.1, *args).code & DOCK_ZONE               # room301_middle ahead
+    core.mask_only("nowhere")
+    assert core.masked_station is None and not core.on_scan(0.2, *args).code & DOCK_ZONE

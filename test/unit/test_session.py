@@ -63,13 +63,13 @@ def test_stale_obstacle_code_means_both_zones_blocked():
     s = fed()
     assert s.inputs(10.0 + s.params.obstacle_max_age).obstacle == 0
     i = s.inputs(10.0 + s.params.obstacle_max_age + 0.01)
-    assert i.obstacle == 3 and "old" in i.obstacle_note
+    assert i.obstacle == 15 and "old" in i.obstacle_note
 
 
 def test_never_received_obstacle_code_means_both_zones_blocked():
     s = session()
     i = s.inputs(1.0)
-    assert i.obstacle == 3 and "no obstacle_detected" in i.obstacle_note
+    assert i.obstacle == 15 and "no obstacle_detected" in i.obstacle_note
 
 
 def test_stale_endstop_is_unknown_never_closed():
@@ -102,8 +102,8 @@ def test_stale_or_absent_battery_gives_no_current():
 
 def test_bad_obstacle_code_counts_as_both_zones_and_is_counted():
     s = fed()
-    assert "not 0..3" in s.on_obstacle(10.0, 255)
-    assert s.inputs(10.0).obstacle == 3 and s.dropped["bad_obstacle_code"] == 1
+    assert "not 0..15" in s.on_obstacle(10.0, 255)
+    assert s.inputs(10.0).obstacle == 15 and s.dropped["bad_obstacle_code"] == 1
 
 
 def test_exact_detections_update_the_tracker():
@@ -301,7 +301,7 @@ def test_a_clock_step_back_makes_every_input_stale_until_it_arrives_again():
     out = s.step(-10.0)                       # lidarSafety dead since: obstacle_detected never again
     assert s.clock_steps == 1 and "stepped back 20.000 s" in s.last_clock_step
     i = s.inputs(-10.0)
-    assert i.obstacle == 3 and i.endstop is None and math.isnan(i.charging_current)
+    assert i.obstacle == 15 and i.endstop is None and math.isnan(i.charging_current)
     assert i.last_marker_seen == -math.inf and i.odom_pose is None
     assert out.command == (0.0, 0.0) and out.result is None   # stands still, waits for odometry
     # A fresh input counts again once it arrives.
@@ -351,3 +351,19 @@ def test_camera_frames_without_markers_count_as_the_camera_delivering():
     assert s.inputs(10.0).last_camera_frame == -math.inf
     s.on_markers(10.0, 9.98, [])
     assert s.inputs(10.1).last_camera_frame == 10.0
+
+
+def test_the_localisation_gives_the_maps_station_pose_while_fresh():
+    s = fed()
+    robot_in_map = STATION.pose.compose(Pose2D(1.2, 0.1, math.pi))
+    s.on_localisation(10.0, robot_in_map)
+    mapped = s.inputs(10.2).map_station_pose
+    assert mapped.x == pytest.approx(1.2) and mapped.y == pytest.approx(0.1)
+    assert abs(mapped.yaw - math.pi) < 1e-9 or abs(mapped.yaw + math.pi) < 1e-9
+    assert s.inputs(10.0 + s.params.localisation_max_age + 0.1).map_station_pose is None   # stale
+
+
+def test_a_non_finite_localisation_is_dropped_and_counted():
+    s = fed()
+    s.on_localisation(10.0, Pose2D(math.nan, 0.0, 0.0))
+    assert s.inputs(10.0).map_station_pose is None and s.dropped["bad_localisation"] == 1

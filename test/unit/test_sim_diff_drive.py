@@ -9,6 +9,7 @@ import pytest
 from leela_docking.config import dataclass_from_params
 from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.room import Room
 from leela_docking.sim.diff_drive import (MOTOR_CHECKS, STANDING_SPEED, DiffDrive, MotorParams,
                                           check_motor_params, integrate)
 from leela_docking.sim.simulator import Simulator
@@ -40,9 +41,10 @@ def test_straight_line_matches_analytic_pose():
 
 
 def test_circle_matches_analytic_pose():
-    # v = 0.5 m/s, w = 0.5 rad/s: radius 1 m around (x0 - sin(yaw0), y0 + cos(yaw0)).
+    # v = 0.5 m/s, w = 0.5 rad/s: radius 1 m around (x0 - sin(yaw0), y0 + cos(yaw0)), in a room
+    # with space for it (the default one's wall y = 1.5 would stop it).
     start = Pose2D(0.0, 0.0, 0.0)
-    sim = Simulator([], start, IDEAL)
+    sim = Simulator([], start, IDEAL, room=Room("open", -10.0, 10.0, -10.0, 10.0))
     sim.set_command(0.5, 0.5)
     dt = math.pi / 200         # a whole number of steps per quarter turn (pi s)
     run(sim, math.pi, dt)

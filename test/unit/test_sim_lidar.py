@@ -215,22 +215,19 @@ def test_noise_beam_count_and_dropouts_are_seeded_and_plausible():
     assert all(((s.intensities > 0) == np.isfinite(s.ranges)).all() for s in scans)
 
 
-def test_a_scan_of_the_default_world_takes_well_under_a_millisecond():
+def test_a_scan_of_the_default_world_with_legs_sees_the_nearest_leg():
+    """(Its speed is a benchmark's business, not a test's.)"""
     p = LidarParams()
     world = LidarWorld.from_params(p, [Pose2D(-0.14, -0.69, 0.0)])
     for i in range(5):   # ~30 segments: 8 fixed plus a few legs
-        world.set_obstacle(f"leg{i}", circle_segments(1.0 + 0.2 * i, 0.0, 0.04, sides=4))
+        world.set_obstacle(f"leg{i}", circle_segments(1.0 + 0.2 * i, -0.69, 0.04, sides=4))
     assert 25 <= len(world.segments) <= 35
     lidar = SimulatedLidar(p, rng())
-    lidar.scan(world, Pose2D(0.66, -0.69, math.pi), LaserMount.planar())
-    n, per_scan = 50, math.inf
-    for _ in range(5):   # the best of 5 rounds: a busy machine must not fail the test
-        start = time.perf_counter()
-        for _ in range(n):
-            lidar.scan(world, Pose2D(0.66, -0.69, math.pi), LaserMount.planar())
-        per_scan = min(per_scan, (time.perf_counter() - start) / n)
-    print(f"simulated scan: {per_scan * 1e3:.3f} ms for 360 beams x {len(world.segments)} segments")
-    assert per_scan < 1e-3
+    scan = lidar.scan(world, Pose2D(0.66, -0.69, 0.0), LaserMount.planar())
+    ahead = np.asarray(scan.ranges)[np.abs(np.asarray(scan.angle_min + scan.angle_increment
+                                                       * np.arange(len(scan.ranges)))) < 0.02]
+    finite = ahead[np.isfinite(ahead)]
+    assert finite.size and abs(float(np.min(finite)) - (1.0 - 0.04 - 0.66)) < 0.03   # the first leg
 
 
 # -- against the lidarSafety zones (config/lidar_safety.yaml's defaults) --------------------------

@@ -4,11 +4,15 @@ import math
 import numpy as np
 import pytest
 
+from leela_docking.config import package_file
 from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.robot_model import load_robot_geometry
+from leela_docking.room import load_room
 from leela_docking.sim.diff_drive import MotorParams
 from leela_docking.sim.navigation_standin import (GoalDriver, NavigationParams, Phase,
-                                                  drive_command, perturbed_goal)
+                                                  drive_command, make_planner, perturbed_goal)
 from leela_docking.sim.simulator import Simulator
+from leela_docking.station import StationDatabase
 
 PARAMS = NavigationParams()
 
@@ -84,3 +88,78 @@ def test_perturbed_goal_statistics():
     assert np.std(yaw_dev) == pytest.approx(PARAMS.yaw_sigma_deg, rel=0.1)
     exact = NavigationParams(position_sigma=0.0, yaw_sigma_deg=0.0)
     assert perturbed_goal(Pose2D(1, 2, 3), exact, rng) == Pose2D(1, 2, wrap_angle(3.0))
+
+
+# -- planning round the stations' bodies ------------------------------------------------------
+STATIONS = StationDatabase.from_yaml_file(package_file("config", "stations.yaml"))
+ROOM = load_room()
+PLANNER = make_planner(STATIONS, ROOM, PARAMS)
+APPROACH = STATIONS.get("room301").approach_pose()
+QUIET = MotorParams(linear_noise=0.0, angular_noise=0.0, angular_noise_per_speed=0.0)
+
+
+def follow(goal, start, planner, rng=None, motor=QUIET, limit_s=120.0):
+    """Closed loop among the stations in the room: 10 Hz controller, 50 Hz physics. Returns the
+    driver, the simulator and the ground-truth poses of every physics step."""
+    sim = Simulator(STATIONS, start, motor, room=ROOM)
+    driver = GoalDriver(goal, PARAMS, rng, planner)
+    poses = [sim.truth]
+    for _ in range(int(limit_s * 10)):
+        command = driver.step(sim.truth)
+        sim.set_command(command.v, command.w)
+        if command.done or driver.aborted:
+            break
+        for _ in range(5):
+            sim.step(0.02)
+            poses.append(sim.truth)
+    for _ in range(50):
+        sim.step(0.02)
+        poses.append(sim.truth)
+    return driver, sim, poses
+
+
+def footprint_gap(station, pose):
+    """Least gap (m) between the robot's footprint at ``pose`` and the station's body box (< 0:
+    they overlap)."""
+    from leela_docking.sim.world import box_at, penetration
+    robot = box_at(pose, load_robot_geometry().footprint)
+    return -penetration(robot, box_at(station.pose, station.body()))
+
+
+@pytest.mark.parametrize("x", [1.9, 2.1, 2.4])
+def test_it_drives_round_room301_middle_to_room301s_approach_point(x):
+    start = Pose2D(x, -0.69, math.pi)
+    middle = STATIONS.get("room301_middle")
+    assert footprint_gap(middle, start) > 0.0
+    driver, sim, poses = follow(APPROACH, start, PLANNER)
+    assert driver.done and len(driver.waypoints) > 1
+    assert sim.truth.distance_to(APPROACH.x, APPROACH.y) < PARAMS.xy_tolerance + 0.02
+    assert abs(wrap_angle(sim.truth.yaw - APPROACH.yaw)) < PARAMS.yaw_tolerance + 0.03
+    # Round it, not through it: the body never touched, nothing hit; once away from the start
+    # (where it turns 6 cm or more off the face) the body stays about the clearance away.
+    assert min(footprint_gap(middle, p) for p in poses) > 0.005
+    away = [p for p in poses if p.distance_to(start.x, start.y) > 0.25]
+    assert min(footprint_gap(middle, p) for p in away) > PARAMS.clearance - 0.02
+    assert sim.collisions == 0
+    # Without the planner it drives straight at the station, whose face stops it.
+    driver, sim, poses = follow(APPROACH, start, None, limit_s=20.0)
+    assert not driver.done and sim.truth.x > middle.pose.x
+
+
+def test_a_clear_straight_line_drives_exactly_as_without_a_planner():
+    start = ROOM.far_points_of("room301")[0]
+    runs = [follow(APPROACH, start, planner, np.random.default_rng(5), MotorParams())
+            for planner in (None, PLANNER)]
+    assert runs[1][0].waypoints == [runs[1][0].aim]
+    assert runs[0][2] == runs[1][2]          # every pose of the way the same
+    assert runs[0][0].aim == runs[1][0].aim
+
+
+def test_a_goal_without_a_path_aborts_with_move_bases_message():
+    inside = STATIONS.get("room301_middle").pose.compose(Pose2D(-0.1, 0.0, 0.0))
+    driver = GoalDriver(inside, PARAMS, None, PLANNER)
+    command = driver.step(Pose2D(2.5, 0.5, 0.0))
+    assert driver.aborted and not driver.done
+    assert (command.v, command.w, command.done) == (0.0, 0.0, False)
+    assert "no valid plan" in driver.message and "room301_middle" in driver.message
+    assert driver.step(Pose2D(2.5, 0.5, 0.0)).phase == Phase.ABORTED     # it stays aborted

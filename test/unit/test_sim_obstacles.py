@@ -172,3 +172,49 @@ def test_a_robots_body_cannot_be_deleted(fleet):
     with pytest.raises(ValueError, match="obstacle robot/b: obstacle name 'robot/b'"):
         apply_marker(fleet, box(DELETE, ns="robot", id="b"), "map", FRAMES)
     assert ROBOT_PREFIX + "b" in fleet.robots["a"].lidar_world.dynamic
+
+
+# -- what the cameras see: simulator/bodies -----------------------------------------------------
+def test_the_cameras_see_a_marker_as_a_body_with_its_height():
+    from leela_docking.sim.obstacles import DEFAULT_HEIGHT, marker_prisms
+    cube, = marker_prisms(box(scale_z=0.5), Pose2D(1.0, 0.2, 0.0))
+    assert (cube.z_min, cube.z_max) == (0.0, 0.5)
+    assert np.allclose(sorted(map(tuple, cube.polygon)), [(0.9, 0.15), (0.9, 0.25), (1.1, 0.15), (1.1, 0.25)])
+    leg, = marker_prisms(ObstacleMarker("leg", 0, ADD, "", CYLINDER, Pose2D(), 0.12), Pose2D(2.0, 1.0, 0.0))
+    assert leg.z_max == DEFAULT_HEIGHT and np.allclose(leg.polygon.mean(axis=0), (2.0, 1.0))
+    wall = marker_prisms(ObstacleMarker("wall", 0, ADD, "", LINE_STRIP, Pose2D(), points=[(0, 0), (1, 0), (1, 1)],
+                                        scale_z=2.0), Pose2D())
+    assert len(wall) == 2 and all(w.z_max == 2.0 for w in wall)
+    with pytest.raises(ValueError):
+        marker_prisms(ObstacleMarker("s", 0, ADD, "", SPHERE, Pose2D(), 0.1, 0.1), Pose2D())
+
+
+def test_body_prisms_leave_out_the_cameras_own_robot():
+    from leela_docking.sim.obstacles import body_prisms, robot_marker
+    footprint = (-0.18, 0.18, -0.14, 0.14)
+    markers = [robot_marker("leela1/base_link", Pose2D(0.5, 0.8, 0.0), footprint, 0.19),
+               robot_marker("/leela2/base_link", Pose2D(1.5, 0.8, math.pi / 2), footprint, 0.19),
+               box(frame="", scale_z=0.4), ObstacleMarker("s", 0, ADD, "", SPHERE, Pose2D(), 0.1, 0.1)]
+    bodies = body_prisms(markers, "leela1/base_link")
+    assert sorted(bodies) == ["box/1", "robot/leela2/base_link/0"]
+    other, = bodies["robot/leela2/base_link/0"]
+    assert other.z_max == 0.19
+    assert np.allclose(sorted(map(tuple, np.round(other.polygon, 9))),
+                       [(1.36, 0.62), (1.36, 0.98), (1.64, 0.62), (1.64, 0.98)])
+    assert sorted(body_prisms(markers, "")) == ["box/1", "robot/leela1/base_link/0", "robot/leela2/base_link/0"]
+
+
+def test_track_marker_keeps_the_obstacles_placed_in_the_map():
+    from leela_docking.sim.obstacles import track_marker
+    placed = {}
+    base = {"leela1/base_link": Pose2D(1.0, 0.0, math.pi / 2)}
+    track_marker(placed, box(frame="leela1/base_link", pose=Pose2D(0.5, 0.0, 0.0)), "map", base)
+    track_marker(placed, box(id=2), "map", base)
+    track_marker(placed, box(id=3, frame="elsewhere"), "map", base)            # refused: not kept
+    track_marker(placed, ObstacleMarker("s", 0, ADD, "", SPHERE, Pose2D(), 0.1, 0.1), "map", base)
+    assert sorted(placed) == ["box/1", "box/2"]
+    assert placed["box/1"].frame_id == "" and np.allclose(placed["box/1"].pose[:2], (1.0, 0.5))
+    track_marker(placed, box(action=DELETE, id=2), "map", base)
+    assert sorted(placed) == ["box/1"]
+    track_marker(placed, box(action=DELETEALL), "map", base)
+    assert placed == {}

@@ -337,6 +337,59 @@ def test_what_the_face_hides_is_skipped_not_changed(webcam):
     assert fast.warp.opaque_box(camera_at(2.0).inverse(), fast.faces[0], (0, 0, 1280, 720), 3) is None
 
 
+def test_a_body_shows_the_surfaces_turned_to_the_camera():
+    from leela_docking.sim.occlusion import station_prism
+    from leela_docking.sim.render.bodies import TOP_SHADE, surfaces
+    body = station_prism(STATION)
+    x, y = STATION.pose.transform_point(0.8, 0.0)
+    front, = surfaces(body, np.array([x, y, 0.17]))              # the face only, its shade
+    assert np.allclose(front[0][:, 0], STATION.pose.x) and front[1] == 1.0
+    x, y = STATION.pose.transform_point(0.8, 0.5)
+    assert sorted(s for _, s in surfaces(body, np.array([x, y, 0.5]))) == [0.75, 1.0, TOP_SHADE]
+    x, y = STATION.pose.transform_point(-0.5, 0.0)               # from behind: the back
+    back, = surfaces(body, np.array([x, y, 0.17]))
+    assert np.allclose(back[0][:, 0], STATION.pose.x - STATION.depth)
+
+
+def bodies_near_and_far():
+    """Bodies in front of the station for poses_near_and_far: a person's leg, a robot, a low box."""
+    from leela_docking.sim.occlusion import box_prism, cylinder_prism
+    return [[cylinder_prism(*STATION.pose.transform_point(0.8, 0.05), 0.06, 0.85)],
+            [box_prism(STATION.pose.compose(Pose2D(0.5, 0.12, 0.4)), -0.18, 0.18, -0.14, 0.14, 0.02, 0.19)],
+            [cylinder_prism(*STATION.pose.transform_point(0.3, -0.08), 0.05, 1.7)],
+            [box_prism(STATION.pose, 0.05, 0.2, -0.3, 0.0, 0.0, 0.08)],
+            [cylinder_prism(*STATION.pose.transform_point(0.1, 0.02), 0.02, 0.5)],
+            [cylinder_prism(*STATION.pose.transform_point(0.06, -0.01), 0.015, 0.5)]]
+
+
+@pytest.mark.parametrize("gray", [False, True])
+def test_bodies_in_front_are_painted_over_the_face_the_same_in_a_region_and_when_hiding(webcam, gray):
+    """Bodies before the face (a leg, a robot, a box): a region's pixels are the whole frame's,
+    the frame with what the face hides skipped is the one without skipping, and the bodies
+    change the frame where they stand."""
+    whole, part, slow = (CameraRenderer(webcam, [STATION]) for _ in range(3))
+    slow.skip_hidden = False
+    regions = [(500, 250, 800, 470), (-20, 300, 700, 900), (1000, -5, 1400, 420), (0, 0, 1280, 720),
+               (600, 300, 700, 400), (300, 100, 1100, 600)]
+    for (pose, previous), (x0, y0, x1, y1), bodies in zip(poses_near_and_far(), regions, bodies_near_and_far()):
+        full = whole.render(pose, previous, gray=gray, bodies=bodies)
+        assert np.array_equal(full, slow.render(pose, previous, gray=gray, bodies=bodies))
+        crop = part.render(pose, previous, gray=gray, region=(x0, y0, x1, y1), bodies=bodies)
+        x0, y0, x1, y1 = max(0, x0), max(0, y0), min(1280, x1), min(720, y1)
+        assert np.array_equal(crop[y0:y1, x0:x1], full[y0:y1, x0:x1]), (x0, y0, x1, y1)
+        # Against the frame without the body, with the same noise draw (fresh renderers):
+        plain = CameraRenderer(webcam, [STATION]).render(pose, previous, gray=gray)
+        full = CameraRenderer(webcam, [STATION]).render(pose, previous, gray=gray, bodies=bodies)
+        box = whole.bodies.image_box(pose.inverse(), bodies[0], 12)     # grown by the blur
+        assert box is not None
+        difference = np.abs(full.astype(int) - plain.astype(int))
+        changed = np.argwhere((difference if gray else difference.max(axis=-1)) > 30)
+        assert len(changed) > 200
+        # Where the frame changed: the body's box.
+        assert np.all((changed[:, 1] >= box[0]) & (changed[:, 1] < box[2]) & (changed[:, 0] >= box[1])
+                      & (changed[:, 0] < box[3]))
+
+
 def test_gray_rendering_is_the_grey_of_the_bgr_frame(webcam):
     """render(gray=True) = cv2.COLOR_BGR2GRAY of the BGR frame up to rounding; with noise, the
     noise that survives the conversion of independent per-channel noise."""

@@ -189,6 +189,75 @@ def test_from_package_is_the_ros_simulations_camera_for_the_lockstep_world():
     assert all(sorted(i for i, _ in f) == sorted(STATION.marker_ids) for f in first)
 
 
+def facing(distance, lateral=0.0) -> Pose2D:
+    """The robot ``distance`` m out on room301's normal, ``lateral`` m to its side, turned to
+    its centre marker."""
+    p = STATION.pose.compose(Pose2D(distance, lateral, 0.0))
+    return Pose2D(p.x, p.y, math.atan2(STATION.pose.y - p.y, STATION.pose.x - p.x))
+
+
+def detected(cam, pose, bodies=(), frames=3):
+    """The marker ids the detector publishes in each of ``frames`` frames from ``pose``
+    (standing still), with ``bodies`` in the camera's world."""
+    cam.reset(np.random.default_rng(12))
+    cam.occluders.set("bodies", bodies)
+    try:
+        return [sorted(i for i, _ in cam.observe(camera_of_robot(pose), None, 0.0, k / RATE)) for k in range(frames)]
+    finally:
+        cam.occluders.remove("bodies")
+
+
+def test_room301_behind_room301_middle_is_not_detected_beside_it_and_alone_it_is(cameras):
+    """The real detector on rendered frames 2.2 m out from room301: room301_middle's body (its
+    side and top, painted over room301's face) hides all of room301's markers; with the line of
+    sight beside the body, and with room301 alone in the room, the detector finds them."""
+    from leela_docking.station import StationDatabase as Database
+    behind = facing(2.2, 0.1)
+    for mode in ("fast", "bgr"):
+        assert not set().union(*detected(cameras[mode], behind)) & set(STATION.marker_ids), mode
+    alone = RenderedCamera(Database([STATION]), INFO, rng=np.random.default_rng(1), mode="gray")
+    # 2 m from the markers, near the detector's range: a frame may miss one (none is hidden);
+    # once it tracks them, all three.
+    for found in (detected(alone, behind, frames=5), detected(cameras["fast"], facing(2.0, -0.3), frames=5)):
+        assert found[-1] == sorted(STATION.marker_ids), found
+
+
+def test_a_person_or_a_robot_in_the_line_of_sight_hides_the_markers_in_the_image(cameras):
+    from leela_docking.sim.fleet import body_at
+    from leela_docking.sim.occlusion import box_prism, person_prisms, robot_prism
+    cam, pose = cameras["fast"], STATION.approach_pose()
+    person = person_prisms(STATION.pose.compose(Pose2D(0.45, 0.0, math.pi / 2)))
+    assert detected(cam, pose, person) == [[]] * 3
+    aside = person_prisms(STATION.pose.compose(Pose2D(0.45, 0.45, math.pi / 2)))
+    assert detected(cam, pose, aside) == [sorted(STATION.marker_ids)] * 3
+    robot = [robot_prism(body_at(STATION.pose.compose(Pose2D(0.45, 0.0, 0.3)), (-0.18, 0.18, -0.14, 0.14)), 0.19)]
+    assert detected(cam, pose, robot) == [[]] * 3
+    low = [box_prism(STATION.pose, 0.3, 0.5, -0.3, 0.3, 0.0, 0.10)]      # below the line of sight
+    assert detected(cam, pose, low) == [sorted(STATION.marker_ids)] * 3
+
+
+def test_a_person_crossing_fast_detects_as_whole_frames(cameras):
+    """A person walking across the line of sight: "fast" (the region, or no frame at
+    all) publishes what "gray" (whole frames) does, frame by frame, and loses the markers while
+    the legs pass."""
+    from leela_docking.sim.occlusion import person_prisms
+    fast, gray = cameras["fast"], cameras["gray"]
+    for cam in (fast, gray):
+        cam.reset(np.random.default_rng(13))
+    lost = 0
+    for k, (pose, previous, stamp) in enumerate(approach(frames=16, end=0.7)):
+        at = STATION.pose.compose(Pose2D(0.3, -0.4 + 0.05 * k, math.pi / 2))     # 0.7 m/s across
+        out = []
+        for cam in (fast, gray):
+            cam.occluders.set("person", person_prisms(at))
+            out.append([(i, t.translation.tolist()) for i, t in cam.observe(pose, previous, 0.0, stamp)])
+        assert out[0] == out[1], k
+        lost += len(out[0]) < 3
+    for cam in (fast, gray):
+        cam.occluders.clear()
+    assert lost >= 3 and len(out[0]) == 3
+
+
 def test_a_bad_mode_is_named():
     with pytest.raises(ValueError, match="mode"):
         RenderedCamera([STATION], INFO, mode="colour")

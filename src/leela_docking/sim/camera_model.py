@@ -12,6 +12,8 @@ A marker is seen when (all checks, each a parameter):
 - the angle between its normal and the ray to the camera is <= ``max_view_angle_deg``,
 - all four corners (``require_all_corners``, the strict default: Alvar needs the whole border) or
   its centre are inside the horizontal x vertical field of view,
+- no body hides any of those corners (or the centre): another station's body, or the
+  ``occluders`` the caller passes (other robots, a person; ``occlusion``), as vertical prisms,
 - it survives a random dropout, raised while the camera turns faster than ``blur_angular_speed``
   (Fig 6.10: detection degrades above 0.15 rad/s).
 """
@@ -27,6 +29,7 @@ from ..config import in_range, non_negative, positive, probability
 from ..geometry import Transform3D
 from ..safety import station_pose_3d
 from ..station import PerStation, Station, StationMarker
+from .occlusion import scene_of
 
 # Thesis Table 6.3 (Alvar): marker side (m) -> detection range d_min, d_max (m).
 DETECTION_RANGE_TABLE: Tuple[Tuple[float, float, float], ...] = (
@@ -181,18 +184,24 @@ def mount_error(params, rng: np.random.Generator) -> Transform3D:
 
 def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, params: CameraParams,
                     rng: Optional[np.random.Generator] = None,
-                    camera_angular_speed: float = 0.0) -> List[MarkerObservation]:
+                    camera_angular_speed: float = 0.0, occluders=None) -> List[MarkerObservation]:
     """Every marker of ``stations`` the detector reports from ``map_T_camera`` (optical frame),
     noisy; ``rng`` None means no noise and no dropout. ``camera_angular_speed`` (rad/s) raises
-    the dropout above ``params.blur_angular_speed``.
+    the dropout above ``params.blur_angular_speed``. ``occluders``: bodies besides the stations'
+    that hide markers (an ``occlusion.Occluders`` or a sequence of ``occlusion.Prism``; the
+    other robots, a person), in the map.
 
     A marker is visible when its centre is in front of the camera within Table 6.3's range for
     its size (times ``range_scale``), its normal is within ``max_view_angle_deg`` of the ray to
-    the camera, and its corners (``require_all_corners``) or its centre lie inside the field of
-    view. Plain float arithmetic (a frame is a few markers); the random draws (dropout, then
-    noise) follow the markers' order."""
+    the camera, its corners (``require_all_corners``) or its centre lie inside the field of view
+    and no body (every station's but its own, and ``occluders``) stands between the camera and
+    any of them (``occlusion.PrismSet.blocked``). Plain float arithmetic (a frame is a few
+    markers), one vectorised occlusion test; the random draws (dropout, then noise) follow the
+    markers' order."""
     if isinstance(stations, Station):
         stations = (stations,)
+    elif not isinstance(stations, tuple):
+        stations = tuple(stations)
     camera_T_map = map_T_camera.inverse()
     R, t = camera_T_map.rotation, camera_T_map.translation
     dropout = params.dropout + params.blur_dropout_per_rad_s * max(
@@ -203,7 +212,8 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
     t0, t1, t2 = t.tolist()
     range_scale = params.range_scale
-    seen = []
+    all_corners = params.require_all_corners
+    candidates = []              # (marker id, camera_R_marker, position in the camera, corners in the map, station name)
     for station in stations:
         g = _station_geometry(station)
         for i, (cx, cy, cz) in enumerate(g.centre_list):
@@ -223,22 +233,48 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
                 continue
             rotation = R @ g.rotations[i]                                 # camera_R_marker
             (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation.tolist()
-            corners = g.corner_list if params.require_all_corners else ((0.0, 0.0),)
+            corners = g.corner_list if all_corners else ((0.0, 0.0),)
             inside = True
             for u, v in corners:         # marker-frame (u, v, 0) -> camera frame
                 px, py, pz = x + m00 * u + m01 * v, y + m10 * u + m11 * v, z + m20 * u + m21 * v
                 if pz <= 0.0 or abs(px) > tan_h * pz or abs(py) > tan_v * pz:
                     inside = False
                     break
-            if not inside:
-                continue
-            true_pose = Transform3D(rotation, np.array([x, y, z]))
-            if rng is None:
-                seen.append(MarkerObservation(g.ids[i], true_pose))
-                continue
-            if rng.random() < dropout:
-                continue
-            seen.append(MarkerObservation(g.ids[i], add_noise(true_pose, params, rng)))
+            if inside:
+                candidates.append((g.ids[i], rotation, (x, y, z),
+                                   g.corner_points[i] if all_corners else g.centres[i:i + 1], station.name))
+    if not candidates:
+        return []
+    # Bodies between the camera and a marker's corners (or centre) hide it: first whether any
+    # body (but the markers' own station's) meets the box around the camera and the markers.
+    scene = scene_of(stations, occluders)
+    origin = map_T_camera.translation.tolist()
+    lo, hi = list(origin), list(origin)
+    names = {c[4] for c in candidates}
+    for station in stations:
+        if station.name in names:
+            g = _station_geometry(station)
+            lo = [min(a, b) for a, b in zip(lo, g.corner_lo)]
+            hi = [max(a, b) for a, b in zip(hi, g.corner_hi)]
+    hidden = (False,) * len(candidates)
+    single = next(iter(names)) if len(names) == 1 else ""
+    if scene.may_block(lo, hi, single):
+        per = len(candidates[0][3])
+        points = np.concatenate([c[3] for c in candidates]) if len(candidates) > 1 else candidates[0][3]
+        blocked = scene.blocked(origin, points, single or [c[4] for c in candidates for _ in range(per)])
+        if blocked.any():
+            hidden = blocked.reshape(-1, per).any(axis=1).tolist()
+    seen = []
+    for (marker_id, rotation, position, _points, _name), is_hidden in zip(candidates, hidden):
+        if is_hidden:
+            continue
+        true_pose = Transform3D(rotation, np.array(position))
+        if rng is None:
+            seen.append(MarkerObservation(marker_id, true_pose))
+            continue
+        if rng.random() < dropout:
+            continue
+        seen.append(MarkerObservation(marker_id, add_noise(true_pose, params, rng)))
     return seen
 
 
@@ -248,6 +284,10 @@ class _StationGeometry(NamedTuple):
     normal_list: tuple         # (x, y, z) of each marker's normal (its z axis) in the map
     rotations: np.ndarray      # (M, 3, 3) map_R_marker
     corner_list: tuple         # (u, v) of the four corners in the marker frame
+    centres: np.ndarray        # (M, 3) the marker centres in the map
+    corner_points: np.ndarray  # (M, 4, 3) their corners in the map
+    corner_lo: tuple           # (x, y, z) the least of all the corners' coordinates
+    corner_hi: tuple           # (x, y, z) the greatest
     d_min: float
     d_max: float
 
@@ -267,10 +307,15 @@ def _geometry_of(station: Station) -> _StationGeometry:
         half = station.marker_size / 2.0
         corners = tuple((sx * half, sy * half) for sx in (-1, 1) for sy in (-1, 1))
         d_min, d_max = detection_range(station.marker_size)
+        uv = np.array([(u, v, 0.0) for u, v in corners])
+        corner_points = np.array([p.translation + uv @ p.rotation.T for p in poses]).reshape(-1, 4, 3)
         g = _GEOMETRY[key] = _StationGeometry(
             tuple(m.id for m in station.markers), tuple(tuple(p.translation.tolist()) for p in poses),
             tuple(tuple(p.rotation[:, 2].tolist()) for p in poses),
-            np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners, d_min, d_max)
+            np.array([p.rotation for p in poses]).reshape(-1, 3, 3), corners,
+            np.array([p.translation for p in poses]).reshape(-1, 3), corner_points,
+            tuple(corner_points.reshape(-1, 3).min(axis=0).tolist()),
+            tuple(corner_points.reshape(-1, 3).max(axis=0).tolist()), d_min, d_max)
     return g
 
 

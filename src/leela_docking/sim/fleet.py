@@ -22,6 +22,8 @@ battery), all among the same stations in the same room. What it adds is between 
   The bodies are run-time obstacles named ``ROBOT_PREFIX + name`` in each robot's
   ``LidarWorld``; the names are reserved (``set_obstacle`` refuses them, ``clear_obstacles``
   keeps them).
+- **cameras**: ``camera_bodies`` gives a robot's camera the other robots' bodies (their footprint
+  boxes at their ground truth, the robot's height), which hide the markers behind them.
 
 Seeds: robot ``i`` gets the seed ``robot_seed(seed, i)``: robot 0 ``seed`` itself, so it draws
 exactly what a lone ``Simulator(seed=seed)`` would: the same wheel gains, motor and lidar noise,
@@ -48,6 +50,7 @@ from ..station import Station
 from .battery import BatteryParams
 from .diff_drive import MotorParams
 from .lidar import LaserMount, LidarParams, LidarScan, box_segments
+from .occlusion import Prism, robot_prism
 from .simulator import Simulator
 from .world import WorldParams
 
@@ -139,7 +142,8 @@ class Fleet:
         self.stations = tuple(stations)
         self.geometry = geometry if geometry is not None else load_robot_geometry()
         self.room = room if room is not None else load_room()
-        world = world if world is not None else WorldParams(robot_connector_x=self.geometry.connector_x)
+        world = world if world is not None else WorldParams(robot_connector_x=self.geometry.connector_x,
+                                                            robot_footprint=self.geometry.footprint)
         self._names: List[str] = list(robots)
         self._index = {name: i for i, name in enumerate(self._names)}
         poses = [Pose2D(*robots[name]) for name in self._names]
@@ -251,6 +255,13 @@ class Fleet:
                 contacts[pair] = gap
         now = self.time
         self.collision_log.extend(Collision(now, a, b) for a, b in sorted(new))
+
+    def camera_bodies(self, name: str) -> List[Prism]:
+        """The other robots' bodies as robot ``name``'s camera sees them: their footprint boxes
+        at their ground truth, from the floor to the robot's height (``occlusion.robot_prism``;
+        for ``observe_markers``' or the renderer's occluders)."""
+        index = self._index[name]
+        return [robot_prism(body, self.geometry.height) for j, body in enumerate(self._bodies()) if j != index]
 
     # -- the lidars ---------------------------------------------------------------------------
     def _draw_bodies(self, index: int) -> None:

@@ -55,7 +55,8 @@ class LidarParams:
     # room's walls (config/rooms.yaml), one box per station (its body in config/stations.yaml,
     # face_width x depth; the front side = the marker face) and the obstacles below or on
     # /simulator/obstacles (visualization_msgs/Marker, at run time). The robot's body is below the
-    # scan plane and not in the world. Nothing here stops the robot: it is sensed only.
+    # scan plane and not in the world. The obstacles are sensed only: they do not stop the robot
+    # (the walls and the stations' bodies do: world).
     beams_min: int = 355                # 1, fewest beams of a scan (the A1: about 360 a turn)
     beams_max: int = 362                # 1, most beams of a scan (drawn uniformly per scan)
     angle_jitter_deg: float = 0.1       # deg, sigma of each beam's true angle off its nominal one

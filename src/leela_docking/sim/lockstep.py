@@ -21,7 +21,8 @@ and nothing reads a wall clock, so a run is a pure function of its configuration
 
 Faults (``FaultParams``) are injected where the real ones arise: camera frames dropped or
 delivered empty (blackouts), false endstop pulses, lidar silence, a person crossing in front of
-the robot (in the lidar's world), move_base failures.
+the robot (in the lidar's world, and with its height in the camera's: ``set_obstacle``; it hides
+the markers behind it, as every station's body does), move_base failures.
 """
 from __future__ import annotations
 
@@ -35,13 +36,14 @@ import numpy as np
 from ..docking import DockingOutput
 from ..errors import DockingCommand, DockingResult, DockingState
 from ..geometry import Pose2D, Transform3D, wrap_angle
-from ..safety import BOTH_ZONES, LidarMount, LidarSafetyCore, station_pose_3d
+from ..safety import LidarMount, LidarSafetyCore, station_pose_3d
 from ..session import DockingSession, MarkerDetection
 from ..station import Station
 from ..watchdog import CommandWatchdog, WatchdogParams
 from .camera_model import CameraParams, observe_markers
 from .lidar import LaserMount, circle_segments
-from .navigation_standin import GoalDriver, NavigationParams
+from .navigation_standin import GoalDriver, NavigationParams, make_planner
+from .occlusion import Occluders, Prism, person_prisms
 from .simulator import Simulator
 from .world import connector_alignment
 
@@ -98,9 +100,16 @@ class CameraSource:
 
     ``map_T_camera`` is the true optical frame in the map at the frame's stamp,
     ``previous_map_T_camera`` one exposure earlier (for motion blur; None unless
-    ``uses_previous_frame``), ``angular_speed`` the camera's yaw rate (rad/s)."""
+    ``uses_previous_frame``), ``angular_speed`` the camera's yaw rate (rad/s). Every station's
+    body hides the markers behind it; ``occluders`` holds the other bodies that do (a person,
+    other robots), which the world updates (``LockstepWorld`` hands the camera its own)."""
 
     uses_previous_frame = False
+    occluders: Occluders
+
+    def set_occluders(self, occluders: Occluders) -> None:
+        """Read the bodies besides the stations' from ``occluders`` (shared; its owner changes it)."""
+        self.occluders = occluders
 
     def observe(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D],
                 angular_speed: float, stamp: float) -> List[Tuple[int, Transform3D]]:
@@ -113,14 +122,17 @@ class CameraSource:
 class FakeCamera(CameraSource):
     """fake_marker's detection model (``camera_model.observe_markers``), as the node runs it."""
 
-    def __init__(self, stations: Sequence[Station], params: CameraParams, rng: np.random.Generator):
+    def __init__(self, stations: Sequence[Station], params: CameraParams, rng: np.random.Generator,
+                 occluders: Optional[Occluders] = None):
         self.stations = tuple(stations)
         self.params = params
         self.rng = rng
+        self.occluders = occluders if occluders is not None else Occluders()
 
     def observe(self, map_T_camera, previous_map_T_camera, angular_speed, stamp):
         return [(o.marker_id, o.camera_T_marker)
-                for o in observe_markers(self.stations, map_T_camera, self.params, self.rng, angular_speed)]
+                for o in observe_markers(self.stations, map_T_camera, self.params, self.rng, angular_speed,
+                                         self.occluders)]
 
 
 class _Episodes:
@@ -182,6 +194,9 @@ class LockstepWorld:
         self.sim = simulator
         self.session = session
         self.camera = camera
+        # The run-time bodies the camera sees (the lidar world's obstacles with a height).
+        self.occluders = Occluders()
+        camera.set_occluders(self.occluders)
         self.base_T_camera = base_T_camera
         self.true_base_T_camera = base_T_camera.compose(camera_mount_error)
         self.laser_mount = LaserMount.from_transform(laser_mount)
@@ -194,6 +209,7 @@ class LockstepWorld:
         zones = (safety.p.dock_zone(), safety.p.undock_zone())
         self.scan_horizon = max(math.hypot(max(z[0], z[2]), z[1]) for z in zones) + 0.1
         self.navigation = navigation
+        self.planner = make_planner(simulator.stations, simulator.room, navigation)
         self.timing = timing
         self.faults = faults
         self.rng = rng
@@ -218,6 +234,8 @@ class LockstepWorld:
         self._driver: Optional[GoalDriver] = None      # the move_base stand-in's goal, if any
         self._docking = False                          # a docking goal owns the mux
         self.last_output: Optional[DockingOutput] = None
+        # The localisation's error (map_T_base estimated = truth o error), None: not localised.
+        self.localisation_error: Optional[Pose2D] = None
         self.path: List[List[float]] = []
         self._path_next = math.inf
         self._crossing: Optional[Tuple[float, Pose2D, float]] = None  # (start, origin, direction)
@@ -230,7 +248,7 @@ class LockstepWorld:
     def fault_counts(self) -> dict:
         """How often each fault struck so far."""
         return dict(self.counts, blackouts=self.blackout.count, endstop_pulses=self.endstop_pulse.count,
-                    lidar_silences=self.lidar_silence.count)
+                    lidar_silences=self.lidar_silence.count, collisions=self.sim.collisions)
 
     @property
     def now(self) -> float:
@@ -285,6 +303,8 @@ class LockstepWorld:
         if self.odom_clock.due(now):
             stamp, pose = now, self.sim.odom
             self._deliver_later(t.odom_latency, lambda: session.on_odometry(stamp, pose))
+            if self.localisation_error is not None:   # amcl's map -> base_link, off by its error
+                session.on_localisation(now, truth.compose(self.localisation_error))
         if self.camera_clock.due(now):
             self._camera_frame(now, dt, truth)
         if self.scan_clock.due(now):
@@ -342,10 +362,10 @@ class LockstepWorld:
                 if verdict.code is not None:
                     self.session.on_obstacle(self.now, verdict.code)
             self._deliver_later(t.scan_latency, deliver)
-        # lidarSafety's silence timer (at the scan rate here): 3 while no usable scan arrived
+        # lidarSafety's silence timer (at the scan rate here): 7 while no usable scan arrived
         # for scan_timeout.
         if self.safety.silent(now):
-            self.session.on_obstacle(now, BOTH_ZONES)
+            self.session.on_obstacle(now, self.safety.unknown_code)
 
     # -- a person crossing the path -------------------------------------------------------------
     def _start_crossing(self) -> None:
@@ -361,14 +381,27 @@ class LockstepWorld:
         start, origin, speed = self._crossing
         walked = speed * (now - start)
         if walked > 2.0:
-            self.sim.lidar_world.remove_obstacle("person")
+            self.remove_obstacle("person")
             self._crossing = None
             return
         at = origin.compose(Pose2D(walked, 0.0, 0.0))
-        # Two legs, 0.25 m apart across the walking direction, 0.06 m in radius.
+        # Two legs, 0.25 m apart across the walking direction, 0.06 m in radius (the lidar's
+        # plane cuts the legs); the camera sees them and the torso above (1.7 m tall).
         legs = [circle_segments(*at.compose(Pose2D(0.0, s * 0.125, 0.0)).transform_point(0.0, 0.0), 0.06)
                 for s in (-1, 1)]
-        self.sim.lidar_world.set_obstacle("person", np.vstack(legs))
+        self.set_obstacle("person", np.vstack(legs), person_prisms(at))
+
+    # -- run-time obstacles -------------------------------------------------------------------
+    def set_obstacle(self, name: str, segments: np.ndarray, prisms: Sequence[Prism] = ()) -> None:
+        """Add (or replace) the run-time obstacle ``name``: ``segments`` (k, 4, map, m) in the
+        lidar's world, ``prisms`` (its body with heights) in the camera's."""
+        self.sim.lidar_world.set_obstacle(name, segments)
+        self.occluders.set(name, prisms)
+
+    def remove_obstacle(self, name: str) -> bool:
+        """Remove the run-time obstacle ``name`` from the lidar's and the camera's worlds."""
+        self.occluders.remove(name)
+        return self.sim.lidar_world.remove_obstacle(name)
 
     # -- goals -------------------------------------------------------------------------------
     def stand(self, duration: float) -> None:
@@ -384,9 +417,12 @@ class LockstepWorld:
             self.counts["navigation_failures"] += 1
             self.stand(1.0)
             return GoalOutcome(False, None, "move_base aborted the goal (injected failure)", "move_base", 1.0)
-        self._driver = GoalDriver(goal, self.navigation, rng)
+        self._driver = GoalDriver(goal, self.navigation, rng, self.planner)
         try:
             while not self._driver.done:
+                if self._driver.aborted:       # no path: move_base's "no valid plan"
+                    return GoalOutcome(False, None, f"move_base: {self._driver.message}", "move_base",
+                                       self.now - start)
                 if self.now - start > time_limit:
                     return GoalOutcome(False, None, f"move_base: goal not reached in {time_limit:g} s",
                                        "move_base", self.now - start)
@@ -406,6 +442,7 @@ class LockstepWorld:
                 and self.rng.random() < self.faults.crossing_probability:
             crossing_at = start + float(self.rng.uniform(2.0, 15.0))
         self.session.start(command, self.now)
+        self.safety.mask_only(self.session.station.name)   # as leela_docking_core tells lidarSafety
         self._docking = True
         state = DockingState.IDLE
         try:

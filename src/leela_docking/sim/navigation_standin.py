@@ -1,21 +1,29 @@
 """A stand-in for move_base (not packaged here): drive to a goal pose with move_base's
 imprecision (thesis 7.3.3: 5-10 cm and < 5 deg from the approach point).
 
-The controller turns in place toward the goal, drives to it with a P controller on the heading,
-then turns to the goal yaw. It aims at the goal plus a random offset (``perturbed_goal``) and stops
-within the xy and yaw tolerances, so arrivals scatter around the goal like the real planner's.
+With a planner (``path_planner.PathPlanner``, built by ``make_planner``) the driver plans at its
+first step, from the robot's pose, the path round the stations' bodies inside the walls; without
+one, or where the straight line is clear, the path is that line. It follows the path's waypoints
+one after another: it turns in place toward the next, drives to it with a P controller on the
+heading, and at the last one turns to the goal yaw. At the last waypoint it aims at the goal plus
+a random offset (``perturbed_goal``) and stops within the xy and yaw tolerances, so arrivals
+scatter around the goal like the real planner's. No path: the goal aborts (``aborted``,
+``message``), as move_base's "no valid plan".
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import NamedTuple, Optional
+from typing import Iterable, List, NamedTuple, Optional
 
 import numpy as np
 
 from ..config import non_negative, positive
 from ..geometry import Pose2D, wrap_angle
+from ..room import Room
+from ..station import Station
+from .path_planner import NoPath, PathPlanner
 
 
 @dataclass
@@ -37,13 +45,16 @@ class NavigationParams:
     # Aim offset like move_base's imprecision (thesis 7.3.3: 5-10 cm, < 5 deg).
     position_sigma: float = 0.04        # m, sigma of the aim offset per axis
     yaw_sigma_deg: float = 2.0          # deg, sigma of the aim offset in yaw
+    clearance: float = 0.05             # m, kept between the robot's turning circle (the URDF
+                                        #   footprint's farthest corner) and the stations' bodies
+                                        #   and the walls, planning round them
 
 
 NAVIGATION_CHECKS = {
     "max_linear_speed": positive, "min_linear_speed": positive, "max_angular_speed": positive,
     "min_angular_speed": positive, "linear_gain": positive, "angular_gain": positive,
     "turn_in_place_angle": positive, "xy_tolerance": positive, "yaw_tolerance": positive,
-    "position_sigma": non_negative, "yaw_sigma_deg": non_negative,
+    "position_sigma": non_negative, "yaw_sigma_deg": non_negative, "clearance": non_negative,
 }
 
 
@@ -52,13 +63,14 @@ class Phase(IntEnum):
     DRIVE = 1
     TURN_TO_YAW = 2
     DONE = 3
+    ABORTED = 4     # no path to the goal
 
 
 class Command(NamedTuple):
     v: float        # m/s
     w: float        # rad/s
     phase: Phase    # the phase for the next call
-    done: bool
+    done: bool      # the goal is reached
 
 
 def perturbed_goal(goal: Pose2D, params: NavigationParams, rng: np.random.Generator) -> Pose2D:
@@ -104,21 +116,69 @@ def drive_command(pose: Pose2D, goal: Pose2D, phase: Phase, params: NavigationPa
     return Command(0.0, 0.0, Phase.DONE, True)
 
 
+def make_planner(stations: Iterable[Station], room: Optional[Room], params: NavigationParams,
+                 robot_radius: Optional[float] = None) -> PathPlanner:
+    """The stand-in's planner among ``stations`` in ``room``: keeping ``robot_radius`` (m; default
+    the package URDF's turning radius) plus ``params.clearance`` off the bodies and walls."""
+    if robot_radius is None:
+        from ..robot_model import default_turn_radius
+        robot_radius = default_turn_radius()
+    return PathPlanner(stations, room, robot_radius + params.clearance)
+
+
 class GoalDriver:
-    """Drives one goal: holds the aim point and the phase between control steps."""
+    """Drives one goal: holds the aim point, the path and the phase between control steps.
+
+    ``planner`` (None: a straight line) plans the path at the first ``step``; ``waypoints`` are
+    then the points driven to in turn (the last one the aim)."""
 
     def __init__(self, goal: Pose2D, params: NavigationParams,
-                 rng: Optional[np.random.Generator] = None):
+                 rng: Optional[np.random.Generator] = None, planner: Optional[PathPlanner] = None):
         self.goal = goal
         self.params = params
         self.aim = perturbed_goal(goal, params, rng) if rng is not None else goal
+        self.planner = planner
         self.phase = Phase.TURN_TO_GOAL
+        self.waypoints: Optional[List[Pose2D]] = None
+        self.index = 0                   # of the waypoint driven to
+        self.message = ""                # why the goal aborted
+
+    def plan(self, start: Pose2D) -> None:
+        """Plan the path from ``start`` (map_T_base); on no path the goal aborts."""
+        if self.planner is None:
+            self.waypoints = [self.aim]
+            return
+        try:
+            points = self.planner.plan((start.x, start.y), (self.goal.x, self.goal.y))
+        except NoPath as error:
+            self.waypoints, self.phase, self.message = [], Phase.ABORTED, str(error)
+            return
+        # Each corner passed, headed along its leg; the goal itself becomes the aim.
+        self.waypoints = [Pose2D(x, y, math.atan2(y1 - y, x1 - x))
+                          for (x, y), (x1, y1) in zip(points[:-1], points[1:])] + [self.aim]
 
     def step(self, pose: Pose2D) -> Command:
-        command = drive_command(pose, self.aim, self.phase, self.params)
+        if self.waypoints is None:
+            self.plan(pose)
+        if self.phase == Phase.ABORTED:
+            return Command(0.0, 0.0, Phase.ABORTED, False)
+        last = len(self.waypoints) - 1
+        while self.index < last and self.phase in (Phase.TURN_TO_GOAL, Phase.DRIVE):
+            corner = self.waypoints[self.index]
+            if pose.distance_to(corner.x, corner.y) > self.params.xy_tolerance:
+                break
+            self.index += 1                  # at a corner: turn toward the next waypoint
+            self.phase = Phase.TURN_TO_GOAL
+        command = drive_command(pose, self.waypoints[self.index], self.phase, self.params)
         self.phase = command.phase
         return command
 
     @property
     def done(self) -> bool:
+        """The goal is reached."""
         return self.phase == Phase.DONE
+
+    @property
+    def aborted(self) -> bool:
+        """No path to the goal (``message`` says why)."""
+        return self.phase == Phase.ABORTED

@@ -132,6 +132,9 @@ class FakeMoveBaseNodeParams:
     """Rate, time limit, seed and frames of fake_move_base (its private namespace); defaults are
     written to config/simulation.yaml from here."""
 
+    # stations_file: set by the launch file (default: this package's config/stations.yaml)
+    # rooms_file, room: the room (default: this package's config/rooms.yaml, its first room), as
+    #   leela_simulator's: the planner keeps the robot off the stations' bodies and the walls.
     control_rate: float = 10.0     # Hz (sim), cmd_vel_nav while a goal is active
     time_limit: float = 60.0       # sim s, abort a goal not reached by then
     fail_first_goals: int = 0      # 1, abort this many goals first (tests of retries)
@@ -161,5 +164,6 @@ NODES = {
     "fake_marker": (FakeMarkerNodeParams, FAKE_MARKER_CHECKS,
                     {"camera": (CameraParams, CAMERA_CHECKS)}, ("stations_file",)),
     "fake_move_base": (FakeMoveBaseNodeParams, FAKE_MOVE_BASE_CHECKS,
-                       {"navigation": (NavigationParams, NAVIGATION_CHECKS)}, ()),
+                       {"navigation": (NavigationParams, NAVIGATION_CHECKS)},
+                       ("stations_file", "rooms_file", "room")),
 }

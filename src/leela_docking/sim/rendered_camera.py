@@ -44,6 +44,7 @@ from ..config import dataclass_from_params, package_file
 from ..geometry import Transform3D
 from ..station import Station, StationDatabase
 from .lockstep import CameraSource
+from .occlusion import Occluders
 from .render.params import RENDER_CHECKS, RENDER_MOVED, RenderParams
 from .render.renderer import CameraRenderer
 
@@ -76,6 +77,8 @@ class RenderedCamera(CameraSource):
     (about 6 s in all, the finest for the last 20 cm): build one per worker, ``reset`` starts a
     new run on it, or pass ``renderer``, a CameraRenderer of the same stations, camera and
     parameters, to share (the noise stays each camera's own; not from two threads at once).
+    ``occluders``: the bodies besides the stations' that the frames show (a person, other
+    robots; ``CameraRenderer.render(bodies=...)``), the world's once it ``set_occluders``.
     """
 
     uses_previous_frame = True      # the motion blur: the camera an exposure earlier
@@ -100,6 +103,7 @@ class RenderedCamera(CameraSource):
         # This camera's noise (the renderer's own seed unless ``rng``): handed to the renderer for
         # each frame, so that cameras sharing one renderer do not share their noise.
         self.noise_rng = np.random.default_rng(self.render_params.seed + 1)
+        self.occluders = Occluders()
         self.reset(rng)
 
     @classmethod
@@ -148,6 +152,7 @@ class RenderedCamera(CameraSource):
         (``last_published`` adds the confidence)."""
         r, det = self.renderer, self.detector
         r.rng = self.noise_rng
+        bodies = self.occluders.prisms()
         camera = self.camera
         t0 = time.perf_counter()
         full_renders = 0
@@ -162,13 +167,13 @@ class RenderedCamera(CameraSource):
                                            result.search)
             return []
         if self.mode == "bgr":
-            bgr = r.render(map_T_camera, previous_map_T_camera)
+            bgr = r.render(map_T_camera, previous_map_T_camera, bodies=bodies)
             gray = image_to_gray("bgr8", camera.width, camera.height, 3 * camera.width, bgr)
             full_renders = 1
         else:
             region = det.planned_roi() if self.mode == "fast" else None
             noise_state = r.rng.bit_generator.state
-            gray = r.render(map_T_camera, previous_map_T_camera, gray=True, region=region)
+            gray = r.render(map_T_camera, previous_map_T_camera, gray=True, region=region, bodies=bodies)
             if region is None:
                 full_renders = 1
             else:
@@ -179,7 +184,7 @@ class RenderedCamera(CameraSource):
                     nonlocal full_renders, inside_s
                     t = time.perf_counter()
                     r.rng.bit_generator.state = noise_state
-                    frame = r.render(map_T_camera, previous_map_T_camera, gray=True)
+                    frame = r.render(map_T_camera, previous_map_T_camera, gray=True, bodies=bodies)
                     full_renders += 1
                     inside_s += time.perf_counter() - t
                     return frame
@@ -198,7 +203,9 @@ class RenderedCamera(CameraSource):
         """Whether some marker is in front of the camera and facing it with all its corners in
         the image grown by the blur's length (the blurred marker lies between its two places)
         and 8 px (the detector drops a marker with a corner within ``border_margin`` of the
-        border, and it finds none that is cut)."""
+        border, and it finds none that is cut). Bodies in front of the markers (``occluders``,
+        the other stations) are not asked about: a frame they hide the markers in is rendered,
+        and the detector finds in it what the image shows (so the skip stays exact)."""
         r = self.renderer
         motion = (0.0, 0.0)
         if self.render_params.exposure_time > 0 and previous_map_T_camera is not None:

@@ -4,7 +4,12 @@ The motors (``diff_drive.py``) are Leela's weak ones by default: wheels that do 
 their breakaway nor keep turning below their deadband, each with its own gain error (drawn from
 the seed's motor stream before any slip noise) and quantised commands.
 
-Ground truth (map_T_base) moves with the executed velocity and is stopped by station faces.
+Ground truth (map_T_base) moves with the executed velocity and is stopped by station faces (at
+the plates) and by the walls and the stations' bodies (the footprint box, ``world.Bodies``): a
+step that would take the footprint into one of them is refused like a bumper stop (the body stays
+where it was, both wheels stall, odometry counts nothing), unless the footprint overlapped that
+one already (a robot put there). Each new contact counts one collision (``collisions``,
+``collision_log``); a contact lasts until the footprint is ``world.CONTACT_RELEASE`` clear again.
 Odometry (odom_T_base) integrates the motor velocity, what the encoders measure, so it drifts
 from the truth by the slip noise only. Odometry starts at (and is reset to) the ground truth,
 so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulates: publishing it
@@ -24,17 +29,17 @@ the blocked ones.
 """
 from __future__ import annotations
 
-from typing import Iterable, NamedTuple, Optional
+from typing import Iterable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from ..geometry import Pose2D
-from ..room import Room
+from ..room import Room, load_room
 from ..station import Station
 from .battery import Battery, BatteryParams, BatteryReading
 from .diff_drive import DiffDrive, MotorParams, integrate
 from .lidar import LaserMount, LidarParams, LidarScan, LidarWorld, SimulatedLidar
-from .world import WorldParams, block_at_faces, touching_station
+from .world import CONTACT_RELEASE, Bodies, WorldParams, block_at_faces, touching_station
 
 
 class Motion(NamedTuple):
@@ -44,10 +49,13 @@ class Motion(NamedTuple):
     w: float            # rad/s, the motors' angular velocity
     pose: Pose2D        # map_T_base the body would reach, the station faces applied
     blocked: bool       # a station face stopped part of the motion
+    collided: int = 0   # mask (world.Bodies) of the walls and bodies that refused the step
+                        #   (the pose is then where the body was)
 
 
 class Simulator:
-    """One robot among the stations. Time (s) starts at 0 and advances only with ``step``."""
+    """One robot among the stations in ``room`` (default: the first of config/rooms.yaml). Time
+    (s) starts at 0 and advances only with ``step``."""
 
     def __init__(self, stations: Iterable[Station], initial_pose: Pose2D,
                  motor: Optional[MotorParams] = None, world: Optional[WorldParams] = None,
@@ -61,8 +69,17 @@ class Simulator:
         self.truth = initial_pose
         self.odom = initial_pose
         self.blocked = False
+        self.room = room if room is not None else load_room()
+        self.bodies = Bodies(self.stations, self.room, self.world)
+        self.collided = False            # the last step was refused by a wall or a body
+        self.collisions = 0              # new contacts with the walls and the bodies so far
+        self.collision_steps = 0         # steps refused by them so far
+        self.collision_log: List[Tuple[float, str]] = []   # (time s, what was hit) per collision
+        self._contact = 0                # mask of the walls and bodies in contact
+        self._truth_hits: Tuple[Optional[Pose2D], int] = (None, 0)     # overlaps of a pose, cached
+        self._proposed_hits: Tuple[Optional[Pose2D], int] = (None, 0)
         lidar = lidar or LidarParams()
-        self.lidar_world = LidarWorld.from_params(lidar, self.stations, room)
+        self.lidar_world = LidarWorld.from_params(lidar, self.stations, self.room)
         self.lidar = SimulatedLidar(lidar, np.random.default_rng([seed, 0x11DA]))
         self.battery = Battery(battery, self.time)
         self.charger_enabled = bool(charger_enabled)
@@ -86,6 +103,8 @@ class Simulator:
         self.truth = pose
         self.odom = pose
         self.blocked = False
+        self.collided = False
+        self._contact = 0
         self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
     def step(self, dt: float) -> None:
@@ -95,16 +114,44 @@ class Simulator:
     def propose(self, dt: float) -> Motion:
         """The first half of a step of ``dt`` (s): the motors advance (drawing the slip noise)
         and the body's motion is proposed, the station faces applied. Follow it with exactly one
-        ``commit`` (or ``hold``) of the same ``dt``; nothing else has changed yet."""
+        ``commit`` (or ``hold``) of the same ``dt``; nothing else has changed yet. A motion into
+        a wall or a station's body is refused: the proposal is to stay (``Motion.collided``)."""
         v, w, v_exec, w_exec = self.drive.step(dt)
         proposed = integrate(self.truth, v_exec, w_exec, dt)
         allowed, blocked = block_at_faces(self.stations, self.truth, proposed, self.world)
+        hits = self.bodies.hits(allowed)
+        self._proposed_hits = (allowed, hits)
+        if hits:
+            entered = hits & ~self._hits_of_truth()
+            if entered:
+                return Motion(v, w, self.truth, blocked, entered)
         return Motion(v, w, allowed, blocked)
+
+    def _hits_of_truth(self) -> int:
+        pose, hits = self._truth_hits
+        if pose is not self.truth:
+            hits = self.bodies.hits(self.truth)
+            self._truth_hits = (self.truth, hits)
+        return hits
 
     def commit(self, motion: Motion, dt: float) -> None:
         """The second half of a step: the body moves to ``motion.pose``, odometry integrates
         the motors (or, blocked by a face, counts what the body moved), the clock and the
-        battery advance by ``dt`` (s)."""
+        battery advance by ``dt`` (s). A refused motion (``collided``) is held (``hold``) and
+        counted."""
+        if motion.collided:
+            new = motion.collided & ~self._contact
+            self._contact |= motion.collided
+            self.collision_steps += 1
+            while new:
+                bit = new & -new
+                new ^= bit
+                self.collisions += 1
+                self.collision_log.append((self.time + dt, self.bodies.name(bit)))
+            self.hold(dt)
+            self.collided = True
+            return
+        self.collided = False
         allowed = motion.pose
         self.blocked = motion.blocked
         if self.blocked:
@@ -115,6 +162,10 @@ class Simulator:
         else:
             self.odom = integrate(self.odom, motion.v, motion.w, dt)
         self.truth = allowed
+        if self._proposed_hits[0] is allowed:
+            self._truth_hits = self._proposed_hits
+        if self._contact:            # a contact ends once the footprint is clear of it again
+            self._contact &= self.bodies.hits(allowed, -CONTACT_RELEASE)
         self.time += dt
         self.battery.advance(self.time, self.endstop, self.charger_enabled)
 
@@ -124,6 +175,7 @@ class Simulator:
         v and w drop to 0), odometry counts nothing; the clock and the battery advance by
         ``dt`` (s)."""
         self.blocked = True
+        self.collided = False
         self.drive.stall(0.0)
         self.drive.w = 0.0
         self.time += dt

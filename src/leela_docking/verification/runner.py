@@ -3,7 +3,9 @@
 ``run_one(config)`` builds a ``LockstepWorld`` from the package's own configuration files (the
 stations, config/docking.yaml for the core, config/simulation.yaml for the world's models,
 config/lidar_safety.yaml, the URDF's camera and lidar mounts) plus the run's overrides, and runs
-it: in ``dock`` mode one docking goal from the start pose; in ``cycle`` mode the cycle of
+it: in ``dock`` mode one docking goal from the start pose (``dock_retry``: then, while it fails,
+leela_dock's further attempts: move_base to the approach point and a docking goal, up to
+``attempts`` goals, each named in the record's ``attempts``); in ``cycle`` mode the cycle of
 leela_docking_testing from a far point (move_base to the approach point, dock, stand
 ``charge_time`` s, undock). It never raises: a run that raises or exceeds its wall-clock budget
 is a failed record whose ``failure`` says so. Records are JSON-able dicts (one JSON line each in
@@ -90,7 +92,8 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     core["station"] = station.name
     node_params, session_params, machine_params = read_core_params(core, "docking/")
     noise = config.get("noise", {})
-    rng = seeds(int(config["seed"]), ("motor", "lidar", "camera", "mount", "world", "navigation"))
+    rng = seeds(int(config["seed"]), ("motor", "lidar", "camera", "mount", "world", "navigation",
+                                      "localisation"))
     motor = _model("leela_simulator", "motor", noise.get("motor", {}))
     world_params = _model("leela_simulator", "world", {})
     lidar = _model("leela_simulator", "lidar", {})
@@ -125,10 +128,15 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
         camera = rendered_camera(stations, rng["camera"])
     else:
         raise ConfigError("camera", f"must be fake or rendered, got {camera_kind!r}")
-    safety = LidarSafetyCore(safety_params, stations, 0.0)
+    safety = LidarSafetyCore(safety_params, stations, 0.0, robot.radius)   # with the turning circle
     world = LockstepWorld(simulator, session, camera, base_T_camera, mount_error(camera_params, rng["mount"]),
                           base_T_laser, safety, navigation, timing, faults, rng["world"])
     world.navigation_rng = rng["navigation"]
+    # amcl's error, held for the run: move_base's aim scatter (fake_move_base/navigation) is its figure.
+    loc = rng["localisation"]
+    world.localisation_error = Pose2D(float(loc.normal(0.0, navigation.position_sigma)),
+                                      float(loc.normal(0.0, navigation.position_sigma)),
+                                      math.radians(float(loc.normal(0.0, navigation.yaw_sigma_deg))))
     return world, station, machine_params
 
 
@@ -219,7 +227,22 @@ def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], reco
                 record.update(failure="move_base", phase="move_base", message=outcome.message)
                 return
     dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
-    record["path"] = [_station_frame(station, p) for p in world.path]
+    path = list(world.path)
+    if config["mode"] == "dock_retry":
+        # leela_dock's attempts after the first: move_base to the approach point, then dock.
+        results = [DockingResult(dock.result).name]
+        started = world.now - dock.duration
+        while not dock.ok and len(results) < int(config.get("attempts", 5)):
+            outcome = world.navigate(station.approach_pose(), limits["navigation"], world.navigation_rng)
+            if not outcome.ok:
+                results.append("move_base")
+                continue
+            dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
+            path += world.path
+            results.append(DockingResult(dock.result).name)
+        record["attempts"] = results
+        dock = dock._replace(duration=world.now - started)
+    record["path"] = [_station_frame(station, p) for p in path]
     record["result"] = dock.result
     record["result_name"] = DockingResult(dock.result).name
     record["message"] = dock.message

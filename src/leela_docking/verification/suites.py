@@ -10,8 +10,13 @@ Suite file fields (every one checked; a missing or wrong one is named in a ``Sui
 ``name``             the suite's name (the run ids' prefix)
 ``description``      one line for the report
 ``mode``             ``dock``: one docking goal from the start pose (no move_base leg);
+                     ``dock_retry``: as leela_dock after a first docking goal from the start pose
+                     failed: up to ``attempts`` in all, each further one move_base to the approach
+                     point, then a docking goal;
                      ``cycle``: the full cycle of leela_docking_testing from a far point
-                     (move_base to the approach point, dock, charge, undock)
+                     (move_base to the approach point, dock, charge, undock). A group may set
+                     its own ``mode`` (dock or dock_retry in a dock suite)
+``attempts``         dock_retry: docking goals at most (leela_dock's ``attempts``, 5)
 ``runs``             default number of runs (``--runs`` overrides)
 ``seed``             the suite's seed
 ``charge_time``      s in the station between dock and undock (cycle mode)
@@ -22,7 +27,11 @@ Suite file fields (every one checked; a missing or wrong one is named in a ``Sui
                      ``start`` (dock: a distribution in the station frame: ``distance`` m of
                      base_link from the station origin, ``bearing_deg`` off the face normal,
                      ``heading_deg`` off facing the station, ``facing_away`` the fraction of
-                     starts turned by 180 deg)
+                     starts turned by 180 deg, ``mirrored`` the fraction mirrored about the
+                     normal (bearing and heading negated), ``clear_of_station`` true: redrawn
+                     until clear of the docking station's own body too, ``clearance`` m from
+                     base_link to the nearest wall or body at least (default: the robot's
+                     turning radius))
 ``noise``            overrides of config/simulation.yaml: ``camera`` (fake_marker/camera),
                      ``motor`` (leela_simulator/motor), ``navigation`` (fake_move_base/navigation)
 ``faults``           ``sim.lockstep.FaultParams`` fields
@@ -46,14 +55,16 @@ from ..sim.lockstep import FaultParams, SensorTiming
 
 SUITE_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..",
                                           "config", "verification"))
-MODES = ("dock", "cycle")
+MODES = ("dock", "dock_retry", "cycle")
+DOCK_MODES = ("dock", "dock_retry")      # modes whose runs start from a drawn start pose
 CAMERAS = ("fake", "rendered")
-TOP_FIELDS = ("name", "description", "mode", "runs", "seed", "charge_time", "time_limits", "groups",
-              "noise", "faults", "timing", "docking")
+TOP_FIELDS = ("name", "description", "mode", "attempts", "runs", "seed", "charge_time", "time_limits",
+              "groups", "noise", "faults", "timing", "docking")
 REQUIRED = ("name", "mode", "runs", "seed", "groups")
 NOISE_SECTIONS = ("camera", "motor", "navigation")
 TIME_LIMITS = {"navigation": 120.0, "dock": 240.0, "undock": 60.0}
-START_FIELDS = ("distance", "bearing_deg", "heading_deg", "facing_away")
+START_FIELDS = ("distance", "bearing_deg", "heading_deg", "facing_away", "mirrored", "clear_of_station",
+                "clearance")
 
 
 # A group's far points from config/rooms.yaml (the room's far points of its station): all of
@@ -171,6 +182,7 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
     suite["runs"] = _number(f"{source}: runs", suite["runs"], 1, integer=True)
     suite["seed"] = _number(f"{source}: seed", suite["seed"], 0, integer=True)
     suite["charge_time"] = _number(f"{source}: charge_time", suite.get("charge_time", 5.0), 0)
+    suite["attempts"] = _number(f"{source}: attempts", suite.get("attempts", 5), 1, integer=True)
     suite.setdefault("description", "")
     limits = dict(TIME_LIMITS)
     limits.update(_check_overrides(f"{source}: time_limits", suite.get("time_limits"), TIME_LIMITS))
@@ -193,7 +205,12 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
     checked = []
     for i, g in enumerate(groups):
         where = f"{source}: groups[{i}]"
-        g = _check_overrides(where, g, ("name", "share", "station", "far_points", "start"))
+        g = _check_overrides(where, g, ("name", "share", "station", "far_points", "start", "mode"))
+        g["mode"] = g.get("mode", suite["mode"])
+        if g["mode"] not in MODES or (g["mode"] == "cycle") != (suite["mode"] == "cycle"):
+            allowed = ["cycle"] if suite["mode"] == "cycle" else list(DOCK_MODES)
+            raise SuiteError(f"{where}.mode", f"must be one of {allowed} in a {suite['mode']} suite, "
+                                              f"got {g['mode']!r}")
         for name in ("name", "station"):
             if not isinstance(g.get(name), str) or not g.get(name):
                 raise SuiteError(f"{where}.{name}", f"must be a non-empty text, got {g.get(name)!r}")
@@ -217,9 +234,16 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
                 if name not in start:
                     raise SuiteError(f"{where}.start.{name}", "is missing (dock mode)")
                 check_distribution(f"{where}.start.{name}", start[name])
-            start["facing_away"] = _number(f"{where}.start.facing_away", start.get("facing_away", 0.0), 0)
-            if start["facing_away"] > 1:
-                raise SuiteError(f"{where}.start.facing_away", f"must be in [0, 1], got {start['facing_away']!r}")
+            for name in ("facing_away", "mirrored"):
+                start[name] = _number(f"{where}.start.{name}", start.get(name, 0.0), 0)
+                if start[name] > 1:
+                    raise SuiteError(f"{where}.start.{name}", f"must be in [0, 1], got {start[name]!r}")
+            if "clearance" in start:
+                start["clearance"] = _number(f"{where}.start.clearance", start["clearance"], 0)
+            start["clear_of_station"] = start.get("clear_of_station", False)
+            if not isinstance(start["clear_of_station"], bool):
+                raise SuiteError(f"{where}.start.clear_of_station",
+                                 f"must be true or false, got {start['clear_of_station']!r}")
             g["start"] = start
         checked.append(g)
     if sum(g["share"] for g in checked) <= 0:
@@ -273,6 +297,8 @@ def start_pose(station_pose: Pose2D, start: Mapping[str, Any], rng: np.random.Ge
     bearing = math.radians(draw(start["bearing_deg"], rng))
     heading = math.radians(draw(start["heading_deg"], rng))
     away = rng.random() < start["facing_away"]
+    if start.get("mirrored", 0.0) > 0.0 and rng.random() < start["mirrored"]:
+        bearing, heading = -bearing, -heading
     x, y = distance * math.cos(bearing), distance * math.sin(bearing)
     yaw = wrap_angle(bearing + math.pi + heading + (math.pi if away else 0.0))
     return station_pose.compose(Pose2D(x, y, yaw))
@@ -328,15 +354,17 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
             points = group["far_points"]
             start = Pose2D(*points[int(rng.integers(len(points)))])
         else:
-            others = [s for s in stations if s.name != station.name]
-            start = clear_start(station.pose, group["start"], rng, others, room, radius,
+            others = [s for s in stations if s.name != station.name or group["start"]["clear_of_station"]]
+            start = clear_start(station.pose, group["start"], rng, others, room,
+                                max(radius, group["start"].get("clearance", 0.0)),
                                 f"groups.{group['name']}.start")
         docking = dict(suite["docking"])
         if guidance is not None:
             docking["guidance"] = str(guidance)
         configs.append({
             "run_id": run_id(suite["name"], index), "suite": suite["name"], "group": group["name"],
-            "index": index, "seed": int(rng.integers(2 ** 32)), "mode": suite["mode"],
+            "index": index, "seed": int(rng.integers(2 ** 32)), "mode": group["mode"],
+            "attempts": suite["attempts"],
             "station": station.name, "start": [round(v, 6) for v in start], "camera": camera,
             "charge_time": suite["charge_time"], "time_limits": dict(suite["time_limits"]),
             "noise": {k: dict(v) for k, v in suite["noise"].items()}, "faults": dict(suite["faults"]),

@@ -1,14 +1,14 @@
 """The scene behind the station faces: the floor, a wall behind each station that stands against
-one (the plane ``wall_gap`` behind its face, with posters, sockets and a skirting board), and
-the stations' boxes, ray cast at 1/``background_scale`` resolution, motion-blurred there and
-scaled up.
+one (the plane ``wall_gap`` behind its face, with posters, sockets and a skirting board), ray
+cast at 1/``background_scale`` resolution, and the bodies (the stations' boxes, other robots,
+obstacles: ``bodies``) drawn over them far to near, motion-blurred there and scaled up.
 
 Frames: ``map_T_camera`` is the REP-103 optical frame in the map; pixels follow OpenCV.
 """
 from __future__ import annotations
 
 import math
-from typing import Dict, Iterable, Optional, Tuple
+from typing import Dict, Iterable, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -16,10 +16,11 @@ import numpy as np
 from ...camera.model import CameraModel
 from ...geometry import Transform3D
 from ...station import Station
-from ..camera_model import map_T_station3d
+from ..occlusion import Prism, station_prism
+from .bodies import BodyPainter, prisms_key
 from .effects import blur, motion_kernel
 from .params import RenderParams
-from .scene import FAR, NEAR, clip_polygon, illumination, rays
+from .scene import FAR, rays
 from .textures import floor_texture, wall_texture
 
 
@@ -77,15 +78,20 @@ class Background:
         margin = 0.05 * (r[:, :2].max(axis=0) - r[:, :2].min(axis=0))
         self.norm_bounds = (r[:, :2].min(axis=0) - margin, r[:, :2].max(axis=0) + margin)
         self._cache: Tuple[bytes, Dict[bytes, np.ndarray]] = (b"", {})   # pose -> window -> image
+        self.painter = BodyPainter(camera, params, self.norm_bounds)
 
     def image(self, map_T_camera: Transform3D, motion: Tuple[float, float], gray: bool = False,
-              window: Optional[Tuple[int, int, int, int]] = None) -> np.ndarray:
+              window: Optional[Tuple[int, int, int, int]] = None,
+              prisms: Optional[Sequence[Prism]] = None) -> np.ndarray:
         """The background seen from ``map_T_camera`` of the pixels ``window`` (x0, y0, x1, y1;
         the whole frame when None), blurred by the image ``motion`` (px) over the exposure: an
-        image of the window's size, BGR, or grey with ``gray``."""
+        image of the window's size, BGR, or grey with ``gray``. ``prisms``: the bodies to draw,
+        far to near (default: the stations' boxes in their order)."""
         window = window or (0, 0, self.camera.width, self.camera.height)
+        if prisms is None:
+            prisms = [station_prism(s) for s in self.stations]
         key = (np.asarray(map_T_camera.rotation).tobytes() + np.asarray(map_T_camera.translation).tobytes()
-               + np.array(motion).tobytes())
+               + np.array(motion).tobytes() + prisms_key(prisms))
         part = np.array(window + (gray,)).tobytes()
         if self._cache[0] != key:
             self._cache = (key, {})
@@ -177,8 +183,8 @@ class Background:
             np.clip(light, 0.2, 2.0, out=light)
             light = cv2.pow(light, 1.0 / p.gamma)
             out = cv2.multiply(out, light if gray else cv2.merge([light] * 3), dtype=cv2.CV_8U)
-        for st in self.stations:
-            self._draw_box(out, map_T_camera, st, (c0, r0))
+        for prism in prisms:              # far to near
+            self.painter.draw_flat(out, map_T_camera, prism, b, (c0, r0))
         if kernel is not None:
             out = blur(out, kernel, cv2.BORDER_REPLICATE)
         if b > 1:
@@ -186,37 +192,3 @@ class Background:
         full = np.ascontiguousarray(out[wy0 - r0 * b:wy1 - r0 * b, wx0 - c0 * b:wx1 - c0 * b])
         self._cache[1][part] = full
         return full.copy()
-
-    def _draw_box(self, small: np.ndarray, map_T_camera: Transform3D, st: Station,
-                  origin: Tuple[int, int] = (0, 0)) -> None:
-        """The station's box (face, sides, top: flat grey, lit at their centres) into the
-        low-resolution background (a crop of it at ``origin``, low-resolution px); faces turned
-        away from the camera are skipped."""
-        p = self.params
-        to_map = map_T_station3d(st)
-        camera_T_map = map_T_camera.inverse()
-        hw, fh, dp = st.face_width / 2.0, st.height, st.depth
-        cam_s = to_map.inverse().apply(map_T_camera.translation)
-        faces = (((0, -hw, 0), (0, hw, 0), (0, hw, fh), (0, -hw, fh), 1.0, cam_s[0] > 0),
-                 ((0, hw, 0), (-dp, hw, 0), (-dp, hw, fh), (0, hw, fh), 0.75, cam_s[1] > hw),
-                 ((0, -hw, 0), (-dp, -hw, 0), (-dp, -hw, fh), (0, -hw, fh), 0.75, cam_s[1] < -hw),
-                 ((0, -hw, fh), (0, hw, fh), (-dp, hw, fh), (-dp, -hw, fh), 1.15, cam_s[2] > fh))
-        b = p.background_scale
-        for *corners, shade, facing in faces:
-            if not facing:
-                continue
-            pts = np.array([to_map.apply(q) for q in corners])
-            cam = np.array([camera_T_map.apply(q) for q in pts])
-            cam, _cut = clip_polygon(cam, cam[:, 2], NEAR)
-            if len(cam) < 3:
-                continue
-            ring = np.concatenate([q0 + np.linspace(0, 1, 8, endpoint=False)[:, None] * (q1 - q0)
-                                   for q0, q1 in zip(cam, np.roll(cam, -1, axis=0))])
-            norm = ring[:, :2] / ring[:, 2:]
-            lo, hi = self.norm_bounds
-            norm = np.clip(norm, lo, hi)                      # the lens model holds only in view
-            q = ((self.camera.distort(norm) + 0.5) / b - 0.5) * 16.0
-            light = float(illumination(p, pts.mean(axis=0)[None])[0])
-            colour = (255.0 * min(1.0, p.face_reflectance * shade * light) ** (1.0 / p.gamma),) * 3
-            q = np.round(q).astype(np.int32) - np.array([16 * origin[0], 16 * origin[1]], np.int32)
-            cv2.fillPoly(small, [q], colour, cv2.LINE_AA, shift=4)

@@ -55,41 +55,11 @@ class FaceWarp:
         ``covers`` found it opaque over the window, so its alpha is not computed and it replaces
         what is there; ``opaque_box``: it is opaque there (``opaque_box``), so its alpha is
         computed only around the box."""
-        st = face.station
-        camera_T_station = camera_T_map.compose(map_T_station3d(st))
-        if camera_T_station.inverse().translation[0] <= 0.0:
-            return                                            # behind the face: back of the box
-        R, t = camera_T_station.rotation, camera_T_station.translation
-        # Face polygon (y_s, z_s), clipped to the near plane (depth is affine in y_s, z_s).
-        poly = np.array([[face.y_left, face.z_top], [face.y_right, face.z_top],
-                         [face.y_right, face.z_bottom], [face.y_left, face.z_bottom]])
-        depth = t[2] + poly[:, 0] * R[2, 1] + poly[:, 1] * R[2, 2]
-        poly, cut = clip_polygon(poly, depth, NEAR)
-        if len(poly) < 3:
+        region = self._region(camera_T_map, face, kernel)
+        if region is None:
             return
-        cam = t[None, :] + poly[:, :1] * R[:, 1] + poly[:, 1:] * R[:, 2]
-        pin = (cam[:, :2] / cam[:, 2:]) * [self.K[0, 0], self.K[1, 1]] + [self.K[0, 2], self.K[1, 2]]
-        bx0, by0, bx1, by1 = self.pinhole_bounds
+        R, t, cut, cam, pin, pad, (ox0, oy0, ox1, oy1) = region
         w, h = self.camera.width, self.camera.height
-        pad = (kernel.shape[0] // 2 if kernel is not None else 0) + 2
-        # Output region (distorted image): bbox of the face polygon inside the pinhole image.
-        if self.pinhole_map is None:
-            ox0, oy0 = pin.min(axis=0) - pad
-            ox1, oy1 = pin.max(axis=0) + pad
-        else:
-            box = np.array([[bx0, by0], [bx1, by0], [bx1, by1], [bx0, by1]], np.float32)
-            _area, inter = cv2.intersectConvexConvex(pin.astype(np.float32), box)
-            if inter is None or len(inter) < 3:
-                return
-            inter = inter.reshape(-1, 2).astype(np.float64)
-            ring = np.concatenate([a + np.linspace(0, 1, 9, endpoint=False)[:, None] * (b_ - a)
-                                   for a, b_ in zip(inter, np.roll(inter, -1, axis=0))])
-            norm = (ring - [self.K[0, 2], self.K[1, 2]]) / [self.K[0, 0], self.K[1, 1]]
-            dist = self.camera.distort(norm)
-            ox0, oy0 = dist.min(axis=0) - pad
-            ox1, oy1 = dist.max(axis=0) + pad
-        ox0, oy0 = max(0, int(math.floor(ox0))), max(0, int(math.floor(oy0)))
-        ox1, oy1 = min(w, int(math.ceil(ox1)) + 1), min(h, int(math.ceil(oy1)) + 1)
         # Of those, the window's pixels and the blur's reach around them (so that the blur sees
         # inside the window what it sees in the whole frame).
         wx0, wy0, wx1, wy1 = window or (0, 0, w, h)
@@ -178,6 +148,56 @@ class FaceWarp:
         if roi.ndim == 3:
             inv, value = cv2.merge([inv] * 3), cv2.merge([value] * 3)
         roi[:] = cv2.add(cv2.multiply(roi, inv, scale=1.0 / 255.0), value)
+
+    def _region(self, camera_T_map: Transform3D, face: FaceTexture, kernel: Optional[np.ndarray]):
+        """Where ``face`` lands in the frame: (R, t of camera_T_station, whether the near plane
+        cut it, its clipped polygon in the camera frame and in pinhole px, the pad (px) around
+        it, its box (x0, y0, x1, y1) px in the image grown by the pad), or None when it is not
+        seen (turned away, behind the camera, outside the image)."""
+        camera_T_station = camera_T_map.compose(map_T_station3d(face.station))
+        if camera_T_station.inverse().translation[0] <= 0.0:
+            return None                                       # behind the face: back of the box
+        R, t = camera_T_station.rotation, camera_T_station.translation
+        # Face polygon (y_s, z_s), clipped to the near plane (depth is affine in y_s, z_s).
+        poly = np.array([[face.y_left, face.z_top], [face.y_right, face.z_top],
+                         [face.y_right, face.z_bottom], [face.y_left, face.z_bottom]])
+        depth = t[2] + poly[:, 0] * R[2, 1] + poly[:, 1] * R[2, 2]
+        poly, cut = clip_polygon(poly, depth, NEAR)
+        if len(poly) < 3:
+            return None
+        cam = t[None, :] + poly[:, :1] * R[:, 1] + poly[:, 1:] * R[:, 2]
+        pin = (cam[:, :2] / cam[:, 2:]) * [self.K[0, 0], self.K[1, 1]] + [self.K[0, 2], self.K[1, 2]]
+        bx0, by0, bx1, by1 = self.pinhole_bounds
+        w, h = self.camera.width, self.camera.height
+        pad = (kernel.shape[0] // 2 if kernel is not None else 0) + 2
+        # Output region (distorted image): bbox of the face polygon inside the pinhole image.
+        if self.pinhole_map is None:
+            ox0, oy0 = pin.min(axis=0) - pad
+            ox1, oy1 = pin.max(axis=0) + pad
+        else:
+            box = np.array([[bx0, by0], [bx1, by0], [bx1, by1], [bx0, by1]], np.float32)
+            _area, inter = cv2.intersectConvexConvex(pin.astype(np.float32), box)
+            if inter is None or len(inter) < 3:
+                return None
+            inter = inter.reshape(-1, 2).astype(np.float64)
+            ring = np.concatenate([a + np.linspace(0, 1, 9, endpoint=False)[:, None] * (b_ - a)
+                                   for a, b_ in zip(inter, np.roll(inter, -1, axis=0))])
+            norm = (ring - [self.K[0, 2], self.K[1, 2]]) / [self.K[0, 0], self.K[1, 1]]
+            dist = self.camera.distort(norm)
+            ox0, oy0 = dist.min(axis=0) - pad
+            ox1, oy1 = dist.max(axis=0) + pad
+        ox0, oy0 = max(0, int(math.floor(ox0))), max(0, int(math.floor(oy0)))
+        ox1, oy1 = min(w, int(math.ceil(ox1)) + 1), min(h, int(math.ceil(oy1)) + 1)
+        if ox1 <= ox0 or oy1 <= oy0:
+            return None
+        return R, t, cut, cam, pin, pad, (ox0, oy0, ox1, oy1)
+
+    def image_box(self, camera_T_map: Transform3D, face: FaceTexture,
+                  kernel: Optional[np.ndarray]) -> Optional[Tuple[int, int, int, int]]:
+        """The box (x0, y0, x1, y1) px of the whole image that ``draw`` may change for ``face``
+        (whatever its window), None when the face is not seen."""
+        region = self._region(camera_T_map, face, kernel)
+        return None if region is None else region[-1]
 
     def texture_level(self, face: FaceTexture, R: np.ndarray, t: np.ndarray, cam: np.ndarray) -> Tuple[int, int]:
         """(texture level, supersampling) for the face seen at camera_T_station = (R, t);

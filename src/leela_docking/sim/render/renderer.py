@@ -9,7 +9,7 @@ Pixels follow OpenCV: the centre of pixel (0, 0) is at (0, 0), so a marker corne
 from __future__ import annotations
 
 import time
-from typing import Dict, Iterable, Optional, Tuple
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from ...camera.model import CameraModel
 from ...geometry import Transform3D
 from ...station import Station
 from ..camera_model import map_T_marker
+from ..occlusion import Prism, paint_order, station_prism
 from .background import Background
 from .effects import CameraEffects, motion_kernel
 from .faces import FaceWarp
@@ -33,6 +34,11 @@ def check_camera(camera: CameraModel) -> None:
     if camera.distortion_model != "plumb_bob" or len(camera.D) not in (0, 4, 5):
         raise ValueError(f"only plumb_bob distortion (4 or 5 coefficients) is rendered, got "
                          f"{camera.distortion_model} with {len(camera.D)}")
+
+
+def _overlap(a: Tuple[int, int, int, int], b: Tuple[int, int, int, int]) -> bool:
+    """Whether two pixel boxes (x0, y0, x1, y1) share a pixel."""
+    return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
 
 
 class CameraRenderer:
@@ -57,6 +63,7 @@ class CameraRenderer:
         self.background = Background(camera, self.stations, p, np.random.default_rng(p.seed))
         self.warp = FaceWarp(camera, p)
         self.effects = CameraEffects(camera, p)
+        self.bodies = self.background.painter
         w, h = camera.width, camera.height
         self.last_window: Tuple[int, int, int, int] = (0, 0, w, h)   # px, the last frame's rendered pixels
         self.skip_hidden = True
@@ -111,7 +118,8 @@ class CameraRenderer:
 
     # --- rendering -----------------------------------------------------------------------------
     def render(self, map_T_camera: Transform3D, previous_map_T_camera: Optional[Transform3D] = None,
-               gray: bool = False, region: Optional[Tuple[int, int, int, int]] = None) -> np.ndarray:
+               gray: bool = False, region: Optional[Tuple[int, int, int, int]] = None,
+               bodies: Sequence[Prism] = ()) -> np.ndarray:
         """One uint8 frame seen from ``map_T_camera`` (optical frame in the map);
         ``previous_map_T_camera``, the pose ``exposure_time`` earlier, blurs it.
 
@@ -121,7 +129,9 @@ class CameraRenderer:
         noise that survives the conversion (independent per channel, so GRAY_NOISE_FACTOR of
         it). ``region`` (x0, y0, x1, y1) px: only those pixels are rendered, the rest of the
         frame is 0; they are the whole frame's pixels (bit for bit; see test_sim_render), and
-        the frame draws the same random numbers, so later frames do not depend on it."""
+        the frame draws the same random numbers, so later frames do not depend on it.
+        ``bodies``: prisms besides the stations' boxes (other robots, a person; map) that the
+        frame shows and that hide what is behind them (painted far to near)."""
         w, h = self.camera.width, self.camera.height
         if region is None:
             window = (0, 0, w, h)
@@ -137,11 +147,31 @@ class CameraRenderer:
             self.timing = {"background": 0.0, "faces": 0.0, "camera": 0.0, "total": time.perf_counter() - t0}
             return np.zeros((h, w) if gray else (h, w, 3), np.uint8)
         camera_T_map = map_T_camera.inverse()
-        order = sorted(range(len(self.stations)),
-                       key=lambda i: -np.linalg.norm(camera_T_map.apply((self.stations[i].pose.x, self.stations[i].pose.y, 0.0))))
-        # Close to a station its face fills the frame (or the window): what lies behind it, the
-        # background and farther faces, is not rendered at all.
+        # Painter's algorithm: the stations (box, then face) and the other bodies far to near.
+        n = len(self.stations)
+        prisms = [station_prism(s) for s in self.stations] + list(bodies)
+        distances = [float(np.linalg.norm(camera_T_map.apply((s.pose.x, s.pose.y, 0.0)))) for s in self.stations]
+        distances += [float(np.linalg.norm(camera_T_map.apply((*b.polygon.mean(axis=0), 0.0)))) for b in bodies]
+        items = paint_order(map_T_camera.translation[:2], [q.polygon for q in prisms], distances)
+        order = [i for i in items if i < n]
         reach = kernel.shape[0] // 2 if kernel is not None else 0
+        # A body (a station's box, a robot, an obstacle) after a face it overlaps in the image is
+        # painted over it at full resolution (elsewhere the background's drawing of it shows).
+        # Decided on the whole image, so that a region's pixels are the whole frame's.
+        plan = []                        # (item, painted over the faces before it)
+        face_boxes: List[Tuple[int, int, int, int]] = []
+        for k, i in enumerate(items):
+            over = False
+            if face_boxes:
+                b = self.bodies.image_box(camera_T_map, prisms[i], reach)
+                over = b is not None and any(_overlap(b, f) for f in face_boxes)
+            if i < n and k < len(items) - 1:          # (the last one's face has nothing after it)
+                f = self.warp.image_box(camera_T_map, self.faces[i], kernel)
+                if f is not None:
+                    face_boxes.append(f)
+            plan.append((i, over))
+        # Close to a station its face fills the frame (or the window): what lies behind it, the
+        # background and farther faces and bodies, is not rendered at all.
         hidden = next((k for k in range(len(order) - 1, -1, -1)
                        if self.skip_hidden and self.warp.covers(camera_T_map, self.faces[order[k]], window, reach)), None)
         shape = (window[3] - window[1], window[2] - window[0])
@@ -150,8 +180,9 @@ class CameraRenderer:
             # (face index, box) of the nearest face opaque over a large box of the window.
             box = next(((i, b) for i, b in ((i, self.warp.opaque_box(camera_T_map, self.faces[i], window, reach))
                                             for i in reversed(order)) if b is not None), None)
+        background = [prisms[i] for i in items]
         if hidden is None and box is None:
-            img = self.background.image(map_T_camera, motion, gray, window)
+            img = self.background.image(map_T_camera, motion, gray, window, background)
         else:
             img = np.zeros(shape if gray else shape + (3,), np.uint8)
         if box is not None:
@@ -161,11 +192,17 @@ class CameraRenderer:
             for band in ((wx0, wy0, wx1, by0), (wx0, by1, wx1, wy1), (wx0, by0, bx0, by1), (bx1, by0, wx1, by1)):
                 if band[2] > band[0] and band[3] > band[1]:
                     img[band[1] - wy0:band[3] - wy0, band[0] - wx0:band[2] - wx0] = \
-                        self.background.image(map_T_camera, motion, gray, band)
+                        self.background.image(map_T_camera, motion, gray, band, background)
         t1 = time.perf_counter()
-        for k, i in enumerate(order):
-            if hidden is None or k >= hidden:
-                self.warp.draw(img, camera_T_map, self.faces[i], kernel, window, opaque=k == hidden,
+        start = items.index(order[hidden]) if hidden is not None else 0
+        for k, (i, over) in enumerate(plan):
+            if k < start:
+                continue
+            if over and not (hidden is not None and k == start):   # (the hidden face covers its own box)
+                self.bodies.draw_over(img, map_T_camera, prisms[i], kernel, window)
+            if i < n:
+                self.warp.draw(img, camera_T_map, self.faces[i], kernel, window,
+                               opaque=hidden is not None and i == order[hidden],
                                opaque_box=box[1] if box is not None and box[0] == i else None)
         t2 = time.perf_counter()
         img = self.effects.apply(img, self.rng, gray, window)
