@@ -850,11 +850,12 @@ class DockingStateMachine:
             raise DockingTimeoutError(f"mating point not reached in {p.docking_timeout:g} s")
         robot = inputs.station_pose
         plates_y = self._plates(robot)[1]
-        # At the face's depth: the mating start, unless beside the face altogether (a start beside
-        # the station): then the guidance curves out and back onto the normal first.
+        # At the face's depth: the mating start, unless beside the face altogether or turned away
+        # from it (a start beside the station): then the guidance curves out and back first.
         half_face = self.station.face_width / 2.0
         if (distance_to_mating(robot, self.mating_pose) <= p.mating_start_distance
-                and abs(plates_y) <= half_face and abs(robot.y) <= half_face):
+                and abs(plates_y) <= half_face and abs(robot.y) <= half_face
+                and abs(wrap_angle(robot.yaw - math.pi)) <= math.pi / 2.0):
             heading_off = wrap_angle(robot.yaw - math.pi)
             # At the face's depth, but beside it, or turned so far that the plates cannot meet.
             if abs(plates_y) > p.contact_tolerance:

@@ -1,6 +1,6 @@
 """bench/verify's command line: draw a suite's runs, run them, report.
 
-    bash bench/verify [--suite thesis|wide|faults|all] [--runs N] [--camera fake|rendered]
+    bash bench/verify [--suite thesis|wide|faults|robot|all] [--runs N] [--camera fake|rendered]
                       [--guidance V] [--workers N] [--scheduler ADDRESS] [--replay RUN_ID]
                       [--out DIR] [--compare RESULTS_FILE]
                       [--sweep SECTION.FIELD=START:STOP:STEP | SECTION.FIELD=V1,V2,...]
