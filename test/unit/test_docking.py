@@ -1191,3 +1191,16 @@ def test_a_real_body_in_every_zone_is_approach_blocked_in_seconds():
     out = drive_until(w, lambda o: o.result is not None)
     assert out.result == DockingResult.APPROACH_BLOCKED
     assert w.now - t0 <= w.params.approach_blocked_timeout + 2 * DT
+
+
+def test_a_robot_at_the_faces_depth_turned_away_from_it_is_no_mating_start():
+    """Beside the face's edge, 115 deg off facing the station (mid-curve from a start beside it):
+    no retry backing off into whatever is behind; the guidance goes on and docks."""
+    robot = Pose2D(MATING_X + 0.05, -0.19, math.pi - math.radians(115))
+    w = World(robot=robot)
+    w.endstop = False
+    w.last_seen = w.last_centre = 0.0                # seen a moment ago
+    w.sm.start(0, w.now)
+    outs = [w.step() for _ in range(30)]
+    assert not any("retry" in o.notice for o in outs)
+    assert drive_until(w, lambda o: o.result is not None).result == DockingResult.SUCCESS
