@@ -52,7 +52,7 @@ from .diff_drive import MotorParams
 from .lidar import LaserMount, LidarParams, LidarScan, box_segments
 from .occlusion import Prism, robot_prism
 from .simulator import Simulator
-from .world import WorldParams
+from .world import Box, WorldParams, box_at, penetration
 
 # Run-time obstacle names of the robots' bodies in the lidar worlds: ROBOT_PREFIX + robot name.
 ROBOT_PREFIX = "robot/"
@@ -71,39 +71,16 @@ def robot_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, _FLEET_KEY, index]).generate_state(1)[0])
 
 
-class Body(NamedTuple):
-    """A robot's footprint box in the map (m): centre, heading (cos, sin), half sizes along its
-    x and y, and the radius of the circle around the centre that holds it."""
-
-    x: float
-    y: float
-    c: float
-    s: float
-    half_length: float
-    half_width: float
-    radius: float
-
-
-def body_at(pose: Pose2D, footprint: Tuple[float, float, float, float]) -> Body:
-    """The body of a robot at ``pose`` (map_T_base) whose ``footprint`` is (x_min, x_max, y_min,
-    y_max) in base_link (m)."""
-    x0, x1, y0, y1 = footprint
-    hx, hy = (x1 - x0) / 2.0, (y1 - y0) / 2.0
-    cx, cy = pose.transform_point((x0 + x1) / 2.0, (y0 + y1) / 2.0)
-    return Body(cx, cy, math.cos(pose.yaw), math.sin(pose.yaw), hx, hy, math.hypot(hx, hy))
+# A robot's footprint box in the map: the collision model's box (sim/world.py), one home.
+Body = Box
+body_at = box_at
 
 
 def separation(a: Body, b: Body) -> float:
     """The largest gap (m) between the projections of ``a`` and ``b`` onto the four axes of their
     sides: > 0 when they are apart (the distance between them where sides face each other, less
     than it otherwise), 0 when they touch, < 0 when they overlap."""
-    dx, dy = b.x - a.x, b.y - a.y
-    dot = abs(a.c * b.c + a.s * b.s)        # |cos| of the angle between their headings
-    crs = abs(a.c * b.s - a.s * b.c)        # |sin| of it
-    return max(abs(dx * a.c + dy * a.s) - a.half_length - b.half_length * dot - b.half_width * crs,
-               abs(dy * a.c - dx * a.s) - a.half_width - b.half_length * crs - b.half_width * dot,
-               abs(dx * b.c + dy * b.s) - b.half_length - a.half_length * dot - a.half_width * crs,
-               abs(dy * b.c - dx * b.s) - b.half_width - a.half_length * crs - a.half_width * dot)
+    return -penetration(a, b)
 
 
 def overlaps(a: Body, b: Body) -> bool:
