@@ -32,8 +32,8 @@ warn_throttle: 5.0             # s of wall time, at most one warning of a kind (
 # A dead or hung docking core keeps the mux on its input and would mask teleop and move_base:
 # when the mux output has been silent this long while it selects release_input, the watchdog
 # selects fallback_input (the core, if it comes back, ends its goal MUX_UNAVAILABLE).
-release_after: 2.0             # s of silence on the mux output (the core publishes at 10 Hz while
-                               #   it holds the mux); 0 = never
+release_after: 2.0             # s of silence on the mux output, of ROS and of wall time (the core
+                               #   publishes at 10 Hz while it holds the mux); 0 = never
 release_input: cmd_vel_docking # the mux input taken over by the docking core
 fallback_input: cmd_vel_nav    # the mux input handed back to
 mux_service: mux_cmdvel/select # topic_tools mux's select service

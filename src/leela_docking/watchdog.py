@@ -103,8 +103,8 @@ class WatchdogParams:
     # A dead or hung docking core keeps the mux on its input and would mask teleop and move_base:
     # when the mux output has been silent this long while it selects release_input, the watchdog
     # selects fallback_input (the core, if it comes back, ends its goal MUX_UNAVAILABLE).
-    release_after: float = 2.0  # s of silence on the mux output (the core publishes at 10 Hz while
-                                #   it holds the mux); 0 = never
+    release_after: float = 2.0  # s of silence on the mux output, of ROS and of wall time (the core
+                                #   publishes at 10 Hz while it holds the mux); 0 = never
     release_input: str = "cmd_vel_docking"  # the mux input taken over by the docking core
     fallback_input: str = "cmd_vel_nav"     # the mux input handed back to
     mux_service: str = "mux_cmdvel/select"  # topic_tools mux's select service
@@ -348,7 +348,11 @@ class MuxSupervisor:
     mux (zeros when standing still), so a mux output silent for ``release_after`` while that
     input is selected means the core died or hung: the watchdog has stopped the robot, and now
     the mux is handed back so the live inputs (teleop, move_base) work again. A core that
-    resumes sees the switch and ends its goal MUX_UNAVAILABLE. Time is an input (s, ROS time).
+    resumes sees the switch and ends its goal MUX_UNAVAILABLE. Time is an input (s, ROS time;
+    and wall time where the node gives it). A hang is a stall of processes, so with wall time
+    given the silence must last ``release_after`` of both: a simulation running faster than real
+    time (ROS time 4x the wall's) does not take a 0.5 s scheduling stall of a loaded machine for
+    a dead core. On the robot the two clocks run together, and the rule is the same.
 
     The hand-over is a service call, made some time after ``check`` decided it (the node waits
     for the service first): ``still_due`` just before the call tells whether it is still right,
@@ -360,30 +364,37 @@ class MuxSupervisor:
         self.release_after = release_after
         self.selected = ""                         # the mux's input as it last announced it
         self.selected_at = -math.inf               # when it last announced a selection
+        self.selected_wall = -math.inf             # ... its wall time (-inf: not given)
         self.requested_at: Optional[float] = None   # when we last asked for the fallback
         self.releases = 0                           # times we asked
         self.withdrawn = 0                          # decided, but the mux was taken before the call
 
-    def on_selected(self, now: float, topic: str) -> None:
+    def on_selected(self, now: float, topic: str, wall: Optional[float] = None) -> None:
         """The mux announced ``topic``. topic_tools mux announces every successful select, so the
         same input announced again is a new selection too (a docking core taking the input it
         already selected for a new goal): silence counts from it."""
         self.requested_at = None
         self.selected_at = now
+        self.selected_wall = -math.inf if wall is None else wall
         self.selected = topic
 
-    def silent(self, now: float, command_age: float) -> bool:
+    def silent(self, now: float, command_age: float, wall: Optional[float] = None,
+               wall_age: float = math.inf) -> bool:
         """Does the mux select ``release_input`` with its output silent for more than
         ``release_after``? ``command_age``: s since the last command on the mux output (inf:
         none). Silence counts from the later of that command and the selection: a core that has
-        just taken the mux has not published yet."""
+        just taken the mux has not published yet. With ``wall`` (the wall time now) and
+        ``wall_age`` (wall s since that command) the silence must be as long by the wall clock."""
         if self.release_after <= 0 or self.selected != self.release_input:
             return False
-        return min(command_age, now - self.selected_at) > self.release_after
+        if min(command_age, now - self.selected_at) <= self.release_after:
+            return False
+        return wall is None or min(wall_age, wall - self.selected_wall) > self.release_after
 
-    def check(self, now: float, command_age: float) -> Optional[str]:
+    def check(self, now: float, command_age: float, wall: Optional[float] = None,
+              wall_age: float = math.inf) -> Optional[str]:
         """The input to select now (the fallback), or None (see ``silent``)."""
-        if not self.silent(now, command_age):
+        if not self.silent(now, command_age, wall, wall_age):
             return None
         if self.requested_at is not None and now - self.requested_at < self.release_after:
             return None  # asked already; ask again only if the mux did not switch meanwhile
@@ -391,10 +402,11 @@ class MuxSupervisor:
         self.releases += 1
         return self.fallback_input
 
-    def still_due(self, now: float, command_age: float) -> bool:
+    def still_due(self, now: float, command_age: float, wall: Optional[float] = None,
+                  wall_age: float = math.inf) -> bool:
         """Just before the select call that ``check`` asked for: still silent? If not (the mux
         was taken or the input spoke meanwhile), the call is withdrawn and counted."""
-        if self.silent(now, command_age):
+        if self.silent(now, command_age, wall, wall_age):
             return True
         self.withdrawn += 1
         return False

@@ -172,13 +172,24 @@ class WatchdogScenario(Scenario):
         self.assertGreater(len(poses), 10, "no ground truth after the zero")
         start = poses[0][1]
         coast = max(math.hypot(p.x - start.x, p.y - start.y) for _, p in poses)
-        self.assertLess(coast, 0.04, f"the robot coasted {coast:.3f} m after the zero")
+        limit = self.coast_limit(t_zero)
+        self.assertLess(coast, limit, f"the robot coasted {coast:.3f} m after the zero (> {limit:.3f} m)")
         still = [p for t, p in poses if t >= t_zero + 0.75]   # 5 motor time constants (0.15 s)
         self.assertGreater(len(still), 5)
         moved = max(math.hypot(p.x - still[0].x, p.y - still[0].y) for p in still)
         turned = max(abs(wrap_angle(p.yaw - still[0].yaw)) for p in still)
         self.assertLess(moved, self.pose_tolerance_still, f"still moving: {moved:.4f} m")
         self.assertLess(turned, self.yaw_tolerance_still, f"still turning: {turned:.4f} rad")
+
+    def coast_limit(self, t_zero):
+        """m a robot may still roll after the zero at ``t_zero``: the fastest command of the 2 s
+        before it, decaying through the motors' first-order lag (distance v * time_constant),
+        delivered up to a physics step and a watchdog check late, with the slip noise's margin."""
+        tau = float(rospy.get_param("/leela_simulator/motor/time_constant"))
+        step = float(rospy.get_param("/leela_simulator/sim_step"))
+        check = 1.0 / float(rospy.get_param("/cmd_vel_watchdog/check_rate"))
+        fastest = max(abs(c[0]) for _, c in self.world.cmd_vel.since(t_zero - 2.0, t_zero))
+        return 1.2 * fastest * (tau + step + check) + 0.005
 
     def assert_mux_handed_back_and_teleop_drives(self, t_fault):
         """Within release_after (+ a check) of the fault the watchdog hands the mux back to

@@ -585,3 +585,21 @@ def test_a_hand_back_decided_is_withdrawn_when_a_new_goal_takes_the_mux_meanwhil
     m.on_selected(10.6, "/cmd_vel_docking")
     assert not m.still_due(10.9, 5.9)
     assert m.check(12.0, math.inf) is None and m.check(12.7, math.inf) == "/cmd_vel_nav"
+
+
+def test_with_wall_time_the_silence_must_last_release_after_of_both_clocks():
+    """A simulation at 4x real time: 2.4 s of ROS time without a command is 0.6 s of wall time, a
+    scheduling stall of a loaded machine, not a dead core; 2.1 s of wall time is."""
+    m = MuxSupervisor("/cmd_vel_docking", "/cmd_vel_nav", 2.0)
+    m.on_selected(100.0, "/cmd_vel_docking", wall=1000.0)
+    assert m.check(110.0, 2.4, wall=1002.5, wall_age=0.6) is None
+    assert not m.still_due(110.0, 2.4, wall=1002.5, wall_age=0.6)
+    assert m.check(110.0, 8.4, wall=1002.5, wall_age=2.1) == "/cmd_vel_nav"
+    assert m.still_due(110.0, 8.4, wall=1002.5, wall_age=2.1)
+
+
+def test_with_wall_time_silence_also_counts_from_the_selection_by_the_wall_clock():
+    m = MuxSupervisor("/cmd_vel_docking", "/cmd_vel_nav", 2.0)
+    m.on_selected(100.0, "/cmd_vel_docking", wall=1000.0)
+    assert m.check(108.0, math.inf, wall=1001.0, wall_age=math.inf) is None   # 1 s of wall since
+    assert m.check(108.0, math.inf, wall=1002.1, wall_age=math.inf) == "/cmd_vel_nav"
