@@ -16,6 +16,7 @@ add_message_files(
   FILES
   ArMarker.msg
   ArMarkers.msg
+  DockingStationObserved.msg
   StationReservation.msg
   StationReservations.msg
 )

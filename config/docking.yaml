@@ -31,6 +31,10 @@ lease_renew_period: 2.0        # s between renewals (well inside the manager's l
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose (0..1]
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
+tracker_single_marker_yaw_weight: 0.1 # 1, x tracker_smoothing for the heading of a
+                                      #   detection of one marker: its face normal alone, a few
+                                      #   deg of noise, where two markers' centres fit it to
+                                      #   tenths (near the face the camera sees one)
 estimate_max_age: 30.0         # s without a detection after which the station estimate
                                #   is dropped
 
@@ -49,6 +53,15 @@ battery_max_age: 3.0           # s, older battery_state -> no charging current k
 mux_lost_timeout: 0.5          # s the mux may be unreachable while the core drives
                                #   (holds it) -> MUX_UNAVAILABLE
 rate_window: 5.0               # s over which diagnostics count detections per second
+# The station as the markers place it in the map (through the localisation) against its pose
+# in the stations file: further off than this, the core says so (diagnostics, the result's
+# message, docking_station_observed), and lidarSafety's mask follows the markers.
+station_moved_distance: 0.1    # m; the localisation's error counts in (amcl: a few cm and
+                               #   1-2 deg, i.e. 2-4 cm more at 1 m), so a smaller limit
+                               #   would cry wolf on every other dock
+station_moved_angle: 0.087     # rad (5 deg)
+station_observed_max_age: 1.0  # s, the markers' view of the station is used for this long
+                               #   after a detection of two or more of them
 localisation_max_age: 0.5      # s, an older map -> base_link (amcl through odometry) is not
                                #   used: the map's view of the station (where the search
                                #   looks, STATION_OCCLUDED) is then unknown
@@ -74,6 +87,10 @@ graceful_final_distance: 0.1   # m before the mating point: the staging point on
                                #   where the final leg starts ...
 graceful_handover_distance: 0.12 # m, ... this near which the final leg (straight at the
                                  #   centre marker) starts
+graceful_final_lookahead: 0.15 # m, the final leg aims at the point of the normal this far
+                               #   ahead of the robot, so it arrives along the normal
+                               #   (0: straight at the centre marker, which arrives
+                               #   turned by lateral / 0.18 m: 1 deg per 3 mm)
 # No turn in place at the face: a search that starts with the station (its estimate, or the
 # last one before the goal, or the last contact) less than this beyond the turning circle ahead
 # of the robot first moves straight away from it (gated by the zone of that direction).

@@ -94,3 +94,9 @@ map_frame: map                 # frame of the stations' poses (amcl's global fra
 mask_tf_max_age: 0.2           # s, without map -> lidar at the scan's stamp the latest transform is
                                #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm
                                #   at 0.10 m/s; older (localisation stalled) -> no mask, fail safe
+# During a goal the core publishes where the markers put its station (docking_station_observed):
+# the mask follows that pose when it lies within these of the stations file's, and keeps the
+# file's otherwise: markers alone (a reflection, a second sheet) must not carry the mask far
+# over what may be a real obstacle.
+station_follow_distance: 0.3   # m
+station_follow_angle: 0.35     # rad (20 deg)

@@ -70,6 +70,10 @@ class DockingParams:
                                           #   where the final leg starts ...
     graceful_handover_distance: float = 0.12  # m, ... this near which the final leg (straight at the
                                           #   centre marker) starts
+    graceful_final_lookahead: float = 0.15  # m, the final leg aims at the point of the normal this far
+                                          #   ahead of the robot, so it arrives along the normal
+                                          #   (0: straight at the centre marker, which arrives
+                                          #   turned by lateral / 0.18 m: 1 deg per 3 mm)
     # m, robot contact plates ahead of base_link: not a parameter, the URDF's connector_joint
     # (robot_model; from_params takes it from the robot geometry it is given). It is not written to
     # config/docking.yaml (MOVED_PARAMETERS); the comment below the field is, in its place.
@@ -225,6 +229,7 @@ class DockingParams:
         checks = {name: positive for name in positive_fields}
         checks.update({"robot_connector_x": non_negative, "robot_turn_radius": non_negative,
                        "face_clearance": non_negative, "turn_backoff_distance": non_negative,
+                       "graceful_final_lookahead": non_negative,
                        "map_view_angle": in_range(0, math.pi / 2, low_open=True),
                        "map_view_distance": positive, "map_face_angle": in_range(0, math.pi / 2, low_open=True),
                        "occluded_timeout": positive,
@@ -262,7 +267,7 @@ class DockingParams:
         return GracefulParams(self.graceful_k_phi, self.graceful_k_delta, self.graceful_beta,
                               self.graceful_lambda, self.graceful_final_distance,
                               self.graceful_handover_distance, self.cruise_speed,
-                              self.min_speed, self.max_angular_speed)
+                              self.min_speed, self.max_angular_speed, self.graceful_final_lookahead)
 
     def heading_params(self) -> HeadingControllerParams:
         min_turn_rate = 2.0 * self.min_wheel_speed / self.wheel_separation

@@ -38,8 +38,13 @@ def _aim_at(robot: Pose2D, x: float, y: float, distance: float, phase: str) -> A
     return Aim(wrap_angle(robot.bearing_to(x, y) - robot.yaw), distance, phase)
 
 
-def _final_leg(robot: Pose2D, mating: Pose2D) -> Aim:
-    return _aim_at(robot, 0.0, 0.0, max(0.0, robot.x - mating.x), "centre_marker")
+def _final_leg(robot: Pose2D, mating: Pose2D, lookahead: float = 0.0) -> Aim:
+    """Straight at the centre marker (``lookahead`` 0, the thesis' final leg), or at the point of
+    the normal ``lookahead`` m nearer the face than the robot: the robot then steers onto the
+    normal within about that distance and arrives along it, instead of along its line of sight
+    to the marker, which arrives turned by the lateral offset left over the mating distance."""
+    x = 0.0 if lookahead <= 0.0 else max(0.0, robot.x - lookahead)
+    return _aim_at(robot, x, 0.0, max(0.0, robot.x - mating.x), "centre_marker")
 
 
 def _angle_between(a: float, b: float) -> float:
@@ -161,6 +166,7 @@ class GracefulParams:
     cruise_speed: float = 0.10    # m/s, the approach's top speed (DockingParams'), ...
     min_speed: float = 0.03       # m/s, ... its slowest (unless the turn rate needs less) ...
     max_angular_speed: float = 0.5  # rad/s, ... and turn rate: slower where the path curves more
+    final_lookahead: float = 0.0  # m, the final leg aims this far ahead on the normal (0: at the marker)
 
 
 def graceful_curvature(robot: Pose2D, target: Pose2D, k_phi: float, k_delta: float) -> Tuple[float, float]:
@@ -212,7 +218,7 @@ class Graceful:
                 or (robot.x <= staging.x and abs(robot.y) <= p.handover_distance)):
             self._final = True
         if self._final:
-            return _final_leg(robot, mating)
+            return _final_leg(robot, mating, p.final_lookahead)
         curvature, r = graceful_curvature(robot, staging, p.k_phi, p.k_delta)
         # v = cruise / (1 + beta |k|^lambda), never below min_speed unless the turn rate needs it.
         speed = max(min(p.min_speed, p.cruise_speed), p.cruise_speed / (1.0 + p.beta * abs(curvature) ** p.lam))

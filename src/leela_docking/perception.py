@@ -141,6 +141,7 @@ class TrackerParams:
     smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     reset_distance: float = 0.25  # m: a detection this far from the estimate restarts the filter
     reset_angle: float = 0.35     # rad: likewise for heading
+    single_marker_yaw_weight: float = 1.0  # x smoothing for the heading of a one-marker detection
 
 
 class StationTracker:
@@ -157,11 +158,12 @@ class StationTracker:
         self.odom_T_station: Optional[Pose2D] = None
         self.last_seen = -math.inf
         self.last_centre_seen = -math.inf
+        self.last_fit_seen = -math.inf    # time of the last detection of two or more markers
         self.markers_visible = 0
 
     def reset(self) -> None:
         self.odom_T_station = None
-        self.last_seen = self.last_centre_seen = -math.inf
+        self.last_seen = self.last_centre_seen = self.last_fit_seen = -math.inf
         self.markers_visible = 0
 
     def no_detection(self) -> None:
@@ -177,12 +179,17 @@ class StationTracker:
                 or abs(wrap_angle(measured.yaw - current.yaw)) > self.params.reset_angle):
             self.odom_T_station = measured
         else:
+            # One marker's heading is its face normal alone, several times noisier than the fit
+            # of several markers' centres: it moves the filtered heading less.
+            a_yaw = a * (self.params.single_marker_yaw_weight if len(estimate.marker_ids) < 2 else 1.0)
             self.odom_T_station = Pose2D(current.x + a * (measured.x - current.x),
                                          current.y + a * (measured.y - current.y),
-                                         wrap_angle(current.yaw + a * wrap_angle(measured.yaw - current.yaw)))
+                                         wrap_angle(current.yaw + a_yaw * wrap_angle(measured.yaw - current.yaw)))
         self.last_seen = max(self.last_seen, stamp)
         if estimate.centre_seen:
             self.last_centre_seen = max(self.last_centre_seen, stamp)
+        if len(estimate.marker_ids) >= 2:
+            self.last_fit_seen = max(self.last_fit_seen, stamp)
         self.markers_visible = len(estimate.marker_ids)
 
     def station_T_base(self, odom_T_base: Pose2D) -> Optional[Pose2D]:

@@ -557,6 +557,12 @@ class LidarSafetyParams:
     mask_tf_max_age: float = 0.2  # s, without map -> lidar at the scan's stamp the latest transform is
                                   #   used if at most this far from it (odometry at >= 5 Hz): <= 2 cm
                                   #   at 0.10 m/s; older (localisation stalled) -> no mask, fail safe
+    # During a goal the core publishes where the markers put its station (docking_station_observed):
+    # the mask follows that pose when it lies within these of the stations file's, and keeps the
+    # file's otherwise: markers alone (a reflection, a second sheet) must not carry the mask far
+    # over what may be a real obstacle.
+    station_follow_distance: float = 0.30  # m
+    station_follow_angle: float = 0.35     # rad (20 deg)
 
     @staticmethod
     def from_params(source, prefix: str = "") -> "LidarSafetyParams":
@@ -566,6 +572,8 @@ class LidarSafetyParams:
         checks["max_unknown_gap"] = in_range(0.0, math.pi, low_open=True, high_open=True, note="rad (pi)")
         checks["station_mask_margin"] = in_range(0.0, 0.5)
         checks["turn_clearance"] = in_range(0.0, 0.5)
+        checks["station_follow_distance"] = in_range(0.0, 1.0)
+        checks["station_follow_angle"] = in_range(0.0, math.pi / 2, note="rad (pi/2)")
         return dataclass_from_params(LidarSafetyParams, source, prefix=prefix, checks=checks)
 
     def dock_zone(self) -> Zone:
@@ -610,12 +618,38 @@ class LidarSafetyCore:
 
     def mask_only(self, name: Optional[str]) -> None:
         """Mask only the body of station ``name`` (the one the core docks to or undocks from:
-        every other station's body is an obstacle like any other); None or an unknown name:
-        every known station's."""
+        every other station's body is an obstacle like any other), at its stations file pose;
+        None or an unknown name: every known station's."""
         chosen = [k for k in self._known if k[0] == name]
         self.masked_station = name if chosen else None
-        self.stations = [(box, pose) for _, box, pose in (chosen or self._known)]
-        self._station_T_map = [(box, pose.inverse()) for box, pose in self.stations]
+        self.followed: Optional[Tuple[float, float, float]] = None   # (x, y, yaw) in the map, if any
+        self._mask([(box, pose) for _, box, pose in (chosen or self._known)])
+
+    def _mask(self, stations) -> None:
+        self.stations = stations
+        self._station_T_map = [(box, pose.inverse()) for box, pose in stations]
+
+    def follow(self, name: str, x: float, y: float, yaw: float) -> str:
+        """The masked station ``name`` seen at (x, y, yaw) in the map (the core's markers): mask its
+        body there. Returns "" when followed, else why not (another or no station masked, not
+        finite, or beyond station_follow_distance / _angle of its file pose: the mask stays)."""
+        known = [k for k in self._known if k[0] == name]
+        if self.masked_station is None or name != self.masked_station or not known:
+            return f"station {name!r} is not the one masked ({self.masked_station!r})"
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            return f"station {name!r} observed at a non-finite pose"
+        _, box, file_pose = known[0]
+        fx, fy = float(file_pose.translation[0]), float(file_pose.translation[1])
+        fyaw = math.atan2(float(file_pose.rotation[1, 0]), float(file_pose.rotation[0, 0]))
+        distance = math.hypot(x - fx, y - fy)
+        angle = abs(math.atan2(math.sin(yaw - fyaw), math.cos(yaw - fyaw)))
+        if distance > self.p.station_follow_distance or angle > self.p.station_follow_angle:
+            return (f"station {name!r} observed {distance:.2f} m / {math.degrees(angle):.1f} deg from its "
+                    f"stations file pose, beyond station_follow_distance {self.p.station_follow_distance:g} m "
+                    f"/ station_follow_angle {self.p.station_follow_angle:g} rad: masked where the file says")
+        self.followed = (x, y, yaw)
+        self._mask([(box, station_pose_3d(x, y, yaw))])
+        return ""
 
     def on_scan(self, now: float, ranges: Sequence[float], angle_min: float, angle_max: float,
                 angle_increment: float, range_min: float, range_max: float, mount: LidarMount,

@@ -36,7 +36,7 @@ import numpy as np
 from .config import dataclass_from_params, in_range, positive, reject_unknown
 from .docking import DockingInputs, DockingOutput, DockingParams, DockingStateMachine
 from .errors import ConfigError, DockingResult, DockingState, InvalidCommandError
-from .geometry import Pose2D, Transform3D
+from .geometry import Pose2D, Transform3D, wrap_angle
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
 from .robot_model import RobotGeometry
@@ -83,6 +83,10 @@ class SessionParams:
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
     tracker_reset_angle: float = 0.35     # rad, likewise for its heading
+    tracker_single_marker_yaw_weight: float = 0.1  # 1, x tracker_smoothing for the heading of a
+                                          #   detection of one marker: its face normal alone, a few
+                                          #   deg of noise, where two markers' centres fit it to
+                                          #   tenths (near the face the camera sees one)
     estimate_max_age: float = 30.0        # s without a detection after which the station estimate
                                           #   is dropped
 
@@ -101,6 +105,15 @@ class SessionParams:
     mux_lost_timeout: float = 0.5         # s the mux may be unreachable while the core drives
                                           #   (holds it) -> MUX_UNAVAILABLE
     rate_window: float = 5.0              # s over which diagnostics count detections per second
+    # The station as the markers place it in the map (through the localisation) against its pose
+    # in the stations file: further off than this, the core says so (diagnostics, the result's
+    # message, docking_station_observed), and lidarSafety's mask follows the markers.
+    station_moved_distance: float = 0.10  # m; the localisation's error counts in (amcl: a few cm and
+                                          #   1-2 deg, i.e. 2-4 cm more at 1 m), so a smaller limit
+                                          #   would cry wolf on every other dock
+    station_moved_angle: float = 0.087    # rad (5 deg)
+    station_observed_max_age: float = 1.0  # s, the markers' view of the station is used for this long
+                                          #   after a detection of two or more of them
     localisation_max_age: float = 0.5     # s, an older map -> base_link (amcl through odometry) is not
                                           #   used: the map's view of the station (where the search
                                           #   looks, STATION_OCCLUDED) is then unknown
@@ -121,7 +134,8 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
     session = dataclass_from_params(
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
         dict({name: positive for name in SessionParams.__dataclass_fields__},
-             tracker_smoothing=in_range(0, 1, low_open=True)))
+             tracker_smoothing=in_range(0, 1, low_open=True),
+             tracker_single_marker_yaw_weight=in_range(0, 1)))
     machine = DockingParams.from_params(
         {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix, robot)
     return node, session, machine
@@ -147,6 +161,22 @@ class SessionHealth(NamedTuple):
     ignored_contacts: int
     mux_selected: str                     # the mux's input as last announced ("" = unknown)
     mux_held: bool
+    station_offset: Optional["StationOffset"] = None   # this goal's view of the station, if any
+
+
+class StationOffset(NamedTuple):
+    """Where the markers put the station in the map against its stations file pose."""
+
+    station: str
+    observed: Pose2D                      # map_T_station as the markers and the localisation put it
+    distance: float                       # m from the file's pose
+    angle: float                          # rad, signed, from the file's heading
+    moved: bool                           # beyond station_moved_distance or station_moved_angle
+
+    def describe(self) -> str:
+        o = self.observed
+        return (f"station {self.station} seen {self.distance:.3f} m / {math.degrees(self.angle):+.1f} deg "
+                f"from its stations file pose (at x {o.x:.3f} y {o.y:.3f} m, yaw {o.yaw:.3f} rad in the map)")
 
 
 class _Reading:
@@ -179,7 +209,8 @@ class DockingSession:
         self.stations = stations or StationDatabase([station])
         self.machine = DockingStateMachine(machine_params, station)
         self.tracker = StationTracker(TrackerParams(params.tracker_smoothing, params.tracker_reset_distance,
-                                                    params.tracker_reset_angle))
+                                                    params.tracker_reset_angle,
+                                                    params.tracker_single_marker_yaw_weight))
         self.odometry = PoseHistory(horizon=params.odometry_history)
         self.obstacle = _Reading(0)
         self.endstop = _Reading(False)
@@ -190,6 +221,8 @@ class DockingSession:
         self._detections = collections.deque()
         self.last_camera_frame = -math.inf      # arrival of the last camera frame, markers or not
         self.localisation = _Reading(None)      # map_T_base (amcl), for the map's view of the station
+        self.goal_station_offset: Optional[StationOffset] = None   # the latest of this goal
+        self.fresh_station_offset: Optional[StationOffset] = None  # this control period's, if fresh
         # The mux hand-over: which input the mux announced last, whether we hold it.
         self.mux_selected = ""
         self._mux_own = ""
@@ -394,9 +427,10 @@ class DockingSession:
         self.machine.start(command, now)
         self._prior = self._station_memory if same_station else None
         self.tracker.reset()
+        self.goal_station_offset = None
 
     def cancel(self, result: DockingResult = DockingResult.PREEMPTED, message: str = "goal cancelled") -> DockingOutput:
-        return self.machine.cancel(result, message)
+        return self._noted(self.machine.cancel(result, message))
 
     @property
     def active(self) -> bool:
@@ -442,18 +476,48 @@ class DockingSession:
                              last_camera_frame=self.last_camera_frame, map_station_pose=mapped)
 
     def step(self, now: float) -> DockingOutput:
-        """One control period: the state machine's output (zero and a result on a lost mux)."""
+        """One control period: the state machine's output (zero and a result on a lost mux). A
+        result ends with a note when this goal saw the station off its stations file pose."""
         self._clock(now)
         problem = self.mux_problem(now) if self.machine.active else ""
         if problem:
-            return self.machine.cancel(DockingResult.MUX_UNAVAILABLE, problem)
+            return self._noted(self.machine.cancel(DockingResult.MUX_UNAVAILABLE, problem))
         inputs = self.inputs(now)
+        was_active = self.machine.active
         out = self.machine.step(inputs)
         if (self.machine.active or out.result is not None) and self.machine.in_contact \
                 and inputs.odom_pose is not None:
             # Where the station is when the plates touch: the mating pose, carried by odometry.
             self._station_memory = inputs.odom_pose.compose(self.machine.mating_pose.inverse())
-        return out
+        self.fresh_station_offset = self.station_offset(now) if was_active else None
+        if self.fresh_station_offset is not None:
+            self.goal_station_offset = self.fresh_station_offset
+        return self._noted(out)
+
+    def _noted(self, out: DockingOutput) -> DockingOutput:
+        offset = self.goal_station_offset
+        if out.result is None or offset is None or not offset.moved:
+            return out
+        return out._replace(message=f"{out.message}; {offset.describe()}: update the stations file "
+                                    f"(leela_teach_station.launch)")
+
+    def station_offset(self, now: float) -> Optional[StationOffset]:
+        """The station as the markers (two or more, within ``station_observed_max_age``) and the
+        localisation (fresh) put it in the map, against its stations file pose; None when either
+        is missing. The localisation's own error is in it."""
+        p = self.params
+        latest = self.odometry.latest
+        if (self.tracker.odom_T_station is None or latest is None
+                or not now - self.tracker.last_fit_seen <= p.station_observed_max_age
+                or not self.localisation.fresh(now, p.localisation_max_age)):
+            return None
+        map_T_odom = self.localisation.value.compose(latest[1].inverse())
+        observed = map_T_odom.compose(self.tracker.odom_T_station)
+        station = self.machine.station
+        off = station.pose.inverse().compose(observed)
+        distance, angle = math.hypot(off.x, off.y), wrap_angle(off.yaw)
+        return StationOffset(station.name, observed, distance, angle,
+                             distance > p.station_moved_distance or abs(angle) > p.station_moved_angle)
 
     # -- health ------------------------------------------------------------------------------
     def detections_per_second(self, now: float) -> float:
@@ -484,6 +548,9 @@ class DockingSession:
             message = "stale or missing: " + ", ".join(stale)
         else:
             level, message = 0, "inputs fresh"
+        offset = self.goal_station_offset
+        if offset is not None and offset.moved:
+            level, message = max(level, 1), f"{message}; {offset.describe()}"
         return SessionHealth(level, message, self.machine.state, ages, self.detections_per_second(now),
                              dict(self.dropped), self.machine.ignored_contacts, self.mux_selected,
-                             self._mux_held)
+                             self._mux_held, self.goal_station_offset)

@@ -14,7 +14,7 @@ checks (``room.py``) and the verifier.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
 import numpy as np
@@ -279,6 +279,15 @@ class StationDatabase:
 
     def by_marker_id(self, marker_id: int) -> Optional[Station]:
         return self._by_marker.get(marker_id)
+
+    def moved(self, offsets: Mapping[str, Pose2D]) -> "StationDatabase":
+        """This database with each station named in ``offsets`` moved by its offset (a pose in
+        that station's own frame): the world after someone bumped a station. ConfigError for an
+        unknown name, or stations that then overlap."""
+        for name in offsets:
+            self.get(name)
+        return StationDatabase(replace(s, pose=s.pose.compose(offsets[s.name])) if s.name in offsets else s
+                               for s in self.stations)
 
     def __iter__(self):
         return iter(self.stations)

@@ -136,3 +136,69 @@ def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_
     plates_y = end.y + 0.18 * math.sin(end.yaw)
     assert abs(plates_y) < 0.002                        # m off the normal
     assert abs(wrap_angle(end.yaw - math.pi)) < math.radians(1.0)
+
+
+# -- the final leg ---------------------------------------------------------------------------------
+def final_leg_to_contact(lookahead, start, dt=0.02):
+    """An ideal unicycle on graceful's final leg (handed over at once) from ``start`` to contact,
+    steered as the core steers it: the docking defaults' heading control up to the mating start,
+    then the mating speed with its heading correction (DockingStateMachine._mating)."""
+    from leela_docking.control import heading_control
+    from leela_docking.docking import DockingParams
+    from leela_docking.sim.diff_drive import integrate
+    p = DockingParams()
+    g = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams(final_lookahead=lookahead))
+    robot = start
+    for _ in range(int(20.0 / dt)):
+        if robot.x <= MATING.x:
+            return robot
+        aim = g.aim(robot, MATING)
+        assert aim.phase == "centre_marker"
+        if robot.x - MATING.x > p.mating_start_distance:
+            cmd = heading_control(aim.heading_error, aim.distance - p.mating_start_distance, p.heading_params())
+        else:
+            cmd = heading_control(aim.heading_error, math.inf, p.heading_params(), speed=p.mating_speed)
+            cmd = cmd._replace(linear=p.mating_speed)
+        robot = integrate(robot, cmd.linear, cmd.angular, dt)
+    raise AssertionError("contact was never reached")
+
+
+def test_final_leg_aims_at_the_marker_or_at_the_normal_ahead():
+    robot = Pose2D(0.36, 0.006, math.pi)
+    at_marker = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams(handover_distance=1.0))
+    ahead = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams(handover_distance=1.0,
+                                                                           final_lookahead=0.15))
+    assert at_marker.aim(robot, MATING).heading_error == pytest.approx(
+        wrap_angle(robot.bearing_to(0.0, 0.0) - math.pi))
+    assert ahead.aim(robot, MATING).heading_error == pytest.approx(
+        wrap_angle(robot.bearing_to(0.21, 0.0) - math.pi))
+    # Within the lookahead of the face it aims at the face itself, never behind it.
+    near = Pose2D(0.1, 0.006, math.pi)
+    assert ahead.aim(near, MATING).heading_error == pytest.approx(wrap_angle(near.bearing_to(0.0, 0.0) - math.pi))
+
+
+@pytest.mark.parametrize("lateral", [0.003, 0.006, -0.01])
+@pytest.mark.parametrize("heading_off_deg", [-10, 0, 10])
+def test_final_leg_with_a_lookahead_steers_onto_the_normal(lateral, heading_off_deg):
+    """Handed over a few mm off the normal at 0.36 m: straight at the marker, the robot keeps
+    pointing at it and reaches the face about as far off the normal as the line of sight leaves
+    it; aiming 0.15 m ahead on the normal, it steers onto the normal, reaching the face at most
+    60 % as far off, or within 1 mm (and, over these starts, turned less on average: the next
+    test)."""
+    start = Pose2D(0.36, lateral, wrap_angle(math.pi + math.radians(heading_off_deg)))
+    at_marker, ahead = final_leg_to_contact(0.0, start), final_leg_to_contact(0.15, start)
+    assert abs(ahead.y) <= max(0.6 * abs(at_marker.y), 0.001)
+
+
+def test_final_leg_with_a_lookahead_arrives_turned_less_on_average():
+    starts = [Pose2D(0.36, y, wrap_angle(math.pi + math.radians(h)))
+              for y in (0.003, 0.006, -0.01) for h in (-10, 0, 10)]
+    def mean_turn(lookahead):
+        return sum(abs(wrap_angle(final_leg_to_contact(lookahead, s).yaw - math.pi)) for s in starts) / len(starts)
+    assert mean_turn(0.15) < 0.9 * mean_turn(0.0)
+
+
+def test_a_negative_final_lookahead_is_refused():
+    from leela_docking.docking import DockingParams
+    with pytest.raises(ConfigError, match="graceful_final_lookahead"):
+        DockingParams.from_params({"graceful_final_lookahead": -0.1})

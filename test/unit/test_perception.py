@@ -111,3 +111,19 @@ def test_tracker_propagates_with_odometry_and_resets_on_jump():
     tracker.update(3.0, odom_T_base, far)
     assert tracker.odom_T_station.distance_to(odom_T_station.x, odom_T_station.y) == pytest.approx(0.5, abs=1e-6)
     assert tracker.last_seen == 3.0 and tracker.last_centre_seen == 2.0 and tracker.markers_visible == 1
+
+
+def test_tracker_moves_its_heading_less_for_one_marker_than_for_a_fit_of_several():
+    """One marker's heading is its face normal alone (noisy): it moves the filtered heading by
+    smoothing x single_marker_yaw_weight; several markers' fit by smoothing. Position: smoothing."""
+    tracker = StationTracker(TrackerParams(smoothing=0.4, single_marker_yaw_weight=0.1))
+    robot_in_station = Pose2D(0.5, 0.0, math.pi)
+    est = StationEstimate(robot_in_station.inverse(), (0, 1, 2), True)
+    tracker.update(1.0, Pose2D(), est)
+    turned = StationEstimate(Pose2D(0.0, 0.0, 0.1).compose(est.base_T_station), (1,), True)
+    tracker.update(2.0, Pose2D(), turned)
+    assert wrap_angle(tracker.odom_T_station.yaw - est.base_T_station.yaw) == pytest.approx(0.004, abs=1e-9)
+    tracker.reset()
+    tracker.update(1.0, Pose2D(), est)
+    tracker.update(2.0, Pose2D(), turned._replace(marker_ids=(0, 1)))
+    assert wrap_angle(tracker.odom_T_station.yaw - est.base_T_station.yaw) == pytest.approx(0.04, abs=1e-9)

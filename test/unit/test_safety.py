@@ -1072,3 +1072,54 @@ def test_only_the_goals_station_is_masked_once_named():
     assert core.on_scan(0.1, *args).code & DOCK_ZONE               # room301_middle ahead
     core.mask_only("nowhere")
     assert core.masked_station is None and not core.on_scan(0.2, *args).code & DOCK_ZONE
+
+
+def _moved_station_scan(offset_y: float):
+    """room301_middle standing ``offset_y`` m to its left of its file pose; the robot at its
+    mating distance in front of where it really stands, facing it: (core docking to it, scan
+    args, its true pose)."""
+    from leela_docking.station import StationDatabase
+    from leela_docking.sim.lidar import LaserMount, LidarParams, LidarWorld, SimulatedLidar
+    stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
+                                                           "stations.yaml"))
+    true = stations.moved({"room301_middle": Pose2D(0.0, offset_y, 0.0)})
+    station = true.get("room301_middle")
+    robot = station.pose.compose(Pose2D(0.20, 0.0, math.pi))
+    lidar = SimulatedLidar(LidarParams(), np.random.default_rng(1))
+    scan = lidar.scan(LidarWorld.from_params(LidarParams(), list(true)), robot, LaserMount.planar())
+    core = LidarSafetyCore(LidarSafetyParams(), list(stations), 0.0, load_robot_geometry().radius)
+    core.mask_only("room301_middle")
+    args = (scan.ranges, scan.angle_min, scan.angle_max, scan.angle_increment, scan.range_min,
+            scan.range_max, LidarMount(), station_pose_3d(robot.x, robot.y, robot.yaw))
+    return core, args, station.pose
+
+
+def test_the_mask_follows_the_station_where_the_markers_put_it():
+    """Slid 0.15 m along its face, the station's edge stands outside its file-pose mask, in the
+    dock zone; masked where the core saw it, the zone is clear."""
+    core, args, seen = _moved_station_scan(0.15)
+    assert core.on_scan(0.0, *args).code & DOCK_ZONE
+    assert core.follow("room301_middle", seen.x, seen.y, seen.yaw) == ""
+    assert core.followed == (seen.x, seen.y, seen.yaw)
+    assert not core.on_scan(0.1, *args).code & DOCK_ZONE
+    core.mask_only("room301_middle")                 # a new goal: back to the file's pose
+    assert core.followed is None and core.on_scan(0.2, *args).code & DOCK_ZONE
+
+
+@pytest.mark.parametrize("name, pose, why", [
+    ("room301", (1.66, -0.35, 0.0), "not the one masked"),
+    ("room301_middle", (math.nan, -0.35, 0.0), "non-finite"),
+    ("room301_middle", (1.66, 0.0, 0.0), "beyond station_follow_distance"),
+    ("room301_middle", (1.66, -0.5, 0.5), "beyond station_follow_distance"),
+])
+def test_the_mask_does_not_follow_another_station_a_bad_pose_or_one_too_far(name, pose, why):
+    core, args, _ = _moved_station_scan(0.15)
+    assert why in core.follow(name, *pose)
+    assert core.followed is None and core.on_scan(0.0, *args).code & DOCK_ZONE
+
+
+def test_bad_follow_limits_are_refused_by_name():
+    for key in ("station_follow_distance", "station_follow_angle"):
+        with pytest.raises(ConfigError) as err:
+            LidarSafetyParams.from_params({key: -0.1}, "~")
+        assert f"~{key}" in str(err.value)

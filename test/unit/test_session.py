@@ -367,3 +367,59 @@ def test_a_non_finite_localisation_is_dropped_and_counted():
     s = fed()
     s.on_localisation(10.0, Pose2D(math.nan, 0.0, 0.0))
     assert s.inputs(10.0).map_station_pose is None and s.dropped["bad_localisation"] == 1
+
+
+# -- the station seen off its stations file pose -------------------------------------------------
+def seen_at(offset: Pose2D, ids=(0, 1, 2), localised=True, now=10.0):
+    """A DOCK goal's session whose robot stands at APPROACH from the station, which really stands
+    at its file pose moved by ``offset`` (station frame); the localisation (if any) is exact."""
+    s = fed(now)
+    s.start(DockingCommand.DOCK, now)
+    if localised:
+        s.on_localisation(now, STATION.pose.compose(offset).compose(APPROACH))
+    s.on_markers(now, now, detections(APPROACH, ids))
+    s.step(now)
+    return s
+
+
+def test_a_station_seen_off_its_file_pose_is_named_in_health_and_in_the_result():
+    s = seen_at(Pose2D(0.0, 0.12, 0.02))
+    seen = s.fresh_station_offset
+    assert seen.station == "room301" and seen.moved
+    assert seen.distance == pytest.approx(0.12, abs=1e-6) and seen.angle == pytest.approx(0.02, abs=1e-6)
+    expected = STATION.pose.compose(Pose2D(0.0, 0.12, 0.02))
+    assert seen.observed.distance_to(expected.x, expected.y) < 1e-6
+    h = s.health(10.0)
+    assert h.level >= 1 and "station room301 seen 0.120 m" in h.message and h.station_offset == seen
+    out = s.cancel(DockingResult.PREEMPTED, "goal cancelled")
+    assert out.message.startswith("goal cancelled; station room301 seen 0.120 m")
+    assert "update the stations file" in out.message
+
+
+def test_a_station_within_the_limits_is_reported_but_not_as_moved():
+    s = seen_at(Pose2D(0.03, -0.02, 0.01))
+    assert s.fresh_station_offset is not None and not s.fresh_station_offset.moved
+    assert s.health(10.0).level == 0
+    assert s.cancel().message == "goal cancelled"
+
+
+@pytest.mark.parametrize("ids, localised", [((1,), True), ((0, 1, 2), False)])
+def test_no_view_of_the_station_without_two_markers_or_without_localisation(ids, localised):
+    s = seen_at(Pose2D(0.0, 0.2, 0.0), ids=ids, localised=localised)
+    assert s.fresh_station_offset is None and s.goal_station_offset is None
+    assert s.health(10.0).station_offset is None
+
+
+def test_the_view_of_the_station_goes_stale_and_a_new_goal_forgets_it():
+    s = seen_at(Pose2D(0.0, 0.2, 0.0))
+    later = 10.0 + SessionParams().station_observed_max_age + 0.1
+    for k in range(1, 10):
+        s.on_odometry(10.0 + k * (later - 10.0) / 9, APPROACH)
+    s.on_localisation(later, STATION.pose.compose(Pose2D(0.0, 0.2, 0.0)).compose(APPROACH))
+    s.on_obstacle(later, 0)
+    s.on_endstop(later, False)
+    s.step(later)
+    assert s.fresh_station_offset is None and s.goal_station_offset.moved   # the goal still knows
+    s.cancel()
+    s.start(DockingCommand.DOCK, later)
+    assert s.goal_station_offset is None

@@ -123,3 +123,17 @@ def test_body_reaches_the_contact_plates_where_they_stand_out():
     assert StationDatabase.from_dict(data).get("room301").body() == pytest.approx((-0.1, 0.03, -0.25, 0.25))
     data["stations"][0].update(connector_offset=-0.01)                # recessed plates: the face
     assert StationDatabase.from_dict(data).get("room301").body()[1] == 0.0
+
+
+
+def test_a_moved_database_moves_only_the_named_station_in_its_own_frame():
+    from leela_docking.geometry import Pose2D
+    db = StationDatabase.from_yaml_file(CONFIG)
+    moved = db.moved({"room301_middle": Pose2D(0.1, 0.0, 0.0)})
+    assert moved.get("room301") == db.get("room301")
+    m, before = moved.get("room301_middle"), db.get("room301_middle")
+    # 0.1 m out of its face: along its normal (it faces +x in the map).
+    assert (m.pose.x - before.pose.x, m.pose.y - before.pose.y) == pytest.approx((0.1, 0.0))
+    assert m.markers == before.markers
+    with pytest.raises(ConfigError, match="nowhere"):
+        db.moved({"nowhere": Pose2D()})

@@ -29,7 +29,7 @@ def comparable(record):
 
 # -- suite files ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["thesis", "wide", "faults"])
+@pytest.mark.parametrize("name", ["thesis", "wide", "faults", "robot", "moved"])
 def test_the_shipped_suites_load(name):
     suite = suites.load_suite(name, STATIONS)
     assert suite["name"] == name and suite["runs"] >= 100
@@ -402,3 +402,78 @@ def test_guidance_table_refuses_an_unknown_variant():
     from leela_docking.verification import guidance_table
     with pytest.raises(SystemExit):
         guidance_table.main(["--variants", "2a,4", "--runs", "1"])
+
+
+# -- a station moved since the stations file was written ------------------------------------------
+
+def moved_suite(**moved):
+    data = {"name": "m", "mode": "dock", "runs": 4, "seed": 5, "groups": [
+        {"name": "g", "station": "room301_middle",
+         "station_moved": dict({"dx": {"uniform": [-0.1, 0.1]}, "dy": {"uniform": [-0.1, 0.1]},
+                                "dyaw_deg": {"uniform": [-5, 5]}}, **moved),
+         "start": {"distance": {"uniform": [0.7, 0.9]}, "bearing_deg": {"uniform": [-3, 3]},
+                   "heading_deg": {"uniform": [-3, 3]}}}]}
+    return suites.check_suite(data, "m", STATIONS)
+
+
+def test_the_moved_suite_loads_and_draws_where_each_station_stands():
+    suite = suites.load_suite("moved", STATIONS)
+    configs = suites.draw_runs(suite, 20, STATIONS)
+    for c in configs:
+        (name, (dx, dy, dyaw)), = c["station_offsets"].items()
+        assert name == c["station"]
+        assert abs(dx) <= 0.10 and abs(dy) <= 0.10 and abs(dyaw) <= 5.0
+    assert len({tuple(c["station_offsets"][c["station"]]) for c in configs}) == 20
+    # The suites without station_moved draw no offsets (and their runs are what they were).
+    assert all("station_offsets" not in c for c in suites.draw_runs(suites.load_suite("wide", STATIONS), 5, STATIONS))
+
+
+def test_a_moved_station_stands_in_the_world_and_the_robot_still_reads_the_file():
+    config = suites.draw_runs(moved_suite(), 1, STATIONS)[0]
+    config["station_offsets"] = {"room301_middle": [0.05, -0.08, 3.0]}
+    world, station, _ = runner.build_world(config)
+    standing = next(s for s in world.sim.stations if s.name == "room301_middle")
+    expected = STATIONS.get("room301_middle").pose.compose(Pose2D(0.05, -0.08, math.radians(3.0)))
+    assert standing.pose.distance_to(expected.x, expected.y) < 1e-9
+    assert station.pose == STATIONS.get("room301_middle").pose        # the robot's belief
+    assert world.session.station.pose == STATIONS.get("room301_middle").pose
+
+
+@pytest.mark.parametrize("offsets, where", [
+    ({"nowhere": [0.0, 0.0, 0.0]}, "nowhere"),
+    ({"room301": [0.0, 0.1]}, "station_offsets.room301"),
+    ({"room301": [0.0, math.nan, 0.0]}, "station_offsets.room301"),
+    ([0.0, 0.0, 0.0], "station_offsets"),
+])
+def test_bad_station_offsets_are_named(offsets, where):
+    from leela_docking.errors import ConfigError
+    with pytest.raises(ConfigError) as error:
+        runner.displaced_stations(STATIONS, offsets)
+    assert where in str(error.value)
+
+
+@pytest.mark.parametrize("change, where", [
+    ({"dx": None}, "station_moved.dx"),
+    ({"dz": 0.1}, "station_moved.dz"),
+    ({"dyaw_deg": {"uniform": [5, -5]}}, "station_moved.dyaw_deg"),
+])
+def test_a_bad_station_moved_is_named(change, where):
+    moved = {k: v for k, v in change.items() if v is not None}
+    with pytest.raises(suites.SuiteError) as error:
+        if None in change.values():
+            data = moved_suite()
+            del data["groups"][0]["station_moved"]["dx"]
+            suites.check_suite(data, "m", STATIONS)
+        else:
+            moved_suite(**moved)
+    assert where in str(error.value)
+
+
+@pytest.mark.parametrize("lidar, where", [({"station_follow_distanc": 0.1}, "lidar.station_follow_distanc"),
+                                          ({"station_follow_distance": -1.0}, "lidar.station_follow_distance")])
+def test_bad_lidar_overrides_are_named(lidar, where):
+    data = moved_suite()
+    data["lidar"] = lidar
+    with pytest.raises(suites.SuiteError) as error:
+        suites.check_suite(data, "m", STATIONS)
+    assert where in str(error.value)

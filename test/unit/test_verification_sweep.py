@@ -37,6 +37,7 @@ def test_parse_sweep_names_section_field_and_values():
     assert sweep.parse_sweep("docking.cruise_speed=0.1,0.15").section == "docking"
     assert sweep.parse_sweep("faults.camera_frame_drop=0,0.2").field == "camera_frame_drop"
     assert sweep.parse_sweep("timing.camera_latency=0.03,0.06").field == "camera_latency"
+    assert sweep.parse_sweep("lidar.station_follow_distance=0,0.3").section == "lidar"
     retries = sweep.parse_sweep("docking.max_retries=0:2:1").values
     assert retries == (0, 1, 2) and all(isinstance(v, int) for v in retries)
     assert [sweep.value_text(v) for v in (0.0, 0.015, 1e-05, 2)] == ["0", "0.015", "1e-05", "2"]
@@ -104,6 +105,7 @@ def test_a_bad_sweep_is_refused_naming_the_problem(text, problem, tmp_path, caps
     ("docking.cruise_speed=0.1,-0.1", "docking.cruise_speed=-0.1: parameter 'docking/cruise_speed': must be > 0"),
     ("docking.max_retries=1.5", "docking.max_retries=1.5: parameter 'docking/max_retries': must be an integer"),
     ("faults.camera_frame_drop=-0.5", "faults.camera_frame_drop=-0.5: faults.camera_frame_drop: must be >= 0"),
+    ("lidar.station_follow_distance=0,-0.1", "lidar.station_follow_distance=-0.1"),
     # A check across fields, made when the run builds its parameters.
     ("docking.obstacle_window=60,10", "docking.obstacle_window=10: parameter 'docking/obstacle_window': "
                                       "must be >= obstacle_timeout"),

@@ -234,7 +234,7 @@ class LockstepWorld:
         self._driver: Optional[GoalDriver] = None      # the move_base stand-in's goal, if any
         self._docking = False                          # a docking goal owns the mux
         self.last_output: Optional[DockingOutput] = None
-        # The localisation's error (map_T_base estimated = truth o error), None: not localised.
+        # The localisation's error, None: not localised (see ``localised``).
         self.localisation_error: Optional[Pose2D] = None
         self.path: List[List[float]] = []
         self._path_next = math.inf
@@ -279,6 +279,9 @@ class LockstepWorld:
             out = self.session.step(now)
             self.last_output = out
             self._command(now, out.command)
+            seen = self.session.fresh_station_offset   # as leela_docking_core tells lidarSafety
+            if seen is not None:
+                self.safety.follow(seen.station, *seen.observed)
         if self.nav_clock.due(now) and self._driver is not None and not self._driver.done:
             command = self._driver.step(truth)
             self._command(now, (command.v, command.w))
@@ -292,6 +295,17 @@ class LockstepWorld:
         if self._crossing is not None:
             self._move_crossing(now)
 
+    def localised(self, truth: Pose2D) -> Pose2D:
+        """amcl's map_T_base for the true pose ``truth``: the map around the goal's station is off
+        by ``localisation_error`` (a pose in the station frame, held for the run), as a map that
+        amcl matches a few cm and a degree or two off; a robot that turns keeps its error (an error
+        in base_link would turn with it). ``truth`` itself without an error."""
+        error = self.localisation_error
+        if error is None:
+            return truth
+        station = self.session.station.pose
+        return station.compose(error).compose(station.inverse()).compose(truth)
+
     def _command(self, now: float, twist) -> None:
         out = self.watchdog.command(now, (twist[0], 0.0, 0.0, 0.0, 0.0, twist[1]))
         if out.command is not None:
@@ -304,7 +318,7 @@ class LockstepWorld:
             stamp, pose = now, self.sim.odom
             self._deliver_later(t.odom_latency, lambda: session.on_odometry(stamp, pose))
             if self.localisation_error is not None:   # amcl's map -> base_link, off by its error
-                session.on_localisation(now, truth.compose(self.localisation_error))
+                session.on_localisation(now, self.localised(truth))
         if self.camera_clock.due(now):
             self._camera_frame(now, dt, truth)
         if self.scan_clock.due(now):
@@ -353,7 +367,8 @@ class LockstepWorld:
             self.counts["scans"] += 1
             scan = self.sim.lidar.scan(self.sim.lidar_world, self.sim.truth, self.laser_mount,
                                         horizon=self.scan_horizon)
-            map_T_lidar = pose3d(self.sim.truth).compose(self.base_T_laser)
+            # lidarSafety's map -> laser is amcl's: off by the localisation's error, as on the robot.
+            map_T_lidar = pose3d(self.localised(self.sim.truth)).compose(self.base_T_laser)
 
             def deliver():
                 verdict = self.safety.on_scan(self.now, scan.ranges, scan.angle_min, scan.angle_max,

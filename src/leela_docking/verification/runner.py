@@ -110,9 +110,13 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
                         "timing/")
     faults = _dataclass(FaultParams, config.get("faults", {}), "faults/")
     safety_params = LidarSafetyParams.from_params(
-        {k: v for k, v in files["lidar_safety"].items() if k != "diagnostic_period"}, "lidarSafety/")
+        dict({k: v for k, v in files["lidar_safety"].items() if k != "diagnostic_period"},
+             **config.get("lidar", {})), "lidarSafety/")
     start = Pose2D(*config["start"])
-    simulator = Simulator(stations, start, motor, world_params, seed=0, lidar=lidar, battery=battery)
+    # The world's stations: the robot's file's, unless a run stands one elsewhere (a station
+    # bumped or moved since the file was written; the robot still believes the file).
+    world_stations = displaced_stations(stations, config.get("station_offsets", {}))
+    simulator = Simulator(world_stations, start, motor, world_params, seed=0, lidar=lidar, battery=battery)
     # One stream per component, from the run's seed (the Simulator's own seeding is replaced).
     simulator.drive.rng = rng["motor"]
     simulator.lidar.rng = rng["lidar"]
@@ -123,9 +127,9 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     base_T_camera, base_T_laser = robot.base_T_camera, robot.base_T_laser
     camera_kind = config.get("camera", "fake")
     if camera_kind == "fake":
-        camera = FakeCamera(stations, camera_params, rng["camera"])
+        camera = FakeCamera(world_stations, camera_params, rng["camera"])
     elif camera_kind == "rendered":
-        camera = rendered_camera(stations, rng["camera"])
+        camera = rendered_camera(world_stations, rng["camera"])
     else:
         raise ConfigError("camera", f"must be fake or rendered, got {camera_kind!r}")
     safety = LidarSafetyCore(safety_params, stations, 0.0, robot.radius)   # with the turning circle
@@ -138,6 +142,22 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
                                       float(loc.normal(0.0, navigation.position_sigma)),
                                       math.radians(float(loc.normal(0.0, navigation.yaw_sigma_deg))))
     return world, station, machine_params
+
+
+def displaced_stations(stations: StationDatabase, offsets: Mapping[str, Any]) -> StationDatabase:
+    """``stations`` with each one named in ``offsets`` moved by its [dx, dy, dyaw_deg] (m, m,
+    deg, in that station's own frame: x out of the face). ConfigError for an unknown name or a
+    value that is not three finite numbers."""
+    if not offsets:
+        return stations
+    if not isinstance(offsets, Mapping):
+        raise ConfigError("station_offsets", f"must map station names to [dx, dy, dyaw_deg], got {offsets!r}")
+    for name, value in offsets.items():
+        if (not isinstance(value, (list, tuple)) or len(value) != 3
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)):
+            raise ConfigError(f"station_offsets.{name}", f"must be [dx, dy, dyaw_deg], got {value!r}")
+    return stations.moved({name: Pose2D(float(dx), float(dy), math.radians(float(dyaw)))
+                           for name, (dx, dy, dyaw) in offsets.items()})
 
 
 def rendered_camera(stations, rng):
@@ -250,7 +270,8 @@ def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], reco
         record.update(failure=DockingResult(dock.result).name, phase=dock.phase)
         return
     record["dock_time_s"] = round(dock.duration, 3)
-    a = world.alignment(station, machine.robot_connector_x)
+    truth = next(s for s in world.sim.stations if s.name == station.name)   # where it really stands
+    a = world.alignment(truth, machine.robot_connector_x)
     record["lateral_mm"] = round(a.lateral_m * 1000.0, 3)
     record["longitudinal_mm"] = round(a.distance_m * 1000.0, 3)
     record["yaw_deg"] = round(math.degrees(a.yaw_error_rad), 4)

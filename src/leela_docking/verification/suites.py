@@ -31,12 +31,16 @@ Suite file fields (every one checked; a missing or wrong one is named in a ``Sui
                      normal (bearing and heading negated), ``clear_of_station`` true: redrawn
                      until clear of the docking station's own body too, ``clearance`` m from
                      base_link to the nearest wall or body at least (default: the robot's
-                     turning radius))
+                     turning radius)); optionally ``station_moved`` (dock modes: the world's
+                     station stands off its stations file pose by ``dx``, ``dy`` m and
+                     ``dyaw_deg``, distributions, in its own frame: a station bumped since the
+                     file was written; the robot still reads the file)
 ``noise``            overrides of config/simulation.yaml: ``camera`` (fake_marker/camera),
                      ``motor`` (leela_simulator/motor), ``navigation`` (fake_move_base/navigation)
 ``faults``           ``sim.lockstep.FaultParams`` fields
 ``timing``           ``sim.lockstep.SensorTiming`` fields
 ``docking``          overrides of config/docking.yaml (the core's parameters)
+``lidar``            overrides of config/lidar_safety.yaml (lidarSafety's parameters)
 
 A distribution is a number (constant), ``{uniform: [low, high]}``, ``{normal: [mean, sigma]}``
 or ``{choice: [a, b, ...]}``.
@@ -59,10 +63,11 @@ MODES = ("dock", "dock_retry", "cycle")
 DOCK_MODES = ("dock", "dock_retry")      # modes whose runs start from a drawn start pose
 CAMERAS = ("fake", "rendered")
 TOP_FIELDS = ("name", "description", "mode", "attempts", "runs", "seed", "charge_time", "time_limits",
-              "groups", "noise", "faults", "timing", "docking")
+              "groups", "noise", "faults", "timing", "docking", "lidar")
 REQUIRED = ("name", "mode", "runs", "seed", "groups")
 NOISE_SECTIONS = ("camera", "motor", "navigation")
 TIME_LIMITS = {"navigation": 120.0, "dock": 240.0, "undock": 60.0}
+MOVED_FIELDS = ("dx", "dy", "dyaw_deg")   # a group's station_moved: where the world's station stands
 START_FIELDS = ("distance", "bearing_deg", "heading_deg", "facing_away", "mirrored", "clear_of_station",
                 "clearance")
 
@@ -199,13 +204,29 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
     for k, v in suite["timing"].items():
         _number(f"{source}: timing.{k}", v, 0)
     suite["docking"] = dict(suite.get("docking") or {})
+    from ..safety import LidarSafetyParams
+    suite["lidar"] = dict(_check_overrides(f"{source}: lidar", suite.get("lidar"),
+                                           [f.name for f in fields(LidarSafetyParams)]))
+    from ..errors import ConfigError
+    try:
+        LidarSafetyParams.from_params(suite["lidar"], "lidar.")
+    except ConfigError as error:
+        raise SuiteError(f"{source}: {error.name}", str(error)) from None
     groups = suite["groups"]
     if not isinstance(groups, list) or not groups:
         raise SuiteError(f"{source}: groups", "must be a non-empty list")
     checked = []
     for i, g in enumerate(groups):
         where = f"{source}: groups[{i}]"
-        g = _check_overrides(where, g, ("name", "share", "station", "far_points", "start", "mode"))
+        g = _check_overrides(where, g, ("name", "share", "station", "far_points", "start", "mode",
+                                        "station_moved"))
+        if "station_moved" in g:
+            moved = _check_overrides(f"{where}.station_moved", g["station_moved"], MOVED_FIELDS)
+            for name in MOVED_FIELDS:
+                if name not in moved:
+                    raise SuiteError(f"{where}.station_moved.{name}", "is missing")
+                check_distribution(f"{where}.station_moved.{name}", moved[name])
+            g["station_moved"] = moved
         g["mode"] = g.get("mode", suite["mode"])
         if g["mode"] not in MODES or (g["mode"] == "cycle") != (suite["mode"] == "cycle"):
             allowed = ["cycle"] if suite["mode"] == "cycle" else list(DOCK_MODES)
@@ -350,11 +371,17 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
         rng = np.random.default_rng(np.random.SeedSequence([suite["seed"], index]))
         group = groups[index]
         station = stations.get(group["station"])
+        offsets: Dict[str, List[float]] = {}
         if suite["mode"] == "cycle":
             points = group["far_points"]
             start = Pose2D(*points[int(rng.integers(len(points)))])
         else:
-            others = [s for s in stations if s.name != station.name or group["start"]["clear_of_station"]]
+            world = stations
+            if "station_moved" in group:      # drawn first: the start keeps clear of where it stands
+                moved = group["station_moved"]
+                offsets = {station.name: [round(draw(moved[k], rng), 6) for k in MOVED_FIELDS]}
+                world = stations.moved({n: Pose2D(dx, dy, math.radians(a)) for n, (dx, dy, a) in offsets.items()})
+            others = [s for s in world if s.name != station.name or group["start"]["clear_of_station"]]
             start = clear_start(station.pose, group["start"], rng, others, room,
                                 max(radius, group["start"].get("clearance", 0.0)),
                                 f"groups.{group['name']}.start")
@@ -368,6 +395,8 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
             "station": station.name, "start": [round(v, 6) for v in start], "camera": camera,
             "charge_time": suite["charge_time"], "time_limits": dict(suite["time_limits"]),
             "noise": {k: dict(v) for k, v in suite["noise"].items()}, "faults": dict(suite["faults"]),
-            "timing": dict(suite["timing"]), "docking": docking,
+            "timing": dict(suite["timing"]), "docking": docking, "lidar": dict(suite["lidar"]),
         })
+        if offsets:
+            configs[-1]["station_offsets"] = offsets
     return configs

@@ -9,8 +9,8 @@
 ``navigation``: the model dataclasses of config/simulation.yaml, as suites.py names them), its
 ``faults`` (sim.lockstep.FaultParams), its ``timing`` (SensorTiming) and ``docking`` (the core's
 parameters of config/docking.yaml: CoreNodeParams, SessionParams and DockingParams, those a
-suite's ``docking`` section and ``--guidance`` override). ``FIELD`` is any numeric field of the
-section's dataclasses, read from the classes when the sweep is parsed (a field added to a class
+suite's ``docking`` section and ``--guidance`` override) or ``lidar`` (LidarSafetyParams, of
+config/lidar_safety.yaml). ``FIELD`` is any numeric field of the section's dataclasses, read from the classes when the sweep is parsed (a field added to a class
 can be swept as it lands). Text and true/false fields cannot be swept.
 
 The runs of every value are the same runs (the suite's run ids, seeds and starts), each with the
@@ -30,7 +30,7 @@ from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tup
 from . import runner, suites
 
 MAX_VALUES = 100
-SECTIONS = tuple(suites.NOISE_SECTIONS) + ("faults", "timing", "docking")
+SECTIONS = tuple(suites.NOISE_SECTIONS) + ("faults", "timing", "docking", "lidar")
 GRID_TOLERANCE = 1e-6      # of a step: a STOP this near the grid is on it
 
 
@@ -67,6 +67,9 @@ def section_classes(section: str) -> List[type]:
         from ..docking import DockingParams
         from ..session import CoreNodeParams, SessionParams
         return [CoreNodeParams, SessionParams, DockingParams]
+    if section == "lidar":
+        from ..safety import LidarSafetyParams
+        return [LidarSafetyParams]
     raise SweepError(f"unknown section {section!r} (sections: {', '.join(SECTIONS)})")
 
 
