@@ -172,6 +172,11 @@ fake_move_base:
     # Aim offset like move_base's imprecision (thesis 7.3.3: 5-10 cm, < 5 deg).
     position_sigma: 0.04           # m, sigma of the aim offset per axis
     yaw_sigma_deg: 2.0             # deg, sigma of the aim offset in yaw
+    # amcl's error, held for a run of the lockstep world (verification.runner): the map around the
+    # goal's station is off by this much (the ROS simulation localises perfectly and does not use
+    # it). Near a station amcl is good to a few cm and a degree or two.
+    localisation_sigma: 0.04       # m, sigma per axis
+    localisation_yaw_sigma_deg: 2.0 # deg
     clearance: 0.05                # m, kept between the robot's turning circle (the URDF
                                    #   footprint's farthest corner) and the stations' bodies
                                    #   and the walls, planning round them

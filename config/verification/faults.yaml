@@ -42,6 +42,8 @@ noise:
   navigation:              # move_base's arrival errors of 15 cm
     position_sigma: 0.106           # m per axis: 15 cm radial RMS at the approach point
     yaw_sigma_deg: 4.0              # deg
+    localisation_sigma: 0.05        # m per axis: amcl a little worse than usual (0.04) ...
+    localisation_yaw_sigma_deg: 3.0 # deg ... (2): the map around the station is this far off
 faults:
   camera_frame_drop: 0.3            # 1, probability that a camera frame never arrives
   blackout_rate: 0.05               # 1/s, detection blackouts (frames arrive with no markers) ...

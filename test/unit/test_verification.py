@@ -477,3 +477,16 @@ def test_bad_lidar_overrides_are_named(lidar, where):
     with pytest.raises(suites.SuiteError) as error:
         suites.check_suite(data, "m", STATIONS)
     assert where in str(error.value)
+
+
+def test_amcls_error_is_its_own_figure_not_move_bases_arrival_scatter():
+    """The localisation error of a run comes from navigation.localisation_sigma and
+    localisation_yaw_sigma_deg (amcl near a station), not from move_base's arrival scatter."""
+    config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
+    default = runner.build_world(config)[0].localisation_error
+    assert 0.0 < math.hypot(default.x, default.y) < 0.25
+    scattered = dict(config, noise=dict(config["noise"], navigation={"position_sigma": 0.3, "yaw_sigma_deg": 9.0}))
+    assert runner.build_world(scattered)[0].localisation_error == default
+    exact = dict(config, noise=dict(config["noise"], navigation={"localisation_sigma": 0.0,
+                                                                 "localisation_yaw_sigma_deg": 0.0}))
+    assert tuple(runner.build_world(exact)[0].localisation_error) == (0.0, 0.0, 0.0)

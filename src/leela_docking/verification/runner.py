@@ -136,11 +136,11 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     world = LockstepWorld(simulator, session, camera, base_T_camera, mount_error(camera_params, rng["mount"]),
                           base_T_laser, safety, navigation, timing, faults, rng["world"])
     world.navigation_rng = rng["navigation"]
-    # amcl's error, held for the run: move_base's aim scatter (fake_move_base/navigation) is its figure.
+    # amcl's error, held for the run (LockstepWorld.localised).
     loc = rng["localisation"]
-    world.localisation_error = Pose2D(float(loc.normal(0.0, navigation.position_sigma)),
-                                      float(loc.normal(0.0, navigation.position_sigma)),
-                                      math.radians(float(loc.normal(0.0, navigation.yaw_sigma_deg))))
+    world.localisation_error = Pose2D(float(loc.normal(0.0, navigation.localisation_sigma)),
+                                      float(loc.normal(0.0, navigation.localisation_sigma)),
+                                      math.radians(float(loc.normal(0.0, navigation.localisation_yaw_sigma_deg))))
     return world, station, machine_params
 
 
