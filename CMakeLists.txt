@@ -63,6 +63,11 @@ catkin_install_python(
     nodes/cmd_vel_standby
     nodes/station_manager
     nodes/leela_docking_fleet_report
+    nodes/check_camera
+    nodes/teach_station
+    nodes/preflight
+    nodes/apriltag_relay
+    nodes/fiducial_relay
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

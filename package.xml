@@ -31,6 +31,7 @@
   <exec_depend>actionlib</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>move_base_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

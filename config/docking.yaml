@@ -31,6 +31,14 @@ lease_renew_period: 2.0        # s between renewals (well inside the manager's l
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose (0..1]
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading
+# Contradicting detections (a reflection, a second sheet with the same ids): once this many
+# agreed, one farther from the estimate than the gate is dropped (dropped: contradicts_estimate)
+# unless such detections go on, none agreeing, for tracker_contradiction_persist.
+tracker_confident_after: 5     # detections
+tracker_gate_distance: 0.08    # m at the camera ...
+tracker_gate_distance_per_m2: 0.02 # m per m^2 of range: ... plus this x range^2
+tracker_gate_angle: 0.17       # rad (10 deg), for fits of two or more markers
+tracker_contradiction_persist: 3.0 # s: then the station moved, and is re-estimated
 tracker_single_marker_yaw_weight: 0.1 # 1, x tracker_smoothing for the heading of a
                                       #   detection of one marker: its face normal alone, a few
                                       #   deg of noise, where two markers' centres fit it to

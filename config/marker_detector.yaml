@@ -18,6 +18,30 @@ station_frame_suffix: _detected #   e.g. station_room301_detected, parent = the 
 publish_tf: true
 warn_period: 5.0               # s, a repeated warning (dropped frames, markers) at most this often
 
+# while_docking: search frames only while the docking action has a goal that needs them (and
+# hold_time after), or while enable_detections is on; idle otherwise (no conversion, no search,
+# nothing on ar_pose_marker, /diagnostics says why). The robot's default: the docking core is
+# the detector's one consumer, and a robot spends most of its day not docking, while 14 Hz
+# of 1280x720 searches take 0.21-0.25 of a core here (bash bench/detector_idle; more on the
+# thesis' Jetson TK1, whose cores are slower). always: every frame, as before (rviz or
+# recording without a goal; a detector without a docking core).
+detect: while_docking          # always | while_docking
+docking_action: leela_docking  # the docking action's namespace (relative, as the
+                               #   core's server): <it>/status and <it>/goal are watched
+hold_time: 5.0                 # s, searching goes on this long after the last status
+                               #   listing a goal PENDING, ACTIVE or PREEMPTING (or
+                               #   the last goal message): a retry or the next goal
+                               #   within it finds the detector searching, its track alive
+status_timeout: 2.0            # s, a status topic silent this long (10 of actionlib's
+                               #   5 Hz messages: the core dead or hung) disables
+
+# Idle, rospy still reads and deserialises every 2.7 MB frame it is subscribed to: measured
+# (bash bench/detector_idle, 14 Hz 1280x720 bgr8, 2 cores) 0.07-0.09 CPU s per s dropping
+# each frame at the callback's top, 0.002 s/s without the subscription; always, no marker in
+# view: 0.21-0.25 s/s. A goal message subscribes again at once: the first detection came
+# 0.06-0.12 s after the goal was sent (0.05-0.09 s subscribed; a frame every 0.07 s).
+unsubscribe_idle: true         # drop the image subscription while idle
+
 detector:
   # Chosen by measurement (synthetic 1280x720 renders, 60 deg HFOV, blur 0.8 px, noise 3 grey
   # levels, bearing +-20 deg, one core): a 50 mm marker is detected >= 90 % of the time up to

@@ -25,6 +25,8 @@
   <arg name="motor_driver_type" default="leela_USB"/>
   <arg name="odometry_type" default="odometry"/>
   <arg name="camera_device" default="0"/>
+  <!-- What reads the camera: marker_detector | apriltag_ros | aruco_detect (docs/detectors.md). -->
+  <arg name="detector" default="marker_detector"/>
   <arg name="robot" default=""/>                <!-- namespace and tf prefix; empty: none -->
   <arg name="map" default="true"/>              <!-- run map_server (false: the site's /map) -->
   <!-- run the station manager for this robot alone (false: the site's, leela_docking_site.launch) -->
@@ -102,7 +104,8 @@
   </node>
 
   <!-- USB webcam, 1280x720 at the thesis' 14 Hz, calibration config/camera_info.yaml; the marker
-       detector (OpenCV; the thesis used ar_track_alvar) publishes ar_pose_marker. -->
+       detector publishes ar_pose_marker: this package's marker_detector (OpenCV; the thesis used
+       ar_track_alvar), or detector:=apriltag_ros or aruco_detect with a relay (docs/detectors.md). -->
   <node pkg="cv_camera" type="cv_camera_node" name="cv_camera" output="screen">
     <param name="device_id" value="$(arg camera_device)"/>
     <param name="image_width" value="1280"/>
@@ -111,10 +114,10 @@
     <param name="frame_id" value="$(arg frame_prefix)camera_optical_frame"/>
     <param name="camera_info_url" value="file://$(find leela_docking)/config/camera_info.yaml"/>
   </node>
-  <node pkg="leela_docking" type="marker_detector" name="marker_detector" output="screen">
-    <rosparam command="load" file="$(find leela_docking)/config/marker_detector.yaml"/>
-    <param name="stations_file" value="$(arg stations_file)"/>
-  </node>
+  <include file="$(find leela_docking)/launch/include/marker_detection.launch">
+    <arg name="detector" value="$(arg detector)"/>
+    <arg name="stations_file" value="$(arg stations_file)"/>
+  </include>
 
   <!-- This package's nodes: mux_cmdvel, cmd_vel_watchdog, cmd_vel_standby, leela_docking_core,
        lidarSafety, dock_connector. -->

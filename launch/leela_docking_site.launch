@@ -25,6 +25,8 @@
   <arg name="map_file" default="$(find leela_docking)/config/map/room301.yaml"/>
   <arg name="stations_file" default="$(find leela_docking)/config/stations.yaml"/>
   <arg name="guidance" default="graceful"/>
+  <!-- Each robot's marker detector: marker_detector | apriltag_ros | aruco_detect (docs/detectors.md). -->
+  <arg name="detector" default="marker_detector"/>
 
   <!-- Wall-clock time on the whole site: the master may have run a simulation before. -->
   <param name="/use_sim_time" value="false"/>
@@ -44,6 +46,7 @@
       <arg name="station" value="$(arg robot1_station)"/>
       <arg name="stations_file" value="$(arg stations_file)"/>
       <arg name="guidance" value="$(arg guidance)"/>
+      <arg name="detector" value="$(arg detector)"/>
       <arg name="map" value="false"/>
       <arg name="station_manager" value="false"/>
     </include>
@@ -56,6 +59,7 @@
       <arg name="station" value="$(arg robot2_station)"/>
       <arg name="stations_file" value="$(arg stations_file)"/>
       <arg name="guidance" value="$(arg guidance)"/>
+      <arg name="detector" value="$(arg detector)"/>
       <arg name="map" value="false"/>
       <arg name="station_manager" value="false"/>
       <!-- Docked in Station 2 (room301_middle): base_link 0.18 m in front of its face, facing it. -->

@@ -158,10 +158,28 @@ if [ "$(readlink "$WS/src/leela_docking" 2>/dev/null)" != "../.." ]; then
   rm -rf "$WS/src/leela_docking"
   ln -s ../.. "$WS/src/leela_docking"
 fi
+# The stand-ins of the optional detectors' message packages (apriltag_ros, fiducial_msgs), which
+# Debian lacks: test/msg_packages/README.md. Each its own link, as catkin looks for no package
+# inside another; links to a stand-in that is gone are removed.
+for link in "$WS"/src/*; do
+  if [ -L "$link" ] && [[ "$(readlink "$link")" == ../../test/msg_packages/* ]] && [ ! -e "$link" ]; then
+    rm -f "$link"
+  fi
+done
+for pkg in "$REPO"/test/msg_packages/*/; do
+  name="$(basename "$pkg")"
+  [ -f "$pkg/package.xml" ] || continue
+  if [ "$(readlink "$WS/src/$name" 2>/dev/null)" != "../../test/msg_packages/$name" ]; then
+    rm -rf "$WS/src/$name"
+    ln -s "../../test/msg_packages/$name" "$WS/src/$name"
+  fi
+done
 # What the build depends on: manifests, interface files, the node and test lists, the paths.
 shopt -s nullglob
 inputs=("$REPO/package.xml" "$REPO/CMakeLists.txt" "$REPO/setup.py"
-        "$REPO"/msg/*.msg "$REPO"/srv/*.srv "$REPO"/action/*.action)
+        "$REPO"/msg/*.msg "$REPO"/srv/*.srv "$REPO"/action/*.action
+        "$REPO"/test/msg_packages/*/package.xml "$REPO"/test/msg_packages/*/CMakeLists.txt
+        "$REPO"/test/msg_packages/*/msg/*.msg "$REPO"/test/msg_packages/*/srv/*.srv)
 lists="$(cd "$REPO" && ls -1 nodes test/integration 2>/dev/null || true)"
 shopt -u nullglob
 want="$( { hash_of "${inputs[@]}"; echo "$lists"; echo "$REPO $VENV"; } | sha256sum | cut -d' ' -f1)"

@@ -17,11 +17,14 @@ import os
 import sys
 from typing import List, Mapping, Tuple
 
+from .camera.activity import DetectionActivityParams
 from .camera.detector import DetectorParams, MarkerDetectorNodeParams
+from .camera.relay_conventions import AprilTagRelayParams, FiducialRelayParams
 from .config import package_file
 from .connector import ConnectorParams
 from .docking import MOVED_PARAMETERS, DockingParams
 from .param_yaml import Block, ParamFile, render_file
+from .preflight import PreflightParams
 from .safety import LidarSafetyParams
 from .session import CoreNodeParams, SessionParams
 from .sim.battery import BatteryParams
@@ -33,6 +36,7 @@ from .sim.node_params import FakeMarkerNodeParams, FakeMoveBaseNodeParams, Simul
 from .sim.render.params import RENDER_MOVED, CameraRendererNodeParams, RenderParams
 from .sim.world import WORLD_MOVED, WorldParams
 from .site.manager import StationManagerParams
+from .teach import STATION_FIELDS, TeachParams
 from .testing_loop import TESTING_MOVED, TestingParams
 from .watchdog import StandbyParams, WatchdogParams
 
@@ -112,11 +116,30 @@ Stopping distance at 0.10 m/s (cruise_speed, undock_speed; config/docking.yaml):
 the reading to the stop (a scan at 5.5-10 Hz, the core's 10 Hz loop) = 3 cm, plus braking
 v^2 / 2 / 0.4 m/s^2 (max_linear_accel) = 1.3 cm: ~4.5 cm beyond the body in the direction of
 travel.""" + GENERATED_NOTE, (Block(LidarSafetyParams),)),
+    ParamFile("preflight.yaml", """
+Parameters of nodes/preflight (private namespace; launch/leela_preflight.launch), the check of a
+running bring-up before docking (docs/preflight.md). Units: s, Hz, A; rates on ROS time (the
+simulated clock in simulation). Every name is checked at start-up: a misspelt or out-of-range
+one stops the node with its name (exit code 1). The expected rates are the robot's where this
+package configures its drivers, else the simulator's: set the ones of your drivers here.""" + GENERATED_NOTE, (Block(PreflightParams),)),
+    ParamFile("teach_station.yaml", """
+Parameters of nodes/teach_station (private namespace; launch/leela_teach_station.launch), which
+measures a new station's map pose and marker layout (docs/teach_station.md). Units: s, m, rad.
+The station's own description (name, marker ids, sizes, files) is given by the launch file's
+args, not here. Every name is checked at start-up: a misspelt or out-of-range one stops the node
+with its name (exit code 1).""" + GENERATED_NOTE, (Block(TeachParams, skip=STATION_FIELDS),)),
     ParamFile("marker_detector.yaml", """
 Parameters of nodes/marker_detector (the camera detector that replaces ar_track_alvar; SPEC 3, 6).
 Loaded into the node's private namespace. Marker ids, positions and size come from stations_file
 (default: this package's config/stations.yaml) and are not repeated here. Every parameter is
-checked at start-up; a wrong or misspelt one stops the node with its name.""" + GENERATED_NOTE, (Block(MarkerDetectorNodeParams), Block(DetectorParams, "detector"))),
+checked at start-up; a wrong or misspelt one stops the node with its name.""" + GENERATED_NOTE, (Block(MarkerDetectorNodeParams), Block(DetectionActivityParams), Block(DetectorParams, "detector"))),
+    ParamFile("detector_relays.yaml", """
+Parameters of the relays from other marker detectors to ar_pose_marker (docs/detectors.md):
+nodes/apriltag_relay (apriltag_ros) and nodes/fiducial_relay (aruco_detect). Load at the
+namespace of the robot (the top-level key is the node's private namespace), like
+config/simulation.yaml. Marker ids and sizes come from stations_file (default: this package's
+config/stations.yaml). Every parameter is checked at start-up; a wrong or misspelt one stops the
+node with its name.""" + GENERATED_NOTE, (Block(AprilTagRelayParams, "apriltag_relay"), Block(FiducialRelayParams, "fiducial_relay"))),
     ParamFile("station_manager.yaml", """
 Parameters of station_manager (private namespace), one node per site (README: Several robots).
 Units: s, m. Every name is checked at start-up: a misspelt or out-of-range one stops the node.

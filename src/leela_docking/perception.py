@@ -142,15 +142,27 @@ class TrackerParams:
     reset_distance: float = 0.25  # m: a detection this far from the estimate restarts the filter
     reset_angle: float = 0.35     # rad: likewise for heading
     single_marker_yaw_weight: float = 1.0  # x smoothing for the heading of a one-marker detection
+    # Once confident (this many detections agreed), a detection this far from the estimate is a
+    # contradiction (a reflection, a second sheet with the same ids): dropped, unless such
+    # detections persist, none agreeing, for contradiction_persist s (the station really moved).
+    # The position gate widens with the square of the range, as the camera's depth noise does;
+    # the heading gate applies to fits of two or more markers (one marker's normal is noisier).
+    confident_after: int = 5
+    gate_distance: float = 0.08   # m at the camera ...
+    gate_distance_per_m2: float = 0.02   # ... plus this x range^2 (m/m^2): 0.16 m at 2 m
+    gate_angle: float = 0.17      # rad (10 deg)
+    contradiction_persist: float = 3.0   # s
 
 
 class StationTracker:
     """The station's pose in the odom frame, filtered over detections.
 
     The station does not move, so in the odom frame consecutive detections should agree up to
-    noise and odometry drift: an exponential filter smooths them, and a detection far from the
-    estimate restarts it (a mistaken earlier view must not stick). Between detections the robot's
-    pose in the station frame follows from odometry alone.
+    noise and odometry drift: an exponential filter smooths them. Until it is confident, a
+    detection far from the estimate restarts it (a mistaken first view must not stick); once
+    confident, one beyond the gate is dropped as a contradiction, and only contradictions that
+    persist with nothing agreeing restart it. Between detections the robot's pose in the station
+    frame follows from odometry alone.
     """
 
     def __init__(self, params: TrackerParams = TrackerParams()):
@@ -160,24 +172,45 @@ class StationTracker:
         self.last_centre_seen = -math.inf
         self.last_fit_seen = -math.inf    # time of the last detection of two or more markers
         self.markers_visible = 0
+        self.agreed = 0                   # detections merged since the estimate (re)started
+        self.contradicting_since: Optional[float] = None   # first of the contradictions running now
+        self.contradictions = 0           # detections dropped as contradicting, since start-up
 
     def reset(self) -> None:
         self.odom_T_station = None
         self.last_seen = self.last_centre_seen = self.last_fit_seen = -math.inf
         self.markers_visible = 0
+        self.agreed = 0
+        self.contradicting_since = None
 
     def no_detection(self) -> None:
         """A camera frame was processed and no marker of the station was in it."""
         self.markers_visible = 0
 
-    def update(self, stamp: float, odom_T_base: Pose2D, estimate: StationEstimate) -> None:
+    def update(self, stamp: float, odom_T_base: Pose2D, estimate: StationEstimate) -> bool:
+        """Merge one detection; False when it was dropped as a contradiction (see TrackerParams)."""
+        p = self.params
         measured = odom_T_base.compose(estimate.base_T_station)
         current = self.odom_T_station
-        a = self.params.smoothing
+        a = p.smoothing
+        if current is not None and self.agreed >= p.confident_after:
+            off = math.hypot(measured.x - current.x, measured.y - current.y)
+            turned = abs(wrap_angle(measured.yaw - current.yaw)) if len(estimate.marker_ids) >= 2 else 0.0
+            seen = estimate.base_T_station
+            gate = p.gate_distance + p.gate_distance_per_m2 * (seen.x * seen.x + seen.y * seen.y)
+            if off > gate or turned > p.gate_angle:
+                if self.contradicting_since is None or stamp < self.contradicting_since:
+                    self.contradicting_since = stamp
+                if stamp - self.contradicting_since < p.contradiction_persist:
+                    self.contradictions += 1
+                    return False
+                current = None           # persisted with nothing agreeing: the station moved
+            self.contradicting_since = None
         if (current is None
-                or math.hypot(measured.x - current.x, measured.y - current.y) > self.params.reset_distance
-                or abs(wrap_angle(measured.yaw - current.yaw)) > self.params.reset_angle):
+                or math.hypot(measured.x - current.x, measured.y - current.y) > p.reset_distance
+                or abs(wrap_angle(measured.yaw - current.yaw)) > p.reset_angle):
             self.odom_T_station = measured
+            self.agreed = 0
         else:
             # One marker's heading is its face normal alone, several times noisier than the fit
             # of several markers' centres: it moves the filtered heading less.
@@ -191,6 +224,8 @@ class StationTracker:
         if len(estimate.marker_ids) >= 2:
             self.last_fit_seen = max(self.last_fit_seen, stamp)
         self.markers_visible = len(estimate.marker_ids)
+        self.agreed += 1
+        return True
 
     def station_T_base(self, odom_T_base: Pose2D) -> Optional[Pose2D]:
         """The robot's pose in the station frame now, or None if the station was never seen."""

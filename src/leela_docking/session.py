@@ -83,6 +83,14 @@ class SessionParams:
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
     tracker_reset_angle: float = 0.35     # rad, likewise for its heading
+    # Contradicting detections (a reflection, a second sheet with the same ids): once this many
+    # agreed, one farther from the estimate than the gate is dropped (dropped: contradicts_estimate)
+    # unless such detections go on, none agreeing, for tracker_contradiction_persist.
+    tracker_confident_after: int = 5      # detections
+    tracker_gate_distance: float = 0.08   # m at the camera ...
+    tracker_gate_distance_per_m2: float = 0.02  # m per m^2 of range: ... plus this x range^2
+    tracker_gate_angle: float = 0.17      # rad (10 deg), for fits of two or more markers
+    tracker_contradiction_persist: float = 3.0  # s: then the station moved, and is re-estimated
     tracker_single_marker_yaw_weight: float = 0.1  # 1, x tracker_smoothing for the heading of a
                                           #   detection of one marker: its face normal alone, a few
                                           #   deg of noise, where two markers' centres fit it to
@@ -135,7 +143,8 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
         SessionParams, {k: v for k, v in source.items() if k in session_keys}, prefix,
         dict({name: positive for name in SessionParams.__dataclass_fields__},
              tracker_smoothing=in_range(0, 1, low_open=True),
-             tracker_single_marker_yaw_weight=in_range(0, 1)))
+             tracker_single_marker_yaw_weight=in_range(0, 1),
+             tracker_gate_distance_per_m2=in_range(0)))
     machine = DockingParams.from_params(
         {k: v for k, v in source.items() if k not in node_keys | session_keys}, prefix, robot)
     return node, session, machine
@@ -210,7 +219,10 @@ class DockingSession:
         self.machine = DockingStateMachine(machine_params, station)
         self.tracker = StationTracker(TrackerParams(params.tracker_smoothing, params.tracker_reset_distance,
                                                     params.tracker_reset_angle,
-                                                    params.tracker_single_marker_yaw_weight))
+                                                    params.tracker_single_marker_yaw_weight,
+                                                    params.tracker_confident_after, params.tracker_gate_distance,
+                                                    params.tracker_gate_distance_per_m2, params.tracker_gate_angle,
+                                                    params.tracker_contradiction_persist))
         self.odometry = PoseHistory(horizon=params.odometry_history)
         self.obstacle = _Reading(0)
         self.endstop = _Reading(False)
@@ -354,10 +366,23 @@ class DockingSession:
             for o in observations:
                 reject("outside_odometry", o.marker_id, "stamped outside the odometry history")
             return problems
-        self.tracker.update(stamp, odom_pose, estimate)
+        if not self.tracker.update(stamp, odom_pose, estimate):
+            n = self.drop("contradicts_estimate")
+            problems.append(("contradicts_estimate",
+                             f"markers {list(estimate.marker_ids)}: the station {self._contradiction_text(odom_pose, estimate)} "
+                             f"({n} dropped so far for this reason)"))
+            return problems
         self._station_memory = self.tracker.odom_T_station
         self._detections.append(now)
         return problems
+
+    def _contradiction_text(self, odom_pose: Pose2D, estimate) -> str:
+        measured = odom_pose.compose(estimate.base_T_station)
+        current = self.tracker.odom_T_station
+        return (f"{math.hypot(measured.x - current.x, measured.y - current.y):.2f} m / "
+                f"{math.degrees(abs(wrap_angle(measured.yaw - current.yaw))):.0f} deg from its estimate: "
+                f"dropped as a contradiction (a reflection or a second sheet?) unless it persists "
+                f"{self.params.tracker_contradiction_persist:g} s")
 
     # -- the mux hand-over -------------------------------------------------------------------
     def on_mux_selected(self, topic: str) -> None:

@@ -18,6 +18,7 @@ Every test method must be independent (unittest runs them in alphabetical order)
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -34,6 +35,7 @@ from geometry_msgs.msg import Pose2D as Pose2DMsg
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool, Int32, String, UInt8
+from std_srvs.srv import SetBool
 
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, wrap_angle
@@ -178,6 +180,26 @@ class World:
             time.sleep(0.01)
         return False
 
+    @contextlib.contextmanager
+    def detections_wanted(self):
+        """Camera frames while the test waits for them outside a goal. The rendered camera's
+        marker_detector searches none without a goal (detect: while_docking): it is asked for
+        detections (enable_detections) and handed back to automatic afterwards, so each goal
+        still starts with the detector idle, as on the robot. fake_marker (no such service)
+        publishes anyway."""
+        name = rospy.resolve_name("marker_detector/enable_detections")
+        try:
+            rosgraph.Master(rospy.get_name()).lookupService(name)
+        except (rosgraph.MasterException, OSError):   # not found, or no answer
+            yield
+            return
+        enable = rospy.ServiceProxy(name, SetBool)
+        enable(True)
+        try:
+            yield
+        finally:
+            enable(False)
+
     # -- robot --------------------------------------------------------------------------
     def pose(self) -> Pose2D:
         return self.truth.latest
@@ -278,9 +300,10 @@ class Scenario(unittest.TestCase):
         # frame is here it has had the first, whose station markers (if in view) reset its
         # tracker's estimate from before the jump (tracker_reset_distance).
         jumped = w.truth.latest_time
-        self.assertTrue(w.delivered(lambda: len(w.odom.since(jumped)) >= 1
-                                    and len(w.markers.since(jumped)) >= FRESH_FRAMES),
-                        f"no odometry or fewer than {FRESH_FRAMES} camera frames after the teleport")
+        with w.detections_wanted():
+            self.assertTrue(w.delivered(lambda: len(w.odom.since(jumped)) >= 1
+                                        and len(w.markers.since(jumped)) >= FRESH_FRAMES),
+                            f"no odometry or fewer than {FRESH_FRAMES} camera frames after the teleport")
         self.assert_mux_released()
         for recorder in (w.truth, w.cmd_vel, w.cmd_docking, w.endstop, w.state, w.selected):
             recorder.clear()

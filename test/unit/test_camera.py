@@ -127,11 +127,15 @@ def marker_truth(camera_T_station: Transform3D, marker_id: int) -> Transform3D:
 def test_config_file_matches_the_parameter_classes():
     import yaml
     from leela_docking.config import dataclass_from_params
+    from dataclasses import fields
+    from leela_docking.camera.activity import DETECTION_ACTIVITY_CHECKS, DetectionActivityParams
     from leela_docking.camera.detector import (DETECTOR_CHECKS, MARKER_DETECTOR_NODE_CHECKS,
                                                MarkerDetectorNodeParams)
     with open(os.path.join(CONFIG, "marker_detector.yaml")) as f:
         data = yaml.safe_load(f)
     detector = dataclass_from_params(DetectorParams, data.pop("detector"), "detector/", DETECTOR_CHECKS)
+    activity = {f.name: data.pop(f.name) for f in fields(DetectionActivityParams)}   # the same namespace
+    dataclass_from_params(DetectionActivityParams, activity, "", DETECTION_ACTIVITY_CHECKS)
     dataclass_from_params(MarkerDetectorNodeParams, data, "", MARKER_DETECTOR_NODE_CHECKS)
     MarkerDetector(STATIONS, detector)  # the dictionary and refinement exist in this OpenCV
 

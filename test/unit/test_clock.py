@@ -12,12 +12,24 @@ def test_advancing_ros_time_is_never_stopped():
 
 def test_ros_time_standing_still_is_stopped_after_the_timeout():
     m = RosClockMonitor(1.0, wall_now=0.0)
-    for k in range(19):                                # use_sim_time true, no /clock: 0 forever
-        assert m.update(0.0, 0.05 * k) == ""
-    assert m.update(0.0, 1.0) == ""
-    problem = m.update(0.0, 1.1)
+    for k in range(20):
+        assert m.update(5.0 + 0.05 * k, 0.05 * k) == ""
+    for k in range(20, 39):                            # the simulator hung at 5.95 s
+        assert m.update(5.95, 0.05 * k) == ""
+    assert m.update(5.95, 1.95) == ""
+    problem = m.update(5.95, 2.05)
     assert "not advanced for 1.1 s" in problem and "/clock" in problem
-    assert m.update(0.1, 1.15) == "" and m.stalls == 1  # it moves again
+    assert m.update(6.0, 2.1) == "" and m.stalls == 1  # it moves again
+
+
+def test_no_clock_at_all_is_stopped_after_the_first_clock_timeout():
+    """use_sim_time true and ROS time still 0: a /clock subscription still connecting at
+    start-up, for up to first_clock_timeout; then no /clock at all."""
+    m = RosClockMonitor(1.0, wall_now=0.0, first_clock_timeout=5.0)
+    for k in range(100):
+        assert m.update(0.0, 0.05 * k) == ""
+    assert m.update(0.0, 5.0) == ""
+    assert "not advanced for 5.1 s" in m.update(0.0, 5.1)
 
 
 def test_a_clock_going_back_is_not_a_stall():

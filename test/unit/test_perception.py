@@ -127,3 +127,61 @@ def test_tracker_moves_its_heading_less_for_one_marker_than_for_a_fit_of_several
     tracker.update(1.0, Pose2D(), est)
     tracker.update(2.0, Pose2D(), turned._replace(marker_ids=(0, 1)))
     assert wrap_angle(tracker.odom_T_station.yaw - est.base_T_station.yaw) == pytest.approx(0.04, abs=1e-9)
+
+
+def confident_tracker(**params):
+    """A tracker that has agreed on the station at the odom origin five times, the robot 0.8 m
+    in front of it; (tracker, the robot's pose, an exact estimate)."""
+    tracker = StationTracker(TrackerParams(**params))
+    robot = Pose2D(0.8, 0.0, math.pi)
+    est = StationEstimate(robot.inverse(), (0, 1, 2), True)
+    for k in range(5):
+        assert tracker.update(float(k), robot, est)
+    return tracker, robot, est
+
+
+def shifted(est, dy, ids=(0, 1, 2)):
+    """``est`` with the station seen ``dy`` m to the robot's side (a ghost)."""
+    return StationEstimate(Pose2D(0.0, dy, 0.0).compose(est.base_T_station), ids, True)
+
+
+def test_a_confident_tracker_drops_a_contradicting_detection_and_keeps_its_estimate():
+    tracker, robot, est = confident_tracker()
+    assert not tracker.update(5.0, robot, shifted(est, 0.25))
+    assert tracker.contradictions == 1 and tracker.last_seen == 4.0
+    assert_pose(tracker.odom_T_station, Pose2D(), 1e-9)
+    assert tracker.update(5.1, robot, est)                    # the real one agrees: merged
+    assert tracker.contradicting_since is None and tracker.last_seen == 5.1
+
+
+def test_ghosts_interleaved_with_real_detections_never_take_over():
+    tracker, robot, est = confident_tracker()
+    for k in range(100):                                      # 10 s of a ghost beside every frame
+        assert not tracker.update(5.0 + 0.1 * k, robot, shifted(est, 0.25))
+        assert tracker.update(5.05 + 0.1 * k, robot, est)
+    assert_pose(tracker.odom_T_station, Pose2D(), 1e-9)
+
+
+def test_contradictions_that_persist_with_nothing_agreeing_re_estimate_the_station():
+    tracker, robot, est = confident_tracker(contradiction_persist=3.0)
+    moved = shifted(est, 0.25)
+    for k in range(30):                                       # 2.9 s: still dropped
+        assert not tracker.update(5.0 + 0.1 * k, robot, moved)
+    assert tracker.update(8.0, robot, moved)                  # 3 s: the station moved
+    assert_pose(tracker.odom_T_station, robot.compose(moved.base_T_station), 1e-9)
+    assert tracker.agreed == 1
+
+
+def test_the_position_gate_widens_with_range_and_one_marker_is_not_gated_on_heading():
+    tracker, robot, est = confident_tracker()
+    # 0.10 m off at 0.8 m: beyond 0.08 + 0.02 * 0.64 = 0.093 m; a single marker turned 15 deg
+    # but in place is merged (its normal alone is too noisy to judge).
+    assert not tracker.update(5.0, robot, shifted(est, 0.10))
+    turned = StationEstimate(est.base_T_station.compose(Pose2D(0.0, 0.0, math.radians(15))), (1,), True)
+    assert tracker.update(5.1, robot, turned)
+    far = StationTracker(TrackerParams())
+    far_robot = Pose2D(2.0, 0.0, math.pi)
+    far_est = StationEstimate(far_robot.inverse(), (0, 1, 2), True)
+    for k in range(5):
+        assert far.update(float(k), far_robot, far_est)
+    assert far.update(5.0, far_robot, shifted(far_est, 0.12))  # within the 0.16 m gate at 2 m

@@ -43,6 +43,8 @@ NODE_DEFAULTS = {     # node name -> its private parameters' defaults
     "fake_move_base": SIMULATION["fake_move_base"],
     "camera_renderer": FILES["camera_renderer.yaml"]["camera_renderer"],
     "leela_dock": _node_script_defaults("leela_dock", "DockParams"),
+    "apriltag_relay": FILES["detector_relays.yaml"]["apriltag_relay"],
+    "fiducial_relay": FILES["detector_relays.yaml"]["fiducial_relay"],
 }
 ON_PURPOSE = {
     "stations_file", "map_file",              # package paths, known only to roslaunch ($(find))
@@ -55,11 +57,12 @@ ON_PURPOSE = {
 LAUNCHES = [("leela_docking_301.launch",), ("leela_docking_simulation.launch", "headless:=true"),
             ("leela_docking_simulation.launch", "headless:=true", "camera:=rendered"),
             ("leela_docking_simulation.launch", "headless:=true", "robots:=2"),
-            ("leela_docking_site.launch",), ("leela_Dock.launch",)]
+            ("leela_docking_site.launch",), ("leela_Dock.launch",),
+            ("leela_docking_301.launch", "detector:=apriltag_ros"), ("leela_docking_301.launch", "detector:=aruco_detect")]
 # Of the checked parameters, at least this many per launch are set by a <param> tag from an arg
 # (guidance, lease_timeout, cycles, charge_time, attempts, ...; the YAML-loaded ones equal their
 # defaults by construction): the test must keep seeing them.
-FORWARDED_MIN = dict(zip(LAUNCHES, (4, 9, 9, 16, 6, 2)))
+FORWARDED_MIN = dict(zip(LAUNCHES, (4, 9, 9, 16, 6, 2, 4, 4)))
 
 
 class _SourcedConfig(launch_files.ROSLaunchConfig):

@@ -312,3 +312,102 @@ def test_two_robot_simulation_is_the_site_layout_on_localhost():
 
 def nodes_named(config, robot, name):
     return next(n for n in config.nodes if n.namespace == f"/{robot}/" and n.name == name)
+
+
+# -- the detector (launch/include/marker_detection.launch, docs/detectors.md) -----------------
+DETECTOR_NODES = {
+    "marker_detector": {("", "marker_detector"): ("leela_docking", "marker_detector")},
+    "apriltag_ros": {("cv_camera/", "image_proc"): ("image_proc", "image_proc"),
+                     ("", "apriltag_ros_continuous_node"): ("apriltag_ros", "apriltag_ros_continuous_node"),
+                     ("", "apriltag_relay"): ("leela_docking", "apriltag_relay")},
+    "aruco_detect": {("", "aruco_detect"): ("aruco_detect", "aruco_detect"),
+                     ("", "fiducial_relay"): ("leela_docking", "fiducial_relay")},
+}
+ALL_DETECTOR_NODES = {name for nodes in DETECTOR_NODES.values() for _, name in nodes}
+
+
+@pytest.mark.parametrize("robot", ["", "leela2"])
+@pytest.mark.parametrize("detector", sorted(DETECTOR_NODES))
+def test_the_detector_arg_starts_one_detector_in_the_robots_namespace(detector, robot):
+    args = [f"detector:={detector}"] + ([f"robot:={robot}"] if robot else [])
+    config, _ = load("leela_docking_301.launch", *args)
+    ns = f"/{robot}/" if robot else "/"
+    started = {(n.namespace[len(ns):], n.name): (n.package, n.type) for n in config.nodes
+               if n.name in ALL_DETECTOR_NODES}
+    assert started == DETECTOR_NODES[detector]
+    # The rest of the robot is the same whatever reads the camera.
+    others = {n.name for n in config.nodes if n.name not in ALL_DETECTOR_NODES}
+    assert {"leela_docking_core", "cv_camera", "amcl", "move_base"} <= others
+
+
+def test_the_default_detector_is_the_packages_own():
+    default, _ = load("leela_docking_301.launch")
+    explicit, _ = load("leela_docking_301.launch", "detector:=marker_detector")
+    assert [(n.namespace, n.name) for n in default.nodes] == [(n.namespace, n.name) for n in explicit.nodes]
+    assert not [k for k in default.params if "_relay/" in k or "/apriltag_ros" in k or "/aruco_detect/" in k]
+
+
+def test_an_unknown_detector_stops_roslaunch_naming_the_choices():
+    from roslaunch.xmlloader import XmlParseException
+    with pytest.raises(XmlParseException, match="marker_detector_or_apriltag_ros_or_aruco_detect"):
+        load("leela_docking_301.launch", "detector:=ar_track_alvar")
+
+
+def _stations(config, node):
+    from leela_docking.station import StationDatabase
+    return StationDatabase.from_yaml_file(param(config, f"{node}/stations_file"))
+
+
+def test_apriltag_ros_knows_every_station_marker_at_its_size_and_feeds_the_relay():
+    config, nodes = load("leela_docking_301.launch", "detector:=apriltag_ros", "robot:=leela2")
+    stations = _stations(config, "/leela2/apriltag_relay")
+    node = "/leela2/apriltag_ros_continuous_node"
+    tags = {t["id"]: t["size"] for t in param(config, f"{node}/standalone_tags")}
+    assert tags == {m.id: s.marker_size for s in stations for m in s.markers}
+    assert all(isinstance(size, float) for size in tags.values())     # apriltag_ros asserts a double
+    assert param(config, f"{node}/tag_bundles") == []                   # the relay ignores bundles
+    assert {s.dictionary for s in stations} == {"DICT_APRILTAG_36h11"}
+    assert param(config, f"{node}/tag_family") == "tag36h11"
+    remaps = dict(nodes["apriltag_ros_continuous_node"].remap_args)
+    assert remaps["image_rect"] == "cv_camera/image_rect"                # image_proc's, in cv_camera/
+    # apriltag_ros publishes tag_detections in its namespace: the relay reads it there.
+    assert param(config, "/leela2/apriltag_relay/input_topic") == "tag_detections"
+    assert param(config, "/leela2/apriltag_relay/output_topic") == "ar_pose_marker"
+    # The marker sheet's prints: OpenCV's pictures, turned against apriltag_ros's.
+    assert param(config, "/leela2/apriltag_relay/official_apriltag_images") is False
+
+
+def test_aruco_detect_uses_the_stations_size_and_dictionary_and_feeds_the_relay():
+    config, nodes = load("leela_docking_301.launch", "detector:=aruco_detect", "robot:=leela2")
+    stations = _stations(config, "/leela2/fiducial_relay")
+    node = "/leela2/aruco_detect"
+    assert {s.marker_size for s in stations} == {param(config, f"{node}/fiducial_len")}
+    cv2 = pytest.importorskip("cv2")
+    assert {getattr(cv2.aruco, s.dictionary) for s in stations} == {param(config, f"{node}/dictionary")}
+    assert param(config, f"{node}/vis_msgs") is False and param(config, f"{node}/do_pose_estimation") is True
+    remaps = dict(nodes["aruco_detect"].remap_args)
+    assert remaps == {"camera": "cv_camera/image_raw", "camera_info": "cv_camera/camera_info"}
+    # The relay checks aruco_detect's own fiducial_len (relative: the robot's aruco_detect).
+    assert "/leela2/" + param(config, "/leela2/fiducial_relay/fiducial_len_param") == f"{node}/fiducial_len"
+    assert param(config, "/leela2/fiducial_relay/input_topic") == "fiducial_transforms"
+
+
+def test_the_site_passes_the_detector_to_both_robots():
+    config, _ = load("leela_docking_site.launch", "detector:=aruco_detect")
+    relays = {n.namespace for n in config.nodes if n.name == "fiducial_relay"}
+    assert relays == {"/leela1/", "/leela2/"}
+    assert not [n for n in config.nodes if n.name == "marker_detector"]
+
+
+def test_preflight_joins_a_running_graph_with_the_shipped_parameters():
+    """leela_preflight.launch: one node, config/preflight.yaml loaded, use_sim_time left to the
+    graph; the simulation's args turn the camera and connector checks off; robot:= namespaces it."""
+    config, nodes = load("leela_preflight.launch")
+    assert {name: (n.package, n.type) for name, n in nodes.items()} == {"preflight": ("leela_docking", "preflight")}
+    assert nodes["preflight"].required
+    assert not [k for k in config.params if k.endswith("use_sim_time")]
+    assert param(config, "/preflight/window") == 3.0 and param(config, "/preflight/rate_fraction") == 0.5
+    assert param(config, "/preflight/camera") is True and param(config, "/preflight/connector") is True
+    config, _ = load("leela_preflight.launch", "camera:=false", "connector:=false", "window:=1.5", "robot:=leela2")
+    assert param(config, "/leela2/preflight/camera") is False and param(config, "/leela2/preflight/connector") is False
+    assert param(config, "/leela2/preflight/window") == 1.5 and param(config, "/leela2/tf_prefix") == "leela2"

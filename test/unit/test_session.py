@@ -423,3 +423,19 @@ def test_the_view_of_the_station_goes_stale_and_a_new_goal_forgets_it():
     s.cancel()
     s.start(DockingCommand.DOCK, later)
     assert s.goal_station_offset is None
+
+
+def test_a_ghost_of_the_station_is_dropped_and_counted_once_the_estimate_is_confident():
+    """Every detection repeated 0.25 m to the camera's left (a reflection): once five real ones
+    agreed, the ghosts are dropped (contradicts_estimate) and the estimate stays."""
+    s = fed()
+    for k in range(5):
+        assert s.on_markers(10.0, 10.0 - 0.5 + 0.1 * k, detections(APPROACH)) == []
+    ghost = [d._replace(camera_T_marker=Transform3D(d.camera_T_marker.rotation,
+                                                   d.camera_T_marker.translation + np.array([-0.25, 0.0, 0.0])))
+             for d in detections(APPROACH)]
+    problems = s.on_markers(10.0, 10.0, ghost)
+    assert [r for r, _ in problems] == ["contradicts_estimate"] and "a reflection" in problems[0][1]
+    assert s.dropped["contradicts_estimate"] == 1
+    pose = s.inputs(10.0).station_pose
+    assert pose.x == pytest.approx(0.80, abs=1e-6) and pose.y == pytest.approx(0.0, abs=1e-6)

@@ -490,3 +490,43 @@ def test_amcls_error_is_its_own_figure_not_move_bases_arrival_scatter():
     exact = dict(config, noise=dict(config["noise"], navigation={"localisation_sigma": 0.0,
                                                                  "localisation_yaw_sigma_deg": 0.0}))
     assert tuple(runner.build_world(exact)[0].localisation_error) == (0.0, 0.0, 0.0)
+
+
+def _dock_path(ghost_duration, docking=None):
+    """One wide-suite dock from 1.2 m on room301's normal; a ghost of every detection 0.25 m to
+    the camera's left from 2 s into the goal for ``ghost_duration`` s: (outcome, {t: pose})."""
+    from leela_docking.errors import DockingCommand
+    config = suites.draw_runs(suites.load_suite("wide", STATIONS), 1, STATIONS, first=3)[0]
+    config["start"] = list(STATION.pose.compose(Pose2D(1.2, 0.0, math.pi)))
+    config["faults"] = dict(config["faults"], ghost_duration=ghost_duration, ghost_start=2.0)
+    config["docking"] = dict(config["docking"], **(docking or {}))
+    world, station, _ = runner.build_world(config)
+    world.stand(0.5)
+    path = {}
+    step = world.session.step
+
+    def recorded(now):
+        out = step(now)
+        path[round(now, 2)] = world.sim.truth.relative_to(station.pose)
+        return out
+    world.session.step = recorded
+    return world.dock_goal(DockingCommand.DOCK, 120.0), path, world
+
+
+def _deviation(a, b):
+    return max(math.hypot(a[t].x - b[t].x, a[t].y - b[t].y) for t in a if t in b)
+
+
+def test_a_ghost_of_the_station_for_2_s_does_not_pull_the_path_aside():
+    """A reflection or a second sheet with the same ids, repeating every detection 0.25 m to the
+    camera's left for 2 s: the confident estimate drops them, the path moves less than 3 cm and
+    the robot docks. With the gate off (never confident) the same ghost pulls it 0.1 m or more."""
+    clean, clean_path, _ = _dock_path(0.0)
+    ghosted, ghost_path, world = _dock_path(2.0)
+    assert clean.ok and ghosted.ok
+    assert world.counts["ghost_frames"] > 10 and world.session.dropped["contradicts_estimate"] > 10
+    assert _deviation(clean_path, ghost_path) < 0.03
+    ungated = {"tracker_confident_after": 10 ** 6}
+    _, ungated_clean, _ = _dock_path(0.0, ungated)
+    _, ungated_ghost, _ = _dock_path(2.0, ungated)
+    assert _deviation(ungated_clean, ungated_ghost) > 0.1

@@ -7,6 +7,8 @@
 - ``corners``:  sub-pixel corners from the markers' edges;
 - ``detector``: ``MarkerDetector`` (search, tracking, poses), its parameters, and what
                 nodes/marker_detector publishes of a frame (``published_markers``).
+- ``check``:    the intrinsics check of nodes/check_camera (camera_info against images and
+                a marker at a measured distance; docs/calibration.md).
 
 These modules import OpenCV (cv2); the docking core does not need them.
 """

@@ -83,6 +83,12 @@ class FaultParams:
     crossing_speed: float = 0.5        # m/s, the person's walking speed across the path
     crossing_distance: float = 0.6     # m, ahead of the robot where the person crosses
     navigation_failure: float = 0.0    # 1, probability that a move_base goal aborts
+    # A ghost: every real detection repeated ghost_offset m to the camera's left (a reflection, a
+    # second printed sheet with the same ids), from ghost_start s into a docking goal for
+    # ghost_duration s (0: never).
+    ghost_start: float = 2.0           # s after the docking goal starts
+    ghost_duration: float = 0.0        # s
+    ghost_offset: float = 0.25         # m, to the camera's left (optical -x)
 
 
 class GoalOutcome(NamedTuple):
@@ -233,6 +239,7 @@ class LockstepWorld:
         self._previous_camera: Optional[Tuple[float, float]] = None  # (stamp, yaw) for the turn rate
         self._driver: Optional[GoalDriver] = None      # the move_base stand-in's goal, if any
         self._docking = False                          # a docking goal owns the mux
+        self._goal_started = -math.inf                 # when the current docking goal started
         self.last_output: Optional[DockingOutput] = None
         # The localisation's error, None: not localised (see ``localised``).
         self.localisation_error: Optional[Pose2D] = None
@@ -242,7 +249,8 @@ class LockstepWorld:
         self.watch: Callable[[], None] = lambda: None   # called every WATCH_TICKS (a wall-clock guard)
         self._ticks = 0
         self.counts = {"camera_frames": 0, "frames_dropped": 0, "frames_blacked_out": 0,
-                       "scans": 0, "scans_silenced": 0, "crossings": 0, "navigation_failures": 0}
+                       "scans": 0, "scans_silenced": 0, "crossings": 0, "navigation_failures": 0,
+                       "ghost_frames": 0}
 
     # -- the clock ---------------------------------------------------------------------------
     def fault_counts(self) -> dict:
@@ -358,6 +366,14 @@ class LockstepWorld:
                       for marker_id, camera_T_marker in seen]
         session = self.session
         self._deliver_later(t.camera_latency, lambda: session.on_markers(self.now, now, detections))
+        if detections and self._docking and f.ghost_duration > 0.0 and \
+                0.0 <= now - self._goal_started - f.ghost_start < f.ghost_duration:
+            shift = np.array([-f.ghost_offset, 0.0, 0.0])
+            ghosts = [d._replace(camera_T_marker=Transform3D(d.camera_T_marker.rotation,
+                                                             d.camera_T_marker.translation + shift))
+                      for d in detections]
+            self.counts["ghost_frames"] += 1
+            self._deliver_later(t.camera_latency + 0.005, lambda: session.on_markers(self.now, now, ghosts))
 
     def _scan(self, now: float, dt: float) -> None:
         t = self.timing
@@ -457,6 +473,7 @@ class LockstepWorld:
                 and self.rng.random() < self.faults.crossing_probability:
             crossing_at = start + float(self.rng.uniform(2.0, 15.0))
         self.session.start(command, self.now)
+        self._goal_started = self.now
         self.safety.mask_only(self.session.station.name)   # as leela_docking_core tells lidarSafety
         self._docking = True
         state = DockingState.IDLE

@@ -1,0 +1,69 @@
+# The world of teach_station.test: config/stations.yaml with room301_middle moved 0.3 m (to
+# x 1.90, y -0.32) and turned 10 deg (yaw 0.1745 rad), so that no file pose is any use. Only the
+# simulated world (leela_simulator, fake_marker, fake_move_base) reads this file; the robot's file
+# for the teach run (stations_teach_robot.yaml) lacks the station: it is taught.
+# Charging stations, one entry each (SPEC 3, 4). Loaded by leela_docking_core, fake_marker, the
+# simulator and the clients. Units: metres and radians. Marker ids must be unique across stations.
+#
+# Station frame: origin on the floor under the centre marker, in the marker face; x = face normal
+# pointing into the room, z up, y to the left of the normal (a viewer facing the station sees +y
+# on their right).
+stations:
+  - name: room301
+    # Station frame in the map. With approach_distance 0.80 the approach point is the thesis'
+    # tested leela_dock default x=0.66, y=-0.69, a=3.14.
+    pose: {x: -0.14, y: -0.69, yaw: 0.0}
+    # Three 50 mm markers side by side (SPEC 3); the centre one guides the final approach.
+    markers:
+      - {id: 0, y: 0.10, z: 0.17}
+      - {id: 1, y: 0.00, z: 0.17}
+      - {id: 2, y: -0.10, z: 0.17}
+    centre_marker_id: 1
+    marker_size: 0.05            # m, side of the black square
+    # The markers' family (cv2.aruco name), read by the detector, the simulator's camera and the
+    # marker sheet. AprilTag 36h11: longer range and far fewer misread ids than ArUco 4x4
+    # (measured: config/marker_detector.yaml).
+    dictionary: DICT_APRILTAG_36h11
+    approach_distance: 0.80      # m, approach point (where move_base brings the robot) from the face
+    target_distance: 0.45        # m, guidance 2a target point T from the face
+    connector_offset: 0.0        # m, station contact plates ahead of the marker face
+    contact_lateral_tolerance: 0.025  # m, lateral offset that still closes the endstop
+    contact_yaw_tolerance: 0.14       # rad (8 deg), heading error that still closes the endstop
+    # The station's body, a box from its face back to its rear, the one place its size is given:
+    # the simulator's face blocks the robot across face_width, the simulated lidar and camera
+    # draw this box, and lidarSafety leaves the lidar returns of it (inflated by its
+    # station_mask_margin) out of its safety zones, so the face right in front of the docked
+    # robot is no obstacle. Measure the real station; too small and its edges stop
+    # docking/undocking, too large and obstacles next to it go unseen.
+    face_width: 0.40             # m, across the face (station y), centred on the centre marker
+    depth: 0.20                  # m, from the face back to the rear of the station (station -x)
+    height: 0.30                 # m, top of the body above the floor
+    # What stands behind it: the wall, this far behind the face (>= depth; here the body touches
+    # it); null or absent for a free-standing station (nothing behind it).
+    wall_gap: 0.20               # m, face to the wall behind (station -x)
+
+  - name: room301_middle
+    # Station 2 of the thesis' verification (8.3): the same station moved to the middle of room
+    # 301, free-standing, approached at C from three sides (the far points D, E, F of
+    # config/rooms.yaml). The figure gives no coordinates: placed at the centre of the simulated
+    # room (config/rooms.yaml), facing +x; approach point C = (2.46, -0.5), a = 3.14. In the
+    # simulation both stations stand in the room at once. On the robot list only the stations that
+    # are really there: lidarSafety masks the body of every station listed here out of its zones.
+    pose: {x: 1.90, y: -0.32, yaw: 0.1745}
+    # Its own marker ids, so both stations can stand in one room and one database.
+    markers:
+      - {id: 3, y: 0.10, z: 0.17}
+      - {id: 4, y: 0.00, z: 0.17}
+      - {id: 5, y: -0.10, z: 0.17}
+    centre_marker_id: 4
+    marker_size: 0.05            # m
+    dictionary: DICT_APRILTAG_36h11
+    approach_distance: 0.80      # m
+    target_distance: 0.45        # m
+    connector_offset: 0.0        # m
+    contact_lateral_tolerance: 0.025  # m
+    contact_yaw_tolerance: 0.14       # rad
+    face_width: 0.40             # m
+    depth: 0.20                  # m
+    height: 0.30                 # m
+    wall_gap: null               # free-standing: nothing behind it
