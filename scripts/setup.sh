@@ -37,6 +37,7 @@ APT_PACKAGES=(
   topic-tools python3-topic-tools
   python3-geometry-msgs libgeometry-msgs-dev python3-nav-msgs libnav-msgs-dev
   python3-sensor-msgs libsensor-msgs-dev python3-std-msgs libstd-msgs-dev
+  python3-std-srvs ros-std-srvs    # marker_detector's enable_detections (std_srvs/SetBool)
   python3-visualization-msgs libvisualization-msgs-dev
   python3-move-base-msgs libmove-base-msgs-dev
   python3-diagnostic-updater python3-diagnostic-msgs libdiagnostic-msgs-dev
