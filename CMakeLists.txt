@@ -68,6 +68,8 @@ catkin_install_python(
     nodes/preflight
     nodes/apriltag_relay
     nodes/fiducial_relay
+    nodes/calibrate_camera_mount
+    nodes/robot_description
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

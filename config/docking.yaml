@@ -22,7 +22,7 @@ session_log: ""                # file for every docking-session input and output
                                #   to replay them into the pure core (leela_docking.session_log);
                                #   "" = off
 # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
-# UNDOCK that leaves it, the core renews the robot's reservation (README: Several robots).
+# UNDOCK that leaves it, the core renews the robot's reservation (docs/several_robots.md).
 robot_name: ""                 # the robot's name at the station manager; "" = its tf_prefix,
                                #   else "leela"
 station_manager: /station_manager # the manager's namespace; "" = keep no reservation
@@ -203,7 +203,7 @@ min_wheel_speed: 0.045         # m/s per wheel (0: no floor, the thesis)
 wheel_separation: 0.24         # m between the drive wheels (the body is 0.28 m wide)
 max_angular_accel: 1.5         # rad/s^2
 
-# Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.
+# Contact and charging, no false success: contact must be plausible, charging confirmed.
 contact_tolerance: 0.06        # m, plates this near the station's (by the station estimate)
                                #   for a contact to count
 contact_heading_tolerance: 0.5 # rad, heading this near facing the station for a contact to count

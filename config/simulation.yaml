@@ -63,6 +63,10 @@ leela_simulator:
                                    #   command to the nearest multiple of this (0 = exact).
                                    #   An estimate (the board's step is not documented),
                                    #   small against the deadband
+    odometry_turn_error: 0.0       # 1, odometry counts each turn (1 + this) times what the
+                                   #   body turned: a wheel separation measured that
+                                   #   fraction off (0 = exact; amcl corrects the drift on
+                                   #   the robot, the camera mount calibration estimates it)
   battery:
     # The 12 V 7.2 Ah lead-acid battery (thesis 5.1) and the station's CC-CV charger
     # (leela_docking/sim/battery.py): open-circuit voltage linear in the state of charge (soc),

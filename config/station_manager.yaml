@@ -1,4 +1,4 @@
-# Parameters of station_manager (private namespace), one node per site (README: Several robots).
+# Parameters of station_manager (private namespace), one node per site (docs/several_robots.md).
 # Units: s, m. Every name is checked at start-up: a misspelt or out-of-range one stops the node.
 # stations_file: set by the launch file (default: this package's config/stations.yaml); two
 #   stations whose bodies overlap or share a marker id are refused there.

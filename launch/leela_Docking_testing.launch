@@ -3,7 +3,7 @@
      undock loop leela_docking_testing (1 move_base to a far point, 2 to the station's approach
      point, 3 dock, 4 charge, 5 undock; an error restarts at 1), with every cycle appended as a
      bench/verify record to results_file (~/.ros/leela_docking_testing_runs.jsonl), which bench/verify's
-     compare option sets beside the simulated runs of the thesis suite (README: On a robot).
+     compare option sets beside the simulated runs of the thesis suite (docs/verification.md).
      Start the robot first, as for leela_Dock.launch (this file starts only the loop, so it can be
      stopped and restarted without losing amcl's localisation or the bring-up):
        roslaunch leela_docking leela_docking_301.launch        # docked in the station

@@ -6,7 +6,7 @@
        roslaunch leela_docking leela_docking_301.launch
      The robot's own motor driver and odometry nodes (thesis: leela_USB, odometry) come from the
      robot's driver package: set driver_pkg (and the node types) to yours.
-     Several robots on one ROS master (README: Several robots): robot:=leela2 runs every node in
+     Several robots on one ROS master (docs/several_robots.md): robot:=leela2 runs every node in
      /leela2/ with the frames leela2/base_link, leela2/odom, ... (tf_prefix), and map:=false leaves
      the one map_server of the site (launch/leela_docking_site.launch) to serve /map. -->
 <launch>
@@ -25,6 +25,8 @@
   <arg name="motor_driver_type" default="leela_USB"/>
   <arg name="odometry_type" default="odometry"/>
   <arg name="camera_device" default="0"/>
+  <arg name="camera_calibration" default=""/>   <!-- camera mount calibration file; empty: none -->
+  <arg name="session_log" default=""/>          <!-- the docking core's session log file; empty: none -->
   <!-- What reads the camera: marker_detector | apriltag_ros | aruco_detect (docs/detectors.md). -->
   <arg name="detector" default="marker_detector"/>
   <arg name="robot" default=""/>                <!-- namespace and tf prefix; empty: none -->
@@ -49,7 +51,10 @@
   <param name="tf_prefix" value="$(arg robot)" if="$(eval robot != '')"/>
 
   <!-- Robot model: base_link, laser, camera_link, camera_optical_frame, connector_link. -->
-  <param name="robot_description" textfile="$(find leela_docking)/config/leela.urdf"/>
+  <!-- camera_calibration: a file of calibrate_camera_mount (docs/calibration.md), which puts the
+       measured camera_joint into the URDF; empty: the URDF as it is. -->
+  <param name="robot_description"
+         command="$(find leela_docking)/nodes/robot_description --urdf $(find leela_docking)/config/leela.urdf --calibration '$(arg camera_calibration)'"/>
   <node pkg="joint_state_publisher" type="joint_state_publisher" name="joint_state_publisher"/>
   <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
 
@@ -127,6 +132,7 @@
     <arg name="guidance" value="$(arg guidance)"/>
     <arg name="thesis_behaviour" value="$(arg thesis_behaviour)"/>
     <arg name="connector_port" value="/dev/usbDock"/>
+    <arg name="session_log" value="$(arg session_log)"/>
   </include>
   </group>
 </launch>

@@ -10,7 +10,12 @@
        roslaunch leela_docking leela_Dock.launch, leela_Undock.launch, or rviz's 2D Nav Goal. -->
   <arg name="testing" default="true"/>
   <arg name="cycles" default="3"/>
-  <arg name="mode" default="cycle"/>            <!-- cycle, or dock: one docking goal from the start -->
+  <!-- cycle, dock: one docking goal from the start, or dock_retry: then leela_dock's attempts -->
+  <arg name="mode" default="cycle"/>
+  <!-- dock_retry mode's docking goals at most, the goals' time limits (s); empty: config/testing.yaml's -->
+  <arg name="attempts" default=""/>
+  <arg name="move_base_timeout" default=""/>
+  <arg name="docking_timeout" default=""/>
   <!-- The robot's start (map, m and rad); empty: the station's approach point. -->
   <arg name="x" default=""/>
   <arg name="y" default=""/>
@@ -87,6 +92,9 @@
         <arg name="far_points" value="$(arg far_points)"/>
         <arg name="cycles" value="$(arg cycles)"/>
         <arg name="mode" value="$(arg mode)"/>
+        <arg name="attempts" value="$(arg attempts)"/>
+        <arg name="move_base_timeout" value="$(arg move_base_timeout)"/>
+        <arg name="docking_timeout" value="$(arg docking_timeout)"/>
         <arg name="charge_time" value="$(arg charge_time)"/>
         <arg name="charge_until" value="$(arg charge_until)"/>
         <arg name="seed" value="$(arg seed)"/>

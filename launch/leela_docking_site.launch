@@ -7,7 +7,7 @@
      robot_user (key-based; roslaunch starts the nodes through ssh), ROS_MASTER_URI pointing at the
      site computer and ROS_HOSTNAME/ROS_IP set to an address the others reach, and an env-loader
      script (robot_env_loader: its workspace's devel/env.sh, or /opt/ros/noetic/env.sh) - see
-     README: Several robots. Each robot runs leela_docking_301.launch in its namespace (robot:=NAME,
+     docs/several_robots.md. Each robot runs leela_docking_301.launch in its namespace (robot:=NAME,
      frames NAME/base_link, ...), started docked in its own station. The simulation runs the same
      layout with every machine at localhost (include/simulation_fleet.launch, rostest
      fleet_simulation). -->

@@ -1,4 +1,4 @@
-# bench/verify suite "faults" (issue 8): the thesis' cycles (thesis.yaml's groups and timing)
+# bench/verify suite "faults": the thesis' cycles (thesis.yaml's groups and timing)
 # with the faults a real robot meets, each where it arises. Units on each line.
 name: faults
 description: "thesis cycles with dropped frames, blackouts, mount error, slip, move_base faults, false contacts, people, lidar silence"

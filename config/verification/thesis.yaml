@@ -1,4 +1,4 @@
-# bench/verify suite "thesis" (issue 8): the thesis' verification protocol (SPEC 5, thesis 8.3):
+# bench/verify suite "thesis": the thesis' verification protocol (SPEC 5, thesis 8.3):
 # 50 runs at Station 1 (room301, against the wall) from its far point B and 50 at Station 2 from
 # the far points D, E and F, each the full cycle of leela_docking_testing: move_base to the
 # approach point, dock, charge, undock. A run succeeds only if every step does (the thesis counted

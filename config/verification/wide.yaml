@@ -1,4 +1,4 @@
-# bench/verify suite "wide" (issue 8): docking goals started with no move_base leg, from anywhere
+# bench/verify suite "wide": docking goals started with no move_base leg, from anywhere
 # in front of the station where it can be in view. Every figure below is in the unit its comment
 # gives; the noise sections restate config/simulation.yaml's figures (the simulation's defaults)
 # so that this file alone says what was simulated.

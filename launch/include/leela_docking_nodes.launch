@@ -16,6 +16,9 @@
        retries); with guidance:=2a the system the thesis measured. -->
   <arg name="thesis_behaviour" default="false"/>
   <arg name="docking_params" default="$(find leela_docking)/config/docking.yaml"/>
+  <!-- A file for the docking session's every input and output (the core's ~session_log): what
+       calibrate_camera_mount reads; empty: docking_params' value. -->
+  <arg name="session_log" default=""/>
   <arg name="watchdog_params" default="$(find leela_docking)/config/cmd_vel_watchdog.yaml"/>
   <arg name="standby_params" default="$(find leela_docking)/config/cmd_vel_standby.yaml"/>
   <!-- lidarSafety reads `scan`; without a lidar it reports an obstacle (fail safe), so a setup
@@ -48,6 +51,7 @@
     <param name="stations_file" value="$(arg stations_file)"/>
     <param name="station" value="$(arg station)"/>
     <param name="guidance" value="$(arg guidance)"/>
+    <param name="session_log" value="$(arg session_log)" if="$(eval arg('session_log') != '')"/>
   </node>
 
   <node pkg="leela_docking" type="lidarSubscriber" name="lidarSafety" output="screen" if="$(arg lidar)">

@@ -14,8 +14,13 @@
   <arg name="far_points" default=""/>
   <arg name="cycles" default="3"/>              <!-- 0: endless -->
   <!-- cycle: far point, approach point, dock, charge, undock; dock: one docking goal where the
-       robot stands (how bench/verify's ROS runs replay dock-mode runs) -->
+       robot stands (how bench/verify's ROS runs replay dock-mode runs); dock_retry: that goal,
+       then while it fails leela_dock's attempts (move_base to the approach point, dock) -->
   <arg name="mode" default="cycle"/>
+  <!-- dock_retry's docking goals at most, and the goals' time limits (s); empty: config/testing.yaml's -->
+  <arg name="attempts" default=""/>
+  <arg name="move_base_timeout" default=""/>
+  <arg name="docking_timeout" default=""/>
   <arg name="charge_time" default="5.0"/>       <!-- s in the station (charge_until:=time) -->
   <arg name="charge_until" default="time"/>     <!-- time | full (config/testing.yaml) -->
   <arg name="seed" default="0"/>                <!-- the random choice of the far point -->
@@ -38,6 +43,9 @@
     <rosparam param="far_points" subst_value="true" unless="$(eval arg('far_points') == '')">$(arg far_points)</rosparam>
     <param name="cycles" value="$(arg cycles)"/>
     <param name="mode" value="$(arg mode)"/>
+    <param name="attempts" value="$(arg attempts)" if="$(eval arg('attempts') != '')"/>
+    <param name="move_base_timeout" value="$(arg move_base_timeout)" if="$(eval arg('move_base_timeout') != '')"/>
+    <param name="docking_timeout" value="$(arg docking_timeout)" if="$(eval arg('docking_timeout') != '')"/>
     <param name="charge_time" value="$(arg charge_time)"/>
     <param name="charge_until" value="$(arg charge_until)"/>
     <param name="seed" value="$(arg seed)"/>

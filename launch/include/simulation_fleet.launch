@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- Two robots in one simulated room (issue 10; leela_docking_simulation.launch robots:=2):
+<!-- Two robots in one simulated room (leela_docking_simulation.launch robots:=2):
      leela1 docks at room301 (Station 1), leela2 at room301_middle (Station 2), each reserving its
      station through the site's station manager at the start of every cycle. One simulator owns
      /clock and both robots (their bodies block each other, each lidar sees the other); each robot

@@ -141,7 +141,7 @@ config/simulation.yaml. Marker ids and sizes come from stations_file (default: t
 config/stations.yaml). Every parameter is checked at start-up; a wrong or misspelt one stops the
 node with its name.""" + GENERATED_NOTE, (Block(AprilTagRelayParams, "apriltag_relay"), Block(FiducialRelayParams, "fiducial_relay"))),
     ParamFile("station_manager.yaml", """
-Parameters of station_manager (private namespace), one node per site (README: Several robots).
+Parameters of station_manager (private namespace), one node per site (docs/several_robots.md).
 Units: s, m. Every name is checked at start-up: a misspelt or out-of-range one stops the node.
 stations_file: set by the launch file (default: this package's config/stations.yaml); two
   stations whose bodies overlap or share a marker id are refused there.""" + GENERATED_NOTE, (Block(StationManagerParams, skip=("stations_file",)),)),

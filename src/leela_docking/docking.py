@@ -188,7 +188,7 @@ class DockingParams:
     wheel_separation: float = 0.24        # m between the drive wheels (the body is 0.28 m wide)
     max_angular_accel: float = 1.5        # rad/s^2
 
-    # Contact and charging, no false success (issue 7): contact must be plausible, charging confirmed.
+    # Contact and charging, no false success: contact must be plausible, charging confirmed.
     contact_tolerance: float = 0.06       # m, plates this near the station's (by the station estimate)
                                           #   for a contact to count
     contact_heading_tolerance: float = 0.5  # rad, heading this near facing the station for a contact to count

@@ -68,7 +68,7 @@ class CoreNodeParams:
                                           #   to replay them into the pure core (leela_docking.session_log);
                                           #   "" = off
     # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
-    # UNDOCK that leaves it, the core renews the robot's reservation (README: Several robots).
+    # UNDOCK that leaves it, the core renews the robot's reservation (docs/several_robots.md).
     robot_name: str = ""                  # the robot's name at the station manager; "" = its tf_prefix,
                                           #   else "leela"
     station_manager: str = "/station_manager"  # the manager's namespace; "" = keep no reservation

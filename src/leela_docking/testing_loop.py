@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import statistics
 from dataclasses import dataclass, field, replace
-from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence
+from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 from .config import non_negative, one_of, positive
 from .errors import DockingResult
@@ -41,7 +41,10 @@ class TestingParams:
 
     cycles: int = 3                    # dock -> charge -> undock cycles; 0 runs forever
     mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock; dock: one
-                                       #   docking goal where the robot stands (bench/verify --ros runs)
+                                       #   docking goal where the robot stands (bench/verify --ros runs);
+                                       #   dock_retry: that goal, then while it fails leela_dock's
+                                       #   attempts (move_base to the approach point, docking goal)
+    attempts: int = 5                  # dock_retry: docking goals at most (leela_dock's attempts)
     # The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
     # E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
     # list of [x, y, yaw] (m, m, rad, map) here is used instead.
@@ -102,12 +105,14 @@ def far_points_for(params: TestingParams, room: Room) -> List[Pose2D]:
 # Former parameters of leela_docking_testing, and where their values live now.
 TESTING_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
 
-MODES = ("cycle", "dock")
+MODES = ("cycle", "dock", "dock_retry")
+DOCK_MODES = ("dock", "dock_retry")   # from where the robot stands: no far point, no charge, no undock
 
 TESTING_CHECKS = {
     "mode": one_of(MODES),
     "far_points": check_far_points,
     "cycles": non_negative,
+    "attempts": positive,
     "charge_until": one_of(CHARGE_UNTIL),
     "charge_time": non_negative,
     "charge_timeout": positive,
@@ -122,6 +127,30 @@ TESTING_CHECKS = {
 
 def status_name(status: Optional[int]) -> str:
     return GOAL_STATUS_NAMES.get(status, str(status))
+
+
+def attempt_name(outcome) -> str:
+    """One attempt as the records' ``attempts`` name it: the docking goal's result (DockingResult
+    name), or ``move_base`` when the attempt ended before its docking goal (no result code)."""
+    code = getattr(outcome, "docking_result", None)
+    return "move_base" if code is None else _result_name(code)
+
+
+def dock_attempts(first: Callable[[], Any], again: Callable[[], Any], attempts: int,
+                  stopped: Callable[[], bool] = lambda: False,
+                  report: Callable[[int, Any], None] = lambda n, outcome: None) -> Tuple[Any, List[str]]:
+    """leela_dock's attempts: ``first()``, then ``again()`` while the last one failed, up to
+    ``attempts`` in all (none more once ``stopped()``); ``report(n, outcome)`` after attempt n
+    (from 1). Each returns an outcome with ``ok`` and ``docking_result`` (ros.clients.Outcome).
+    (The last outcome, each attempt's name: ``attempt_name``.)"""
+    outcome = first()
+    names = [attempt_name(outcome)]
+    report(1, outcome)
+    while not outcome.ok and len(names) < attempts and not stopped():
+        outcome = again()
+        names.append(attempt_name(outcome))
+        report(len(names), outcome)
+    return outcome, names
 
 
 # -- the charge step ---------------------------------------------------------------------------
@@ -356,7 +385,9 @@ def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optiona
     ``cycle`` is the node's cycle record: ``cycle`` (its number), ``far_point`` (map), ``docked``,
     ``dock_result``, ``dock_message``, ``dock_phase`` (the core's last state during the dock
     goal), ``undock_result``, ``undock_message``, ``failed_step`` ("far point", "approach
-    point", "dock", "undock" or absent), ``failure`` (its text) and the charge fields.
+    point", "dock", "undock" or absent), ``failure`` (its text), the charge fields and, in
+    dock_retry mode, ``attempts`` (each attempt's name, as the lockstep record has them; the
+    dock fields are then the last docking goal's, ``dock_time_s`` from the first goal's start).
     ``truth`` and ``estimate``: the alignment at contact from the ground truth and from the
     station estimate (None where there is none); the record's errors are the ground truth's
     when there is one (``alignment_source``), both are kept under ``alignment``. ``path``: the
@@ -383,6 +414,8 @@ def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optiona
         "alignment": {"ground_truth": alignment_fields(truth), "station_estimate": alignment_fields(estimate)},
         "charge": {k: cycle[k] for k in CHARGE_FIELDS if k in cycle} or None,
     }
+    if "attempts" in cycle:                  # dock_retry: each attempt's result (attempt_name)
+        record["attempts"] = list(cycle["attempts"])
     if step in ("far point", "approach point"):
         record.update(failure="move_base", phase="far_point" if step == "far point" else "move_base",
                       message=cycle.get("failure", ""))
@@ -396,7 +429,7 @@ def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optiona
             record.update(alignment_fields(measured))
             record["alignment_source"] = "ground_truth" if truth is not None else "station_estimate"
         undock = cycle.get("undock_result")
-        if cycle.get("mode") == "dock":          # one docking goal, no undock
+        if cycle.get("mode") in DOCK_MODES:     # docking goals only, no undock
             record["success"] = True
         elif undock == DockingResult.SUCCESS and step != "undock":
             record["success"] = True

@@ -1,4 +1,4 @@
-"""The command watchdog between the cmd_vel mux and the motor driver (issue 7).
+"""The command watchdog between the cmd_vel mux and the motor driver: whatever dies upstream, the motors get a zero.
 
 Leela's motor board, like the simulator's motor model, repeats the last command it got forever,
 and nothing downstream of the mux stops on its own: when the docking core, the mux or a client

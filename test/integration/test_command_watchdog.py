@@ -28,7 +28,7 @@ from scenario import NAV_INPUT, Recorder, Scenario, node_pid, run_scenarios
 from leela_docking.errors import DockingResult
 from leela_docking.geometry import wrap_angle
 
-STOP_DEADLINE = 0.5      # sim s, last command -> zero on /cmd_vel (issue 7)
+STOP_DEADLINE = 0.5      # sim s, last command -> zero on /cmd_vel
 TELEOP_RATE = 10.0       # Hz (sim), the teleop-like client
 
 

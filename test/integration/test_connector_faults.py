@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rostest node (connector_faults.test): the dock_connector chain failing mid-mating (issue 7).
+"""rostest node (connector_faults.test): the dock_connector chain failing mid-mating.
 
 The world: the simulated robot, station and fake camera, and the real dock_connector polling its
 microcontroller emulator over a pseudo-terminal. The simulator's own endstop and battery are

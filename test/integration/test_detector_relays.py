@@ -16,7 +16,6 @@ import os
 import subprocess
 import sys
 import threading
-import time
 import unittest
 
 import rosgraph
@@ -77,9 +76,10 @@ class Relay:
         self.by_stamp = {}
         self.status = None
         self.pub = rospy.Publisher(f"/{ns}/{input_topic}", msg_type, queue_size=10)
-        rospy.Subscriber(f"/{ns}/ar_pose_marker", ArMarkers, self._on_markers, queue_size=50)
+        self.sub = rospy.Subscriber(f"/{ns}/ar_pose_marker", ArMarkers, self._on_markers, queue_size=50)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self._on_diagnostics, queue_size=20)
         wait_until(lambda: self.pub.get_num_connections() > 0, f"{node} to subscribe", 30.0)
+        wait_until(lambda: self.sub.get_num_connections() > 0, f"{node}'s ar_pose_marker connected", 30.0)
 
     def _on_markers(self, msg):
         with self.lock:
@@ -258,5 +258,4 @@ class DetectorRelays(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("test_detector_relays")
-    time.sleep(0.5)
     rostest.rosrun("leela_docking", "detector_relays", DetectorRelays, sys.argv)

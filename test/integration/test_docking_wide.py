@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """rostest node (docking_wide.test): docking goals from starts beyond the thesis' funnel, sent
-straight to the action with no move_base leg, as issue 9 tried them from outside (all failed
+straight to the action with no move_base leg, as they were tried from outside (all failed
 with the thesis' behaviour). Each must dock with the precision of the approach-point dock and
 leave the mux released."""
 import math
@@ -13,7 +13,7 @@ from leela_docking.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.geometry import Pose2D
 
 DOCK_TIMEOUT = 200.0      # sim s: blind legs, a re-acquire turn and up to two retries, with a margin
-LATERAL_LIMIT = 0.010     # m at contact (issue 9: p99 <= 10 mm over the wide suite)
+LATERAL_LIMIT = 0.010     # m at contact (p99 <= 10 mm over the wide suite)
 YAW_LIMIT = math.radians(2.0)   # at contact (the wide suite's p99 is 1.5 deg; one run gets a margin)
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """rostest node (fail_safe.test): inputs that lie, go silent or hang never move the robot on, and
-never end in a false success (issue 7). Each test names its expected outcome; every outcome is
+never end in a false success. Each test names its expected outcome; every outcome is
 checked on the ground truth and the commands, not only on the result code."""
 import math
 import os

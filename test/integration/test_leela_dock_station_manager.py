@@ -4,13 +4,13 @@ import os
 import subprocess
 import sys
 import threading
-import time
 
 import rospy
 import roslib.packages
 from geometry_msgs.msg import Pose2D
 
 from scenario import Scenario, run_scenarios
+from wall_wait import wait_until
 from leela_docking.msg import StationReservations
 from leela_docking.srv import ReserveStation, StationLease
 
@@ -38,6 +38,14 @@ class LeelaDockStationManager(Scenario):
         node = roslib.packages.find_node("leela_docking", name)
         return subprocess.Popen([node[0], f"__name:={name}", *args], env=os.environ.copy(),
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def running_client(self, name, *args):
+        """``client`` whose output is read as it comes: (process, its lines so far, the reader)."""
+        process = self.client(name, *args)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(iter(process.stdout.readline, "")), daemon=True)
+        reader.start()
+        return process, lines, reader
 
     def take_every_station(self):
         here = Pose2D(1.0, -0.5, 0.0)
@@ -69,11 +77,15 @@ class LeelaDockStationManager(Scenario):
         renewer = threading.Thread(target=self.keep_renewing, args=(stop, [("other2", "room301_middle")]))
         renewer.start()
         try:
-            dock = self.client("leela_dock", "_no_free_station:=wait", "_retry_period:=1.0")
-            time.sleep(3.0)
-            self.assertIsNone(dock.poll(), "leela_dock did not wait for a free station")
+            dock, lines, reader = self.running_client("leela_dock", "_no_free_station:=wait", "_retry_period:=1.0")
+            # Refused and waiting (not failed, not gone): it said so and is still running.
+            wait_until(lambda: any("waiting for a free station" in line for line in lines) or dock.poll() is not None,
+                       "leela_dock waiting for a free station", 60.0)
+            self.assertIsNone(dock.poll(), "leela_dock did not wait for a free station:\n" + "".join(lines)[-3000:])
             self.assertEqual(self.release("other1", "room301").code, 0)
-            out, _ = dock.communicate(timeout=150.0)
+            dock.wait(timeout=150.0)
+            reader.join(timeout=10.0)
+            out = "".join(lines)
             self.assertEqual(dock.returncode, 0, out[-3000:])
             self.assertIn("reserved station 'room301'", out)
             self.assertIn("docked at station 'room301'", out)

@@ -12,7 +12,6 @@
 import math
 import sys
 import threading
-import time
 import unittest
 
 import actionlib
@@ -46,15 +45,21 @@ class RobotNodesTest(unittest.TestCase):
         cls.control_path = rospy.get_param("~control")
         wait_for_emulator(cls.control_path, WAIT)
         cls.latest = {}
+        cls.received = {}        # topic -> how many messages so far
         for topic, kind in (("dock_endstop", Bool), ("obstacle_detected", UInt8),
                             ("mux_cmdvel/selected", String), ("cmd_vel_docking", Twist)):
-            rospy.Subscriber(topic, kind, lambda m, t=topic: cls.latest.__setitem__(t, m))
+            rospy.Subscriber(topic, kind, cls._on_msg, topic)
         cls.behind = False       # put an obstacle 0.3 m behind the robot in the scans
         cls.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=1)
         cls.odom_pub = rospy.Publisher("odom", Odometry, queue_size=1)
         threading.Thread(target=cls._play_sensors, daemon=True).start()
         cls.client = actionlib.SimpleActionClient("leela_docking", leela_dockingAction)
         assert cls.client.wait_for_server(rospy.Duration(WAIT)), "no leela_docking server"
+
+    @classmethod
+    def _on_msg(cls, msg, topic):
+        cls.received[topic] = cls.received.get(topic, 0) + 1
+        cls.latest[topic] = msg
 
     @classmethod
     def _play_sensors(cls):
@@ -131,7 +136,12 @@ class RobotNodesTest(unittest.TestCase):
         self.client.send_goal(leela_dockingGoal(docking_command=leela_dockingGoal.UNDOCK),
                               feedback_cb=feedback.append)
         wait_for(lambda: any(f.waiting_for_obstacle for f in feedback), "the undock waiting for the obstacle")
-        time.sleep(1.0)
+        # It goes on waiting, with zero commands: several more control steps and commands.
+        first = next(i for i, f in enumerate(feedback) if f.waiting_for_obstacle)
+        commands = self.received.get("cmd_vel_docking", 0)
+        wait_for(lambda: len(feedback) >= first + 6 and self.received.get("cmd_vel_docking", 0) >= commands + 3,
+                 "five more control steps and three more commands on cmd_vel_docking")
+        self.assertTrue(all(f.waiting_for_obstacle for f in feedback[first:]), "stopped waiting for the obstacle")
         cmd = self.latest.get("cmd_vel_docking")
         self.assertIsNotNone(cmd)
         self.assertEqual((cmd.linear.x, cmd.angular.z), (0.0, 0.0))

@@ -117,11 +117,21 @@ class StationManagerTest(unittest.TestCase):
     def test_a_lease_not_renewed_expires_a_renewed_one_stays(self):
         self.assertEqual(reserve("leela1", NEAR_STATION_1).code, 0)
         self.assertEqual(reserve("leela2", NEAR_STATION_1).code, 0)
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 7.0:               # leela1 renews, leela2 is silent
+        self.assertEqual(self.holders(want={"room301": "leela1", "room301_middle": "leela2"}),
+                         {"room301": "leela1", "room301_middle": "leela2"})
+        # leela1 renews every second, leela2 is silent: until leela2's lease (4 s) has lapsed,
+        # leela1's, granted just before it, lasts only by being renewed - room301 never free.
+        room301 = []
+        sub = rospy.Subscriber("/station_manager/reservations", StationReservations,
+                               lambda m: room301.extend(s.robot for s in m.stations if s.station == "room301"))
+        self.addCleanup(sub.unregister)
+        expired = {"room301": "leela1", "room301_middle": ""}
+        deadline = time.monotonic() + 30.0
+        while self.holders(timeout=1.0, want=expired) != expired:
+            self.assertLess(time.monotonic(), deadline, f"leela2's lease never lapsed: {self.holders()}")
             self.assertEqual(renew("leela1", "room301").code, 0)
-            time.sleep(1.0)
-        self.assertEqual(self.holders(), {"room301": "leela1", "room301_middle": ""})
+        self.assertTrue(room301, "no reservations message while renewing")
+        self.assertEqual(set(room301), {"leela1"}, "leela1's renewed lease lapsed")
 
     def test_a_disabled_station_is_never_granted(self):
         self.assertEqual(call("set_enabled", SetStationEnabled, "room301", False, "connector repair").code, 0)

@@ -19,6 +19,7 @@ from geometry_msgs.msg import Pose2D as Pose2DMsg
 from nav_msgs.msg import Odometry
 
 from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.msg import ArMarkers
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.station import Station, StationDatabase
 from wall_wait import wait_until
@@ -37,14 +38,21 @@ class TeachStation(unittest.TestCase):
         cls.truth = StationDatabase.from_yaml_file(rospy.get_param("~world_stations_file")).get(NAME)
         cls.robot_file = rospy.get_param("~robot_stations_file")
         cls.pose = None
+        cls.pose_stamp = 0.0          # sim time of the ground truth in cls.pose
+        cls.frame_stamp = -1.0        # sim time of the latest camera frame's markers
         rospy.Subscriber("base_pose_ground_truth", Odometry, cls.on_truth, queue_size=5)
+        rospy.Subscriber("ar_pose_marker", ArMarkers, cls.on_markers, queue_size=5)
         cls.set_pose = rospy.Publisher("simulator/set_pose", Pose2DMsg, queue_size=5, latch=False)
         cls.folder = tempfile.mkdtemp(prefix="teach_station_")
         cls.output = os.path.join(cls.folder, "stations_taught.yaml")
 
     @classmethod
     def on_truth(cls, msg):
-        cls.pose = pose2d_from_pose(msg.pose.pose)
+        cls.pose, cls.pose_stamp = pose2d_from_pose(msg.pose.pose), msg.header.stamp.to_sec()
+
+    @classmethod
+    def on_markers(cls, msg):
+        cls.frame_stamp = msg.header.stamp.to_sec()
 
     def teleport(self, pose: Pose2D) -> None:
         def there():
@@ -56,7 +64,9 @@ class TeachStation(unittest.TestCase):
             self.assertLess(time.monotonic(), deadline, f"teleport to {pose} did not happen")
             self.set_pose.publish(Pose2DMsg(pose.x, pose.y, pose.yaw))
             time.sleep(0.2)
-        time.sleep(0.5)    # frames stamped before the jump have been delivered
+        there_since = self.pose_stamp
+        # Frames stamped before the jump have been delivered: one taken there has arrived.
+        wait_until(lambda: self.frame_stamp >= there_since, "a camera frame from after the teleport", 30.0)
 
     def teach(self, *extra):
         return subprocess.run(

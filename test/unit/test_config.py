@@ -65,7 +65,7 @@ def test_a_moved_parameter_is_refused_with_where_it_lives_now():
 
 def test_no_module_writes_its_own_copy_of_a_check():
     """Every range check is built from config's helpers: no private _positive, no
-    ``lambda v: None if v > 0 else "must be > 0"`` (issue 8, point 4)."""
+    ``lambda v: None if v > 0 else "must be > 0"``."""
     copies = re.compile(r"def _(positive|non_negative|nonneg|pos|probability|unit|rate)\b"
                         r"|lambda v: None if .* else \"must be (>|<|in) ")
     found = []

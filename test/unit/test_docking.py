@@ -548,7 +548,7 @@ def test_a_closed_endstop_stops_a_searching_turn_at_once():
     assert w.step().command == Twist2D()
 
 
-# -- blind legs and the re-acquire turn (issue 9) -------------------------------------------------
+# -- blind legs and the re-acquire turn -------------------------------------------------
 def test_a_blind_leg_within_its_limits_goes_on_to_dock():
     """The markers leave the view mid-approach: on the odometry-carried estimate the robot drives
     on (up to blind_time and blind_distance) and docks once they are back."""
@@ -623,7 +623,7 @@ def test_new_behaviours_refuse_bad_parameters_by_name(name, value):
         DockingParams.from_params({name: value})
 
 
-# -- the pre-contact check and retries (issue 9) -----------------------------------------------------
+# -- the pre-contact check and retries -----------------------------------------------------
 def test_misalignment_is_predicted_along_the_heading():
     sm = DockingStateMachine(DockingParams(precontact_yaw=0.0), STATION)   # the station's tolerance
     mating = STATION.mating_pose(sm.params.robot_connector_x)

@@ -411,3 +411,24 @@ def test_preflight_joins_a_running_graph_with_the_shipped_parameters():
     config, _ = load("leela_preflight.launch", "camera:=false", "connector:=false", "window:=1.5", "robot:=leela2")
     assert param(config, "/leela2/preflight/camera") is False and param(config, "/leela2/preflight/connector") is False
     assert param(config, "/leela2/preflight/window") == 1.5 and param(config, "/leela2/tf_prefix") == "leela2"
+
+
+def test_the_bringup_loads_a_camera_mount_calibration_and_a_session_log(tmp_path):
+    from leela_docking import mount_calibration as mc
+    from leela_docking.robot_model import default_urdf_file, robot_geometry_from_urdf
+    with open(default_urdf_file()) as f:
+        urdf = f.read()
+    calibration = {"version": 1, "joint": "camera_joint", "xyz": [0.1499, 0.0051, 0.17], "rpy": [0.0, 0.0, 0.0349],
+                   "nominal": {"xyz": [0.15, 0.0, 0.17], "rpy": [0.0, 0.0, 0.0]}}
+    path = str(tmp_path / "camera_mount.yaml")
+    mc.write_calibration(path, calibration)
+    config, _ = load("leela_docking_301.launch", f"camera_calibration:={path}", "session_log:=/tmp/x.jsonl")
+    camera = robot_geometry_from_urdf(param(config, "/robot_description")).base_T_camera
+    assert camera.translation[:2] == pytest.approx([0.1499, 0.0051])
+    assert param(config, "/leela_docking_core/session_log") == "/tmp/x.jsonl"
+    config, _ = load("leela_docking_301.launch")
+    shipped = robot_geometry_from_urdf(urdf).base_T_camera
+    plain = robot_geometry_from_urdf(param(config, "/robot_description")).base_T_camera
+    assert plain.translation == pytest.approx(shipped.translation)
+    assert plain.rotation == pytest.approx(shipped.rotation)
+    assert param(config, "/leela_docking_core/session_log") == ""

@@ -256,7 +256,7 @@ def test_an_estimate_older_than_its_maximum_age_is_dropped():
 
 
 def test_a_goal_names_the_station_to_dock_to():
-    """A goal's station (issue 10: the station manager's choice) replaces the current one from that
+    """A goal's station (the station manager's choice) replaces the current one from that
     goal on: its markers feed the estimate, the other station's are ignored; "" keeps it."""
     middle = STATIONS.get("room301_middle")
     s = fed()

@@ -1,5 +1,5 @@
 """One source for a station's body: the simulator's blocking face, the simulated lidar's box, the
-rendered box and wall and lidarSafety's mask all read the Station (issue 8, point 3)."""
+rendered box and wall and lidarSafety's mask all read the Station."""
 import dataclasses
 import math
 

@@ -302,6 +302,10 @@ def test_smoke_20_runs_of_each_suite(suite, tmp_path, capsys):
     assert not [r for r in records if r["failure"].startswith("harness")]
     for name in ("summary.md", f"{suite}_success_map.png", f"{suite}_errors.png", f"{suite}_failure_paths.png"):
         assert os.path.getsize(str(tmp_path / name)) > 0
+        if name.endswith(".png"):     # a picture, not an empty or broken file
+            picture = (tmp_path / name).read_bytes()
+            assert picture[:8] == b"\x89PNG\r\n\x1a\n" and len(picture) > 5000, name
+            assert f"]({name})" in (tmp_path / "summary.md").read_text(), f"summary.md does not show {name}"
     if suite == "thesis":   # the thesis' own protocol docks nearly always (95/100 on the robot)
         assert sum(r["success"] for r in records) >= 17
 

@@ -33,7 +33,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ..config import all_of, at_least, finite, non_negative, positive, run_checks
+from ..config import all_of, at_least, finite, in_range, non_negative, positive, run_checks
 from ..errors import ConfigError
 from ..geometry import Pose2D, is_finite, wrap_angle
 
@@ -82,6 +82,10 @@ class MotorParams:
                                             #   command to the nearest multiple of this (0 = exact).
                                             #   An estimate (the board's step is not documented),
                                             #   small against the deadband
+    odometry_turn_error: float = 0.0        # 1, odometry counts each turn (1 + this) times what the
+                                            #   body turned: a wheel separation measured that
+                                            #   fraction off (0 = exact; amcl corrects the drift on
+                                            #   the robot, the camera mount calibration estimates it)
 
 
 MOTOR_CHECKS = {
@@ -95,6 +99,7 @@ MOTOR_CHECKS = {
     "angular_noise_per_speed": non_negative,
     "wheel_separation": all_of(finite, positive),
     "deadband": all_of(finite, non_negative),
+    "odometry_turn_error": in_range(-0.2, 0.2),
     "breakaway_ratio": all_of(finite, at_least(1.0, "(static friction is at least the kinetic one)")),
     "gain_asymmetry": all_of(finite, non_negative),
     "command_resolution": all_of(finite, non_negative),

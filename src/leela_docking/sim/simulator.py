@@ -160,7 +160,7 @@ class Simulator:
             self.odom = self.odom.compose(moved)
             self.drive.stall(moved.x / dt)
         else:
-            self.odom = integrate(self.odom, motion.v, motion.w, dt)
+            self.odom = integrate(self.odom, motion.v, motion.w * (1.0 + self.drive.params.odometry_turn_error), dt)
         self.truth = allowed
         if self._proposed_hits[0] is allowed:
             self._truth_hits = self._proposed_hits

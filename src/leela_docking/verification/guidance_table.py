@@ -3,7 +3,7 @@
 Every variant of ``guidance.VARIANTS`` runs the same runs of the ``thesis``, ``wide`` and
 ``faults`` suites twice: once as the thesis ran it (no blind legs, no re-acquire turn, no
 retries: config/docking_thesis.yaml) and once with the behaviours added beyond the thesis
-(``EXTENDED``: config/docking.yaml's defaults since issue 9). The table gives, per variant, behaviour set and suite, the success rate
+(``EXTENDED``: config/docking.yaml's defaults). The table gives, per variant, behaviour set and suite, the success rate
 with its Wilson 95 % interval, the failure classes, the errors at contact and the dock time,
 beside the thesis' own verdict on the real robot; a bar plot shows the success rates.
 
@@ -28,7 +28,7 @@ SUITES = ("thesis", "wide", "faults")
 THESIS_VERDICT = {"1": "only on the normal", "2a": "robust (the thesis' choice)", "2b": "unstable",
                   "3a": "< 50 %", "3b": "~25 %", "graceful": "not in the thesis"}
 # The thesis' behaviour (config/docking_thesis.yaml, over config/docking.yaml) and the behaviours
-# beyond it (issue 9: config/docking.yaml's own values of the same parameters).
+# beyond it (config/docking.yaml's own values of the same parameters).
 THESIS_BEHAVIOUR = runner.package_files()["docking_thesis"]
 EXTENDED = {name: runner.package_files()["docking"][name] for name in THESIS_BEHAVIOUR}
 BEHAVIOURS = {"thesis": THESIS_BEHAVIOUR, "extended": EXTENDED}

@@ -3,14 +3,23 @@
 The run's start and noise go to leela_docking_simulation.launch: the start pose (``x``, ``y``,
 ``yaw``), config/simulation.yaml with the run's noise overrides and its seed (``params_file``),
 config/docking.yaml with its docking overrides (``docking_params``), its station, guidance and
-camera; leela_docking_testing runs the same protocol (``mode`` dock: one docking goal where the
-robot stands; cycle: far point, approach point, dock, charge, undock) and appends its verifier
-record to ``results_jsonl``. Each run gets a roslaunch of its own (its own master on a free port),
+camera, its time limits and ``attempts``; leela_docking_testing runs the same protocol (``mode``
+dock: one docking goal where the robot stands; dock_retry: that goal, then while it fails
+leela_dock's attempts, move_base to the approach point and a docking goal; cycle: far point,
+approach point, dock, charge, undock) and appends its verifier record to ``results_jsonl``. Each run gets a roslaunch of its own (its own master on a free port),
 so every node starts from the run's seed. The ROS graph adds transport and timing to the same
 world classes and docking session; ``agreement`` says whether the two kinds of run tell the same
 story.
 
-Injected faults (``faults``) exist in the lockstep world only: a run with faults is refused here.
+What exists in the lockstep world only is refused here (``check_runnable``): injected faults
+(``faults``, ``harness_fault``), a station standing off its stations file pose (``station_offsets``:
+the graph's simulator and its robot read one stations file), sensor timing overrides (``timing``:
+the graph has its own rates and latencies) and lidarSafety overrides (``lidar``: the graph's
+lidarSafety reads config/lidar_safety.yaml), a run's own URDF or fixed camera mount error (``urdf``,
+``camera_mount_error``: the nodes read config/leela.urdf), a mode leela_docking_testing does not run
+(``ROS_MODES``), and amcl's error set away from config/simulation.yaml's
+(``noise.navigation.localisation_sigma``, ``localisation_yaw_sigma_deg``): the graph's localisation is
+the simulator's exact map -> odom, so its default error is the one difference left, not refused.
 """
 from __future__ import annotations
 
@@ -26,6 +35,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from . import report, runner
+from .records import RecordError
 
 SEED_MODULUS = 2 ** 31 - 16        # the nodes' seeds (ROS int parameters) are seed .. seed + 4
 
@@ -34,11 +44,42 @@ class RosRunError(RuntimeError):
     """A run that cannot be sent through the ROS graph (the message says why)."""
 
 
+ROS_MODES = ("dock", "dock_retry", "cycle")   # leela_docking_testing's modes
+LOCALISATION_FIELDS = ("localisation_sigma", "localisation_yaw_sigma_deg")   # amcl's error (lockstep only)
+
+
 def check_runnable(config: Mapping[str, Any]) -> None:
+    """RosRunError naming what of the run the ROS graph cannot do (see the module's docstring)."""
+    run = f"run {config.get('run_id')}"
     active = {k: v for k, v in (config.get("faults") or {}).items() if v and not k.endswith(("duration", "speed", "distance"))}
     if active:
-        raise RosRunError(f"run {config.get('run_id')}: injected faults ({', '.join(sorted(active))}) exist "
+        raise RosRunError(f"{run}: injected faults ({', '.join(sorted(active))}) exist "
                           "only in the lockstep world; --ros runs suites without faults")
+    if config.get("harness_fault"):
+        raise RosRunError(f"{run}: harness_fault {config['harness_fault']!r} is a test of the lockstep harness")
+    if config.get("station_offsets"):
+        raise RosRunError(f"{run}: a station moved off its stations file pose (station_offsets "
+                          f"{dict(config['station_offsets'])}) exists only in the lockstep world: the ROS "
+                          "graph's simulator and docking core read one stations file")
+    for section, where in (("timing", "the ROS graph has its own sensor rates and latencies"),
+                           ("lidar", "the ROS graph's lidarSafety reads config/lidar_safety.yaml")):
+        if config.get(section):
+            raise RosRunError(f"{run}: {section} overrides ({', '.join(sorted(config[section]))}) exist only "
+                              f"in the lockstep world: {where}")
+    defaults = runner.package_files()["simulation"].get("fake_move_base", {}).get("navigation", {}) or {}
+    navigation = (config.get("noise") or {}).get("navigation") or {}
+    changed = sorted(k for k in LOCALISATION_FIELDS if k in navigation and navigation[k] != defaults.get(k))
+    if changed:
+        raise RosRunError(f"{run}: amcl's error (noise.navigation {', '.join(changed)}) exists only in the "
+                          "lockstep world: the ROS graph's localisation is the simulator's exact map -> odom")
+    for key, what in (("urdf", "a calibrated URDF told to the core"),
+                      ("camera_mount_error", "a fixed camera mount error")):
+        if config.get(key) is not None:
+            raise RosRunError(f"{run}: {key} ({what}) exists only in the lockstep world: the ROS graph's "
+                              "nodes read config/leela.urdf and fake_marker draws its own mount error")
+    if config.get("mode") not in ROS_MODES:
+        raise RosRunError(f"{run}: mode {config.get('mode')!r} has no protocol in leela_docking_testing "
+                          f"(--ros runs modes {', '.join(ROS_MODES)})")
 
 
 def simulation_params(config: Mapping[str, Any]) -> Dict[str, Any]:
@@ -71,7 +112,12 @@ def launch_command(config: Mapping[str, Any], files: Mapping[str, str], port: in
             "station": config["station"], "camera": config.get("camera", "fake"),
             "params_file": files["simulation"], "docking_params": files["docking"],
             "results_jsonl": files["results"], "record_source": "ros",
-            "charge_time": repr(float(config.get("charge_time", 5.0)))}
+            "charge_time": repr(float(config.get("charge_time", 5.0))),
+            "attempts": str(int(config.get("attempts", 5)))}
+    limits = config.get("time_limits", {})
+    for limit, arg in (("dock", "docking_timeout"), ("navigation", "move_base_timeout")):
+        if limit in limits:
+            args[arg] = repr(float(limits[limit]))
     if config["mode"] == "cycle":       # the run starts at its far point: the loop's leg 1
         args["far_points"] = json.dumps([list(config["start"])])
     guidance = config.get("docking", {}).get("guidance")
@@ -117,7 +163,10 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
     record = runner._blank_record(config)
     record["source"] = "ros"
     record["wall_time_s"] = round(time.monotonic() - started, 3)
-    records = report.read_jsonl(files["results"]) if os.path.exists(files["results"]) else []
+    try:
+        records = report.read_jsonl(files["results"]) if os.path.exists(files["results"]) else []
+    except RecordError:                  # empty (the loop died before its record) or unreadable
+        records = []
     if not records:
         record.update(failure="harness_error", message=f"the ROS run wrote no record (roslaunch log: {files['log']})")
         return record

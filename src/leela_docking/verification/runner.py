@@ -5,7 +5,8 @@ stations, config/docking.yaml for the core, config/simulation.yaml for the world
 config/lidar_safety.yaml, the URDF's camera and lidar mounts) plus the run's overrides, and runs
 it: in ``dock`` mode one docking goal from the start pose (``dock_retry``: then, while it fails,
 leela_dock's further attempts: move_base to the approach point and a docking goal, up to
-``attempts`` goals, each named in the record's ``attempts``); in ``cycle`` mode the cycle of
+``attempts`` goals, each named in the record's ``attempts``; ``dock_undock``: then stand
+``charge_time`` s and undock, as the camera mount calibration's cycles); in ``cycle`` mode the cycle of
 leela_docking_testing from a far point (move_base to the approach point, dock, stand
 ``charge_time`` s, undock). It never raises: a run that raises or exceeds its wall-clock budget
 is a failed record whose ``failure`` says so. Records are JSON-able dicts (one JSON line each in
@@ -24,13 +25,15 @@ import time
 import traceback
 from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Tuple
 
+import numpy as np
+
 from ..config import dataclass_from_params
 from ..errors import ConfigError, DockingCommand, DockingResult
-from ..geometry import Pose2D
+from ..geometry import Pose2D, Transform3D
 from ..safety import LidarSafetyCore, LidarSafetyParams
 from ..session import DockingSession, read_core_params
 from ..session_log import SessionRecorder
-from ..sim.camera_model import mount_error
+from ..sim.camera_model import mount_error, rotation_from_vector
 from ..robot_model import load_robot_geometry
 from ..sim.diff_drive import check_motor_params
 from ..sim.lidar import check_lidar_params
@@ -123,8 +126,13 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     session = DockingSession(machine_params, session_params, station, stations)
     if session_log is not None:
         session = SessionRecorder(session, session_log)
-    robot = load_robot_geometry()            # config/leela.urdf: the camera and lidar mounts
+    # config/leela.urdf: the camera and lidar mounts; a run's ``urdf`` (a calibrated one) is what
+    # the core is told, while the camera really sits off the package's URDF by the mount error.
+    nominal = load_robot_geometry()
+    robot = load_robot_geometry(config["urdf"]) if config.get("urdf") else nominal
     base_T_camera, base_T_laser = robot.base_T_camera, robot.base_T_laser
+    true_error = camera_mount_error(config.get("camera_mount_error"), camera_params, rng["mount"])
+    believed_T_true = base_T_camera.inverse().compose(nominal.base_T_camera).compose(true_error)
     camera_kind = config.get("camera", "fake")
     if camera_kind == "fake":
         camera = FakeCamera(world_stations, camera_params, rng["camera"])
@@ -133,7 +141,7 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     else:
         raise ConfigError("camera", f"must be fake or rendered, got {camera_kind!r}")
     safety = LidarSafetyCore(safety_params, stations, 0.0, robot.radius)   # with the turning circle
-    world = LockstepWorld(simulator, session, camera, base_T_camera, mount_error(camera_params, rng["mount"]),
+    world = LockstepWorld(simulator, session, camera, base_T_camera, believed_T_true,
                           base_T_laser, safety, navigation, timing, faults, rng["world"])
     world.navigation_rng = rng["navigation"]
     # amcl's error, held for the run (LockstepWorld.localised).
@@ -142,6 +150,21 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
                                       float(loc.normal(0.0, navigation.localisation_sigma)),
                                       math.radians(float(loc.normal(0.0, navigation.localisation_yaw_sigma_deg))))
     return world, station, machine_params
+
+
+def camera_mount_error(fixed, camera_params, rng) -> Transform3D:
+    """The camera's true mount off the URDF's (nominal_camera_T_true_camera): ``fixed``
+    [yaw_deg, lateral_m] (the camera turned left, shifted left in base_link) when given, else
+    drawn from the camera model's sigmas. ConfigError for a value that is not two finite numbers."""
+    if fixed is None:
+        return mount_error(camera_params, rng)
+    if (not isinstance(fixed, (list, tuple)) or len(fixed) != 2
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in fixed)):
+        raise ConfigError("camera_mount_error", f"must be [yaw_deg, lateral_m], got {fixed!r}")
+    yaw_deg, lateral = (float(v) for v in fixed)
+    # The optical frame's y points down and its x right: a left turn is -y, a left shift -x.
+    return Transform3D(rotation_from_vector(np.array([0.0, -math.radians(yaw_deg), 0.0])),
+                       np.array([-lateral, 0.0, 0.0]))
 
 
 def displaced_stations(stations: StationDatabase, offsets: Mapping[str, Any]) -> StationDatabase:
@@ -275,7 +298,7 @@ def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], reco
     record["lateral_mm"] = round(a.lateral_m * 1000.0, 3)
     record["longitudinal_mm"] = round(a.distance_m * 1000.0, 3)
     record["yaw_deg"] = round(math.degrees(a.yaw_error_rad), 4)
-    if config["mode"] == "cycle":
+    if config["mode"] in ("cycle", "dock_undock"):
         world.stand(config["charge_time"])
         undock = world.dock_goal(DockingCommand.UNDOCK, limits["undock"])
         record["undock_result"] = undock.result

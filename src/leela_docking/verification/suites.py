@@ -15,7 +15,8 @@ Suite file fields (every one checked; a missing or wrong one is named in a ``Sui
                      point, then a docking goal;
                      ``cycle``: the full cycle of leela_docking_testing from a far point
                      (move_base to the approach point, dock, charge, undock). A group may set
-                     its own ``mode`` (dock or dock_retry in a dock suite)
+                     its own ``mode`` (dock, dock_retry or dock_undock in a dock suite;
+                     ``dock_undock``: dock from the start, stand ``charge_time`` s, undock)
 ``attempts``         dock_retry: docking goals at most (leela_dock's ``attempts``, 5)
 ``runs``             default number of runs (``--runs`` overrides)
 ``seed``             the suite's seed
@@ -59,8 +60,8 @@ from ..sim.lockstep import FaultParams, SensorTiming
 
 SUITE_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..",
                                           "config", "verification"))
-MODES = ("dock", "dock_retry", "cycle")
-DOCK_MODES = ("dock", "dock_retry")      # modes whose runs start from a drawn start pose
+MODES = ("dock", "dock_retry", "dock_undock", "cycle")
+DOCK_MODES = ("dock", "dock_retry", "dock_undock")      # modes whose runs start from a drawn start pose
 CAMERAS = ("fake", "rendered")
 TOP_FIELDS = ("name", "description", "mode", "attempts", "runs", "seed", "charge_time", "time_limits",
               "groups", "noise", "faults", "timing", "docking", "lidar")
