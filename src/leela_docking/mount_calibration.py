@@ -48,6 +48,7 @@ from .config import at_least, dataclass_from_params, in_range, positive
 from .errors import DockingCommand, DockingResult
 from .geometry import Pose2D, Transform3D, wrap_angle
 from .robot_model import rotation_from_rpy
+from .session_log import read_log, transform_from_log
 
 CALIBRATION_KEY = "camera_mount_calibration"
 FILE_VERSION = 1
@@ -110,6 +111,9 @@ class OdometryTrack:
         self._poses: List[Tuple[float, float, float]] = []
         self._arrays = None
         self._scaled: Dict[float, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return len(self._stamps)
 
     def add(self, stamp: float, pose: Pose2D) -> None:
         if self._stamps and stamp <= self._stamps[-1]:
@@ -189,10 +193,6 @@ class Cycle:
         return math.degrees(float(yaws.max() - yaws.min()))
 
 
-def _transform(data) -> Transform3D:
-    return Transform3D(np.array(data[0], dtype=float).reshape(3, 3), np.array(data[1], dtype=float))
-
-
 def cycles_from_calls(calls: Iterable[Mapping[str, Any]], name: str = "log",
                       params: MountCalibrationParams = MountCalibrationParams()) -> List[Cycle]:
     """The docked cycles of one session log (``session_log.read_log``'s calls). Frames outside a
@@ -207,7 +207,7 @@ def cycles_from_calls(calls: Iterable[Mapping[str, Any]], name: str = "log",
             stamp, pose = call["args"]
             if all(math.isfinite(v) for v in [stamp] + list(pose)):
                 odometry.add(float(stamp), Pose2D(*pose))
-    if len(odometry._stamps) < 2:
+    if len(odometry) < 2:
         return []
     cycles: List[Cycle] = []
     current: Optional[Cycle] = None      # the goal running now
@@ -241,13 +241,13 @@ def cycles_from_calls(calls: Iterable[Mapping[str, Any]], name: str = "log",
             if abs(odometry.turn_rate(stamp)) > params.max_turn_rate:
                 continue
             for marker_id, base_T_camera, camera_T_marker in detections:
-                base_T_camera = _transform(base_T_camera)
+                base_T_camera = transform_from_log(base_T_camera)
                 if mount is None:
                     mount = base_T_camera
                 elif not np.allclose(mount.translation, base_T_camera.translation, atol=1e-9) or \
                         not np.allclose(mount.rotation, base_T_camera.rotation, atol=1e-9):
                     raise ValueError(f"{name}: the camera mount the core was told changed within the log")
-                camera_T_marker = _transform(camera_T_marker)
+                camera_T_marker = transform_from_log(camera_T_marker)
                 distance = float(np.linalg.norm(camera_T_marker.translation))
                 if not math.isfinite(distance) or distance > params.max_range:
                     continue
@@ -260,7 +260,6 @@ def cycles_from_calls(calls: Iterable[Mapping[str, Any]], name: str = "log",
 
 def cycles_from_log_files(paths: Sequence[str], params: MountCalibrationParams = MountCalibrationParams()) -> List[Cycle]:
     """The docked cycles of several session-log files, in order."""
-    from .session_log import read_log
     cycles: List[Cycle] = []
     for path in paths:
         with open(path) as f:

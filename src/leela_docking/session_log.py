@@ -27,7 +27,8 @@ def _transform(t: Transform3D) -> list:
     return [np.asarray(t.rotation, dtype=float).ravel().tolist(), np.asarray(t.translation, dtype=float).tolist()]
 
 
-def _from_transform(data) -> Transform3D:
+def transform_from_log(data) -> Transform3D:
+    """A Transform3D as a log writes it ([rotation row-major, translation])."""
     return Transform3D(np.array(data[0], dtype=float).reshape(3, 3), np.array(data[1], dtype=float))
 
 
@@ -113,7 +114,7 @@ def replay(calls: Iterable[Dict[str, Any]], session: DockingSession) -> "tuple[i
         if name == "on_odometry":
             session.on_odometry(args[0], Pose2D(*args[1]))
         elif name == "on_markers":
-            session.on_markers(args[0], args[1], [MarkerDetection(d[0], _from_transform(d[1]), _from_transform(d[2]))
+            session.on_markers(args[0], args[1], [MarkerDetection(d[0], transform_from_log(d[1]), transform_from_log(d[2]))
                                                   for d in args[2]])
         elif name == "step":
             out = _output(session.step(args[0]))
