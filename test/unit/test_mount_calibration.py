@@ -232,7 +232,8 @@ def test_a_lockstep_cycle_logs_what_the_calibration_reads():
     found = mc.cycles_from_calls(read_log(log), "lockstep")
     assert len(found) == 1 and found[0].undocked
     assert len(found[0]) > 100 and found[0].heading_range_deg > 20.0
-    assert set(found[0].marker_ids) <= {10, 11, 12, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9} | set(found[0].marker_ids)
+    # only the docked station's markers are in view on its normal, and all of them are seen
+    assert set(found[0].marker_ids) == set(stations.get(config["station"]).marker_ids)
 
 
 def test_a_fixed_mount_error_is_checked():
