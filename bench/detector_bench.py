@@ -225,7 +225,8 @@ def measure(args, rng, station, camera, renderer, detectors) -> int:
           f"vs decimate 1: tracking {med(times[at1]) / med(times[ours]):.1f}x")
     print(f"target (>= 3x faster than AprilTag 3 at no worse accuracy within 1 m): "
           f"{'MET' if speedup >= 3.0 and no_worse else 'NOT MET'} (speed-up {speedup:.1f}x; accuracy "
-          f"{'no worse than decimate 2 in yaw, position and pose output' if no_worse else 'WORSE than decimate 2 in ' + ', '.join(worse)})")
+          + ("no worse than decimate 2 in yaw, position and pose output" if no_worse
+             else "WORSE than decimate 2 in " + ", ".join(worse)) + ")")
     print(f"RESULT ours_ms={med(times[ours]):.2f} apriltag_ms={med(times[at2]):.2f} speedup={speedup:.1f} "
           f"ours_yaw_deg={med(yaw[ours]):.3f} apriltag_yaw_deg={med(yaw[at2]):.3f}")
     return 0

@@ -126,7 +126,7 @@ def timed(call, *args) -> Timed:
     t0 = time.perf_counter()
     try:
         answer = call(*args)
-    except Exception as error:  # noqa: BLE001 (the caller counts it)
+    except Exception as error:  # the caller counts it
         return Timed(None, error, None, sent, time.monotonic())
     back = time.monotonic()
     return Timed(answer, None, (time.perf_counter() - t0) * 1e3, sent, back)
@@ -795,8 +795,8 @@ def main(argv=None) -> int:
             for e in res.lapsed[:MAX_SHOWN]:
                 progress(f"  lapsed (held longer than lease_timeout without a renew, not an error): {e}")
 
-        main_phase = measured(clients.pairs, f"pairs, persistent ({args.clients} clients)", args.requests,
-                              args.clients, True, progress)
+        measured(clients.pairs, f"pairs, persistent ({args.clients} clients)", args.requests,
+                 args.clients, True, progress)
         if not args.no_nonpersistent:
             measured(clients.pairs, f"pairs, a connection per call ({args.clients} clients)", args.requests,
                      args.clients, False, progress)

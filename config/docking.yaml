@@ -8,7 +8,6 @@ station: room301               # which station of config/stations.yaml to dock t
 base_frame: base_link
 map_frame: map                 # amcl's frame: map -> base_link tells the search where the
                                #   station should be (STATION_OCCLUDED); "" = not used
-control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
 use_mux: true                  # take the mux_cmdvel input while driving, hand it back after
 mux_service: mux_cmdvel/select
 mux_timeout: 5.0               # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE;
@@ -28,6 +27,7 @@ robot_name: ""                 # the robot's name at the station manager; "" = i
 station_manager: /station_manager # the manager's namespace; "" = keep no reservation
 lease_renew_period: 2.0        # s between renewals (well inside the manager's lease_timeout)
 
+control_rate: 10.0             # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
 tracker_smoothing: 0.4         # weight of a new detection in the filtered station pose (0..1]
 tracker_reset_distance: 0.25   # m, a detection this far off restarts the station estimate
 tracker_reset_angle: 0.35      # rad, likewise for its heading

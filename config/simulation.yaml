@@ -14,7 +14,7 @@ leela_simulator:
   # rooms_file, room: the room the robot and the stations are in (default: this package's
   #   config/rooms.yaml, its first room), checked against the stations at start.
   sim_step: 0.02                 # sim s, physics step
-  real_time_factor: 4.0          # 1, sim seconds per wall second
+  real_time_factor: 4.0          # 1, sim seconds per wall second (at most: a busy machine slows it)
   odom_rate: 50.0                # Hz (sim), /odom, /base_pose_ground_truth and tf
   endstop_rate: 20.0             # Hz (sim), /dock_endstop
   seed: 0                        # 1, random seed of the motor noise

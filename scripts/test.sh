@@ -6,7 +6,8 @@
 #   bash scripts/test.sh unit            pytest test/unit with the main venv (ROS visible)
 #   bash scripts/test.sh py38            pytest the ROS-free unit tests with Python 3.8
 #   bash scripts/test.sh vermin          minimum-Python-version check (3.8) of src nodes bench scripts
-#   bash scripts/test.sh lint            catkin_lint
+#   bash scripts/test.sh lint            catkin_lint and ruff (ruff.toml) over src nodes bench scripts test
+#   bash scripts/test.sh ruff            ruff alone
 #   bash scripts/test.sh integration     each test/integration/*.test through rostest
 #   bash scripts/test.sh PATH...         a *.test file through rostest, anything else through pytest
 #
@@ -111,7 +112,7 @@ stage_vermin() {
   fi
 }
 
-stage_lint() {
+stage_catkin_lint() {
   local log="$RUN_DIR/catkin_lint.log"
   # Inside the workspace, so the package sits in a folder of its own name.
   if (cd "$REPO/.ws/src" && catkin_lint --strict -W1 --pkg leela_docking) >"$log" 2>&1; then
@@ -123,6 +124,21 @@ stage_lint() {
     count "catkin_lint" 0 1 0
   fi
 }
+
+stage_ruff() {  # pyflakes and pycodestyle (ruff.toml); nodes/ are named there (no .py suffix)
+  local log="$RUN_DIR/ruff.log" dirs=() d
+  for d in src nodes bench scripts test; do [ -d "$d" ] && dirs+=("$d"); done
+  if "$REPO/.venv/bin/ruff" check --no-fix --output-format concise "${dirs[@]}" >"$log" 2>&1; then
+    note "ruff" "ok ($("$REPO/.venv/bin/ruff" check --show-files "${dirs[@]}" | wc -l) files)"
+    count "ruff" 1 0 0
+  else
+    note "ruff" "FAILED"
+    sed 's/^/    /' "$log" | tail -n 30
+    count "ruff" 0 1 0
+  fi
+}
+
+stage_lint() { stage_catkin_lint; stage_ruff; }
 
 # run_rostest FILE: one .test file, with its own master on a free port (rostest's default).
 run_rostest() {
@@ -171,7 +187,9 @@ for arg in "$@"; do
     unit) stage_unit ;;
     py38) stage_py38 ;;
     vermin) stage_vermin ;;
-    lint|catkin_lint) stage_lint ;;
+    lint) stage_lint ;;
+    catkin_lint) stage_catkin_lint ;;
+    ruff) stage_ruff ;;
     integration|rostest) stage_integration ;;
     *.test) run_rostest "$arg" ;;
     *)

@@ -4,14 +4,14 @@ With ``/use_sim_time`` true and no ``/clock`` (left set by an earlier simulation
 the robot reuses, or a simulator that hung), ROS time stands still: every ROS-time timeout, rate
 and timer waits forever, so a goal never ends. ``RosClockMonitor`` is fed pairs of (ROS time,
 monotonic wall time) and says when ROS time has not advanced for ``stall_timeout`` s of wall
-time (``first_clock_timeout`` while it is still 0: no /clock yet). A clock that goes back is not a stall (the callers handle the jump), and neither is a gap
+time (``first_clock_timeout`` while it is still 0: no /clock yet). A clock that goes back is not a
+stall (the callers handle the jump), and neither is a gap
 in the monitor's own updates (its process was stopped or starved: the /clock it missed meanwhile
 has not been read yet). No rospy here.
 """
 from __future__ import annotations
 
 import math
-from typing import Optional
 
 # s of wall time without ROS time advancing that count as stopped: leela_simulator publishes
 # /clock at 50 Hz of sim time and runs at >= 0.25 x real time even loaded (12.5 Hz of wall time),

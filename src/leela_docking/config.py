@@ -8,9 +8,12 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import fields
-from typing import Any, Callable, Mapping, Optional
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:  # for the annotation only: read_pose2d imports it when called
+    from .geometry import Pose2D
 
 _MISSING = object()
 

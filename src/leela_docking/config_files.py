@@ -54,7 +54,9 @@ def _fields_of(cls, names: Mapping[str, str]) -> Tuple[str, ...]:
 PARAM_FILES: Tuple[ParamFile, ...] = (
     ParamFile("docking.yaml", """
 Parameters of leela_docking_core (private namespace). Units: m, s, rad, m/s, rad/s.
-Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.""" + GENERATED_NOTE, (Block(CoreNodeParams, skip=("stations_file",)), Block(SessionParams), Block(DockingParams, skip=_fields_of(DockingParams, MOVED_PARAMETERS)))),
+Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.""" + GENERATED_NOTE,
+        (Block(CoreNodeParams, skip=("stations_file",)), Block(SessionParams),
+         Block(DockingParams, skip=_fields_of(DockingParams, MOVED_PARAMETERS)))),
     ParamFile("cmd_vel_watchdog.yaml", """
 Parameters of cmd_vel_watchdog (private namespace): the last node before the motor driver,
 between the mux output cmd_vel_mux and cmd_vel. Units in the comments; timeout is ROS time (the
@@ -69,7 +71,8 @@ latency; the node refuses values that make either more than 0.5 s (the
 convention of diff_drive_controller's cmd_vel_timeout and twist_mux's timeouts). The docking
 core and move_base (controller_frequency) send at 10 Hz: a timeout of 0.3 s trips only when
 two messages in a row are missing. A teleop node must publish continuously (e.g.
-teleop_twist_keyboard _repeat_rate:=10, teleop_twist_joy's autorepeat), not only on key events.""" + GENERATED_NOTE, (Block(WatchdogParams),)),
+teleop_twist_keyboard _repeat_rate:=10, teleop_twist_joy's autorepeat), not only on key events.""" + GENERATED_NOTE,
+        (Block(WatchdogParams),)),
     ParamFile("cmd_vel_standby.yaml", """
 Parameters of cmd_vel_standby (private namespace): the fail-safe for a cmd_vel_watchdog that is
 killed (until roslaunch respawns it) or hung (SIGSTOP). It publishes nothing while another node
@@ -85,7 +88,8 @@ Parameters of dock_connector (private namespace). Units in the comments.
 Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.
 (diagnostic_period, s, is diagnostic_updater's own private parameter and is accepted too.)
 The protocol itself (thesis 7.3.1) is fixed: request [0x05, 2, Cmd, CS], response
-[0x05, 6, DockStatus, Uhigh, Ulow, Ihigh, Ilow, CS], CS = (~sum of the other bytes) & 0xFF.""" + GENERATED_NOTE, (Block(ConnectorParams),)),
+[0x05, 6, DockStatus, Uhigh, Ulow, Ihigh, Ilow, CS], CS = (~sum of the other bytes) & 0xFF.""" + GENERATED_NOTE,
+        (Block(ConnectorParams),)),
     ParamFile("lidar_safety.yaml", """
 Parameters of lidarSafety (nodes/lidarSubscriber, private namespace), thesis 7.3.1 Fig 7.4.
 Units: m, s, Hz, rad. Every name is checked at start-up: a misspelt or out-of-range one stops
@@ -121,7 +125,8 @@ Parameters of nodes/preflight (private namespace; launch/leela_preflight.launch)
 running bring-up before docking (docs/preflight.md). Units: s, Hz, A; rates on ROS time (the
 simulated clock in simulation). Every name is checked at start-up: a misspelt or out-of-range
 one stops the node with its name (exit code 1). The expected rates are the robot's where this
-package configures its drivers, else the simulator's: set the ones of your drivers here.""" + GENERATED_NOTE, (Block(PreflightParams),)),
+package configures its drivers, else the simulator's: set the ones of your drivers here.""" + GENERATED_NOTE,
+        (Block(PreflightParams),)),
     ParamFile("teach_station.yaml", """
 Parameters of nodes/teach_station (private namespace; launch/leela_teach_station.launch), which
 measures a new station's map pose and marker layout (docs/teach_station.md). Units: s, m, rad.
@@ -132,26 +137,31 @@ with its name (exit code 1).""" + GENERATED_NOTE, (Block(TeachParams, skip=STATI
 Parameters of nodes/marker_detector (the camera detector that replaces ar_track_alvar; SPEC 3, 6).
 Loaded into the node's private namespace. Marker ids, positions and size come from stations_file
 (default: this package's config/stations.yaml) and are not repeated here. Every parameter is
-checked at start-up; a wrong or misspelt one stops the node with its name.""" + GENERATED_NOTE, (Block(MarkerDetectorNodeParams), Block(DetectionActivityParams), Block(DetectorParams, "detector"))),
+checked at start-up; a wrong or misspelt one stops the node with its name.""" + GENERATED_NOTE,
+        (Block(MarkerDetectorNodeParams), Block(DetectionActivityParams), Block(DetectorParams, "detector"))),
     ParamFile("detector_relays.yaml", """
 Parameters of the relays from other marker detectors to ar_pose_marker (docs/detectors.md):
 nodes/apriltag_relay (apriltag_ros) and nodes/fiducial_relay (aruco_detect). Load at the
 namespace of the robot (the top-level key is the node's private namespace), like
 config/simulation.yaml. Marker ids and sizes come from stations_file (default: this package's
 config/stations.yaml). Every parameter is checked at start-up; a wrong or misspelt one stops the
-node with its name.""" + GENERATED_NOTE, (Block(AprilTagRelayParams, "apriltag_relay"), Block(FiducialRelayParams, "fiducial_relay"))),
+node with its name.""" + GENERATED_NOTE,
+        (Block(AprilTagRelayParams, "apriltag_relay"), Block(FiducialRelayParams, "fiducial_relay"))),
     ParamFile("station_manager.yaml", """
 Parameters of station_manager (private namespace), one node per site (docs/several_robots.md).
 Units: s, m. Every name is checked at start-up: a misspelt or out-of-range one stops the node.
 stations_file: set by the launch file (default: this package's config/stations.yaml); two
-  stations whose bodies overlap or share a marker id are refused there.""" + GENERATED_NOTE, (Block(StationManagerParams, skip=("stations_file",)),)),
+  stations whose bodies overlap or share a marker id are refused there.""" + GENERATED_NOTE,
+        (Block(StationManagerParams, skip=("stations_file",)),)),
     ParamFile("testing.yaml", """
-Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.""" + GENERATED_NOTE, (Block(TestingParams, skip=("results_file", "stations_file") + _fields_of(TestingParams, TESTING_MOVED)),)),
+Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.""" + GENERATED_NOTE,
+        (Block(TestingParams, skip=("results_file", "stations_file") + _fields_of(TestingParams, TESTING_MOVED)),)),
     ParamFile("simulation.yaml", """
 Parameters of the simulation stand-ins (SPEC 6): leela_simulator, fake_marker, fake_move_base.
 Loaded by launch/include/simulation_world.launch into each node's private namespace. Every
 parameter is checked at start-up; a wrong or misspelt one stops the node with its name.
-Units are given on each line; "sim s" is simulated time (the /clock the simulator publishes).""" + GENERATED_NOTE, (Block(SimulatorNodeParams, "leela_simulator", skip=("initial_x", "initial_y", "initial_yaw"), children=(
+Units are given on each line; "sim s" is simulated time (the /clock the simulator publishes).""" + GENERATED_NOTE,
+        (Block(SimulatorNodeParams, "leela_simulator", skip=("initial_x", "initial_y", "initial_yaw"), children=(
         Block(MotorParams, "motor"), Block(BatteryParams, "battery"),
         Block(WorldParams, "world", skip=_fields_of(WorldParams, WORLD_MOVED)),
         Block(LidarParams, "lidar", skip=_fields_of(LidarParams, LIDAR_MOVED)))),
@@ -162,7 +172,8 @@ Parameters of nodes/camera_renderer, the simulator's webcam (SPEC 6): it renders
 markers so the real marker detector runs in the loop. Load at the root namespace (the top-level
 key is the node's private namespace), like config/simulation.yaml. Every parameter is checked
 at start-up; a wrong or misspelt one stops the node with its name. "sim s" is simulated time.
-Grey levels are of the 8-bit output image; reflectances are linear (0 black .. 1 white).""" + GENERATED_NOTE, (Block(CameraRendererNodeParams, "camera_renderer", children=(
+Grey levels are of the 8-bit output image; reflectances are linear (0 black .. 1 white).""" + GENERATED_NOTE,
+        (Block(CameraRendererNodeParams, "camera_renderer", children=(
         Block(RenderParams, "render", skip=_fields_of(RenderParams, RENDER_MOVED)),)),)),
 )
 

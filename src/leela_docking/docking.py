@@ -218,7 +218,8 @@ class DockingParams:
         positive_fields = ("goal_timeout", "obstacle_window", "undock_max_angular_speed",
                            "target_tolerance", "guidance_view_angle", "graceful_k_phi",
                            "graceful_k_delta", "graceful_beta", "graceful_lambda",
-                           "graceful_final_distance", "graceful_handover_distance", "search_angular_speed", "search_turns", "search_timeout",
+                           "graceful_final_distance", "graceful_handover_distance", "search_angular_speed",
+                           "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout", "search_step",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
                            "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
@@ -233,13 +234,15 @@ class DockingParams:
                        "map_view_angle": in_range(0, math.pi / 2, low_open=True),
                        "map_view_distance": positive, "map_face_angle": in_range(0, math.pi / 2, low_open=True),
                        "occluded_timeout": positive,
-                       "turn_blocked_timeout": positive, "approach_blocked_timeout": non_negative, "undock_estimate_tolerance": non_negative,
+                       "turn_blocked_timeout": positive, "approach_blocked_timeout": non_negative,
+                       "undock_estimate_tolerance": non_negative,
                        "charge_confirm_time": non_negative, "discharge_tolerance": non_negative,
                        "min_wheel_speed": non_negative, "wheel_separation": positive,
                        "camera_frame_max_age": positive,
                        "search_pause": non_negative, "mating_start_distance": non_negative,
                        "blind_time": non_negative, "blind_distance": non_negative,
-                       "max_retries": non_negative, "precontact_yaw": non_negative, "precontact_margin": in_range(0, 1, low_open=True),
+                       "max_retries": non_negative, "precontact_yaw": non_negative,
+                       "precontact_margin": in_range(0, 1, low_open=True),
                        "retry_distance": positive,
                        "reacquire_timeout": non_negative,
                        "min_speed": non_negative, "slowdown_distance": non_negative,
@@ -305,6 +308,9 @@ class DockingInputs(NamedTuple):
                                           #   estimate or contact), for the no-turn-at-the-face rule only
     map_station_pose: Optional[Pose2D] = None  # station_T_base by the localisation and the stations
                                           #   file (None: unknown or stale), for the search only
+    absent: float = 0.0                   # s since the previous step the caller was not running (a
+                                          #   late step of a stalled process): odometry's silence
+                                          #   does not count it, nothing could arrive meanwhile
 
 
 class DockingOutput(NamedTuple):
@@ -370,6 +376,8 @@ class DockingStateMachine:
         self._last_now = now
         self._command = int(command)
         self._goal_started = now
+        self._odom_heard: Optional[float] = None  # odom_stamp of the newest odometry stepped with
+        self._odom_silence = 0.0                    # s odometry has been silent, absences left out
         self._blocked_log: deque = deque()  # (time, s blocked) of the periods the goal waited
         self._blocked_total = 0.0
         self._room_backed = 0.0             # m backed away to make room for a turn, this goal
@@ -436,6 +444,17 @@ class DockingStateMachine:
             if value is not None:
                 setattr(self, name, value + shift)
         self._blocked_log = deque((t + shift, d) for t, d in self._blocked_log)
+
+    def _odometry_silent_for(self, inputs: DockingInputs, dt: float) -> float:
+        """s odometry has been silent: the newest message's age when it is new, then every step's
+        time except what the caller was absent (``inputs.absent``). On regular steps that is the
+        age itself; a stalled process that wakes before its odometry thread does is not a loss."""
+        if inputs.odom_stamp != self._odom_heard:
+            self._odom_heard = inputs.odom_stamp
+            self._odom_silence = inputs.now - inputs.odom_stamp
+        else:
+            self._odom_silence += max(0.0, dt - inputs.absent)
+        return self._odom_silence
 
     def turn_rate(self, wanted: float) -> float:
         """rad/s of a turn in place at ``wanted`` rad/s that the weak motors can do: at least the
@@ -509,6 +528,7 @@ class DockingStateMachine:
         dt = max(0.0, inputs.now - self._last_now)
         self._last_now = inputs.now
         self._notice = ""
+        odometry_silence = self._odometry_silent_for(inputs, dt)
         try:
             if inputs.now - self._goal_started > self.params.goal_timeout:
                 error = UndockTimeoutError if self._command == DockingCommand.UNDOCK else DockingTimeoutError
@@ -519,7 +539,7 @@ class DockingStateMachine:
                                    DockingState.MATING) and self._check_contact(inputs)):
                 self._confirm_charge(inputs)  # in contact the robot stands still
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
-            if inputs.now - inputs.odom_stamp > self.params.odometry_timeout:
+            if odometry_silence > self.params.odometry_timeout:
                 raise OdometryLostError(f"no odometry for more than {self.params.odometry_timeout} s")
             if inputs.odom_pose is None:
                 # Forgotten at a clock step (odom_stamp: when): stand still, wait for a new message.

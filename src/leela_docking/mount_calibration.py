@@ -481,7 +481,8 @@ def describe(e: MountEstimate) -> str:
     """One line for the operator."""
     return (f"yaw {math.degrees(e.yaw):+.3f} +- {math.degrees(e.yaw_sigma):.3f} deg, sideways (y) "
             f"{1000 * e.shift[1]:+.2f} +- {1000 * e.shift_sigma[1]:.2f} mm, forward (x, not applied) "
-            f"{1000 * e.shift[0]:+.2f} +- {1000 * e.shift_sigma[0]:.2f} mm, distance scale {e.scale:.4f}, from {e.cycles} cycles, "
+            f"{1000 * e.shift[0]:+.2f} +- {1000 * e.shift_sigma[0]:.2f} mm, distance scale {e.scale:.4f}, "
+            f"from {e.cycles} cycles, "
             f"{e.sightings} sightings ({e.rejected} outliers left out), widest turn {e.heading_range_deg:.0f} deg, "
             f"odometry turns x {1 + e.turn_scale:.4f}")
 

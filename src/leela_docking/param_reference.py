@@ -42,7 +42,8 @@ NODE_OF_FILE = {
 }
 
 _UNIT = re.compile(
-    r"^(sim s|px RMS|grey levels|marker sides|full turns|detections|frames|cells|1/\(rad/s\)|m/s\^2|rad/s\^2|rad/s|m/s|deg/m|bit/s|V/A|1/m|1/s"
+    r"^(sim s|px RMS|grey levels|marker sides|full turns|detections|frames|cells|1/\(rad/s\)"
+    r"|m/s\^2|rad/s\^2|rad/s|m/s|deg/m|bit/s|V/A|1/m|1/s"
     r"|Hz|rad|deg|ohm|Ah|px|mm|s|m|V|A|1)(?=$|[ ,;:)(])")
 
 HEADER = """# Parameter reference

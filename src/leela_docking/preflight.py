@@ -23,7 +23,7 @@ from .docking import DockingParams, DockingStateMachine
 from .errors import ConfigError
 from .geometry import Pose2D, Transform3D
 from .safety import DOCK_ZONE, LidarMount, LidarSafetyCore, LidarSafetyParams
-from .session import CoreNodeParams, SessionParams
+from .session import SessionParams
 from .sim.node_params import FakeMarkerNodeParams, SimulatorNodeParams
 from .station import Station, StationDatabase
 
@@ -72,7 +72,7 @@ class PreflightParams:
     ping_timeout: float = 1.0             # s for a node's XML-RPC answer (a hung node gives none)
     # Expected rates (Hz, on ROS time: the simulated clock in simulation), from the package's
     # configs: the robot's where this package configures the driver, else the simulator's.
-    odom_rate: float = CoreNodeParams.control_rate  # Hz, the docking core's step rate: it
+    odom_rate: float = SessionParams.control_rate  # Hz, the docking core's step rate: it
                                           #   reads the latest odometry each step (the simulator
                                           #   sends 50 Hz; Leela's odometry node is the driver's)
     scan_rate: float = SimulatorNodeParams.scan_rate  # Hz, the simulated RPLidar A1's; the real one
@@ -146,8 +146,10 @@ class TopicSpec(NamedTuple):
     fix_silent: str      # published, but no (fresh) message
 
 
-FIX_SLOW = "the publisher is overloaded or its rate set too low; if this robot's driver is slower by design, set preflight's ~{role}_rate"
-FIX_STAMP = "the publisher stamps with another clock: /use_sim_time must match (true only in simulation), and the robot's machines need NTP"
+FIX_SLOW = ("the publisher is overloaded or its rate set too low; if this robot's driver is slower by design, "
+            "set preflight's ~{role}_rate")
+FIX_STAMP = ("the publisher stamps with another clock: /use_sim_time must match (true only in simulation), "
+             "and the robot's machines need NTP")
 
 
 def topic_specs(p: PreflightParams) -> Dict[str, TopicSpec]:
@@ -158,7 +160,8 @@ def topic_specs(p: PreflightParams) -> Dict[str, TopicSpec]:
                           "odometry registered but silent: check the motor board's USB cable (/dev/usbLeela) and leela_USB"),
         "scan": TopicSpec("scan", p.scan_rate, True,
                           "start rplidarNode (leela_docking_301.launch) and plug in the lidar's USB cable (/dev/usbLidar)",
-                          "lidar silent: check its USB cable (/dev/usbLidar, scripts/install_udev_rules.sh) and that its motor spins"),
+                          "lidar silent: check its USB cable (/dev/usbLidar, scripts/install_udev_rules.sh) "
+                          "and that its motor spins"),
         "image": TopicSpec("image", p.image_rate, True,
                            "start cv_camera (leela_docking_301.launch camera_device:=N) with the webcam plugged in",
                            "camera silent: check the webcam's USB cable and cv_camera's device_id (camera_device:=N)"),
@@ -167,7 +170,8 @@ def topic_specs(p: PreflightParams) -> Dict[str, TopicSpec]:
                                  "camera_info silent: cv_camera sends one per image, check the camera first"),
         "detections": TopicSpec("detections", p.detections_rate, True,
                                 "start marker_detector (leela_docking_301.launch; fake_marker or camera:=rendered in simulation)",
-                                "marker_detector silent: it needs images and camera_info (see those lines); check its image_topic"),
+                                "marker_detector silent: it needs images and camera_info (see those lines); "
+                                "check its image_topic"),
         "dock_endstop": TopicSpec("dock_endstop", p.endstop_rate, False,
                                   "start dock_connector (leela_docking_nodes.launch connector:=true)",
                                   "dock_connector silent: restart it (it sends dock_endstop at slow_rate even with no port)"),
@@ -271,7 +275,8 @@ def judge_clock(wall_window: float, ros_advance: float, use_sim_time: bool) -> C
     if not ros_advance > 0.0:
         if use_sim_time:
             return CheckResult("clock", FAIL, f"ROS time stood still for {wall_window:.1f} s (use_sim_time true, no /clock)",
-                               "start the simulator (it publishes /clock), or set /use_sim_time false on the robot (leela_docking_301.launch does)")
+                               "start the simulator (it publishes /clock), or set /use_sim_time false on the robot "
+                               "(leela_docking_301.launch does)")
         return CheckResult("clock", FAIL, f"ROS time stood still for {wall_window:.1f} s", "restart the ROS master")
     if not use_sim_time:
         return CheckResult("clock", PASS, "wall time (use_sim_time false), advancing")
@@ -438,7 +443,8 @@ def judge_markers(database: Optional[StationDatabase], map_T_base: Optional[Pose
         hits = [(s, centre_seen(s)) for s in database.stations if centre_seen(s)]
         if hits:
             s, n = hits[0]
-            return CheckResult(name, PASS, f"not localised; centre marker {s.centre_marker_id} of {s.name} in {n} of {frames} frames")
+            return CheckResult(name, PASS,
+                               f"not localised; centre marker {s.centre_marker_id} of {s.name} in {n} of {frames} frames")
         return CheckResult(name, WARN, "not localised: no station known to be in view", FIX_TF_MAP)
     view = station_in_view(database, map_T_base, params)
     if view is None:
@@ -522,7 +528,8 @@ def judge_lidar_mask(docked: Optional[bool], database: Optional[StationDatabase]
         return CheckResult(name, FAIL, f"docked at {station.name}: no return of its body masked", FIX_MASK_POSE)
     if verdict.code & DOCK_ZONE:
         if verdict.warning:
-            return CheckResult(name, FAIL, f"docked at {station.name}: {verdict.warning}", "see the scan line: the lidar sees nothing there")
+            return CheckResult(name, FAIL, f"docked at {station.name}: {verdict.warning}",
+                               "see the scan line: the lidar sees nothing there")
         limits = core.classifier.dock_limits
         nearest = verdict.resampled.nearest
         inside = np.flatnonzero(nearest < limits)
@@ -592,7 +599,8 @@ def judge_cmd_vel(topic: str, publishers: Sequence[str], watchdog: str, standby:
     others = sorted(set(publishers) - {watchdog, standby})
     if others:
         return CheckResult(name, FAIL, f"{topic}: also published by {', '.join(others)}",
-                           f"remap {', '.join(others)}'s output to cmd_vel_nav (a mux input): only {watchdog} may drive the motors")
+                           f"remap {', '.join(others)}'s output to cmd_vel_nav (a mux input): "
+                           f"only {watchdog} may drive the motors")
     if watchdog not in publishers:
         return CheckResult(name, FAIL, f"{topic}: {watchdog} does not publish it", FIX_WATCHDOG)
     strangers = {k: v for k, v in senders.items() if k != watchdog and v}

@@ -18,7 +18,11 @@ clock. Freshness is decided here, once:
   face is not upright, or its stamp lies outside the odometry history;
 - time that steps back (the wall clock set back by NTP, a simulation's /clock restarting) makes
   every input stale until it arrives again: an old arrival time would otherwise lie in the future
-  and count as fresh for the length of the step (``clock_steps`` counts them).
+  and count as fresh for the length of the step (``clock_steps`` counts them);
+- a step that comes more than ``LATE_STEP_PERIODS`` control periods after the previous one finds
+  the process was stalled (``late_steps`` counts them): odometry's silence does not count the
+  excess, since its messages could not have been read meanwhile. Every other input's age does
+  count it (a stale one only stops the robot for a period; a lost odometry ends the goal).
 
 Before each goal the session remembers where the station was (its last estimate, or the pose of
 the last contact, carried by odometry): the state machine uses it only to never turn in place at
@@ -43,6 +47,8 @@ from .robot_model import RobotGeometry
 from .safety import UNKNOWN_CODE
 from .station import Station, StationDatabase
 
+LATE_STEP_PERIODS = 3.0   # a gap between two steps beyond this many control periods: a stalled process
+
 
 @dataclass
 class CoreNodeParams:
@@ -54,7 +60,6 @@ class CoreNodeParams:
     base_frame: str = "base_link"
     map_frame: str = "map"                # amcl's frame: map -> base_link tells the search where the
                                           #   station should be (STATION_OCCLUDED); "" = not used
-    control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
     use_mux: bool = True                  # take the mux_cmdvel input while driving, hand it back after
     mux_service: str = "mux_cmdvel/select"
     mux_timeout: float = 5.0              # s to wait for the mux service at a goal's start -> MUX_UNAVAILABLE;
@@ -80,6 +85,7 @@ class SessionParams:
     """Input freshness, plausibility and the station filter. Units: s, m. Their defaults, units and
     meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
 
+    control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]
     tracker_reset_distance: float = 0.25  # m, a detection this far off restarts the station estimate
     tracker_reset_angle: float = 0.35     # rad, likewise for its heading
@@ -135,7 +141,7 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
     session_keys = set(SessionParams.__dataclass_fields__)
     reject_unknown(source, node_keys | session_keys | set(DockingParams.__dataclass_fields__), prefix)
     node = dataclass_from_params(CoreNodeParams, {k: v for k, v in source.items() if k in node_keys}, prefix,
-                                 {"control_rate": positive, "mux_timeout": positive,
+                                 {"mux_timeout": positive,
                                   "clock_stall_timeout": positive,
                                   "camera_tf_timeout": positive, "diagnostic_period": positive,
                                   "lease_renew_period": positive})
@@ -244,6 +250,8 @@ class DockingSession:
         self._mux_unreachable_since: Optional[float] = None
         self.latest_time = -math.inf            # latest ``now`` seen, to catch the clock stepping back
         self.clock_steps = 0                    # times it did
+        self._last_step = math.nan              # ``now`` of the previous step
+        self.late_steps = 0                     # steps that came LATE_STEP_PERIODS or more late
         self.last_clock_step = ""               # what the last one was, for diagnostics
         self._odometry_forgotten_at = -math.inf  # when a clock step dropped the odometry history
         self._station_memory: Optional[Pose2D] = None  # odom_T_station: last estimate or contact
@@ -507,7 +515,7 @@ class DockingSession:
         problem = self.mux_problem(now) if self.machine.active else ""
         if problem:
             return self._noted(self.machine.cancel(DockingResult.MUX_UNAVAILABLE, problem))
-        inputs = self.inputs(now)
+        inputs = self.inputs(now)._replace(absent=self._absent_before(now))
         was_active = self.machine.active
         out = self.machine.step(inputs)
         if (self.machine.active or out.result is not None) and self.machine.in_contact \
@@ -518,6 +526,17 @@ class DockingSession:
         if self.fresh_station_offset is not None:
             self.goal_station_offset = self.fresh_station_offset
         return self._noted(out)
+
+    def _absent_before(self, now: float) -> float:
+        """s of the time since the previous step that this session was not running: what a gap
+        between steps holds beyond LATE_STEP_PERIODS control periods (the process stalled, by
+        machine load; a simulation's fast clock magnifies such a stall by its real-time factor)."""
+        gap, self._last_step = now - self._last_step, now
+        allowed = LATE_STEP_PERIODS / self.params.control_rate
+        if not gap > allowed:           # regular, the first step (NaN) or the clock stepped back
+            return 0.0
+        self.late_steps += 1
+        return gap - allowed
 
     def _noted(self, out: DockingOutput) -> DockingOutput:
         offset = self.goal_station_offset

@@ -294,9 +294,9 @@ def _docked_figures(cycles: Sequence[Mapping[str, Any]]) -> str:
     docked = [c for c in cycles if c["docked"]]
     lateral = [abs(c["lateral_mm"]) for c in docked if "lateral_mm" in c]
     yaw = [abs(c["yaw_deg"]) for c in docked if "yaw_deg" in c]
-    med = (lambda v: f"{statistics.median(v):.1f}" if v else "nan")
-    med_yaw = (lambda v: f"{statistics.median(v):.2f}" if v else "nan")
-    return f"docked={len(docked)}/{len(cycles)} lateral_mm_median={med(lateral)} yaw_deg_median={med_yaw(yaw)}"
+    def median(v: Sequence[float], digits: int) -> str:
+        return f"{statistics.median(v):.{digits}f}" if v else "nan"
+    return f"docked={len(docked)}/{len(cycles)} lateral_mm_median={median(lateral, 1)} yaw_deg_median={median(yaw, 2)}"
 
 
 def summary(cycles: List[Dict[str, Any]], robot: str = "") -> str:

@@ -34,7 +34,7 @@ def run_check(*args):
 
 
 def line(out, name):
-    return next((l for l in out.splitlines() if l[6:].startswith(name)), "")
+    return next((text for text in out.splitlines() if text[6:].startswith(name)), "")
 
 
 class CheckCameraTest(unittest.TestCase):

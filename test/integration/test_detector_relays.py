@@ -11,7 +11,6 @@
 - Start-up: a wrong parameter, an aruco_detect fiducial_len other than the stations' marker size
   and a missing message package each stop a relay with exit code 1 and a message naming it.
 """
-import math
 import os
 import subprocess
 import sys
@@ -31,7 +30,7 @@ from leela_docking.msg import ArMarkers
 from leela_docking.ros.conversions import transform3d_from_pose
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from wall_wait import wait_until  # noqa: E402
+from wall_wait import wait_until
 
 FRAME = "camera_optical_frame"
 SIZE = 0.05      # m, config/stations.yaml's marker_size

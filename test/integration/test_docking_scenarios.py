@@ -9,7 +9,7 @@ import sys
 import rospy
 from actionlib_msgs.msg import GoalStatus
 
-from scenario import NAV_INPUT, Scenario, run_scenarios, yaw_travel
+from scenario import Scenario, run_scenarios, yaw_travel
 from leela_docking.errors import DockingCommand, DockingResult, DockingState
 
 DOCK_TIMEOUT = 150.0     # sim s: search + docking_timeout 90 s + mating, with a margin

@@ -26,12 +26,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import CameraInfo, Image
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "unit"))
-import test_camera as synth  # noqa: E402  (the tiny renderer of the unit tests)
-from wall_wait import wait_until  # noqa: E402
+import test_camera as synth  # the tiny renderer of the unit tests
+from wall_wait import wait_until
 
-from leela_docking.camera.pnp import rotation_angle  # noqa: E402
-from leela_docking.msg import ArMarkers  # noqa: E402
-from leela_docking.ros.conversions import transform3d_from_pose  # noqa: E402
+from leela_docking.camera.pnp import rotation_angle
+from leela_docking.msg import ArMarkers
+from leela_docking.ros.conversions import transform3d_from_pose
 
 FRAME = "camera_optical_frame"
 

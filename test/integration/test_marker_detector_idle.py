@@ -32,11 +32,11 @@ from std_srvs.srv import SetBool
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "unit"))
-import test_camera as synth  # noqa: E402  (the tiny renderer of the unit tests)
-from test_marker_detector import camera_info, image  # noqa: E402
-from wall_wait import wait_until  # noqa: E402
+import test_camera as synth  # the tiny renderer of the unit tests
+from test_marker_detector import camera_info, image
+from wall_wait import wait_until
 
-from leela_docking.msg import ArMarkers, leela_dockingActionGoal  # noqa: E402
+from leela_docking.msg import ArMarkers, leela_dockingActionGoal
 
 NODE = "/marker_detector"
 WAIT = 20.0          # wall s, a limit for what must come

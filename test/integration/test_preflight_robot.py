@@ -29,13 +29,13 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, CameraInfo, Image, LaserScan
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "unit"))
-import test_camera as synth  # noqa: E402  (the tiny renderer of the unit tests)
+import test_camera as synth  # the tiny renderer of the unit tests
 
-from preflight_run import PreflightAssertions, publishers_of, run_preflight  # noqa: E402
-from wall_wait import wait_until  # noqa: E402
-from leela_docking.emulator_control import emulator_request, wait_for_emulator  # noqa: E402
-from leela_docking.geometry import quaternion_from_yaw  # noqa: E402
-from leela_docking.preflight import (FAIL, FIX_CAMERA_SIZE, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START,  # noqa: E402
+from preflight_run import PreflightAssertions, publishers_of, run_preflight
+from wall_wait import wait_until
+from leela_docking.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.geometry import quaternion_from_yaw
+from leela_docking.preflight import (FAIL, FIX_CAMERA_SIZE, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START,
                                      FIX_TF_MAP, PASS, SKIP, WARN)
 
 WAIT = 30.0

@@ -2,7 +2,6 @@
 """rostest node (session_equivalence.test): the node's DockingSession and a fresh one given the
 same inputs compute the same commands. Docks from the approach point and undocks, then replays
 leela_docking_core's session_log into a DockingSession made from the node's own parameters."""
-import math
 import sys
 
 import rospy

@@ -176,7 +176,7 @@ class StationManagerTest(unittest.TestCase):
                             grants.append((r.station, name, t_granted, t_release))
                     elif r.code != CODES.NO_FREE_STATION:
                         errors.append(r.message)
-            except Exception as error:  # noqa: BLE001 (reported below)
+            except Exception as error:  # reported below
                 errors.append(repr(error))
 
         threads = [threading.Thread(target=robot, args=(f"leela{i}",)) for i in range(1, 9)]

@@ -3,7 +3,6 @@
 valid bench/verify record per cycle, and on a docked cycle the alignment at contact measured on
 the ground truth and on the docking core's station estimate (what the robot's records carry)
 agree within a few millimetres: a cross-check of the estimate path the robot will use."""
-import math
 import os
 import sys
 import time

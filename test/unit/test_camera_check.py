@@ -50,9 +50,9 @@ def scaled_k(info, sx, sy):
 def test_the_calibration_it_was_rendered_with_passes(scene):
     by_name, lines = lines_of(scene)
     assert not failed(lines), report(lines)
-    assert [l.name for l in lines] == ["camera_info size", "focal length", "principal point", "distortion",
-                                       "marker seen", "distance", "marker side", "marker spacing"]
-    assert all(l.status == PASS for l in lines)
+    assert [line.name for line in lines] == ["camera_info size", "focal length", "principal point", "distortion",
+                                             "marker seen", "distance", "marker side", "marker spacing"]
+    assert all(line.status == PASS for line in lines)
     assert "marker 1 at 0.50" in by_name["distance"].value
     assert "markers 0-2" in by_name["marker spacing"].value and "printed 200.0 mm" in by_name["marker spacing"].value
     assert report(lines).endswith("all checks passed")

@@ -1029,7 +1029,7 @@ def test_the_search_waits_for_the_camera_and_looks_first():
     assert "no camera frame" in outs[-1].notice
     start = w.now
     w.inputs = lambda: World.inputs(w)._replace(last_camera_frame=w.now)
-    out = drive_until(w, lambda o: abs(o.command.angular) > 0)
+    drive_until(w, lambda o: abs(o.command.angular) > 0)
     assert w.now - start >= w.params.search_pause - DT
 
 

@@ -91,7 +91,8 @@ def test_values_read_back_as_themselves(value, text):
     assert yaml.safe_load(text) == expected and type(yaml.safe_load(text)) is type(expected)
 
 
-@pytest.mark.parametrize("value, message", [(float("nan"), "a default must be finite"), (float("inf"), "a default must be finite"),
+@pytest.mark.parametrize("value, message", [(float("nan"), "a default must be finite"),
+                                            (float("inf"), "a default must be finite"),
                                             ({"a": 1}, "cannot write a default of type dict"),
                                             (None, "cannot write a default of type NoneType")])
 def test_a_default_that_cannot_be_written_is_named(value, message):

@@ -21,7 +21,7 @@ from leela_docking.preflight import (
     judge_lidar_mask, judge_markers, judge_mux, judge_tf, judge_topic, judge_watchdog, load_stations,
     measured_rate, parse_table, station_in_view, topic_specs, with_fields)
 from leela_docking.safety import LidarMount, LidarSafetyParams, station_pose_3d
-from leela_docking.session import CoreNodeParams
+from leela_docking.session import SessionParams
 from leela_docking.station import StationDatabase
 
 P = PreflightParams()
@@ -55,7 +55,7 @@ def database(tmp_path):
 # -- parameters -------------------------------------------------------------------------------
 def test_defaults_come_from_the_packages_configs():
     assert P.endstop_rate == P.battery_rate == ConnectorParams().slow_rate
-    assert P.odom_rate == CoreNodeParams().control_rate
+    assert P.odom_rate == SessionParams().control_rate
     assert P.charging_current_threshold == DockingParams().charging_current_threshold
     assert P.image_rate == P.camera_info_rate == P.detections_rate == 14.0
     assert P.window >= 3.0 / P.endstop_rate       # three periods of the slowest input

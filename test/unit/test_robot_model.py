@@ -16,7 +16,8 @@ from leela_docking.testing_loop import TESTING_CHECKS, TESTING_MOVED, TestingPar
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 
 
-def urdf(connector="0.18 0 0.05", body='<visual><origin xyz="0 0 0.105"/><geometry><box size="0.36 0.28 0.17"/></geometry></visual>'):
+def urdf(connector="0.18 0 0.05",
+         body='<visual><origin xyz="0 0 0.105"/><geometry><box size="0.36 0.28 0.17"/></geometry></visual>'):
     return f"""<robot name="r">
   <link name="base_link">{body}</link>
   <link name="laser"/><link name="camera_link"/><link name="camera_optical_frame"/><link name="connector_link"/>

@@ -7,13 +7,13 @@ import pytest
 
 pytest.importorskip("visualization_msgs.msg")
 
-import rospy  # noqa: E402
+import rospy
 
-from leela_docking.geometry import Pose2D  # noqa: E402
-from leela_docking.ros.bodies import bodies_message, markers_from_message  # noqa: E402
-from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, LINE_STRIP, ObstacleMarker,  # noqa: E402
+from leela_docking.geometry import Pose2D
+from leela_docking.ros.bodies import bodies_message, markers_from_message
+from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, LINE_STRIP, ObstacleMarker,
                                          body_prisms, robot_marker)
-from leela_docking.sim.occlusion import Occluders  # noqa: E402
+from leela_docking.sim.occlusion import Occluders
 
 
 def test_bodies_survive_the_message():

@@ -11,7 +11,7 @@ from leela_docking.errors import ConfigError
 from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
 from leela_docking.robot_model import load_robot_geometry
 from leela_docking.geometry import wrap_angle
-from leela_docking.safety import (ALL_ZONES, UNKNOWN_CODE, BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
+from leela_docking.safety import (UNKNOWN_CODE, BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
                                   TURN_ZONE, UNDOCK_ZONE, LidarMount, LidarSafetyCore,
                                   LidarSafetyParams, ScanMonitor, circle_limits,
                                   StationBox, Zone, ZoneClassifier, bin_limits, bin_of,

@@ -9,7 +9,8 @@ import pytest
 from leela_docking.docking import DockingParams
 from leela_docking.errors import ConfigError, DockingCommand, DockingError, DockingResult, DockingState
 from leela_docking.geometry import Pose2D, Transform3D
-from leela_docking.session import DockingSession, MarkerDetection, SessionParams, read_core_params
+from leela_docking.session import (LATE_STEP_PERIODS, DockingSession, MarkerDetection, SessionParams,
+                                   read_core_params)
 from leela_docking.station import StationDatabase
 
 STATIONS = StationDatabase.from_yaml_file(
@@ -319,6 +320,33 @@ def test_a_clock_step_back_makes_every_input_stale_until_it_arrives_again():
             break
         t += 0.1
     assert out.result == DockingResult.ODOMETRY_LOST and t - (-10.0) <= 1.0 + 0.15
+
+
+def test_a_stalled_process_waking_before_its_odometry_is_not_a_lost_odometry():
+    """The process stood still 1.4 s (a loaded machine; 0.35 s of wall time at real-time factor
+    4) and its timer woke before its odometry thread: the gap is not odometry's silence."""
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0)
+    s.step(10.0)
+    s.step(10.1)
+    out = s.step(11.5)                         # odometry last at 10.0: 1.5 s old
+    assert out.result is None and s.late_steps == 1
+    s.on_odometry(11.5, APPROACH)
+    assert s.step(11.6).result is None and s.late_steps == 1
+
+
+def test_odometry_that_stopped_is_lost_even_when_every_step_is_late():
+    """Steps every 0.5 s (5 periods) while odometry is dead: each counts 3 periods of silence."""
+    s = fed()
+    s.start(DockingCommand.DOCK, 10.0)
+    t = 10.0
+    while True:
+        out = s.step(t)
+        if out.result is not None:
+            break
+        t += 0.5
+    assert out.result == DockingResult.ODOMETRY_LOST and out.command == (0.0, 0.0)
+    assert t - 10.0 <= 1.0 / (LATE_STEP_PERIODS * 0.1) * 0.5 + 0.5 and s.late_steps >= 3
 
 
 def test_the_station_memory_is_the_last_contact_carried_by_odometry():

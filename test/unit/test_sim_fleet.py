@@ -2,7 +2,6 @@
 counted once per contact, lidars that see the other robots, each robot's own station."""
 import math
 import os
-import time
 
 import numpy as np
 import pytest

@@ -1,7 +1,6 @@
 """The simulated RPLidar A1 (leela_docking.sim.lidar): ray casting, the world, the scan model."""
 import math
 import os
-import time
 
 import numpy as np
 import pytest

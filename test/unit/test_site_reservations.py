@@ -336,7 +336,7 @@ def test_concurrent_reserve_and_release_keep_one_holder_per_station():
                 except ReservationError as err:
                     if err.code not in (ReservationCode.NO_FREE_STATION, ReservationCode.STATION_TAKEN):
                         problems.append(str(err))       # NOT_HOLDER here: a lost lease
-                except Exception as err:                    # noqa: BLE001 - a thread must report it
+                except Exception as err:                    # a thread must report it
                     problems.append(repr(err))
 
     interval = sys.getswitchinterval()

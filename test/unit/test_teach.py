@@ -37,7 +37,6 @@ def robot_in_front(distance=0.8, lateral=0.0, turned=0.0) -> Pose2D:
 
 def frame(map_T_base: Pose2D, stamp=0.0, rng=None, position_sigma=0.0, angle_sigma=0.0, layout=LAYOUT,
           truth=TRUTH, skip=()) -> TeachFrame:
-    model = Station("x", truth, layout, 7, 0.05, 0.8, 0.45)
     detections = []
     for m in layout:
         if m.id in skip:

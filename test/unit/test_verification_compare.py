@@ -1,7 +1,6 @@
 """bench/verify --compare: the records' check (every line, named), the robot's records as the
 test loop builds them, the comparison's figures, summary.md, the plots and the RESULT lines."""
 import json
-import math
 import os
 
 import pytest

@@ -101,7 +101,8 @@ def run_rendered(args) -> int:
             th = r.thresholds
             log(f"range h={1e3 * h:.0f} mm: centre marker {report.fmt_threshold(th['single_detected@90:near'])}"
                 f"..{report.fmt_threshold(th['single_detected@90:far'])} cm (>=90 %), d_max(50 %) "
-                f"{report.fmt_threshold(th['single_detected@50:far'])} cm; >=2 markers {report.fmt_threshold(th['two_detected@90:near'])}"
+                f"{report.fmt_threshold(th['single_detected@50:far'])} cm; >=2 markers "
+                f"{report.fmt_threshold(th['two_detected@90:near'])}"
                 f"..{report.fmt_threshold(th['two_detected@90:far'])} cm; fusion pose d_max "
                 f"{report.fmt_threshold(th['fusion_posed@90:far'])} cm; {len(r.probes)} probes x {r.frames} frames, "
                 f"{time.time() - t0:.0f} s")

@@ -114,9 +114,9 @@ def failed(lines: Iterable[CheckLine]) -> List[CheckLine]:
 def report(lines: Iterable[CheckLine]) -> str:
     lines = list(lines)
     bad = failed(lines)
-    summary = f"check_camera: {len(bad)} failed: {', '.join(l.name for l in bad)}" if bad else \
+    summary = f"check_camera: {len(bad)} failed: {', '.join(line.name for line in bad)}" if bad else \
         "check_camera: all checks passed"
-    return "\n".join([l.text() for l in lines] + [summary])
+    return "\n".join([line.text() for line in lines] + [summary])
 
 
 # -- intrinsics --------------------------------------------------------------------------------

@@ -393,7 +393,6 @@ class MarkerDetector:
             self._image_size = (width, height)
             self._roi = None
         rejected: Dict[str, int] = {}
-        p = self.params
         self._camera = camera
 
         found = None

@@ -16,7 +16,8 @@ in the camera optical frame (x right, y down, z ahead). Both detectors use the s
 
 What differs is the picture the frame is attached to: OpenCV's DICT_APRILTAG_* bit patterns are
 the official AprilTag images turned by 180 deg (changed for OpenCV 5; the 4.11 and 5.1 wheels
-pinned here still draw them turned), and leela_docking.marker_sheet prints OpenCV's. A detector that knows the other picture reports the
+pinned here still draw them turned), and leela_docking.marker_sheet prints OpenCV's. A detector that
+knows the other picture reports the
 marker frame turned by 180 deg about its normal (z); ``detector_T_marker`` undoes that.
 """
 from __future__ import annotations

@@ -37,7 +37,6 @@ at the start and again whenever it takes a scan.
 """
 from __future__ import annotations
 
-import math
 from typing import Dict, Iterable, List, Mapping, NamedTuple, Optional, Tuple
 
 import numpy as np

@@ -44,6 +44,7 @@ from .camera_model import CameraParams, observe_markers
 from .lidar import LaserMount, circle_segments
 from .navigation_standin import GoalDriver, NavigationParams, make_planner
 from .occlusion import Occluders, Prism, person_prisms
+from .schedule import Periodic
 from .simulator import Simulator
 from .world import connector_alignment
 
@@ -164,22 +165,6 @@ def pose3d(pose: Pose2D) -> Transform3D:
     return station_pose_3d(pose.x, pose.y, pose.yaw)
 
 
-class _Periodic:
-    """A sensor's sampling schedule: first sample at ``phase``, then every 1/rate s."""
-
-    def __init__(self, rate: float, phase: float):
-        self.period = 1.0 / rate if rate > 0 else math.inf
-        self.next = phase if rate > 0 else math.inf
-
-    def due(self, now: float) -> bool:
-        if now + 1e-9 < self.next:
-            return False
-        self.next += self.period
-        if self.next <= now:                 # more than a period behind: skip, never burst
-            self.next = now + self.period
-        return True
-
-
 class LockstepWorld:
     """One robot, its sensors and its docking software, stepped on one simulated clock.
 
@@ -222,14 +207,14 @@ class LockstepWorld:
         self.watchdog = CommandWatchdog(watchdog)
         t = timing
         phase = lambda rate: float(rng.uniform(0.0, 1.0 / rate)) if rate > 0 else 0.0  # noqa: E731
-        self.odom_clock = _Periodic(t.odom_rate, phase(t.odom_rate))
-        self.camera_clock = _Periodic(t.camera_rate, phase(t.camera_rate))
-        self.scan_clock = _Periodic(t.scan_rate, phase(t.scan_rate))
-        self.endstop_clock = _Periodic(t.endstop_rate, phase(t.endstop_rate))
-        self.battery_clock = _Periodic(t.battery_rate, phase(t.battery_rate))
-        self.control_clock = _Periodic(t.control_rate, phase(t.control_rate))
-        self.watchdog_clock = _Periodic(t.watchdog_rate, phase(t.watchdog_rate))
-        self.nav_clock = _Periodic(t.navigation_rate, phase(t.navigation_rate))
+        self.odom_clock = Periodic(t.odom_rate, phase(t.odom_rate))
+        self.camera_clock = Periodic(t.camera_rate, phase(t.camera_rate))
+        self.scan_clock = Periodic(t.scan_rate, phase(t.scan_rate))
+        self.endstop_clock = Periodic(t.endstop_rate, phase(t.endstop_rate))
+        self.battery_clock = Periodic(t.battery_rate, phase(t.battery_rate))
+        self.control_clock = Periodic(t.control_rate, phase(t.control_rate))
+        self.watchdog_clock = Periodic(t.watchdog_rate, phase(t.watchdog_rate))
+        self.nav_clock = Periodic(t.navigation_rate, phase(t.navigation_rate))
         self.blackout = _Episodes(faults.blackout_rate, faults.blackout_duration, rng)
         self.endstop_pulse = _Episodes(faults.endstop_pulse_rate, faults.endstop_pulse_duration, rng)
         self.lidar_silence = _Episodes(faults.lidar_silence_rate, faults.lidar_silence_duration, rng)

@@ -37,7 +37,7 @@ class SimulatorNodeParams:
     # rooms_file, room: the room the robot and the stations are in (default: this package's
     #   config/rooms.yaml, its first room), checked against the stations at start.
     sim_step: float = 0.02           # sim s, physics step
-    real_time_factor: float = 4.0    # 1, sim seconds per wall second
+    real_time_factor: float = 4.0    # 1, sim seconds per wall second (at most: a busy machine slows it)
     odom_rate: float = 50.0          # Hz (sim), /odom, /base_pose_ground_truth and tf
     endstop_rate: float = 20.0       # Hz (sim), /dock_endstop
     seed: int = 0                    # 1, random seed of the motor noise

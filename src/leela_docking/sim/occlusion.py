@@ -13,7 +13,8 @@ out for it).
 ``PrismSet`` packs prisms into arrays once; ``blocked`` tests every (point, prism) pair in one
 pass (Cyrus-Beck clipping of the segment against the half-spaces of the prism's sides, top and
 bottom), after a plain-float test of the prisms' bounding boxes (``may_block``) that settles
-the common case, no body near the line of sight, in a few microseconds. ``Occluders`` holds named groups of prisms that change at run time (the other robots,
+the common case, no body near the line of sight, in a few microseconds. ``Occluders`` holds named
+groups of prisms that change at run time (the other robots,
 a person crossing) and counts its changes (``version``), so packed sets are rebuilt only then.
 ``paint_order`` sorts bodies far to near as seen from a point (for the renderer's painter's
 algorithm). Pure numpy, no rospy.

@@ -16,7 +16,8 @@ so map_T_odom = map_T_base * odom_T_base^-1 is the identity until slip accumulat
 stands in for a perfect amcl, which keeps map->base_link equal to the ground truth.
 
 The lidar (``scan``) is cast from the ground truth into the room (``room``, default the first of
-config/rooms.yaml), the stations' bodies and the obstacles (``lidar.py``); its noise has a random stream of its own, so adding scans does not
+config/rooms.yaml), the stations' bodies and the obstacles (``lidar.py``); its noise has a random
+stream of its own, so adding scans does not
 change the motor noise of a seed.
 
 The battery (``battery.py``) charges while the endstop is closed and the station's charger is

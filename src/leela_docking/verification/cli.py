@@ -106,7 +106,7 @@ def evaluate(suite_name: str, args, executor, out: str) -> Dict[str, Any]:
     summary = report.summarize(records)
     try:
         plots = report.write_plots(records, out, suite["name"])
-    except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
+    except Exception as error:  # a plotting problem is said, not fatal
         print(f"verify: could not plot {suite['name']}: {error}", file=sys.stderr)
         plots = []
     result = {"name": suite["name"], "records": records, "summary": summary, "plots": plots}
@@ -259,7 +259,7 @@ def run_sweep(args, argv: Optional[Sequence[str]]) -> int:
     try:
         report.plot_sweep([float(v) for v, _, _ in rows], [s for _, _, s in rows], plot,
                           f"{name}: --sweep {plan.param} ({runs} runs per value)", plan.param)
-    except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
+    except Exception as error:  # a plotting problem is said, not fatal
         print(f"verify: could not plot the sweep: {error}", file=sys.stderr)
         plot = ""
     meta = {"command": "bash bench/verify " + " ".join(argv if argv is not None else sys.argv[1:]),

@@ -247,7 +247,7 @@ def main(args, argv: Sequence[str]) -> int:
     c = comparison(compared, simulated["records"])
     try:
         plots = write_plots(compared, simulated["records"], side, out, suite["name"])
-    except Exception as error:  # noqa: BLE001 - a plotting problem is said, not fatal
+    except Exception as error:  # a plotting problem is said, not fatal
         print(f"verify: could not plot the comparison: {error}", file=sys.stderr)
         plots = []
     meta = {"command": "bash bench/verify " + " ".join(argv), "compared": os.path.abspath(args.compare),

@@ -21,7 +21,6 @@ Exit 0 after a correct run (a refusal is a result, printed), 2 on bad arguments.
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import math
 import os
 import sys

@@ -6,7 +6,8 @@ config/docking.yaml with its docking overrides (``docking_params``), its station
 camera, its time limits and ``attempts``; leela_docking_testing runs the same protocol (``mode``
 dock: one docking goal where the robot stands; dock_retry: that goal, then while it fails
 leela_dock's attempts, move_base to the approach point and a docking goal; cycle: far point,
-approach point, dock, charge, undock) and appends its verifier record to ``results_jsonl``. Each run gets a roslaunch of its own (its own master on a free port),
+approach point, dock, charge, undock) and appends its verifier record to ``results_jsonl``. Each run
+gets a roslaunch of its own (its own master on a free port),
 so every node starts from the run's seed. The ROS graph adds transport and timing to the same
 world classes and docking session; ``agreement`` says whether the two kinds of run tell the same
 story.

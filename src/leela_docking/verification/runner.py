@@ -18,6 +18,7 @@ the report's runs.jsonl).
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import gc
 import math
 import os
@@ -93,7 +94,7 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     core = dict(files["docking"])
     core.update(config.get("docking", {}))
     core["station"] = station.name
-    node_params, session_params, machine_params = read_core_params(core, "docking/")
+    _, session_params, machine_params = read_core_params(core, "docking/")
     noise = config.get("noise", {})
     rng = seeds(int(config["seed"]), ("motor", "lidar", "camera", "mount", "world", "navigation",
                                       "localisation"))
@@ -107,7 +108,7 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     navigation = _model("fake_move_base", "navigation", noise.get("navigation", {}))
     timing = _dataclass(SensorTiming, dict(config.get("timing", {}),
                                            control_rate=config.get("timing", {}).get(
-                                               "control_rate", node_params.control_rate),
+                                               "control_rate", session_params.control_rate),
                                            physics_step=config.get("timing", {}).get(
                                                "physics_step", files["simulation"]["leela_simulator"]["sim_step"])),
                         "timing/")
@@ -123,6 +124,7 @@ def build_world(config: Mapping[str, Any], session_log=None) -> Tuple[LockstepWo
     # One stream per component, from the run's seed (the Simulator's own seeding is replaced).
     simulator.drive.rng = rng["motor"]
     simulator.lidar.rng = rng["lidar"]
+    session_params = dataclasses.replace(session_params, control_rate=timing.control_rate)
     session = DockingSession(machine_params, session_params, station, stations)
     if session_log is not None:
         session = SessionRecorder(session, session_log)
@@ -246,7 +248,7 @@ def _run_one(config: Mapping[str, Any], wall_limit: float, session_log) -> Dict[
                 os._exit(3)
             raise RuntimeError("harness_fault: crash (in-process: raised instead)")
         _run(world, station, machine, config, record)
-    except Exception as error:  # noqa: BLE001 - a broken run is a record, never a stop
+    except Exception as error:  # a broken run is a record, never a stop
         record["success"] = False
         record["failure"] = "harness_timeout" if isinstance(error, HarnessTimeout) else "harness_error"
         record["message"] = f"{type(error).__name__}: {error}"
@@ -348,13 +350,13 @@ def run_many(configs: Iterable[Mapping[str, Any]], executor: Optional[concurrent
             yield future.result()
         except concurrent.futures.process.BrokenProcessPool:
             orphans.append(futures[future])
-        except Exception as error:  # noqa: BLE001 - a dead worker loses only its run
+        except Exception as error:  # a dead worker loses only its run
             yield _worker_failed(futures[future], error)
     for config in sorted(orphans, key=lambda c: c.get("index", 0)):
         with local_executor(1) as alone:
             try:
                 yield alone.submit(run_one, config, wall_limit).result()
-            except Exception as error:  # noqa: BLE001
+            except Exception as error:
                 yield _worker_failed(config, error)
 
 

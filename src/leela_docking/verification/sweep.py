@@ -10,7 +10,8 @@
 ``faults`` (sim.lockstep.FaultParams), its ``timing`` (SensorTiming) and ``docking`` (the core's
 parameters of config/docking.yaml: CoreNodeParams, SessionParams and DockingParams, those a
 suite's ``docking`` section and ``--guidance`` override) or ``lidar`` (LidarSafetyParams, of
-config/lidar_safety.yaml). ``FIELD`` is any numeric field of the section's dataclasses, read from the classes when the sweep is parsed (a field added to a class
+config/lidar_safety.yaml). ``FIELD`` is any numeric field of the section's dataclasses, read from
+the classes when the sweep is parsed (a field added to a class
 can be swept as it lands). Text and true/false fields cannot be swept.
 
 The runs of every value are the same runs (the suite's run ids, seeds and starts), each with the
@@ -195,7 +196,7 @@ def configurations(sweep: Sweep, suite: Mapping[str, Any], runs: int, stations, 
             configs = [dict(apply(c, sweep.section, sweep.field, value), sweep={"param": sweep.param, "value": value})
                        for c in base]
             runner.build_world(configs[0])
-        except Exception as error:  # noqa: BLE001 - SuiteError, ConfigError; anything else: named
+        except Exception as error:  # SuiteError, ConfigError; anything else: named
             message = str(error) if isinstance(error, ValueError) else f"{type(error).__name__}: {error}"
             if not message.startswith(where):
                 message = f"{where}: {message}"
