@@ -42,7 +42,7 @@ from leela_docking.camera.detector import DetectorParams, MarkerDetector
 from leela_docking.camera.model import CameraModel
 from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.render.renderer import CameraRenderer
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 RATE = 14.0

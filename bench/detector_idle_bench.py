@@ -73,7 +73,7 @@ def render_frames():
     from leela_docking.camera.model import CameraModel
     from leela_docking.sim.render.params import RenderParams
     from leela_docking.sim.render.renderer import CameraRenderer
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     from detector_bench import drive_in, interpolate   # bench/detector's drive-in, beside this script
 
     cv2.setNumThreads(1)

@@ -49,14 +49,14 @@ import numpy as np
 
 import cv2
 from leela_docking.analysis import scene
-from leela_docking.geometry import Transform3D
+from leela_docking.core.geometry import Transform3D
 from leela_docking.camera.detector import set_threads
 from leela_docking.camera.model import CameraModel
 from leela_docking.camera.pnp import rotation_angle
 from leela_docking.sim.camera_model import map_T_marker, map_T_station3d
 from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.rendered_camera import RenderedCamera
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 RATE = 14.0                 # Hz, camera_renderer's rate

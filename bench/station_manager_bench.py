@@ -683,7 +683,7 @@ def main(argv=None) -> int:
     if not (args.hold >= 0.0 and args.lease_timeout > 0.0):
         ap.error("--hold must be >= 0 and --lease-timeout > 0")
 
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     stations = [s.name for s in StationDatabase.from_yaml_file(STATIONS_FILE)]
     robots = [f"r{i}" for i in range(1, max(8, args.clients) + 1)]
     out = os.path.abspath(args.out or os.path.join(REPO, ".ws", "bench",

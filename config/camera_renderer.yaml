@@ -4,8 +4,8 @@
 # at start-up; a wrong or misspelt one stops the node with its name. "sim s" is simulated time.
 # Grey levels are of the 8-bit output image; reflectances are linear (0 black .. 1 white).
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 camera_renderer:
   # stations_file: set by the launch file (default: this package's config/stations.yaml)

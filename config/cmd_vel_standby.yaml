@@ -8,8 +8,8 @@
 # at start-up: a misspelt or out-of-range one stops the node with its name. (diagnostic_period,
 # s, is diagnostic_updater's own private parameter and is accepted too.)
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 # cmd_vel alone is no sign of life: while the watchdog forwards a slow sender (10 Hz of ROS
 # time at a quarter of real time) it publishes only every 0.4 s of wall time. Its heartbeat

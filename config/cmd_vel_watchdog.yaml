@@ -13,8 +13,8 @@
 # two messages in a row are missing. A teleop node must publish continuously (e.g.
 # teleop_twist_keyboard _repeat_rate:=10, teleop_twist_joy's autorepeat), not only on key events.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 timeout: 0.3                   # s, a command older than this is stale: zero is commanded
 # The backstop for a ROS time that stops (/use_sim_time true and no /clock, a stalled

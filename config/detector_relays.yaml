@@ -5,8 +5,8 @@
 # config/stations.yaml). Every parameter is checked at start-up; a wrong or misspelt one stops the
 # node with its name.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 apriltag_relay:
   # stations_file: set by the launch file (default: this package's config/stations.yaml)
@@ -16,7 +16,7 @@ apriltag_relay:
   output_topic: ar_pose_marker   # leela_docking/ArMarkers, what leela_docking_core reads
   camera_frame: ""               # frame_id of the output; "" = the detection's own (the
                                  #   image's; else put under the robot's tf_prefix)
-  # The marker sheet (leela_docking.marker_sheet) prints OpenCV's images, which are the official
+  # The marker sheet (leela_docking.tools.marker_sheet) prints OpenCV's images, which are the official
   # AprilTag images turned by 180 deg: apriltag_ros then reports every tag turned by 180 deg
   # about its normal, undone here. True for tags printed from the AprilTag library's images.
   official_apriltag_images: false # markers printed from the AprilTag library's images

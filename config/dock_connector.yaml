@@ -4,8 +4,8 @@
 # The protocol itself (thesis 7.3.1) is fixed: request [0x05, 2, Cmd, CS], response
 # [0x05, 6, DockStatus, Uhigh, Ulow, Ihigh, Ilow, CS], CS = (~sum of the other bytes) & 0xFF.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 port: /dev/usbDock             # serial device: the udev symlink of the CP2102 BR_DOCK_01
                                #   (thesis 7.5)

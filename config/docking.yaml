@@ -1,8 +1,8 @@
 # Parameters of leela_docking_core (private namespace). Units: m, s, rad, m/s, rad/s.
 # Every name is checked at start-up: a misspelt or out-of-range one stops the node with its name.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 station: room301               # which station of config/stations.yaml to dock to
 base_frame: base_link
@@ -18,7 +18,7 @@ clock_stall_timeout: 1.0       # s of wall time without ROS time advancing mid-g
                                #   TIME_STOPPED (use_sim_time true with no /clock, a hung simulator)
 diagnostic_period: 1.0         # s between diagnostics (state, input ages, drops, mux owner)
 session_log: ""                # file for every docking-session input and output, as JSON lines,
-                               #   to replay them into the pure core (leela_docking.session_log);
+                               #   to replay them into the pure core (leela_docking.core.session_log);
                                #   "" = off
 # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
 # UNDOCK that leaves it, the core renews the robot's reservation (docs/several_robots.md).

@@ -3,7 +3,7 @@
      robot_state_publisher alone publishes every frame as static tf (no joint_state_publisher).
      base_link: centre of the body's footprint rectangle at floor height (REP-103: x forward,
      z up); the simulator's ground truth and odometry are of this frame. The robot's sizes live
-     here only: leela_docking.robot_model reads the footprint (base_link's box), the connector,
+     here only: leela_docking.core.robot_model reads the footprint (base_link's box), the connector,
      camera and laser mounts from this file or /robot_description. -->
 <robot name="leela">
   <material name="grey"><color rgba="0.5 0.5 0.5 1.0"/></material>
@@ -56,7 +56,7 @@
 
   <!-- Contact plates at the front of the body, low. connector_joint's x (0.18 m) is the one home
        of the plates' offset ahead of base_link: the docking core's mating point, the simulator's
-       contact and the test loop read it here (leela_docking.robot_model). -->
+       contact and the test loop read it here (leela_docking.core.robot_model). -->
   <link name="connector_link">
     <visual>
       <geometry><box size="0.005 0.12 0.03"/></geometry>

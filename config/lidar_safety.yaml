@@ -28,8 +28,8 @@
 # v^2 / 2 / 0.4 m/s^2 (max_linear_accel) = 1.3 cm: ~4.5 cm beyond the body in the direction of
 # travel.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 aD: 0.35                       # m, dock zone front (ahead of the lidar): the robot drives forward
                                #    while approaching and mating; 17 cm ahead of the body's front =

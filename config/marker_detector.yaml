@@ -3,8 +3,8 @@
 # (default: this package's config/stations.yaml) and are not repeated here. Every parameter is
 # checked at start-up; a wrong or misspelt one stops the node with its name.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 # stations_file: set by the launch file (default: this package's config/stations.yaml)
 # Topics are relative: under a robot's namespace (robot:=leela2) they are /leela2/cv_camera/...

@@ -4,8 +4,8 @@
 # one stops the node with its name (exit code 1). The expected rates are the robot's where this
 # package configures its drivers, else the simulator's: set the ones of your drivers here.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 window: 3.0                    # s of wall time listening to the graph: 3 periods of the
                                #   slowest input (dock_connector's 1 Hz) and 2 diagnostics
@@ -26,10 +26,10 @@ ping_timeout: 1.0              # s for a node's XML-RPC answer (a hung node give
 odom_rate: 10.0                # Hz, the docking core's step rate: it
                                #   reads the latest odometry each step (the simulator
                                #   sends 50 Hz; Leela's odometry node is the driver's)
-scan_rate: 10.0                # Hz, the simulated RPLidar A1's; the real one
+scan_rate: 10.0                # Hz, the RPLidar A1's nominal (the simulator's); the real one
                                #   runs at 5.5-10 Hz
-image_rate: 14.0               # Hz, cv_camera's in leela_docking_301.launch
-                               #   and the simulated camera's
+image_rate: 14.0               # Hz, cv_camera's in leela_docking_301.launch (the thesis'
+                               #   webcam) and the simulated camera's
 camera_info_rate: 14.0         # Hz, cv_camera sends one with each image
 detections_rate: 14.0          # Hz, one ArMarkers per camera frame
 endstop_rate: 1.0              # Hz, dock_connector's slow polling

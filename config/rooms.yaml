@@ -1,11 +1,11 @@
 # The simulated rooms (SPEC 6), in the map frame. Units: metres, radians. One description for
 # every reader: the simulator's lidar (leela_simulator: its walls), the simulated camera
 # (camera_renderer: it paints them), the test loop (leela_docking_testing: its far points),
-# config/map/room301.pgm (`python3 -m leela_docking.room --write-map` draws it from this file and
-# config/stations.yaml) and the verifier (leela_docking.room.load_room). The nodes take the room
+# config/map/room301.pgm (`python3 -m leela_docking.core.room --write-map` draws it from this file and
+# config/stations.yaml) and the verifier (leela_docking.core.room.load_room). The nodes take the room
 # named by their ~room parameter ("" = the first) from ~rooms_file ("" = this file).
 #
-# At start the room is checked against config/stations.yaml (leela_docking.room.check_room):
+# At start the room is checked against config/stations.yaml (leela_docking.core.room.check_room):
 # every station's body inside the walls, a station with a wall_gap backed by one of these walls
 # exactly there, a free-standing one clear of every wall, every far point inside the room.
 rooms:

@@ -3,8 +3,8 @@
 # parameter is checked at start-up; a wrong or misspelt one stops the node with its name.
 # Units are given on each line; "sim s" is simulated time (the /clock the simulator publishes).
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 leela_simulator:
   # stations_file: set by the launch file (default: this package's config/stations.yaml)

@@ -3,8 +3,8 @@
 # stations_file: set by the launch file (default: this package's config/stations.yaml); two
 #   stations whose bodies overlap or share a marker id are refused there.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 robots: [leela]                # the site's robots: their names
                                #   (namespaces, e.g. [leela1, leela2]); a single robot in

@@ -4,8 +4,8 @@
 # args, not here. Every name is checked at start-up: a misspelt or out-of-range one stops the node
 # with its name (exit code 1).
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 window: 3.0                    # s (ROS time) of camera frames collected: 42 frames at
                                #   the camera's 14 Hz, enough to average the noise

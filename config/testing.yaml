@@ -1,7 +1,7 @@
 # Parameters of leela_docking_testing (private namespace). Units: m, rad, s, V, A.
 #
-# Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-# change a default there, not here (leela_docking/config_files.py names the classes).
+# Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+# change a default there, not here (leela_docking/params/config_files.py names the classes).
 
 cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
 mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one

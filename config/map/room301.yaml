@@ -1,5 +1,5 @@
 # Map of room301 for map_server (thesis 5.1.3: yaml + pgm), drawn by
-# `python3 -m leela_docking.room --write-map` from the simulated room (config/rooms.yaml:
+# `python3 -m leela_docking.core.room --write-map` from the simulated room (config/rooms.yaml:
 # walls x -0.34..3.66, y -2.5..1.5 m) and the stations' bodies
 # (config/stations.yaml); on the real robot replace it with a map made in the room (gmapping).
 image: room301.pgm

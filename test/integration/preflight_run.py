@@ -1,5 +1,5 @@
 """Running nodes/preflight from a rostest node: a subprocess with a short window, its exit code
-and its table parsed by check name (leela_docking.preflight.parse_table)."""
+and its table parsed by check name (leela_docking.tools.preflight.parse_table)."""
 import itertools
 import subprocess
 from typing import Dict, NamedTuple
@@ -7,7 +7,7 @@ from typing import Dict, NamedTuple
 import roslib.packages
 import rosgraph
 
-from leela_docking.preflight import FAIL, CheckResult, parse_table
+from leela_docking.tools.preflight import FAIL, CheckResult, parse_table
 
 WINDOW = 1.5      # s of wall time: the simulated and the test's inputs are all >= 5 Hz
 _runs = itertools.count()

@@ -37,13 +37,13 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool, Int32, String, UInt8
 from std_srvs.srv import SetBool
 
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
-from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.geometry import Pose2D, wrap_angle
 from leela_docking.msg import ArMarkers, leela_dockingAction, leela_dockingActionFeedback, leela_dockingGoal
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
-from leela_docking.sim.world import ConnectorAlignment, connector_alignment
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import ConnectorAlignment, connector_alignment
+from leela_docking.core.station import StationDatabase
 
 NAV_INPUT = "cmd_vel_nav"
 STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}

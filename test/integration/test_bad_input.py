@@ -21,7 +21,7 @@ import rostest
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String, UInt8
 
-from leela_docking.errors import DockingResult
+from leela_docking.core.errors import DockingResult
 from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
 
 

@@ -12,7 +12,7 @@ import yaml
 from sensor_msgs.msg import CameraInfo, Image
 
 from leela_docking.ros.params import default_stations_file
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 WAIT = 30.0  # wall s
 

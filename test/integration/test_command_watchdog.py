@@ -25,8 +25,8 @@ from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Twist
 
 from scenario import NAV_INPUT, Recorder, Scenario, node_pid, run_scenarios
-from leela_docking.errors import DockingResult
-from leela_docking.geometry import wrap_angle
+from leela_docking.core.errors import DockingResult
+from leela_docking.core.geometry import wrap_angle
 
 STOP_DEADLINE = 0.5      # sim s, last command -> zero on /cmd_vel
 TELEOP_RATE = 10.0       # Hz (sim), the teleop-like client

@@ -16,7 +16,7 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float32, Int32
 
 from wall_wait import wait_until
-from leela_docking.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.sim.emulator_control import emulator_request, wait_for_emulator
 
 WAIT = 15.0                        # s, upper bound for anything to happen
 AMP_LSB = 5.0 / 1024 / 0.185       # A per count with the default scaling

@@ -33,8 +33,8 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool
 
 from scenario import Scenario, _twist, node_pid, run_scenarios
-from leela_docking.emulator_control import emulator_request, wait_for_emulator
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.sim.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.ros.conversions import pose2d_from_pose
 
 DOCK_TIMEOUT = 150.0       # sim s: search + docking_timeout 90 s + mating, with a margin
@@ -130,7 +130,7 @@ class TimedRecorder:
 
 
 class Truth(NamedTuple):
-    pose: object          # leela_docking.geometry.Pose2D, map
+    pose: object          # leela_docking.core.geometry.Pose2D, map
     v: float              # m/s, the motors' linear speed
     w: float              # rad/s
 

@@ -22,7 +22,7 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool, Float32, Int32
 
 from wall_wait import wait_until
-from leela_docking.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.sim.emulator_control import emulator_request, wait_for_emulator
 
 WAIT = 15.0        # s, upper bound for anything to happen (never a timing assertion)
 VOLT_LSB = 5.0 / 1024 * 4.0       # V per count with the default scaling

@@ -11,7 +11,7 @@ from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
 
 from scenario import Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.msg import ArMarkers
 from leela_docking.ros.conversions import transform3d_from_pose
 

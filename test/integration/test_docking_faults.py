@@ -10,7 +10,7 @@ from actionlib_msgs.msg import GoalStatus
 from std_msgs.msg import Bool
 
 from scenario import Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.msg import ArMarkers
 
 DOCK_TIMEOUT = 150.0   # sim s

@@ -10,7 +10,7 @@ import tf2_ros
 from actionlib_msgs.msg import GoalStatus
 
 from scenario import Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 
 ROBOT = "leela2"
 ROBOT_NODES = ("leela_simulator", "robot_state_publisher", "camera_renderer", "marker_detector",

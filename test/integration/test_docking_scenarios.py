@@ -10,7 +10,7 @@ import rospy
 from actionlib_msgs.msg import GoalStatus
 
 from scenario import Scenario, run_scenarios, yaw_travel
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 
 DOCK_TIMEOUT = 150.0     # sim s: search + docking_timeout 90 s + mating, with a margin
 DOCKING_INPUT = "/cmd_vel_docking"

@@ -13,11 +13,11 @@ from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
 
 from scenario import Recorder, Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult
-from leela_docking.geometry import Pose2D
+from leela_docking.core.errors import DockingCommand, DockingResult
+from leela_docking.core.geometry import Pose2D
 from leela_docking.msg import DockingStationObserved
 from leela_docking.ros.params import default_stations_file
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 DOCK_TIMEOUT = 150.0       # sim s
 LATERAL_LIMIT = 0.010      # m at contact, as the other ROS-graph docks

@@ -9,8 +9,8 @@ import sys
 from actionlib_msgs.msg import GoalStatus
 
 from scenario import Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
-from leela_docking.geometry import Pose2D
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.geometry import Pose2D
 
 DOCK_TIMEOUT = 200.0      # sim s: blind legs, a re-acquire turn and up to two retries, with a margin
 LATERAL_LIMIT = 0.010     # m at contact (p99 <= 10 mm over the wide suite)

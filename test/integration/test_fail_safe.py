@@ -18,7 +18,7 @@ from std_msgs.msg import Bool
 
 from scenario import Recorder, Scenario, node_pid, run_scenarios
 from test_docking_faults import Relay
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.msg import ArMarker, ArMarkers, leela_dockingAction, leela_dockingGoal
 
 DOCK_TIMEOUT = 150.0   # sim s

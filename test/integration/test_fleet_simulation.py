@@ -10,7 +10,7 @@ import rospy
 import rostest
 from std_msgs.msg import Bool, Int32, UInt32
 
-from leela_docking.errors import DockingState
+from leela_docking.core.errors import DockingState
 from leela_docking.msg import StationReservations
 
 LEASE_TIMEOUT_PARAM = "/station_manager/lease_timeout"                # s (sim)

@@ -14,7 +14,7 @@ from actionlib_msgs.msg import GoalStatus
 from move_base_msgs.msg import MoveBaseActionResult
 
 from scenario import Recorder, Scenario, run_scenarios
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.msg import leela_dockingActionResult
 
 

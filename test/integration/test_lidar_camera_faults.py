@@ -11,7 +11,7 @@ import rospy
 from actionlib_msgs.msg import GoalStatus
 
 from scenario import Scenario, node_pid, run_scenarios
-from leela_docking.errors import DockingResult
+from leela_docking.core.errors import DockingResult
 
 DOCK_TIMEOUT = 150.0   # sim s
 SHORT_TIMEOUT = 5.0    # sim s, obstacle_timeout in lidar_camera_faults.test

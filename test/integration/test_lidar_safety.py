@@ -34,10 +34,10 @@ from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt8
 
-from leela_docking.geometry import Pose2D, quaternion_from_yaw, wrap_angle
-from leela_docking.robot_model import load_robot_geometry
+from leela_docking.core.geometry import Pose2D, quaternion_from_yaw, wrap_angle
+from leela_docking.core.robot_model import load_robot_geometry
 from leela_docking.ros.params import default_stations_file
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 INF = float("inf")
 NAN = float("nan")

@@ -33,10 +33,10 @@ import test_camera as synth  # the tiny renderer of the unit tests
 
 from preflight_run import PreflightAssertions, publishers_of, run_preflight
 from wall_wait import wait_until
-from leela_docking.emulator_control import emulator_request, wait_for_emulator
-from leela_docking.geometry import quaternion_from_yaw
-from leela_docking.preflight import (FAIL, FIX_CAMERA_SIZE, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START,
-                                     FIX_TF_MAP, PASS, SKIP, WARN)
+from leela_docking.sim.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.core.geometry import quaternion_from_yaw
+from leela_docking.tools.preflight import (FAIL, FIX_CAMERA_SIZE, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START,
+                                           FIX_TF_MAP, PASS, SKIP, WARN)
 
 WAIT = 30.0
 FRAME = "camera_optical_frame"

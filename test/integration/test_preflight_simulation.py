@@ -30,12 +30,12 @@ from visualization_msgs.msg import Marker
 
 from preflight_run import PreflightAssertions, publishers_of, run_preflight
 from wall_wait import wait_until
-from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.preflight import FAIL, PASS, SKIP, WARN
+from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.tools.preflight import FAIL, PASS, SKIP, WARN
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
-from leela_docking.safety import DOCK_ZONE
-from leela_docking.station import StationDatabase
+from leela_docking.safety.zones import DOCK_ZONE
+from leela_docking.core.station import StationDatabase
 
 WAIT = 30.0           # s (wall): a limit for what never comes
 STEADY_ODOM = 10      # odometry messages after a teleport before a check (the simulator's pause)

@@ -23,8 +23,8 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String, UInt8
 
 from wall_wait import wait_until
-from leela_docking.emulator_control import emulator_request, wait_for_emulator
-from leela_docking.errors import DockingResult
+from leela_docking.sim.emulator_control import emulator_request, wait_for_emulator
+from leela_docking.core.errors import DockingResult
 from leela_docking.msg import leela_dockingAction, leela_dockingGoal
 
 WAIT = 30.0

@@ -8,11 +8,11 @@ import rospy
 from actionlib_msgs.msg import GoalStatus
 
 from scenario import Scenario, run_scenarios
-from leela_docking.errors import DockingCommand, DockingResult
+from leela_docking.core.errors import DockingCommand, DockingResult
 from leela_docking.ros.params import default_stations_file
-from leela_docking.session import DockingSession, read_core_params
-from leela_docking.session_log import read_log, replay
-from leela_docking.station import StationDatabase
+from leela_docking.core.session import DockingSession, read_core_params
+from leela_docking.core.session_log import read_log, replay
+from leela_docking.core.station import StationDatabase
 
 CORE = "/leela_docking_core"
 

@@ -21,11 +21,11 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool
 
 from wall_wait import wait_until
-from leela_docking.geometry import wrap_angle
-from leela_docking.robot_model import load_robot_geometry
+from leela_docking.core.geometry import wrap_angle
+from leela_docking.core.robot_model import load_robot_geometry
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 WAIT = 60.0            # s (wall), upper bound for anything to happen

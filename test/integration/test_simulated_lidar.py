@@ -26,12 +26,12 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt8
 from visualization_msgs.msg import Marker
 
-from leela_docking.geometry import Pose2D, quaternion_from_yaw, wrap_angle
+from leela_docking.core.geometry import Pose2D, quaternion_from_yaw, wrap_angle
 from leela_docking.msg import ArMarkers
-from leela_docking.robot_model import load_robot_geometry
+from leela_docking.core.robot_model import load_robot_geometry
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 SETTLE = 1.0             # sim s after a change: a few scans (10 Hz) pass through lidarSafety

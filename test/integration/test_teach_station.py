@@ -18,10 +18,10 @@ import yaml
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 from nav_msgs.msg import Odometry
 
-from leela_docking.geometry import Pose2D, wrap_angle
+from leela_docking.core.geometry import Pose2D, wrap_angle
 from leela_docking.msg import ArMarkers
 from leela_docking.ros.conversions import pose2d_from_pose
-from leela_docking.station import Station, StationDatabase
+from leela_docking.core.station import Station, StationDatabase
 from wall_wait import wait_until
 
 POSITION_TOLERANCE = 0.01              # m, taught against the world's truth

@@ -11,10 +11,10 @@ import unittest
 import rospy
 import rostest
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
-from leela_docking.station import StationDatabase
-from leela_docking.verification.records import read_records
+from leela_docking.core.station import StationDatabase
+from leela_docking.cycles.records import read_records
 
 DOCKED = 2                 # docked cycles to check
 MOST = 4                   # cycles to wait for at most

@@ -1,4 +1,4 @@
-"""The constants of action/leela_docking.action equal the enums of leela_docking.errors.
+"""The constants of action/leela_docking.action equal the enums of leela_docking.core.errors.
 
 Pure test (no rospy, no generated messages): the .action file is parsed as text, so it also runs
 under Python 3.8 without ROS.
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from leela_docking.errors import DockingCommand, DockingResult, DockingState
+from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 
 ACTION_FILE = Path(__file__).resolve().parents[2] / "action" / "leela_docking.action"
 

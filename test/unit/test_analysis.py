@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from leela_docking.analysis import recorded, report, scene, stats, thesis
-from leela_docking.geometry import Transform3D
-from leela_docking.station import StationDatabase
+from leela_docking.core.geometry import Transform3D
+from leela_docking.core.station import StationDatabase
 from tolerances import ACOS_ZERO_DEG
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")

@@ -14,7 +14,7 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from leela_docking.geometry import Transform3D  # noqa: E402
+from leela_docking.core.geometry import Transform3D  # noqa: E402
 from leela_docking.camera.corners import refine_corners_edges  # noqa: E402
 from leela_docking.camera.detector import DetectorParams, MarkerDetector, published_markers  # noqa: E402
 from leela_docking.camera.images import ImageError, image_to_gray  # noqa: E402
@@ -22,7 +22,7 @@ from leela_docking.camera.model import (CameraInfoError, CameraModel, rvec_tvec,
                                         transform_from_rvec_tvec)
 from leela_docking.camera.pnp import (PoseCandidates, marker_object_points, resolve_ambiguity,  # noqa: E402
                                       rotation_angle, upright_tilt)
-from leela_docking.station import StationDatabase  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
 from tolerances import ACOS_ZERO_DEG  # noqa: E402  (angles that are an acos at 1: see there)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
@@ -126,7 +126,7 @@ def marker_truth(camera_T_station: Transform3D, marker_id: int) -> Transform3D:
 
 def test_config_file_matches_the_parameter_classes():
     import yaml
-    from leela_docking.config import dataclass_from_params
+    from leela_docking.core.config import dataclass_from_params
     from dataclasses import fields
     from leela_docking.camera.activity import DETECTION_ACTIVITY_CHECKS, DetectionActivityParams
     from leela_docking.camera.detector import (DETECTOR_CHECKS, MARKER_DETECTOR_NODE_CHECKS,

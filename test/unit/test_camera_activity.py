@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from leela_docking.camera.activity import (ABORTED, ACTIVE, DETECT_MODES, DETECTION_ACTIVITY_CHECKS, LOST,
                                            PENDING, PREEMPTED, PREEMPTING, RECALLED, RECALLING, REJECTED,
                                            SUCCEEDED, DetectionActivity, DetectionActivityParams)
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
 
 HOLD, TIMEOUT = 5.0, 2.0
 TERMINAL = (PREEMPTED, SUCCEEDED, ABORTED, REJECTED, RECALLED, LOST, RECALLING)

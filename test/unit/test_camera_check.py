@@ -9,12 +9,12 @@ import pytest
 from leela_docking.camera.check import (FAIL, PASS, SKIP, CameraInfoFields, CheckCameraParams, check_camera,
                                         command_line_params, failed, report)
 from leela_docking.camera.model import CameraModel
-from leela_docking.config import package_file
-from leela_docking.geometry import Transform3D
+from leela_docking.core.config import package_file
+from leela_docking.core.geometry import Transform3D
 from leela_docking.sim.camera_model import map_T_marker
 from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.render.renderer import CameraRenderer
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 DISTANCE = 0.5     # m, lens to the centre marker, square to it
 

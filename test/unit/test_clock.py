@@ -1,7 +1,7 @@
 """RosClockMonitor: ROS time that stops is noticed on the wall clock."""
 import pytest
 
-from leela_docking.clock import RosClockMonitor
+from leela_docking.core.clock import RosClockMonitor
 
 
 def test_advancing_ros_time_is_never_stopped():

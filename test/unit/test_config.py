@@ -1,4 +1,4 @@
-"""The one set of parameter checks (leela_docking.config) and the readers that name a parameter."""
+"""The one set of parameter checks (leela_docking.core.config) and the readers that name a parameter."""
 import math
 import os
 import re
@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import pytest
 
-from leela_docking.config import (all_of, at_least, dataclass_from_params, finite, greater_than,
-                                  in_range, non_negative, one_of, positive, probability,
-                                  read_pose2d, reject_moved)
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D
+from leela_docking.core.config import (all_of, at_least, dataclass_from_params, finite, greater_than,
+                                       in_range, non_negative, one_of, positive, probability, read_pose2d,
+                                       reject_moved)
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D
 
 SRC = os.path.join(os.path.dirname(__file__), "..", "..", "src", "leela_docking")
 

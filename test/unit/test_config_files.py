@@ -5,9 +5,9 @@ from dataclasses import fields
 import pytest
 import yaml
 
-from leela_docking import config_files
-from leela_docking.config_files import PARAM_FILES, config_path, main, stale_files, write_files
-from leela_docking.param_yaml import default_of, defaults_of, field_comments, render_file
+from leela_docking.params import config_files
+from leela_docking.params.config_files import PARAM_FILES, config_path, main, stale_files, write_files
+from leela_docking.params.param_yaml import default_of, defaults_of, field_comments, render_file
 
 SPECS = {spec.name: spec for spec in PARAM_FILES}
 
@@ -19,7 +19,7 @@ def test_each_file_is_what_its_dataclasses_write(name):
         text = f.read()
     assert text == render_file(spec), (
         f"config/{name} differs from its dataclasses: change the default in the dataclass "
-        "(leela_docking/config_files.py names it), then run python3 -m leela_docking.config_files --write")
+        "(leela_docking/params/config_files.py names it), then run python3 -m leela_docking.params.config_files --write")
     assert yaml.safe_load(text) == defaults_of(spec)
 
 

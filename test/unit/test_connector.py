@@ -12,10 +12,10 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from leela_docking import connector as c
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError, DockingState
-from leela_docking.connector import SupplyStatus
+from leela_docking.hardware import connector as c
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError, DockingState
+from leela_docking.hardware.connector import SupplyStatus
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "dock_connector.yaml")
 

@@ -1,4 +1,4 @@
-"""The connector microcontroller the emulator plays (leela_docking.connector_firmware): the
+"""The connector microcontroller the emulator plays (leela_docking.sim.connector_firmware): the
 readings from the battery model or held by a test, the status bits, the injected faults."""
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import random
 
 import pytest
 
-from leela_docking import connector as c
-from leela_docking.connector_firmware import Firmware, unplug_seconds
+from leela_docking.hardware import connector as c
+from leela_docking.sim.connector_firmware import Firmware, unplug_seconds
 from leela_docking.sim.battery import BatteryParams
 
 SCALING = c.AdcScaling()

@@ -5,12 +5,12 @@ import os
 import pytest
 import yaml
 
-from leela_docking.control import Twist2D
-from leela_docking.docking import BACK_OFF_LIMIT, DockingInputs, DockingParams, DockingStateMachine
-from leela_docking.errors import ConfigError, DockingResult, DockingState, InvalidCommandError
-from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.safety import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE
-from leela_docking.station import StationDatabase
+from leela_docking.core.control import Twist2D
+from leela_docking.core.docking import BACK_OFF_LIMIT, DockingInputs, DockingParams, DockingStateMachine
+from leela_docking.core.errors import ConfigError, DockingResult, DockingState, InvalidCommandError
+from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.safety.zones import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE
+from leela_docking.core.station import StationDatabase
 
 STATION = StationDatabase.from_yaml_file(
     os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")).get("room301")
@@ -503,7 +503,7 @@ def test_numeric_guidance_from_yaml():
 
 def test_shipped_docking_yaml_is_complete_and_valid():
     import yaml
-    from leela_docking.session import CoreNodeParams, SessionParams, read_core_params
+    from leela_docking.core.session import CoreNodeParams, SessionParams, read_core_params
     with open(os.path.join(os.path.dirname(__file__), "..", "..", "config", "docking.yaml")) as f:
         source = yaml.safe_load(f)
     node, session, machine = read_core_params(source, "~")
@@ -519,8 +519,8 @@ def test_shipped_docking_yaml_is_complete_and_valid():
 
 
 def test_the_connector_offset_is_the_urdfs_and_no_parameter():
-    from leela_docking.robot_model import load_robot_geometry
-    from leela_docking.session import read_core_params
+    from leela_docking.core.robot_model import load_robot_geometry
+    from leela_docking.core.session import read_core_params
     urdf_x = load_robot_geometry().connector_x
     assert DockingParams().robot_connector_x == urdf_x == pytest.approx(0.18)
     _, _, machine = read_core_params({}, "~")
@@ -973,7 +973,7 @@ def test_moving_off_the_face_is_bounded_when_the_estimate_is_wrong():
 
 
 def test_the_wheel_floor_keeps_the_path_or_stops_the_wheel():
-    from leela_docking.control import floor_wheel_speeds
+    from leela_docking.core.control import floor_wheel_speeds
     b = 0.24
     assert floor_wheel_speeds(Twist2D(0.0, 0.2), 0.04, b) == pytest.approx((0.0, 2 * 0.04 / b))
     assert floor_wheel_speeds(Twist2D(0.0, 0.05), 0.04, b) == (0.0, 0.0)        # a ramp's end: stop

@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from leela_docking.emulator_control import EmulatorRefused, emulator_request
+from leela_docking.sim.emulator_control import EmulatorRefused, emulator_request
 
 
 @pytest.fixture

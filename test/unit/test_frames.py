@@ -1,5 +1,5 @@
-"""Robot frames under a tf prefix (leela_docking.frames)."""
-from leela_docking.frames import prefixed_frame
+"""Robot frames under a tf prefix (leela_docking.core.frames)."""
+from leela_docking.core.frames import prefixed_frame
 
 
 def test_prefix_is_put_in_front_once_and_without_a_leading_slash():

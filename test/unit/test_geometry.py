@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from leela_docking.geometry import (Pose2D, Transform3D, circular_mean, quaternion_from_rotation,
-                                    quaternion_from_yaw, rigid_fit_2d, rotation_from_quaternion,
-                                    wrap_angle, yaw_from_quaternion)
+from leela_docking.core.geometry import (Pose2D, Transform3D, circular_mean, quaternion_from_rotation,
+                                         quaternion_from_yaw, rigid_fit_2d, rotation_from_quaternion,
+                                         wrap_angle, yaw_from_quaternion)
 
 coord = st.floats(-10, 10)
 angle = st.floats(-10, 10)

@@ -3,10 +3,10 @@ import math
 import pytest
 from hypothesis import assume, given, strategies as st
 
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.guidance import (HANDOVER_HEADING, GracefulParams, TargetPoint, VARIANTS, arc_to_target, graceful_curvature,
-                                   make_guidance)
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.core.guidance import (HANDOVER_HEADING, GracefulParams, TargetPoint, VARIANTS,
+                                         arc_to_target, graceful_curvature, make_guidance)
 
 MATING = Pose2D(0.18, 0.0, math.pi)
 
@@ -97,8 +97,8 @@ def drive(guidance, start, dt=0.05, limit=60.0):
     """An ideal unicycle following the guidance with the docking defaults' heading control up to
     the mating start: (the pose where the final leg started, the pose at the mating start);
     None for one never reached."""
-    from leela_docking.control import heading_control
-    from leela_docking.docking import DockingParams
+    from leela_docking.core.control import heading_control
+    from leela_docking.core.docking import DockingParams
     from leela_docking.sim.diff_drive import integrate
     p = DockingParams()
     params, robot, handover = p.heading_params(), start, None
@@ -125,7 +125,7 @@ def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_
     a = math.radians(off_normal_deg)
     x, y = distance * math.cos(a), distance * math.sin(a)
     facing = math.atan2(-y, -x)
-    from leela_docking.docking import DockingParams
+    from leela_docking.core.docking import DockingParams
     params = DockingParams().graceful_params()       # the law as the core runs it
     g = make_guidance("graceful", 0.45, 0.05, graceful=params)
     handover, end = drive(g, Pose2D(x, y, wrap_angle(facing + math.radians(heading_off_deg))))
@@ -143,8 +143,8 @@ def final_leg_to_contact(lookahead, start, dt=0.02):
     """An ideal unicycle on graceful's final leg (handed over at once) from ``start`` to contact,
     steered as the core steers it: the docking defaults' heading control up to the mating start,
     then the mating speed with its heading correction (DockingStateMachine._mating)."""
-    from leela_docking.control import heading_control
-    from leela_docking.docking import DockingParams
+    from leela_docking.core.control import heading_control
+    from leela_docking.core.docking import DockingParams
     from leela_docking.sim.diff_drive import integrate
     p = DockingParams()
     g = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams(final_lookahead=lookahead))
@@ -199,6 +199,6 @@ def test_final_leg_with_a_lookahead_arrives_turned_less_on_average():
 
 
 def test_a_negative_final_lookahead_is_refused():
-    from leela_docking.docking import DockingParams
+    from leela_docking.core.docking import DockingParams
     with pytest.raises(ConfigError, match="graceful_final_lookahead"):
         DockingParams.from_params({"graceful_final_lookahead": -0.1})

@@ -16,8 +16,8 @@ import pytest
 import yaml
 from PIL import Image
 
-from leela_docking import marker_sheet as ms
-from leela_docking.station import StationDatabase
+from leela_docking.tools import marker_sheet as ms
+from leela_docking.core.station import StationDatabase
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 MM = 25.4            # mm per inch

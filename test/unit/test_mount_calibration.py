@@ -1,4 +1,4 @@
-"""The camera mount calibration (leela_docking.mount_calibration): the estimate from synthetic
+"""The camera mount calibration (leela_docking.tools.mount_calibration): the estimate from synthetic
 cycles whose truth is known, its refusals, the calibration file, the URDF it goes into, the
 session logs it reads (one lockstep cycle), and the two command-line tools."""
 import io
@@ -11,10 +11,10 @@ import sys
 import numpy as np
 import pytest
 
-from leela_docking import mount_calibration as mc
-from leela_docking.errors import ConfigError, DockingCommand, DockingResult
-from leela_docking.geometry import Pose2D, Transform3D
-from leela_docking.robot_model import default_urdf_file, load_robot_geometry, robot_geometry_from_urdf
+from leela_docking.tools import mount_calibration as mc
+from leela_docking.core.errors import ConfigError, DockingCommand, DockingResult
+from leela_docking.core.geometry import Pose2D, Transform3D
+from leela_docking.core.robot_model import default_urdf_file, load_robot_geometry, robot_geometry_from_urdf
 
 NODES = os.path.join(os.path.dirname(__file__), "..", "..", "nodes")
 MARKERS = {1: (0.0, 0.12), 2: (0.0, 0.0), 3: (0.0, -0.12)}   # on the face, station frame
@@ -219,7 +219,7 @@ def test_cycles_from_a_log_join_the_undocking_and_skip_failed_goals():
 
 
 def test_a_lockstep_cycle_logs_what_the_calibration_reads():
-    from leela_docking.session_log import read_log
+    from leela_docking.core.session_log import read_log
     from leela_docking.verification import runner, suites
     stations = runner.package_files()["stations"]
     config = suites.draw_runs(suites.load_suite("calibration", stations), 1, stations)[0]

@@ -1,10 +1,10 @@
 """docs/parameters.md is what the parameter dataclasses write, as config/*.yaml are."""
 import pytest
 
-from leela_docking import param_reference
-from leela_docking.config_files import PARAM_FILES
-from leela_docking.param_reference import NODE_OF_FILE, main, node_tables, render, split_unit
-from leela_docking.param_yaml import defaults_of
+from leela_docking.params import param_reference
+from leela_docking.params.config_files import PARAM_FILES
+from leela_docking.params.param_reference import NODE_OF_FILE, main, node_tables, render, split_unit
+from leela_docking.params.param_yaml import defaults_of
 
 
 def test_the_reference_is_what_the_dataclasses_write():
@@ -12,7 +12,7 @@ def test_the_reference_is_what_the_dataclasses_write():
         text = f.read()
     assert text == render(), (
         "docs/parameters.md differs from the parameter dataclasses: change the default or its "
-        "comment in the dataclass, then run python3 -m leela_docking.param_reference --write")
+        "comment in the dataclass, then run python3 -m leela_docking.params.param_reference --write")
 
 
 def test_every_parameter_file_names_its_nodes():

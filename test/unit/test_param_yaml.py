@@ -5,8 +5,8 @@ from typing import List
 import pytest
 import yaml
 
-from leela_docking.param_yaml import (Block, FieldComments, ParamFile, defaults_of, field_comments,
-                                      render_file, yaml_value)
+from leela_docking.params.param_yaml import (Block, FieldComments, ParamFile, defaults_of, field_comments,
+                                             render_file, yaml_value)
 
 
 @dataclass

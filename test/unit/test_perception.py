@@ -4,10 +4,10 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D, Transform3D, wrap_angle
-from leela_docking.perception import (MarkerObservation, PoseHistory, StationEstimate, StationTracker,
-                                      TrackerParams, estimate_station_in_base, observation_from_camera)
-from leela_docking.station import StationDatabase
+from leela_docking.core.geometry import Pose2D, Transform3D, wrap_angle
+from leela_docking.core.perception import (MarkerObservation, PoseHistory, StationEstimate, StationTracker,
+                                           TrackerParams, estimate_station_in_base, observation_from_camera)
+from leela_docking.core.station import StationDatabase
 
 STATION = StationDatabase.from_yaml_file(
     os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")).get("room301")

@@ -1,28 +1,33 @@
-"""The preflight check's judgements (leela_docking.preflight): each check's pass and each way it
+"""The preflight check's judgements (leela_docking.tools.preflight): each check's pass and each way it
 fails, with its fix; the table and the exit code."""
 import math
 
 import numpy as np
 import pytest
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.config_files import PARAM_FILES
-from leela_docking.connector import ConnectorParams
-from leela_docking.docking import DockingParams
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D
-from leela_docking.preflight import (
-    EXIT_FAILED, EXIT_OK, FAIL, NO_CAMERA, FIX_CAMERA_INFO, FIX_CAMERA_SIZE, FIX_CHARGING, FIX_CONNECTOR_ERRORS,
-    FIX_CONNECTOR_PORT, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START, FIX_MARKERS, FIX_MASK_BLOCKED,
-    FIX_MASK_LOCALISE, FIX_MASK_POSE, FIX_NO_STATION, FIX_STAMP, FIX_TF_MAP, FIX_WATCHDOG, PASS,
-    PREFLIGHT_CHECKS, SKIP, WARN, BatteryFacts, CameraInfoFacts, CheckResult, NodeFacts, PreflightParams,
-    ScanFacts, Status, TfFacts, TopicFacts, camera_skipped, docked_station, exit_code, format_table, idle_note,
-    judge_camera_info, judge_charging, judge_clock, judge_cmd_vel, judge_connector, judge_core_station,
-    judge_lidar_mask, judge_markers, judge_mux, judge_tf, judge_topic, judge_watchdog, load_stations,
-    measured_rate, parse_table, station_in_view, topic_specs, with_fields)
-from leela_docking.safety import LidarMount, LidarSafetyParams, station_pose_3d
-from leela_docking.session import SessionParams
-from leela_docking.station import StationDatabase
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.params.config_files import PARAM_FILES
+from leela_docking.hardware.connector import ConnectorParams
+from leela_docking.core.docking import DockingParams
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D
+from leela_docking.tools.preflight import (EXIT_FAILED, EXIT_OK, FAIL, NO_CAMERA, FIX_CAMERA_INFO,
+                                           FIX_CAMERA_SIZE, FIX_CHARGING, FIX_CONNECTOR_ERRORS,
+                                           FIX_CONNECTOR_PORT, FIX_CONNECTOR_SILENT, FIX_CONNECTOR_START,
+                                           FIX_MARKERS, FIX_MASK_BLOCKED, FIX_MASK_LOCALISE, FIX_MASK_POSE,
+                                           FIX_NO_STATION, FIX_STAMP, FIX_TF_MAP, FIX_WATCHDOG, PASS,
+                                           PREFLIGHT_CHECKS, SKIP, WARN, BatteryFacts, CameraInfoFacts,
+                                           CheckResult, NodeFacts, PreflightParams, ScanFacts, Status,
+                                           TfFacts, TopicFacts, camera_skipped, docked_station, exit_code,
+                                           format_table, idle_note, judge_camera_info, judge_charging,
+                                           judge_clock, judge_cmd_vel, judge_connector, judge_core_station,
+                                           judge_lidar_mask, judge_markers, judge_mux, judge_tf, judge_topic,
+                                           judge_watchdog, load_stations, measured_rate, parse_table,
+                                           station_in_view, topic_specs, with_fields)
+from leela_docking.safety.zones import LidarMount, LidarSafetyParams, station_pose_3d
+from leela_docking.core.session import SessionParams
+from leela_docking.sim.node_params import FakeMarkerNodeParams, SimulatorNodeParams
+from leela_docking.core.station import StationDatabase
 
 P = PreflightParams()
 SPECS = topic_specs(P)
@@ -58,6 +63,8 @@ def test_defaults_come_from_the_packages_configs():
     assert P.odom_rate == SessionParams().control_rate
     assert P.charging_current_threshold == DockingParams().charging_current_threshold
     assert P.image_rate == P.camera_info_rate == P.detections_rate == 14.0
+    # The expected rates are the simulation's too (preflight runs against it in the rostests).
+    assert P.image_rate == FakeMarkerNodeParams().rate and P.scan_rate == SimulatorNodeParams().scan_rate
     assert P.window >= 3.0 / P.endstop_rate       # three periods of the slowest input
     assert "preflight.yaml" in {spec.name for spec in PARAM_FILES}
 

@@ -7,16 +7,18 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.camera.relay_conventions import (
-    APRILTAG_RELAY_CHECKS, APRILTAG_ROS_OFFICIAL_IMAGES, ARUCO_DETECT_OFFICIAL_IMAGES,
-    FIDUCIAL_RELAY_CHECKS, IDENTITY, TURN_ABOUT_NORMAL, AprilTagRelayParams, FiducialRelayParams,
-    RawDetection, RelayRules, check_detector_size, confidence_from_image_error, detected_pose,
-    detector_T_marker, marker_pose, relay_frame)
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_rotation
+from leela_docking.camera.relay_conventions import (APRILTAG_RELAY_CHECKS, APRILTAG_ROS_OFFICIAL_IMAGES,
+                                                    ARUCO_DETECT_OFFICIAL_IMAGES, FIDUCIAL_RELAY_CHECKS,
+                                                    IDENTITY, TURN_ABOUT_NORMAL, AprilTagRelayParams,
+                                                    FiducialRelayParams, RawDetection, RelayRules,
+                                                    check_detector_size, confidence_from_image_error,
+                                                    detected_pose, detector_T_marker, marker_pose,
+                                                    relay_frame)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D, Transform3D, quaternion_from_rotation
 from leela_docking.sim.camera_model import map_T_marker
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 STATIONS = StationDatabase.from_yaml_file(STATIONS_FILE)
@@ -173,8 +175,8 @@ TAG36H11_CODES = {0: 0x0000000D7E00984B, 1: 0x0000000DDA664CA7}
 @pytest.mark.parametrize("marker_id", sorted(TAG36H11_CODES))
 def test_the_marker_sheets_apriltags_are_the_official_images_turned_by_180_deg(marker_id):
     """The premise of ``official_apriltag_images: false``: OpenCV's DICT_APRILTAG_36h11 picture
-    (what leela_docking.marker_sheet prints) is the AprilTag library's turned by 180 deg."""
-    marker_sheet = pytest.importorskip("leela_docking.marker_sheet")
+    (what leela_docking.tools.marker_sheet prints) is the AprilTag library's turned by 180 deg."""
+    marker_sheet = pytest.importorskip("leela_docking.tools.marker_sheet")
     pytest.importorskip("cv2")
     official = np.ones((8, 8), dtype=bool)            # black border
     for i, (x, y) in enumerate(zip(TAG36H11_BIT_X, TAG36H11_BIT_Y)):

@@ -5,13 +5,13 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.docking import DockingParams
-from leela_docking.errors import ConfigError
-from leela_docking.robot_model import (default_urdf_file, frame_transform, load_robot_geometry,
-                                       robot_geometry_from_urdf)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.docking import DockingParams
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.robot_model import (default_urdf_file, frame_transform, load_robot_geometry,
+                                            robot_geometry_from_urdf)
 from leela_docking.sim.world import WorldParams
-from leela_docking.testing_loop import TESTING_CHECKS, TESTING_MOVED, TestingParams
+from leela_docking.cycles.testing_loop import TESTING_CHECKS, TESTING_MOVED, TestingParams
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 

@@ -11,14 +11,14 @@ import pytest
 
 yaml = pytest.importorskip("yaml")
 
-from leela_docking.errors import ConfigError  # noqa: E402
-from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
-from leela_docking.robot_model import load_robot_geometry  # noqa: E402
-from leela_docking.room import (OCCUPIED, Room, body_corners, check_room, load_room,  # noqa: E402
+from leela_docking.core.errors import ConfigError  # noqa: E402
+from leela_docking.core.geometry import Pose2D, Transform3D  # noqa: E402
+from leela_docking.core.robot_model import load_robot_geometry  # noqa: E402
+from leela_docking.core.room import (OCCUPIED, Room, body_corners, check_room, load_room,  # noqa: E402
                                 map_files, occupancy_grid)
 from leela_docking.sim.camera_model import CameraParams, observe_markers  # noqa: E402
-from leela_docking.station import StationDatabase  # noqa: E402
-from leela_docking.testing_loop import TestingParams, far_points_for  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
+from leela_docking.cycles.testing_loop import TestingParams, far_points_for  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 ROOM = load_room()
@@ -161,7 +161,7 @@ def test_the_map_is_drawn_from_the_room_and_the_stations():
     with open(os.path.join(CONFIG, "map", "room301.yaml")) as f:
         text = f.read()
     assert (pgm, text) == map_files(ROOM, tuple(STATIONS), "room301.pgm"), \
-        "config/map/room301.* are stale: python3 -m leela_docking.room --write-map"
+        "config/map/room301.* are stale: python3 -m leela_docking.core.room --write-map"
     grid, (ox, oy) = occupancy_grid(ROOM, tuple(STATIONS))
     meta = yaml.safe_load(text)
     assert meta["origin"][:2] == pytest.approx([ox, oy])

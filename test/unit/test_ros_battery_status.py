@@ -4,8 +4,8 @@ import pytest
 
 BatteryState = pytest.importorskip("sensor_msgs.msg").BatteryState
 
-from leela_docking.connector import SupplyHealth  # noqa: E402
-from leela_docking.connector import SupplyStatus  # noqa: E402
+from leela_docking.hardware.connector import SupplyHealth  # noqa: E402
+from leela_docking.hardware.connector import SupplyStatus  # noqa: E402
 
 
 @pytest.mark.parametrize("status", list(SupplyStatus))

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 import pytest
 from actionlib_msgs.msg import GoalStatus
 
-from leela_docking.errors import DockingCommand, DockingResult
+from leela_docking.core.errors import DockingCommand, DockingResult
 from leela_docking.ros.clients import judge_docking_result
 
 

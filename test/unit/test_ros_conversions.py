@@ -8,12 +8,11 @@ pytest.importorskip("geometry_msgs.msg")
 
 from geometry_msgs.msg import Pose, Quaternion, Transform
 
-from leela_docking.geometry import Pose2D, Transform3D, rotation_from_quaternion
-from leela_docking.ros.conversions import (pose2d_from_pose, pose2d_from_transform,
-                                           pose_from_pose2d, pose_from_transform3d,
-                                           transform3d_from_pose, transform3d_from_transform,
-                                           transform_from_pose2d, transform_from_transform3d,
-                                           twist)
+from leela_docking.core.geometry import Pose2D, Transform3D, rotation_from_quaternion
+from leela_docking.ros.conversions import (pose2d_from_pose, pose2d_from_transform, pose_from_pose2d,
+                                           pose_from_transform3d, transform3d_from_pose,
+                                           transform3d_from_transform, transform_from_pose2d,
+                                           transform_from_transform3d, twist)
 
 
 def test_pose2d_round_trips_through_pose_and_transform():

@@ -19,7 +19,7 @@ from std_msgs.msg import Header  # noqa: E402
 
 from leela_docking.camera.relay_conventions import (APRILTAG_ROS_OFFICIAL_IMAGES,  # noqa: E402
                                                     ARUCO_DETECT_OFFICIAL_IMAGES, RelayRules, relay_frame)
-from leela_docking.geometry import quaternion_from_rotation  # noqa: E402
+from leela_docking.core.geometry import quaternion_from_rotation  # noqa: E402
 from leela_docking.msg import ArMarker, ArMarkers  # noqa: E402
 from leela_docking.ros.conversions import pose_from_transform3d, transform3d_from_pose  # noqa: E402
 from leela_docking.ros.detector_relays import (MissingMessagePackage, apriltag_array_from_markers,  # noqa: E402

@@ -8,8 +8,8 @@ import types
 
 import pytest
 
-from leela_docking.config_files import PARAM_FILES
-from leela_docking.param_yaml import default_of, defaults_of
+from leela_docking.params.config_files import PARAM_FILES
+from leela_docking.params.param_yaml import default_of, defaults_of
 
 launch_files = pytest.importorskip("test_ros_launch_files")
 NODES = os.path.join(os.path.dirname(__file__), "..", "..", "nodes")

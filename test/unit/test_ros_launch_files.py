@@ -123,8 +123,8 @@ def test_robot_bringup_under_a_namespace_prefixes_the_drivers_frames_and_shares_
 
 
 def test_robot_starts_docked_where_the_station_says():
-    from leela_docking.robot_model import robot_geometry_from_urdf
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.robot_model import robot_geometry_from_urdf
+    from leela_docking.core.station import StationDatabase
     config, _ = load("leela_docking_301.launch")
     station = StationDatabase.from_yaml_file(param(config, "/leela_docking_core/stations_file")).get("room301")
     # The robot's plates from the URDF the launch file loads as robot_description.
@@ -146,8 +146,8 @@ def test_shared_include_options():
 def test_the_standby_watches_the_watchdog_with_its_shipped_parameters():
     """cmd_vel_standby beside the watchdog: it respawns, publishes on the watchdog's cmd_vel and
     listens to its heartbeat (both relative names, no remaps), with the defaults."""
-    from leela_docking.config import dataclass_from_params
-    from leela_docking.watchdog import STANDBY_CHECKS, StandbyParams, check_standby_params
+    from leela_docking.core.config import dataclass_from_params
+    from leela_docking.safety.watchdog import STANDBY_CHECKS, StandbyParams, check_standby_params
     config, nodes = load("include/leela_docking_nodes.launch")
     standby = nodes["cmd_vel_standby"]
     assert standby.respawn and not standby.remap_args and not nodes["cmd_vel_watchdog"].remap_args
@@ -161,8 +161,8 @@ def test_the_standby_watches_the_watchdog_with_its_shipped_parameters():
 def test_the_watchdog_is_the_only_way_from_the_mux_to_the_motors():
     """mux_cmdvel -> cmd_vel_mux -> cmd_vel_watchdog -> cmd_vel (the motor driver); both respawn;
     the mux keeps its name, inputs and services."""
-    from leela_docking.config import dataclass_from_params
-    from leela_docking.watchdog import WATCHDOG_CHECKS, WatchdogParams, check_watchdog_params
+    from leela_docking.core.config import dataclass_from_params
+    from leela_docking.safety.watchdog import WATCHDOG_CHECKS, WatchdogParams, check_watchdog_params
     config, nodes = load("include/leela_docking_nodes.launch")
     mux, watchdog = nodes["mux_cmdvel"], nodes["cmd_vel_watchdog"]
     assert mux.args.split() == ["cmd_vel_mux", "cmd_vel_nav", "cmd_vel_docking", "mux:=mux_cmdvel"]
@@ -211,16 +211,16 @@ def test_simulation_without_the_test_loop():
 
 def loop_params(config, node="/leela_docking_testing"):
     """The test loop's parameters as its node reads them (checked as at its start)."""
-    from leela_docking.config import dataclass_from_params
-    from leela_docking.testing_loop import TESTING_CHECKS, TestingParams
+    from leela_docking.core.config import dataclass_from_params
+    from leela_docking.cycles.testing_loop import TESTING_CHECKS, TestingParams
     private = {k[len(node) + 1:]: v.value for k, v in config.params.items() if k.startswith(node + "/")}
     return dataclass_from_params(TestingParams, private, prefix=node + "/", checks=TESTING_CHECKS)
 
 
 def far_points(p):
     """The far points the loop would choose from (its own rule: far_points, else the room's)."""
-    from leela_docking.room import load_room
-    from leela_docking.testing_loop import far_points_for
+    from leela_docking.core.room import load_room
+    from leela_docking.cycles.testing_loop import far_points_for
     return [[round(v, 6) for v in pose] for pose in far_points_for(p, load_room())]
 
 
@@ -354,7 +354,7 @@ def test_an_unknown_detector_stops_roslaunch_naming_the_choices():
 
 
 def _stations(config, node):
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     return StationDatabase.from_yaml_file(param(config, f"{node}/stations_file"))
 
 
@@ -414,8 +414,8 @@ def test_preflight_joins_a_running_graph_with_the_shipped_parameters():
 
 
 def test_the_bringup_loads_a_camera_mount_calibration_and_a_session_log(tmp_path):
-    from leela_docking import mount_calibration as mc
-    from leela_docking.robot_model import default_urdf_file, robot_geometry_from_urdf
+    from leela_docking.tools import mount_calibration as mc
+    from leela_docking.core.robot_model import default_urdf_file, robot_geometry_from_urdf
     with open(default_urdf_file()) as f:
         urdf = f.read()
     calibration = {"version": 1, "joint": "camera_joint", "xyz": [0.1499, 0.0051, 0.17], "rpy": [0.0, 0.0, 0.0349],

@@ -9,10 +9,10 @@ pytest.importorskip("visualization_msgs.msg")
 
 import rospy
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.ros.bodies import bodies_message, markers_from_message
-from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, LINE_STRIP, ObstacleMarker,
-                                         body_prisms, robot_marker)
+from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, LINE_STRIP, ObstacleMarker, body_prisms,
+                                         robot_marker)
 from leela_docking.sim.occlusion import Occluders
 
 

@@ -3,7 +3,7 @@ import pytest
 
 GoalStatus = pytest.importorskip("actionlib_msgs.msg").GoalStatus
 
-from leela_docking.testing_loop import GOAL_STATUS_NAMES  # noqa: E402
+from leela_docking.cycles.testing_loop import GOAL_STATUS_NAMES  # noqa: E402
 
 
 def test_goal_status_numbers():

@@ -7,16 +7,15 @@ import pytest
 import yaml
 from hypothesis import assume, given, settings, strategies as st
 
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D, Transform3D, quaternion_from_yaw
-from leela_docking.robot_model import load_robot_geometry
-from leela_docking.geometry import wrap_angle
-from leela_docking.safety import (UNKNOWN_CODE, BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
-                                  TURN_ZONE, UNDOCK_ZONE, LidarMount, LidarSafetyCore,
-                                  LidarSafetyParams, ScanMonitor, circle_limits,
-                                  StationBox, Zone, ZoneClassifier, bin_limits, bin_of,
-                                  in_stations, mask_stations, ray_limit, resample, scan_problem,
-                                  station_pose_3d)
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D, Transform3D, quaternion_from_yaw
+from leela_docking.core.robot_model import load_robot_geometry
+from leela_docking.core.geometry import wrap_angle
+from leela_docking.safety.zones import (UNKNOWN_CODE, BIN_WIDTH, BOTH_ZONES, DOCK_ZONE, N_BINS, NO_OBSTACLE,
+                                        TURN_ZONE, UNDOCK_ZONE, LidarMount, LidarSafetyCore,
+                                        LidarSafetyParams, ScanMonitor, circle_limits, StationBox, Zone,
+                                        ZoneClassifier, bin_limits, bin_of, in_stations, mask_stations,
+                                        ray_limit, resample, scan_problem, station_pose_3d)
 
 DEG = math.pi / 180.0
 INF = float("inf")
@@ -366,7 +365,7 @@ def test_station_face_at_contact_is_an_obstacle_without_the_mask(mount):
 def test_default_zones_cover_the_footprint_turning_circle_behind_and_beside():
     # Turning in place, the body's corners sweep a circle of radius hypot(0.18, 0.14) = 0.228 m;
     # the turning circle (TURN_ZONE) holds it everywhere, ahead too (the station is masked).
-    from leela_docking.docking import DockingParams
+    from leela_docking.core.docking import DockingParams
     from leela_docking.sim.diff_drive import MotorParams
     radius = math.hypot(BODY_FRONT, BODY_SIDE)
     classifier = ZoneClassifier(DEFAULTS.dock_zone(), DEFAULTS.undock_zone(), radius + DEFAULTS.turn_clearance)
@@ -693,7 +692,7 @@ class FakeStation:
 
 def core_verdict(scan, mount=LidarMount(), stations=(), map_T_lidar=None, params=DEFAULTS):
     """LidarSafetyCore.on_scan of one scan (dict as the helpers above make them)."""
-    from leela_docking.safety import LidarSafetyCore
+    from leela_docking.safety.zones import LidarSafetyCore
     core = LidarSafetyCore(params, stations, 0.0)
     n, inc = len(scan["ranges"]), scan["angle_increment"]
     return core.on_scan(1.0, scan["ranges"], scan["angle_min"], scan["angle_min"] + (n - 1) * inc,
@@ -763,7 +762,7 @@ def test_a_normal_irregular_scan_with_a_few_empty_bins_is_clear(mount, n, fill):
 
 
 def test_a_two_degree_nan_gap_is_closed_by_its_neighbours():
-    from leela_docking.safety import close_gaps
+    from leela_docking.safety.zones import close_gaps
     scan = one_degree_scan()
     scan["ranges"][179] = scan["ranges"][180] = NAN
     verdict = core_verdict(scan)
@@ -870,7 +869,7 @@ def reference_close_gaps(nearest, covered, max_bins):
        st.lists(st.tuples(st.integers(0, N_BINS - 1), st.integers(1, 12)), max_size=5),
        st.sampled_from([0.001, 0.02, 0.05, 0.1, 0.5]), st.integers(0, 2 ** 32 - 1))
 def test_close_gaps_matches_bin_by_bin(holes, runs, max_gap, seed):
-    from leela_docking.safety import close_gaps, gap_bins
+    from leela_docking.safety.zones import close_gaps, gap_bins
     covered = np.ones(N_BINS, dtype=bool)
     covered[holes] = False
     for first, width in runs:
@@ -891,7 +890,7 @@ def test_close_gaps_matches_bin_by_bin(holes, runs, max_gap, seed):
 
 
 def test_max_unknown_gap_holds_two_bins_by_default():
-    from leela_docking.safety import gap_bins
+    from leela_docking.safety.zones import gap_bins
     assert DEFAULTS.max_unknown_gap == pytest.approx(math.radians(3.0), abs=0.003)
     assert gap_bins(DEFAULTS.max_unknown_gap) == 2
     assert gap_bins(math.radians(3.0)) == 3 and gap_bins(math.radians(1.0)) == 1
@@ -956,8 +955,8 @@ def test_wrong_parameters_are_named(values, name):
 def test_the_core_judges_a_scan_as_its_parts_do(choices, x, y, yaw, all_free):
     """LidarSafetyCore.on_scan (cached bins, the all-free shortcut, stations culled by reach)
     against mask_stations on every station and resample computed afresh."""
-    from leela_docking.safety import LidarSafetyCore, LidarSafetyParams
-    from leela_docking.station import StationDatabase
+    from leela_docking.safety.zones import LidarSafetyCore, LidarSafetyParams
+    from leela_docking.core.station import StationDatabase
     stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..",
                                                            "config", "stations.yaml"))
     core = LidarSafetyCore(LidarSafetyParams(), stations, 0.0)
@@ -979,7 +978,7 @@ def test_the_core_judges_a_scan_as_its_parts_do(choices, x, y, yaw, all_free):
     if expected.usable_beams == 0:
         assert verdict.code is None
         return
-    from leela_docking.safety import close_gaps
+    from leela_docking.safety.zones import close_gaps
     coverage = close_gaps(expected.nearest, expected.covered, LidarSafetyParams().max_unknown_gap)
     assert verdict.warning == coverage.warning()
     assert verdict.code == (BOTH_ZONES if coverage.unknown_bins else LEELA.classify(coverage.nearest))
@@ -1051,7 +1050,7 @@ def test_a_bad_turn_clearance_is_refused_by_name():
 
 def test_only_the_goals_station_is_masked_once_named():
     """Docking to room301, the free-standing room301_middle is an obstacle like any other."""
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     from leela_docking.sim.lidar import LaserMount, LidarParams, LidarWorld, SimulatedLidar
     stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
                                                            "stations.yaml"))
@@ -1078,7 +1077,7 @@ def _moved_station_scan(offset_y: float):
     """room301_middle standing ``offset_y`` m to its left of its file pose; the robot at its
     mating distance in front of where it really stands, facing it: (core docking to it, scan
     args, its true pose)."""
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     from leela_docking.sim.lidar import LaserMount, LidarParams, LidarWorld, SimulatedLidar
     stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
                                                            "stations.yaml"))

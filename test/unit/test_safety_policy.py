@@ -1,9 +1,9 @@
-"""lidarSafety's policies (leela_docking.safety_policy): which map -> lidar transform the station
+"""lidarSafety's policies (leela_docking.safety.policy): which map -> lidar transform the station
 mask uses and what the diagnostics say about it (the warning throttle: test_throttle.py)."""
 import pytest
 
-from leela_docking.geometry import Transform3D
-from leela_docking.safety_policy import MaskTransform, StationMaskStatus, choose_mask_transform
+from leela_docking.core.geometry import Transform3D
+from leela_docking.safety.policy import MaskTransform, StationMaskStatus, choose_mask_transform
 
 LINK = "map -> laser"
 MAX_AGE = 0.2

@@ -6,12 +6,12 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.docking import DockingParams
-from leela_docking.errors import ConfigError, DockingCommand, DockingError, DockingResult, DockingState
-from leela_docking.geometry import Pose2D, Transform3D
-from leela_docking.session import (LATE_STEP_PERIODS, DockingSession, MarkerDetection, SessionParams,
-                                   read_core_params)
-from leela_docking.station import StationDatabase
+from leela_docking.core.docking import DockingParams
+from leela_docking.core.errors import ConfigError, DockingCommand, DockingError, DockingResult, DockingState
+from leela_docking.core.geometry import Pose2D, Transform3D
+from leela_docking.core.session import (LATE_STEP_PERIODS, DockingSession, MarkerDetection, SessionParams,
+                                        read_core_params)
+from leela_docking.core.station import StationDatabase
 
 STATIONS = StationDatabase.from_yaml_file(
     os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml"))

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.sim.battery import (BATTERY_CHECKS, Battery, BatteryParams, ChargerPhase,
-                                       SupplyStatus, check_battery_params)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.sim.battery import (BATTERY_CHECKS, Battery, BatteryParams, ChargerPhase, SupplyStatus,
+                                       check_battery_params)
 
 P = BatteryParams()
 HOUR = 3600.0

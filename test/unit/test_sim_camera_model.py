@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D, Transform3D
-from leela_docking.sim.camera_model import (DETECTION_RANGE_TABLE, CameraParams,
-                                            detection_range, observe_markers)
-from leela_docking.station import Station, StationMarker
+from leela_docking.core.geometry import Pose2D, Transform3D
+from leela_docking.sim.camera_model import (DETECTION_RANGE_TABLE, CameraParams, detection_range,
+                                            observe_markers)
+from leela_docking.core.station import Station, StationMarker
 
 STATION = Station(name="room301", pose=Pose2D(-0.14, -0.69, 0.0),
                   markers=(StationMarker(0, 0.10, 0.17), StationMarker(1, 0.0, 0.17),

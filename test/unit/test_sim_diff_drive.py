@@ -6,10 +6,10 @@ from typing import Optional
 import numpy as np
 import pytest
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.room import Room
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.core.room import Room
 from leela_docking.sim.diff_drive import (MOTOR_CHECKS, STANDING_SPEED, DiffDrive, MotorParams,
                                           check_motor_params, integrate)
 from leela_docking.sim.simulator import Simulator

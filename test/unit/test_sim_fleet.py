@@ -6,17 +6,16 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D
-from leela_docking.robot_model import load_robot_geometry
-from leela_docking.room import load_room
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.robot_model import load_robot_geometry
+from leela_docking.core.room import load_room
 from leela_docking.sim.diff_drive import MotorParams
-from leela_docking.sim.fleet import (ROBOT_PREFIX, Fleet, body_at, overlaps, robot_seed,
-                                     separation)
+from leela_docking.sim.fleet import ROBOT_PREFIX, Fleet, body_at, overlaps, robot_seed, separation
 from leela_docking.sim.lidar import LaserMount, LidarParams, box_segments
 from leela_docking.sim.simulator import Simulator
 from leela_docking.sim.world import WorldParams
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 STATIONS = StationDatabase.from_yaml_file(
     os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml"))

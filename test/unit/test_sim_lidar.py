@@ -5,17 +5,16 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D
-from leela_docking.safety import (LidarMount, LidarSafetyParams, StationBox, ZoneClassifier,
-                                  mask_stations, station_pose_3d)
-from leela_docking.station import StationDatabase
-from leela_docking.room import Room, load_room
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D
+from leela_docking.safety.zones import (LidarMount, LidarSafetyParams, StationBox, ZoneClassifier,
+                                        mask_stations, station_pose_3d)
+from leela_docking.core.station import StationDatabase
+from leela_docking.core.room import Room, load_room
 from leela_docking.sim.lidar import (LIDAR_CHECKS, LIDAR_MOVED, LaserMount, LidarParams, LidarWorld,
-                                     SimulatedLidar, box_segments, cast, check_lidar_params,
-                                     circle_segments, mount_from_urdf, room_segments,
-                                     station_segments)
+                                     SimulatedLidar, box_segments, cast, check_lidar_params, circle_segments,
+                                     mount_from_urdf, room_segments, station_segments)
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "..", "config", "leela.urdf")
 STATIONS = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")

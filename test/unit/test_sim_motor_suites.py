@@ -6,7 +6,7 @@ import os
 import pytest
 import yaml
 
-from leela_docking.errors import ConfigError
+from leela_docking.core.errors import ConfigError
 from leela_docking.sim.diff_drive import MotorParams
 from leela_docking.verification import runner, suites
 

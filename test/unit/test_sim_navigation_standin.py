@@ -4,15 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from leela_docking.config import package_file
-from leela_docking.geometry import Pose2D, wrap_angle
-from leela_docking.robot_model import load_robot_geometry
-from leela_docking.room import load_room
+from leela_docking.core.config import package_file
+from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.core.robot_model import load_robot_geometry
+from leela_docking.core.room import load_room
 from leela_docking.sim.diff_drive import MotorParams
-from leela_docking.sim.navigation_standin import (GoalDriver, NavigationParams, Phase,
-                                                  drive_command, make_planner, perturbed_goal)
+from leela_docking.sim.navigation_standin import (GoalDriver, NavigationParams, Phase, drive_command,
+                                                  make_planner, perturbed_goal)
 from leela_docking.sim.simulator import Simulator
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 PARAMS = NavigationParams()
 

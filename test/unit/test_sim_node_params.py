@@ -8,8 +8,8 @@ import pytest
 
 yaml = pytest.importorskip("yaml")
 
-from leela_docking.config import dataclass_from_params  # noqa: E402
-from leela_docking.errors import ConfigError  # noqa: E402
+from leela_docking.core.config import dataclass_from_params  # noqa: E402
+from leela_docking.core.errors import ConfigError  # noqa: E402
 from leela_docking.sim.node_params import MOVED, NODES  # noqa: E402
 
 PATH = os.path.join(os.path.dirname(__file__), "..", "..", "config", "simulation.yaml")
@@ -119,9 +119,9 @@ def test_the_battery_section_passes_the_checks_across_its_fields(config):
 def test_robot_starts_of_several_robots():
     import math
     import os
-    from leela_docking.geometry import Pose2D
+    from leela_docking.core.geometry import Pose2D
     from leela_docking.sim.node_params import robot_starts
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
                                                            "stations.yaml"))
     starts = robot_starts([{"name": "leela1", "station": "room301"},
@@ -142,9 +142,9 @@ def test_robot_starts_of_several_robots():
 
 def test_start_pose_is_the_approach_point_with_the_given_overrides():
     import os
-    from leela_docking.geometry import Pose2D
+    from leela_docking.core.geometry import Pose2D
     from leela_docking.sim.node_params import start_pose
-    from leela_docking.station import StationDatabase
+    from leela_docking.core.station import StationDatabase
     stations = StationDatabase.from_yaml_file(os.path.join(os.path.dirname(__file__), "..", "..", "config",
                                                            "stations.yaml"))
     c = stations.get("room301_middle").approach_pose()

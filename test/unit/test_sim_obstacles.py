@@ -6,11 +6,11 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.sim.fleet import ROBOT_PREFIX, Fleet
-from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, DELETE, DELETEALL, LINE_STRIP,
-                                         ObstacleMarker, apply_marker, marker_pose, marker_segments)
-from leela_docking.station import StationDatabase
+from leela_docking.sim.obstacles import (ADD, CUBE, CYLINDER, DELETE, DELETEALL, LINE_STRIP, ObstacleMarker,
+                                         apply_marker, marker_pose, marker_segments)
+from leela_docking.core.station import StationDatabase
 
 NAN, INF = float("nan"), float("inf")
 STATIONS = StationDatabase.from_yaml_file(

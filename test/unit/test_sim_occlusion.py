@@ -8,14 +8,14 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D, Transform3D
+from leela_docking.core.geometry import Pose2D, Transform3D
 from leela_docking.sim.camera_model import CameraParams, map_T_marker, observe_markers
 from leela_docking.sim.fleet import body_at
 from leela_docking.sim.lidar import box_segments
 from leela_docking.sim.occlusion import (Occluders, PrismSet, box_prism, cylinder_prism, in_front,
-                                         paint_order, person_prisms, robot_prism, scene_of,
-                                         segment_prisms, station_prism)
-from leela_docking.station import StationDatabase
+                                         paint_order, person_prisms, robot_prism, scene_of, segment_prisms,
+                                         station_prism)
+from leela_docking.core.station import StationDatabase
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))

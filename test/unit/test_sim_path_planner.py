@@ -5,13 +5,13 @@ import math
 
 import pytest
 
-from leela_docking.config import package_file
-from leela_docking.geometry import Pose2D
-from leela_docking.robot_model import load_robot_geometry
-from leela_docking.room import Room, load_room
+from leela_docking.core.config import package_file
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.robot_model import load_robot_geometry
+from leela_docking.core.room import Room, load_room
 from leela_docking.sim.navigation_standin import NavigationParams, make_planner
 from leela_docking.sim.path_planner import ConvexPolygon, NoPath, PathPlanner, grown_body
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 STATIONS = StationDatabase.from_yaml_file(package_file("config", "stations.yaml"))
 ROOM = load_room()

@@ -9,13 +9,13 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
+from leela_docking.core.geometry import Pose2D, Transform3D  # noqa: E402
 from leela_docking.camera.model import CameraModel  # noqa: E402
 from leela_docking.sim.render.effects import motion_kernel  # noqa: E402
 from leela_docking.sim.render.params import RenderParams, check_params  # noqa: E402
 from leela_docking.sim.render.renderer import CameraRenderer  # noqa: E402
 from leela_docking.sim.render.scene import marker_corners_3d  # noqa: E402
-from leela_docking.station import Station, StationMarker  # noqa: E402
+from leela_docking.core.station import Station, StationMarker  # noqa: E402
 
 CAMERA_INFO_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "camera_info.yaml")
 STATION = Station(name="room301", pose=Pose2D(-0.14, -0.69, 0.0),
@@ -473,7 +473,7 @@ def test_the_scene_is_not_a_clean_background(webcam):
 
 def test_config_file_lists_the_code_defaults():
     yaml = pytest.importorskip("yaml")
-    from leela_docking.config import dataclass_from_params
+    from leela_docking.core.config import dataclass_from_params
     from leela_docking.sim.render.params import (CAMERA_RENDERER_NODE_CHECKS, RENDER_CHECKS,
                                                  CameraRendererNodeParams)
     path = os.path.join(os.path.dirname(__file__), "..", "..", "config", "camera_renderer.yaml")

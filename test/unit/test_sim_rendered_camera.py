@@ -9,13 +9,13 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from leela_docking.geometry import Pose2D, Transform3D  # noqa: E402
+from leela_docking.core.geometry import Pose2D, Transform3D  # noqa: E402
 from leela_docking.camera.detector import published_markers  # noqa: E402
 from leela_docking.camera.model import CameraModel  # noqa: E402
 from leela_docking.camera.pnp import rotation_angle  # noqa: E402
 from leela_docking.sim.camera_model import map_T_marker  # noqa: E402
 from leela_docking.sim.rendered_camera import RenderedCamera  # noqa: E402
-from leela_docking.station import StationDatabase  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
@@ -211,7 +211,7 @@ def test_room301_behind_room301_middle_is_not_detected_beside_it_and_alone_it_is
     """The real detector on rendered frames 2.2 m out from room301: room301_middle's body (its
     side and top, painted over room301's face) hides all of room301's markers; with the line of
     sight beside the body, and with room301 alone in the room, the detector finds them."""
-    from leela_docking.station import StationDatabase as Database
+    from leela_docking.core.station import StationDatabase as Database
     behind = facing(2.2, 0.1)
     for mode in ("fast", "bgr"):
         assert not set().union(*detected(cameras[mode], behind)) & set(STATION.marker_ids), mode

@@ -1,7 +1,7 @@
 """The simulator's battery: charging while the endstop is closed, on the simulated clock."""
 import pytest
 
-from leela_docking.connector import SupplyStatus
+from leela_docking.hardware.connector import SupplyStatus
 from leela_docking.sim.battery import BatteryParams
 from leela_docking.sim.simulator import Simulator
 from leela_docking.sim.world import WorldParams

@@ -4,12 +4,11 @@ import math
 
 import pytest
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.sim.diff_drive import MotorParams
 from leela_docking.sim.simulator import Simulator
-from leela_docking.sim.world import (WorldParams, block_at_face, connector_alignment,
-                                     endstop_closed)
-from leela_docking.station import Station, StationMarker
+from leela_docking.sim.world import WorldParams, block_at_face, connector_alignment, endstop_closed
+from leela_docking.core.station import Station, StationMarker
 
 # A station turned and moved in the map, with plates 2 cm ahead of its face, so that frame
 # mistakes show.
@@ -118,12 +117,12 @@ def test_a_robot_already_behind_the_face_is_left_alone():
 
 
 # -- the walls and the stations' bodies stop the footprint ------------------------------------
-from leela_docking.config import package_file  # noqa: E402
-from leela_docking.robot_model import load_robot_geometry  # noqa: E402
-from leela_docking.room import load_room  # noqa: E402
+from leela_docking.core.config import package_file  # noqa: E402
+from leela_docking.core.robot_model import load_robot_geometry  # noqa: E402
+from leela_docking.core.room import load_room  # noqa: E402
 from leela_docking.sim.world import (COLLISION_TOLERANCE, CONTACT_RELEASE, Bodies,  # noqa: E402
                                      box_at, penetration)
-from leela_docking.station import StationDatabase  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
 
 STATIONS = StationDatabase.from_yaml_file(package_file("config", "stations.yaml"))
 ROOM = load_room()

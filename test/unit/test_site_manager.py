@@ -5,11 +5,11 @@ import os
 
 import pytest
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.site.manager import SiteManager, StationManagerParams, name_list
 from leela_docking.site.paths import load_map_yaml
 from leela_docking.site.reservations import ReservationCode, ReservationError
-from leela_docking.station import StationDatabase
+from leela_docking.core.station import StationDatabase
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 STATIONS = StationDatabase.from_yaml_file(os.path.join(CONFIG, "stations.yaml"))
@@ -82,7 +82,7 @@ def test_name_lists(value, allow_empty, ok):
 def test_station_manager_yaml_is_valid_and_equals_the_code_defaults():
     yaml = pytest.importorskip("yaml")
     from dataclasses import asdict
-    from leela_docking.config import dataclass_from_params
+    from leela_docking.core.config import dataclass_from_params
     from leela_docking.site.manager import STATION_MANAGER_CHECKS
     with open(os.path.join(CONFIG, "station_manager.yaml")) as f:
         values = yaml.safe_load(f)
@@ -93,8 +93,8 @@ def test_station_manager_yaml_is_valid_and_equals_the_code_defaults():
 @pytest.mark.parametrize("name, value", [("lease_timeout", 0.0), ("robots", []), ("robots", ["a", "a"]),
                                          ("disabled", "room301"), ("planning_resolution", -0.1)])
 def test_a_bad_station_manager_parameter_is_named(name, value):
-    from leela_docking.config import dataclass_from_params
-    from leela_docking.errors import ConfigError
+    from leela_docking.core.config import dataclass_from_params
+    from leela_docking.core.errors import ConfigError
     from leela_docking.site.manager import STATION_MANAGER_CHECKS
     with pytest.raises(ConfigError, match=f"m/{name}"):
         dataclass_from_params(StationManagerParams, {name: value}, prefix="m/", checks=STATION_MANAGER_CHECKS)

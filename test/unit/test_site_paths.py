@@ -9,11 +9,11 @@ import pytest
 
 yaml = pytest.importorskip("yaml")
 
-from leela_docking.errors import ConfigError  # noqa: E402
-from leela_docking.room import FREE, OCCUPIED, UNKNOWN, load_room, occupancy_grid  # noqa: E402
+from leela_docking.core.errors import ConfigError  # noqa: E402
+from leela_docking.core.room import FREE, OCCUPIED, UNKNOWN, load_room, occupancy_grid  # noqa: E402
 from leela_docking.site.paths import (OccupancyGrid, load_map_yaml, path_lengths,  # noqa: E402
                                       straight_distances)
-from leela_docking.station import StationDatabase  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 ROOM301_YAML = os.path.join(CONFIG, "map", "room301.yaml")

@@ -8,7 +8,7 @@ import threading
 
 import pytest
 
-from leela_docking.errors import ConfigError
+from leela_docking.core.errors import ConfigError
 from leela_docking.site.reservations import Lease, ReservationCode, ReservationError, StationReservations
 
 STATIONS = ("dock_a", "dock_b", "dock_c")

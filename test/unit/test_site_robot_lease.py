@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from leela_docking.errors import DockingCommand, DockingResult
+from leela_docking.core.errors import DockingCommand, DockingResult
 from leela_docking.site.robot_lease import RobotLease
 
 DOCK, UNDOCK = DockingCommand.DOCK, DockingCommand.UNDOCK

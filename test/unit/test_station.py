@@ -5,8 +5,8 @@ import os
 import pytest
 import yaml
 
-from leela_docking.errors import ConfigError
-from leela_docking.station import StationDatabase
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.station import StationDatabase
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 
@@ -127,7 +127,7 @@ def test_body_reaches_the_contact_plates_where_they_stand_out():
 
 
 def test_a_moved_database_moves_only_the_named_station_in_its_own_frame():
-    from leela_docking.geometry import Pose2D
+    from leela_docking.core.geometry import Pose2D
     db = StationDatabase.from_yaml_file(CONFIG)
     moved = db.moved({"room301_middle": Pose2D(0.1, 0.0, 0.0)})
     assert moved.get("room301") == db.get("room301")

@@ -8,8 +8,8 @@ import pytest
 
 yaml = pytest.importorskip("yaml")
 
-from leela_docking.errors import ConfigError  # noqa: E402
-from leela_docking.station import StationDatabase  # noqa: E402
+from leela_docking.core.errors import ConfigError  # noqa: E402
+from leela_docking.core.station import StationDatabase  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D, Transform3D
-from leela_docking.safety import StationBox, in_stations, station_pose_3d
+from leela_docking.core.geometry import Pose2D, Transform3D
+from leela_docking.safety.zones import StationBox, in_stations, station_pose_3d
 from leela_docking.sim.lidar import LidarParams, LidarWorld, cast
 from leela_docking.sim.world import WorldParams, block_at_face
-from leela_docking.station import Station, StationMarker
+from leela_docking.core.station import Station, StationMarker
 
 RCX = 0.18
 # Odd numbers on purpose: a consumer with a constant of its own fails here.
@@ -105,8 +105,8 @@ def test_a_free_standing_station_has_nothing_behind_it_in_the_render():
 ])
 def test_the_former_size_parameters_are_refused_naming_the_stations_file(module, cls, moved, names):
     import importlib
-    from leela_docking.config import dataclass_from_params
-    from leela_docking.errors import ConfigError
+    from leela_docking.core.config import dataclass_from_params
+    from leela_docking.core.errors import ConfigError
     if module.startswith("leela_docking.sim.render"):
         pytest.importorskip("cv2")
     m = importlib.import_module(module)

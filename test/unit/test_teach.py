@@ -1,16 +1,17 @@
-"""leela_docking.teach: a station's pose and layout from detections, and every refusal."""
+"""leela_docking.tools.teach: a station's pose and layout from detections, and every refusal."""
 import math
 
 import numpy as np
 import pytest
 import yaml
 
-from leela_docking.config import package_file
-from leela_docking.geometry import Pose2D, Transform3D, wrap_angle
-from leela_docking.session import MarkerDetection
-from leela_docking.station import Station, StationDatabase, StationMarker
-from leela_docking.teach import (TeachError, TeachFrame, TeachParams, appended_text, check_names_and_ids,
-                                 check_new_station, format_report, marker_ids_of, stations_in, teach)
+from leela_docking.core.config import package_file
+from leela_docking.core.geometry import Pose2D, Transform3D, wrap_angle
+from leela_docking.core.session import MarkerDetection
+from leela_docking.core.station import Station, StationDatabase, StationMarker
+from leela_docking.tools.teach import (TeachError, TeachFrame, TeachParams, appended_text,
+                                       check_names_and_ids, check_new_station, format_report, marker_ids_of,
+                                       stations_in, teach)
 
 # The URDF's camera: 0.15 m ahead, 0.17 m up, optical frame (z forward, x right, y down).
 OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

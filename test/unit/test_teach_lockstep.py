@@ -9,12 +9,12 @@ import math
 
 import numpy as np
 
-from leela_docking.geometry import Pose2D
-from leela_docking.robot_model import load_robot_geometry
-from leela_docking.session import MarkerDetection
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.robot_model import load_robot_geometry
+from leela_docking.core.session import MarkerDetection
 from leela_docking.sim.camera_model import observe_markers
 from leela_docking.sim.lockstep import pose3d
-from leela_docking.teach import TeachFrame, TeachParams, check_new_station, teach
+from leela_docking.tools.teach import TeachFrame, TeachParams, check_new_station, teach
 from leela_docking.verification import runner, suites
 
 STATIONS = runner.package_files()["stations"]

@@ -1,4 +1,4 @@
-"""The test loop's logic (leela_docking.testing_loop): parameters, goal judging, the charge
+"""The test loop's logic (leela_docking.cycles.testing_loop): parameters, goal judging, the charge
 step, the per-cycle line and the RESULT summary. No ROS."""
 from __future__ import annotations
 
@@ -12,17 +12,16 @@ import pytest
 import yaml
 from hypothesis import given, strategies as st
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.geometry import Pose2D
-from leela_docking.sim.world import connector_alignment
-from leela_docking.station import StationDatabase
-from leela_docking.verification.records import check_record
-from leela_docking.connector import SupplyStatus
-from leela_docking.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
-                                        TestingParams, battery_full, cycle_line,
-                                        estimate_alignment, fleet_results, fleet_summary, summary,
-                                        verifier_record)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.station import connector_alignment
+from leela_docking.core.station import StationDatabase
+from leela_docking.cycles.records import check_record
+from leela_docking.hardware.connector import SupplyStatus
+from leela_docking.cycles.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
+                                               TestingParams, battery_full, cycle_line, estimate_alignment,
+                                               fleet_results, fleet_summary, summary, verifier_record)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")

@@ -7,12 +7,12 @@ from typing import NamedTuple, Optional
 
 import pytest
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError, DockingResult
-from leela_docking.station import StationDatabase
-from leela_docking.testing_loop import (MODES, TESTING_CHECKS, RecordContext, TestingParams, attempt_name,
-                                        dock_attempts, verifier_record)
-from leela_docking.verification.records import check_record
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError, DockingResult
+from leela_docking.core.station import StationDatabase
+from leela_docking.cycles.testing_loop import (MODES, TESTING_CHECKS, RecordContext, TestingParams,
+                                               attempt_name, dock_attempts, verifier_record)
+from leela_docking.cycles.records import check_record
 from leela_docking.verification.suites import MODES as SUITE_MODES
 
 STATION = StationDatabase.from_yaml_file(

@@ -1,5 +1,5 @@
-"""How often a warning repeats (leela_docking.throttle.WarningThrottle), time passed in."""
-from leela_docking.throttle import WarningThrottle
+"""How often a warning repeats (leela_docking.core.throttle.WarningThrottle), time passed in."""
+from leela_docking.core.throttle import WarningThrottle
 
 
 def test_one_warning_per_kind_and_period():

@@ -4,8 +4,8 @@ import os
 
 import pytest
 
-from leela_docking.geometry import Pose2D
-from leela_docking.station import StationDatabase
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.station import StationDatabase
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
 STATION = StationDatabase.from_yaml_file(CONFIG).get("room301")

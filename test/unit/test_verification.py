@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from leela_docking.geometry import Pose2D
+from leela_docking.core.geometry import Pose2D
 from leela_docking.verification import cli, report, runner, suites
 
 STATIONS = runner.package_files()["stations"]
@@ -106,8 +106,8 @@ def test_wide_starts_lie_in_the_suite_distribution():
 
 def test_dock_starts_clear_the_walls_and_the_other_stations():
     """The wide suite's far starts reach Station 2's back: those are drawn again, the others kept."""
-    from leela_docking.robot_model import load_robot_geometry
-    from leela_docking.room import load_room
+    from leela_docking.core.robot_model import load_robot_geometry
+    from leela_docking.core.room import load_room
     room, radius = load_room(), load_robot_geometry().radius
     others = [s for s in STATIONS if s.name != "room301"]
     suite = suites.load_suite("wide", STATIONS)
@@ -321,8 +321,8 @@ def test_the_verifier_drives_the_pure_session_replayable_bit_for_bit():
     """What the lockstep world fed its DockingSession, replayed into a fresh one, gives the same
     commands (the rostest session_equivalence.test checks the same for the ROS node)."""
     import io
-    from leela_docking.session import DockingSession, read_core_params
-    from leela_docking.session_log import read_log, replay
+    from leela_docking.core.session import DockingSession, read_core_params
+    from leela_docking.core.session_log import read_log, replay
     log = io.StringIO()
     config = suites.draw_runs(dock_suite(), 1, STATIONS)[0]
     assert runner.run_one(config, session_log=log)["success"]
@@ -450,7 +450,7 @@ def test_a_moved_station_stands_in_the_world_and_the_robot_still_reads_the_file(
     ([0.0, 0.0, 0.0], "station_offsets"),
 ])
 def test_bad_station_offsets_are_named(offsets, where):
-    from leela_docking.errors import ConfigError
+    from leela_docking.core.errors import ConfigError
     with pytest.raises(ConfigError) as error:
         runner.displaced_stations(STATIONS, offsets)
     assert where in str(error.value)
@@ -499,7 +499,7 @@ def test_amcls_error_is_its_own_figure_not_move_bases_arrival_scatter():
 def _dock_path(ghost_duration, docking=None):
     """One wide-suite dock from 1.2 m on room301's normal; a ghost of every detection 0.25 m to
     the camera's left from 2 s into the goal for ``ghost_duration`` s: (outcome, {t: pose})."""
-    from leela_docking.errors import DockingCommand
+    from leela_docking.core.errors import DockingCommand
     config = suites.draw_runs(suites.load_suite("wide", STATIONS), 1, STATIONS, first=3)[0]
     config["start"] = list(STATION.pose.compose(Pose2D(1.2, 0.0, math.pi)))
     config["faults"] = dict(config["faults"], ghost_duration=ghost_duration, ghost_start=2.0)

@@ -5,10 +5,11 @@ import os
 
 import pytest
 
-from leela_docking.geometry import Pose2D
-from leela_docking.sim.world import connector_alignment
-from leela_docking.testing_loop import RecordContext, verifier_record
-from leela_docking.verification import cli, compare, records, runner, suites
+from leela_docking.core.geometry import Pose2D
+from leela_docking.core.station import connector_alignment
+from leela_docking.cycles.testing_loop import RecordContext, verifier_record
+from leela_docking.cycles import records
+from leela_docking.verification import cli, compare, runner, suites
 
 STATIONS = runner.package_files()["stations"]
 STATION = STATIONS.get("room301")

@@ -8,12 +8,12 @@ import os
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.watchdog import (CLOCK_JUMPED, CLOCK_RESUMED, CLOCK_STOPPED, COMPONENTS, REJECTED,
-                                    ROS_TIME_STALL, STOP_DEADLINE, TIMED_OUT, WATCHDOG_CHECKS, WENT_IDLE,
-                                    ZERO, CheckPacer, CommandWatchdog, NonFiniteCommandError,
-                                    WatchdogParams, check_watchdog_params)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.safety.watchdog import (CLOCK_JUMPED, CLOCK_RESUMED, CLOCK_STOPPED, COMPONENTS, REJECTED,
+                                           ROS_TIME_STALL, STOP_DEADLINE, TIMED_OUT, WATCHDOG_CHECKS,
+                                           WENT_IDLE, ZERO, CheckPacer, CommandWatchdog,
+                                           NonFiniteCommandError, WatchdogParams, check_watchdog_params)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "cmd_vel_watchdog.yaml")
 P = WatchdogParams(timeout=0.3, check_rate=20.0, wall_timeout=0.4)
@@ -516,7 +516,7 @@ def test_the_config_file_matches_the_dataclass():
 
 # -- the mux supervisor ------------------------------------------------------------------------
 
-from leela_docking.watchdog import MuxSupervisor  # noqa: E402
+from leela_docking.safety.watchdog import MuxSupervisor  # noqa: E402
 
 
 def supervisor(release_after=2.0):

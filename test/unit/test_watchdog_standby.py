@@ -8,10 +8,10 @@ import os
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from leela_docking.config import dataclass_from_params
-from leela_docking.errors import ConfigError
-from leela_docking.watchdog import (LATE_TICKS, NOT_HEARD_YET, STANDBY_CHECKS, STOOD_DOWN, STOOD_IN,
-                                    STOP_DEADLINE, CommandStandby, StandbyParams, check_standby_params)
+from leela_docking.core.config import dataclass_from_params
+from leela_docking.core.errors import ConfigError
+from leela_docking.safety.watchdog import (LATE_TICKS, NOT_HEARD_YET, STANDBY_CHECKS, STOOD_DOWN, STOOD_IN,
+                                           STOP_DEADLINE, CommandStandby, StandbyParams, check_standby_params)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "cmd_vel_standby.yaml")
 P = StandbyParams(silence_timeout=0.25, rate=20.0)

@@ -68,7 +68,7 @@ def parse_args(argv: Optional[Sequence[str]] = None):
 
 
 def _station(args):
-    from ..station import StationDatabase
+    from ..core.station import StationDatabase
     db = StationDatabase.from_yaml_file(args.stations)
     return db.get(args.station) if args.station else db.stations[0]
 

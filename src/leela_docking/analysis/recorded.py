@@ -31,8 +31,8 @@ from typing import Any, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tu
 
 import numpy as np
 
-from ..geometry import Transform3D
-from ..station import Station, StationDatabase
+from ..core.geometry import Transform3D
+from ..core.station import Station, StationDatabase
 
 POSES_FILE = "poses.csv"
 CAMERA_INFO_FILE = "camera_info.yaml"

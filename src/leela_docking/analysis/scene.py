@@ -13,8 +13,8 @@ from typing import Optional
 
 import numpy as np
 
-from ..geometry import Pose2D, Transform3D
-from ..station import Station, StationMarker
+from ..core.geometry import Pose2D, Transform3D
+from ..core.station import Station, StationMarker
 
 
 def at_origin(station: Station) -> Station:

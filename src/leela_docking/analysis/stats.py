@@ -10,7 +10,7 @@ from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Sequenc
 
 import numpy as np
 
-from ..geometry import Transform3D, wrap_angle
+from ..core.geometry import Transform3D, wrap_angle
 
 
 # What is counted per frame (sweeps.Observation's flags; defined there).

@@ -31,10 +31,10 @@ import numpy as np
 
 from ..camera.detector import DetectorParams, MarkerDetector
 from ..camera.model import CameraModel
-from ..geometry import Transform3D
+from ..core.geometry import Transform3D
 from ..sim.render.params import RenderParams
 from ..sim.render.renderer import CameraRenderer
-from ..station import Station, StationDatabase
+from ..core.station import Station, StationDatabase
 from . import scene, stats
 from .thesis import FRAME_RATE
 

@@ -13,10 +13,10 @@ import os
 import sys
 from typing import Iterable, List, Optional, Sequence
 
-from ..config import package_file
-from ..geometry import Pose2D
-from ..robot_model import default_connector_x
-from ..station import Station, StationDatabase
+from ..core.config import package_file
+from ..core.geometry import Pose2D
+from ..core.robot_model import default_connector_x
+from ..core.station import Station, StationDatabase
 from .report import _pyplot
 
 
@@ -70,7 +70,7 @@ def plot_fleet_paths(cycles: Sequence[dict], stations: StationDatabase, room,
     """Every robot's docking paths (``cycle["robot"]``, ``cycle["path"]``: map poses) in the map,
     with the stations' bodies and the room's walls; a PNG at ``path``. How many paths were drawn.
     ``collisions`` None: the simulator's count never arrived."""
-    from ..room import body_corners
+    from ..core.room import body_corners
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 7.0))
     colours = {}
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         results = json.load(f)
     out = args.out or os.path.splitext(args.results)[0] + ".png"
     if "robots" in results:          # several robots: the room
-        from ..room import load_room
+        from ..core.room import load_room
         meta = next(iter(results["robots"].values())).get("meta", {})
         stations = StationDatabase.from_yaml_file(meta.get("stations_file") or args.stations_file)
         drawn = plot_fleet_paths(results["cycles"], stations, load_room(), results.get("collisions"), out)

@@ -48,7 +48,7 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, NamedTuple, Optional
 
-from ..config import non_negative, one_of, positive
+from ..core.config import non_negative, one_of, positive
 
 DETECT_MODES = ("always", "while_docking")
 

@@ -21,8 +21,8 @@ from typing import Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import in_range, positive
-from ..station import StationDatabase
+from ..core.config import in_range, positive
+from ..core.station import StationDatabase
 from .detector import DetectorParams, MarkerDetection, MarkerDetector
 from .model import DISTORTION_MODELS, CameraInfoError, CameraModel
 

@@ -35,10 +35,10 @@ from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 import cv2
 import numpy as np
 
-from ..config import at_least, in_range, non_negative, one_of, positive
-from ..errors import ConfigError
-from ..geometry import Transform3D
-from ..station import Station, StationDatabase
+from ..core.config import at_least, in_range, non_negative, one_of, positive
+from ..core.errors import ConfigError
+from ..core.geometry import Transform3D
+from ..core.station import Station, StationDatabase
 from .corners import refine_corners_edges
 from .images import ImageError
 from .model import CameraInfoError, CameraModel

@@ -15,7 +15,7 @@ from typing import Any, Dict, Mapping, Sequence, Tuple
 import cv2
 import numpy as np
 
-from ..geometry import Transform3D
+from ..core.geometry import Transform3D
 
 IDENTITY_3X3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 DISTORTION_MODELS = ("plumb_bob", "rational_polynomial")

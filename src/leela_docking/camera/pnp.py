@@ -17,7 +17,7 @@ from typing import NamedTuple, Optional, Tuple
 import cv2
 import numpy as np
 
-from ..geometry import Transform3D
+from ..core.geometry import Transform3D
 from .model import CameraModel, rvec_tvec, transform_from_rvec_tvec
 
 

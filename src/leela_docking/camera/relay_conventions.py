@@ -16,7 +16,7 @@ in the camera optical frame (x right, y down, z ahead). Both detectors use the s
 
 What differs is the picture the frame is attached to: OpenCV's DICT_APRILTAG_* bit patterns are
 the official AprilTag images turned by 180 deg (changed for OpenCV 5; the 4.11 and 5.1 wheels
-pinned here still draw them turned), and leela_docking.marker_sheet prints OpenCV's. A detector that
+pinned here still draw them turned), and leela_docking.tools.marker_sheet prints OpenCV's. A detector that
 knows the other picture reports the
 marker frame turned by 180 deg about its normal (z); ``detector_T_marker`` undoes that.
 """
@@ -29,8 +29,8 @@ from typing import Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import in_range, non_negative, positive
-from ..geometry import Transform3D, is_finite
+from ..core.config import in_range, non_negative, positive
+from ..core.geometry import Transform3D, is_finite
 
 # A rotation by 180 deg about the marker normal (self-inverse).
 TURN_ABOUT_NORMAL = Transform3D(np.diag([-1.0, -1.0, 1.0]), np.zeros(3))
@@ -49,7 +49,7 @@ QUATERNION_NORM_TOLERANCE = 0.01
 class AprilTagRelayParams:
     """Topics, frames and checks of nodes/apriltag_relay (its private namespace): apriltag_ros's
     detections to ar_pose_marker. The defaults are written to config/detector_relays.yaml from
-    here (``leela_docking.config_files``)."""
+    here (``leela_docking.params.config_files``)."""
 
     # stations_file: set by the launch file (default: this package's config/stations.yaml)
     # Topics are relative: under a robot's namespace (robot:=leela2) they are /leela2/...
@@ -58,7 +58,7 @@ class AprilTagRelayParams:
     output_topic: str = "ar_pose_marker"     # leela_docking/ArMarkers, what leela_docking_core reads
     camera_frame: str = ""                   # frame_id of the output; "" = the detection's own (the
                                              #   image's; else put under the robot's tf_prefix)
-    # The marker sheet (leela_docking.marker_sheet) prints OpenCV's images, which are the official
+    # The marker sheet (leela_docking.tools.marker_sheet) prints OpenCV's images, which are the official
     # AprilTag images turned by 180 deg: apriltag_ros then reports every tag turned by 180 deg
     # about its normal, undone here. True for tags printed from the AprilTag library's images.
     official_apriltag_images: bool = False   # markers printed from the AprilTag library's images
@@ -75,7 +75,7 @@ class AprilTagRelayParams:
 class FiducialRelayParams:
     """Topics, frames and checks of nodes/fiducial_relay (its private namespace): aruco_detect's
     fiducial_transforms to ar_pose_marker. The defaults are written to
-    config/detector_relays.yaml from here (``leela_docking.config_files``)."""
+    config/detector_relays.yaml from here (``leela_docking.params.config_files``)."""
 
     # stations_file: set by the launch file (default: this package's config/stations.yaml)
     # Topics are relative: under a robot's namespace (robot:=leela2) they are /leela2/...

@@ -11,7 +11,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..geometry import Pose2D, yaw_from_quaternion
+from ..core.geometry import Pose2D, yaw_from_quaternion
 from ..sim.obstacles import ADD, CUBE, CYLINDER, DEFAULT_HEIGHT, ROBOT_PREFIX, ObstacleMarker, body_prisms
 from ..sim.occlusion import Occluders
 from .conversions import pose_from_pose2d

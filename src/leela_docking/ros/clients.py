@@ -12,8 +12,8 @@ import rospy
 from actionlib_msgs.msg import GoalStatus
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 
-from ..errors import DockingCommand, DockingResult
-from ..geometry import Pose2D
+from ..core.errors import DockingCommand, DockingResult
+from ..core.geometry import Pose2D
 from .clock import ros_time_advancing, wait_until
 from .conversions import pose2d_from_transform, pose_from_pose2d
 
@@ -109,7 +109,7 @@ def docking_goal(client: actionlib.SimpleActionClient, command: int, timeout: fl
                  silence_timeout: float = 3.0, station: str = "") -> Outcome:
     """Send one leela_docking goal (for ``station``, "" = the core's current one) and wait for its
     result code (or the server's death)."""
-    from leela_docking.msg import leela_dockingGoal  # generated at build time
+    from ..msg import leela_dockingGoal  # generated at build time
     client.send_goal(leela_dockingGoal(docking_command=command, station=station))
     ended = wait_while_server_alive(client, timeout, silence_timeout)
     if ended:
@@ -172,5 +172,5 @@ def move_base_client(timeout: float) -> actionlib.SimpleActionClient:
 
 
 def docking_client(timeout: float) -> actionlib.SimpleActionClient:
-    from leela_docking.msg import leela_dockingAction
+    from ..msg import leela_dockingAction
     return connect("leela_docking", leela_dockingAction, timeout)

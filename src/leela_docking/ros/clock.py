@@ -1,4 +1,4 @@
-"""Waiting on ROS time with a wall-clock guard (leela_docking.clock): for the docking core's
+"""Waiting on ROS time with a wall-clock guard (leela_docking.core.clock): for the docking core's
 control loop and the action clients, so that ROS time that stops does not make them wait forever."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Callable, Optional
 
 import rospy
 
-from ..clock import STALL_TIMEOUT, RosClockMonitor
+from ..core.clock import STALL_TIMEOUT, RosClockMonitor
 
 WALL_POLL = 0.05  # s, the longest wall-clock wait between two looks at the ROS clock
 

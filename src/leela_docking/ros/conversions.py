@@ -9,8 +9,7 @@ import math
 
 from geometry_msgs.msg import Point, Pose, Quaternion, Transform, Twist, Vector3
 
-from ..geometry import (Pose2D, Transform3D, is_finite, quaternion_from_yaw,
-                        yaw_from_quaternion)
+from ..core.geometry import Pose2D, Transform3D, is_finite, quaternion_from_yaw, yaw_from_quaternion
 
 
 def _checked_quaternion(q) -> tuple:

@@ -17,10 +17,10 @@ import diagnostic_updater
 import rospy
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from ..camera.relay_conventions import (RawDetection, RelayedMarker, RelayRules,
-                                        confidence_from_image_error, detected_pose, relay_frame)
+from ..camera.relay_conventions import (RawDetection, RelayedMarker, RelayRules, confidence_from_image_error,
+                                        detected_pose, relay_frame)
 from ..msg import ArMarker, ArMarkers
-from ..throttle import WarningThrottle
+from ..core.throttle import WarningThrottle
 from .conversions import pose_from_transform3d, transform3d_from_pose
 
 # What to install on a robot for each optional message package (ROS Noetic's Debian names).

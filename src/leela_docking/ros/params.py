@@ -13,9 +13,9 @@ from typing import Any, Callable, Dict, Iterable, Mapping, Optional
 
 import rospy
 
-from ..config import dataclass_from_params, package_file
-from ..errors import ConfigError
-from ..frames import prefixed_frame
+from ..core.config import dataclass_from_params, package_file
+from ..core.errors import ConfigError
+from ..core.frames import prefixed_frame
 
 
 def param_dict(namespace: str = "~") -> Dict[str, Any]:
@@ -100,7 +100,7 @@ def load_robot_geometry_param(param: str = "robot_description"):
     """The robot's geometry (robot_model.RobotGeometry) from the URDF text in ``param`` when it
     is set, else from the package's config/leela.urdf. Stops the node when the URDF lacks what
     the geometry needs (the connector, the body box, the camera or the laser frame)."""
-    from ..robot_model import default_urdf_file, load_robot_geometry, robot_geometry_from_urdf
+    from ..core.robot_model import default_urdf_file, load_robot_geometry, robot_geometry_from_urdf
     name = rospy.resolve_name(param)
     text = rospy.get_param(name, "")
     try:
@@ -116,7 +116,7 @@ def load_room_param(stations, rooms_file_param: str = "~rooms_file", room_param:
     by ``rooms_file_param`` ("" = the package's config/rooms.yaml), checked against ``stations``
     (room.check_room). Stops the node when the file is unreadable, the room unknown or the room
     and the stations disagree."""
-    from ..room import check_room, default_rooms_file, load_room
+    from ..core.room import check_room, default_rooms_file, load_room
     path = rospy.get_param(rospy.resolve_name(rooms_file_param), "") or default_rooms_file()
     name = rospy.get_param(rospy.resolve_name(room_param), "")
     try:
@@ -132,7 +132,7 @@ def load_room_param(stations, rooms_file_param: str = "~rooms_file", room_param:
 def load_stations(param: str = "~stations_file"):
     """The StationDatabase from the YAML file named by ``param`` (default: the package's
     config/stations.yaml). Stops the node when the file is missing or invalid."""
-    from ..station import StationDatabase
+    from ..core.station import StationDatabase
     name = rospy.resolve_name(param)
     path = rospy.get_param(name, "") or default_stations_file()
     try:

@@ -8,7 +8,7 @@ from typing import NamedTuple, Optional
 import rospy
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 
-from ..geometry import Pose2D
+from ..core.geometry import Pose2D
 from ..site.reservations import ReservationCode
 
 DEFAULT_ROBOT_NAME = "leela"    # a single robot in the root namespace
@@ -26,7 +26,7 @@ class StationManagerClient:
     """The services of the manager in ``namespace`` (e.g. /station_manager) for robot ``robot``."""
 
     def __init__(self, namespace: str, robot: str, timeout: float = 2.0):
-        from leela_docking.srv import ReserveStation, StationLease
+        from ..srv import ReserveStation, StationLease
         ns = namespace.rstrip("/")
         self.robot = robot
         self.timeout = timeout

@@ -40,8 +40,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
-from ..config import in_range, non_negative, positive, probability
-from ..connector import SupplyStatus
+from ..core.config import in_range, non_negative, positive, probability
+from ..hardware.connector import SupplyStatus
 
 SECONDS_PER_HOUR = 3600.0
 # Keeps the charge overpotential finite at 100 % (the "+ 0.01" in the module docstring).

@@ -25,10 +25,10 @@ from typing import Iterable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from ..config import in_range, non_negative, positive, probability
-from ..geometry import Transform3D
-from ..safety import station_pose_3d
-from ..station import PerStation, Station, StationMarker
+from ..core.config import in_range, non_negative, positive, probability
+from ..core.geometry import Transform3D
+from ..safety.zones import station_pose_3d
+from ..core.station import PerStation, Station, StationMarker
 from .occlusion import scene_of
 
 # Thesis Table 6.3 (Alvar): marker side (m) -> detection range d_min, d_max (m).

@@ -33,9 +33,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ..config import all_of, at_least, finite, in_range, non_negative, positive, run_checks
-from ..errors import ConfigError
-from ..geometry import Pose2D, is_finite, wrap_angle
+from ..core.config import all_of, at_least, finite, in_range, non_negative, positive, run_checks
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D, is_finite, wrap_angle
 
 # m/s, a wheel whose motor speed (from the lagged v and w) is below this stands: static friction
 # holds it. 0.1 mm/s, well below any deadband worth modelling; the lag brings a wheel stopped by

@@ -41,11 +41,11 @@ from typing import Dict, Iterable, List, Mapping, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..geometry import Pose2D
-from ..robot_model import RobotGeometry, load_robot_geometry
-from ..room import Room, load_room
-from ..station import Station
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D
+from ..core.robot_model import RobotGeometry, load_robot_geometry
+from ..core.room import Room, load_room
+from ..core.station import Station
 from .battery import BatteryParams
 from .diff_drive import MotorParams
 from .lidar import LaserMount, LidarParams, LidarScan, box_segments

@@ -33,12 +33,12 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple, 
 
 import numpy as np
 
-from ..config import at_least, in_range, non_negative, positive, probability
-from ..errors import ConfigError
-from ..geometry import Pose2D, Transform3D
-from ..robot_model import frame_transform, rotation_from_rpy
-from ..room import ROOM_HOME, Room, load_room
-from ..station import Station, body_home
+from ..core.config import at_least, in_range, non_negative, positive, probability
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D, Transform3D
+from ..core.robot_model import frame_transform, rotation_from_rpy
+from ..core.room import ROOM_HOME, Room, load_room
+from ..core.station import Station, body_home
 
 INF = float("inf")
 

@@ -33,20 +33,20 @@ from typing import Callable, Iterable, List, NamedTuple, Optional, Sequence, Tup
 
 import numpy as np
 
-from ..docking import DockingOutput
-from ..errors import DockingCommand, DockingResult, DockingState
-from ..geometry import Pose2D, Transform3D, wrap_angle
-from ..safety import LidarMount, LidarSafetyCore, station_pose_3d
-from ..session import DockingSession, MarkerDetection
-from ..station import Station
-from ..watchdog import CommandWatchdog, WatchdogParams
+from ..core.docking import DockingOutput
+from ..core.errors import DockingCommand, DockingResult, DockingState
+from ..core.geometry import Pose2D, Transform3D, wrap_angle
+from ..safety.zones import LidarMount, LidarSafetyCore, station_pose_3d
+from ..core.session import DockingSession, MarkerDetection
+from ..core.station import Station
+from ..safety.watchdog import CommandWatchdog, WatchdogParams
 from .camera_model import CameraParams, observe_markers
 from .lidar import LaserMount, circle_segments
 from .navigation_standin import GoalDriver, NavigationParams, make_planner
 from .occlusion import Occluders, Prism, person_prisms
 from .schedule import Periodic
 from .simulator import Simulator
-from .world import connector_alignment
+from ..core.station import connector_alignment
 
 
 @dataclass

@@ -19,10 +19,10 @@ from typing import Iterable, List, NamedTuple, Optional
 
 import numpy as np
 
-from ..config import non_negative, positive
-from ..geometry import Pose2D, wrap_angle
-from ..room import Room
-from ..station import Station
+from ..core.config import non_negative, positive
+from ..core.geometry import Pose2D, wrap_angle
+from ..core.room import Room
+from ..core.station import Station
 from .path_planner import NoPath, PathPlanner
 
 
@@ -127,7 +127,7 @@ def make_planner(stations: Iterable[Station], room: Optional[Room], params: Navi
     """The stand-in's planner among ``stations`` in ``room``: keeping ``robot_radius`` (m; default
     the package URDF's turning radius) plus ``params.clearance`` off the bodies and walls."""
     if robot_radius is None:
-        from ..robot_model import default_turn_radius
+        from ..core.robot_model import default_turn_radius
         robot_radius = default_turn_radius()
     return PathPlanner(stations, room, robot_radius + params.clearance)
 

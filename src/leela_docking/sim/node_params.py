@@ -11,9 +11,9 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Mapping, Optional, Sequence
 
-from ..config import at_least, in_range, non_negative, positive
-from ..errors import ConfigError
-from ..geometry import Pose2D
+from ..core.config import at_least, in_range, non_negative, positive
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D
 from .battery import BATTERY_CHECKS, BatteryParams
 from .camera_model import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
@@ -28,7 +28,7 @@ NAN = float("nan")
 class SimulatorNodeParams:
     """Step, rates, frames, seed and charger switch of leela_simulator (its private namespace); its
     sub-namespaces are the model dataclasses (``NODES``). The defaults are written to
-    config/simulation.yaml from here (``leela_docking.config_files``)."""
+    config/simulation.yaml from here (``leela_docking.params.config_files``)."""
 
     # stations_file: set by the launch file (default: this package's config/stations.yaml)
     # initial_station: name of the station whose approach point is the initial pose (default: the

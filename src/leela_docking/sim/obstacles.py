@@ -22,7 +22,7 @@ from typing import Dict, Iterable, List, Mapping, NamedTuple, Sequence, Tuple
 
 import numpy as np
 
-from ..geometry import Pose2D
+from ..core.geometry import Pose2D
 from .lidar import box_segments, circle_segments, polyline_segments
 from .occlusion import Prism, box_prism, cylinder_prism, segment_prisms
 

@@ -26,8 +26,8 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..geometry import Pose2D
-from ..station import PerStation, Station
+from ..core.geometry import Pose2D
+from ..core.station import PerStation, Station
 
 END_TOLERANCE = 1e-3        # m, a body this near the point does not hide it (the point's own surface)
 DEFAULT_REFLECTANCE = 0.35  # 1, linear grey of a body in the rendered image (a station's face_reflectance)

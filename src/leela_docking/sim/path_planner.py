@@ -22,8 +22,8 @@ import heapq
 import math
 from typing import Iterable, List, Optional, Sequence, Tuple
 
-from ..room import Room
-from ..station import Station
+from ..core.room import Room
+from ..core.station import Station
 
 Point = Tuple[float, float]
 

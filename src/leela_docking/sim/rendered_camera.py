@@ -40,9 +40,9 @@ from ..camera.detector import (DETECTOR_CHECKS, DetectorParams, FrameResult, Mar
                                published_markers)
 from ..camera.images import image_to_gray
 from ..camera.model import CameraModel
-from ..config import dataclass_from_params, package_file
-from ..geometry import Transform3D
-from ..station import Station, StationDatabase
+from ..core.config import dataclass_from_params, package_file
+from ..core.geometry import Transform3D
+from ..core.station import Station, StationDatabase
 from .lockstep import CameraSource
 from .occlusion import Occluders
 from .render.params import RENDER_CHECKS, RENDER_MOVED, RenderParams

@@ -34,9 +34,9 @@ from typing import Iterable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from ..geometry import Pose2D
-from ..room import Room, load_room
-from ..station import Station
+from ..core.geometry import Pose2D
+from ..core.room import Room, load_room
+from ..core.station import Station
 from .battery import Battery, BatteryParams, BatteryReading
 from .diff_drive import DiffDrive, MotorParams, integrate
 from .lidar import LaserMount, LidarParams, LidarScan, LidarWorld, SimulatedLidar

@@ -23,11 +23,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Iterable, List, NamedTuple, Optional, Tuple
 
-from ..config import non_negative, positive
-from ..geometry import Pose2D, wrap_angle
-from ..robot_model import CONNECTOR_X_HOME, FOOTPRINT_HOME, default_connector_x, default_footprint
-from ..room import Room
-from ..station import PerStation, Station, body_home
+from ..core.config import non_negative, positive
+from ..core.geometry import Pose2D
+from ..core.robot_model import CONNECTOR_X_HOME, FOOTPRINT_HOME, default_connector_x, default_footprint
+from ..core.room import Room
+from ..core.station import PerStation, Station, body_home, connector_alignment
 
 
 @dataclass
@@ -58,23 +58,6 @@ WORLD_CHECKS = {
     "contact_distance": positive,
     "face_compliance": non_negative,
 }
-
-
-class ConnectorAlignment(NamedTuple):
-    """The robot's plates relative to a station's plates (station frame, SI units)."""
-
-    distance_m: float      # along the normal: robot plates minus station face (> 0 in front)
-    lateral_m: float       # robot plates off the station normal (station y, + to the left)
-    yaw_error_rad: float   # robot heading minus facing the station (pi), wrapped to [-pi, pi)
-
-
-def connector_alignment(station: Station, map_T_base: Pose2D,
-                        robot_connector_x: float) -> ConnectorAlignment:
-    """Where the robot's plates are with respect to ``station``'s, for a ground-truth pose."""
-    station_T_base = map_T_base.relative_to(station.pose)
-    px, py = station_T_base.transform_point(robot_connector_x, 0.0)
-    return ConnectorAlignment(px - station.connector_offset, py,
-                              wrap_angle(station_T_base.yaw - math.pi))
 
 
 def endstop_closed(station: Station, map_T_base: Pose2D, robot_connector_x: float,

@@ -15,9 +15,9 @@ import tempfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
-from ..config import non_negative, positive
-from ..geometry import Pose2D, is_finite
-from ..station import Station, StationDatabase
+from ..core.config import non_negative, positive
+from ..core.geometry import Pose2D, is_finite
+from ..core.station import Station, StationDatabase
 from .paths import OccupancyGrid, path_lengths, straight_distances
 from .reservations import Lease, ReservationCode, ReservationError, StationReservations, name_list
 

@@ -16,8 +16,8 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import read_choice, read_number, read_pose2d, read_string
-from ..errors import ConfigError
+from ..core.config import read_choice, read_number, read_pose2d, read_string
+from ..core.errors import ConfigError
 
 UNKNOWN = -1                 # nav_msgs/OccupancyGrid: unknown; 0..100 occupancy (%)
 YAW_TOLERANCE = 1e-6         # rad: a map origin turned by less is not turned

@@ -19,8 +19,8 @@ from dataclasses import asdict, dataclass
 from enum import IntEnum
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple
 
-from ..config import Check, read_number
-from ..errors import ConfigError
+from ..core.config import Check, read_number
+from ..core.errors import ConfigError
 
 
 class ReservationCode(IntEnum):

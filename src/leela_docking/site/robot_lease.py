@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-from ..errors import DockingCommand, DockingResult
+from ..core.errors import DockingCommand, DockingResult
 
 
 class RobotLease:

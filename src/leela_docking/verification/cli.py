@@ -20,14 +20,14 @@ import argparse
 import datetime
 import os
 import sys
-import time
 from typing import Any, Dict, List, Optional, Sequence
 
-from ..guidance import VARIANTS as GUIDANCE_VARIANTS
-from . import report, runner, suites, sweep
+from ..core.guidance import VARIANTS as GUIDANCE_VARIANTS
+from . import evaluation, report, runner, suites, sweep
+from .evaluation import Progress, evaluate
 
 DEFAULT_SUITES = ("thesis", "wide", "faults")
-DEFAULT_OUT = os.path.normpath(os.path.join(runner.CONFIG_DIR, "..", "verify-results"))
+DEFAULT_OUT = evaluation.DEFAULT_OUT
 
 
 def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
@@ -66,69 +66,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     return args
 
 
-class Progress:
-    """'done/total, success, rate, ETA' lines on stderr, at most every ``period`` s."""
-
-    def __init__(self, total: int, label: str, quiet: bool = False, period: float = 5.0):
-        self.total, self.label, self.quiet, self.period = total, label, quiet, period
-        self.started = time.monotonic()
-        self.last = -float("inf")
-        self.done = self.ok = 0
-
-    def update(self, record: Dict[str, Any]) -> None:
-        self.done += 1
-        self.ok += bool(record.get("success"))
-        now = time.monotonic()
-        if self.quiet or (now - self.last < self.period and self.done < self.total):
-            return
-        self.last = now
-        elapsed = now - self.started
-        eta = elapsed / self.done * (self.total - self.done)
-        print(f"verify {self.label}: {self.done}/{self.total} runs, {self.ok} succeeded, "
-              f"{elapsed:.0f} s elapsed, ETA {eta:.0f} s", file=sys.stderr, flush=True)
-
-
 def _stations():
     return runner.package_files()["stations"]
-
-
-def evaluate(suite_name: str, args, executor, out: str) -> Dict[str, Any]:
-    suite = suites.load_suite(suite_name, _stations())
-    runs = args.runs or suite["runs"]
-    configs = suites.draw_runs(suite, runs, _stations(), args.camera, args.guidance)
-    progress = Progress(runs, suite["name"], args.quiet)
-    records: List[Dict[str, Any]] = []
-    for record in runner.run_many(configs, executor, args.wall_limit):
-        records.append(record)
-        progress.update(record)
-    records.sort(key=lambda r: r.get("config", {}).get("index", 0))
-    report.write_jsonl(os.path.join(out, f"{suite['name']}_runs.jsonl"), records)
-    summary = report.summarize(records)
-    try:
-        plots = report.write_plots(records, out, suite["name"])
-    except Exception as error:  # a plotting problem is said, not fatal
-        print(f"verify: could not plot {suite['name']}: {error}", file=sys.stderr)
-        plots = []
-    result = {"name": suite["name"], "records": records, "summary": summary, "plots": plots}
-    if args.ros:
-        result["ros"] = ros_check(records[:args.ros], out, suite["name"], args.quiet)
-    return result
-
-
-def ros_check(lockstep: List[Dict[str, Any]], out: str, name: str, quiet: bool) -> Dict[str, Any]:
-    """The same runs through the ROS graph, one roslaunch each; the agreement of both."""
-    from . import ros_runner
-    for record in lockstep:
-        ros_runner.check_runnable(record["config"])
-    progress = Progress(len(lockstep), f"{name} (ROS graph)", quiet, period=0.0)
-    ros = []
-    for record in lockstep:
-        ros.append(ros_runner.ros_run(record["config"], keep=os.path.join(out, "ros", record["run_id"])))
-        progress.update(ros[-1])
-    report.write_jsonl(os.path.join(out, f"{name}_ros_runs.jsonl"), ros)
-    result = ros_runner.agreement(lockstep, ros)
-    result["table"] = ros_runner.agreement_table(result)
-    return result
 
 
 def replay(args) -> int:
@@ -192,28 +131,16 @@ def sweep_conflict(args) -> Optional[str]:
 
 def _report_folder_and_executor(args: argparse.Namespace, label: str):
     """The report folder (``--out``, else ``verify-results/<label>-<time>``, made), the time
-    stamp and the executor (``_executor``); None, the error said, when the scheduler cannot be
-    reached."""
+    stamp and the executor (``evaluation.choose_executor``); None, the error said, when the
+    scheduler cannot be reached."""
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     out = args.out or os.path.join(DEFAULT_OUT, f"{label}-{stamp}")
     os.makedirs(out, exist_ok=True)
     try:
-        return out, stamp, _executor(args)
+        return out, stamp, evaluation.choose_executor(args)
     except ConnectionError as error:
         print(f"verify: {error}", file=sys.stderr)
         return None
-
-
-def _executor(args):
-    """(client or None, executor or None: in-process, workers, where). ConnectionError for an
-    unreachable scheduler."""
-    if args.scheduler:
-        client, executor = runner.dask_executor(args.scheduler)
-        return client, executor, 0, (f"Dask scheduler {args.scheduler} "
-                                     f"({len(client.scheduler_info().get('workers', {}))} workers)")
-    workers = args.workers or os.cpu_count() or 1
-    executor = runner.local_executor(workers) if workers > 1 else None
-    return None, executor, workers, f"{workers} local process(es)" if workers > 1 else "in-process"
 
 
 def run_sweep(args, argv: Optional[Sequence[str]]) -> int:
@@ -230,22 +157,20 @@ def run_sweep(args, argv: Optional[Sequence[str]]) -> int:
     prepared = _report_folder_and_executor(args, f"{name}-sweep-{plan.param}")
     if prepared is None:
         return 1
-    out, stamp, (client, executor, _workers, where) = prepared
+    out, stamp, pool = prepared
     values = [v for v, _ in batches]
     print(f"verify: suite {name}, --sweep {plan.param} over {len(values)} values "
           f"({', '.join(sweep.value_text(v) for v in values)}), {runs} runs each, camera {args.camera}, "
-          f"on {where}; report in {out}", file=sys.stderr, flush=True)
+          f"on {pool.where}; report in {out}", file=sys.stderr, flush=True)
     progress = Progress(len(values) * runs, f"{name} --sweep {plan.param}", args.quiet)
     by_value: Dict[str, List[Dict[str, Any]]] = {sweep.value_text(v): [] for v in values}
     try:
-        for record in runner.run_many([c for _, configs in batches for c in configs], executor, args.wall_limit):
+        for record in runner.run_many([c for _, configs in batches for c in configs], pool.executor,
+                                      args.wall_limit):
             by_value[sweep.value_text(record["config"]["sweep"]["value"])].append(record)
             progress.update(record)
     finally:
-        if executor is not None and client is None:
-            executor.shutdown()
-        if client is not None:
-            client.close()
+        pool.close()
     rows = []
     for value in values:
         records = sorted(by_value[sweep.value_text(value)], key=lambda r: r.get("config", {}).get("index", 0))
@@ -266,7 +191,7 @@ def run_sweep(args, argv: Optional[Sequence[str]]) -> int:
             "suite": name, "parameter": plan.param, "values": ", ".join(sweep.value_text(v) for v in values),
             "runs per value": f"{runs} (the same run ids, seeds and starts for every value)",
             "camera": args.camera, "guidance": args.guidance or "config/docking.yaml's",
-            "executor": where, "date": stamp,
+            "executor": pool.where, "date": stamp,
             "records": f"<{plan.param}=VALUE>/{name}_runs.jsonl (replay: bash bench/verify --replay RUN_ID "
                        f"--out {out}/{plan.param}=VALUE)"}
     table = [(sweep.value_text(v), s) for v, _, s in rows]
@@ -318,27 +243,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     prepared = _report_folder_and_executor(args, args.suite)
     if prepared is None:
         return 1
-    out, stamp, (client, executor, workers, where) = prepared
-    print(f"verify: suites {', '.join(names)}, camera {args.camera}, on {where}; report in {out}",
+    out, stamp, pool = prepared
+    print(f"verify: suites {', '.join(names)}, camera {args.camera}, on {pool.where}; report in {out}",
           file=sys.stderr, flush=True)
     results = []
     try:
         for name in names:
-            results.append(evaluate(name, args, executor, out))
-            if client is None and executor is not None and getattr(executor, "_broken", False):
-                executor.shutdown()                 # a worker died: a fresh pool for the next suite
-                executor = runner.local_executor(workers)
+            results.append(evaluate(name, args, pool.executor, out))
+            pool = pool.renewed()                   # a worker died: a fresh pool for the next suite
     finally:
-        if executor is not None and client is None:
-            executor.shutdown()
-        if client is not None:
-            client.close()
+        pool.close()
     summaries = {r["name"]: r["summary"] for r in results}
     if len(results) > 1:
         summaries["all"] = report.summarize([rec for r in results for rec in r["records"]])
     meta = {"command": "bash bench/verify " + " ".join(argv if argv is not None else sys.argv[1:]),
             "camera": args.camera, "guidance": args.guidance or "config/docking.yaml's",
-            "executor": where, "date": stamp}
+            "executor": pool.where, "date": stamp}
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(report.markdown("bench/verify", summaries, meta, [p for r in results for p in r["plots"]]))
         for r in results:

@@ -2,7 +2,7 @@
 
     bash bench/verify --compare RESULTS_FILE [--suite S] [--runs N] [--workers N] [--out DIR] ...
 
-RESULTS_FILE holds run records in JSON lines (verification.records), as leela_docking_testing
+RESULTS_FILE holds run records in JSON lines (cycles.records), as leela_docking_testing
 writes them with ``~results_jsonl`` (leela_Docking_testing.launch on the robot; the ROS
 simulation's records work too). Every line is checked first: a malformed one is named
 (``FILE:LINE: ...``, exit 2) before any run starts. The suite is ``--suite``, else the one the
@@ -33,8 +33,8 @@ import os
 import sys
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
-from . import report, runner, suites
-from .records import RecordError, read_records
+from . import evaluation, report, runner, suites
+from ..cycles.records import RecordError, read_records
 
 SIMULATED = "simulated"
 DEFAULT_SUITE = "thesis"
@@ -199,20 +199,8 @@ def result_line(side: str, suite: str, s: Mapping[str, Any], overlap: bool, sour
             f"ci95_overlap={'yes' if overlap else 'no'} alignment={alignment}")
 
 
-def _executor(args):
-    """(executor or None, Dask client or None, where): as bench/verify's own runs."""
-    if args.scheduler:
-        client, executor = runner.dask_executor(args.scheduler)
-        return executor, client, f"Dask scheduler {args.scheduler}"
-    workers = args.workers or os.cpu_count() or 1
-    if workers > 1:
-        return runner.local_executor(workers), None, f"{workers} local process(es)"
-    return None, None, "in-process"
-
-
 def main(args, argv: Sequence[str]) -> int:
     """bench/verify --compare (args: cli.parse_args's, argv: the command line)."""
-    from . import cli
     try:
         compared = read_records(args.compare)
         suite_name, warnings = choose_suite(suite_given(argv), compared)
@@ -227,22 +215,19 @@ def main(args, argv: Sequence[str]) -> int:
         print(f"verify: {warning}", file=sys.stderr)
     side = side_name(compared)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = args.out or os.path.join(cli.DEFAULT_OUT, f"compare-{suite['name']}-{stamp}")
+    out = args.out or os.path.join(evaluation.DEFAULT_OUT, f"compare-{suite['name']}-{stamp}")
     os.makedirs(out, exist_ok=True)
     try:
-        executor, client, where = _executor(args)
+        pool = evaluation.choose_executor(args)
     except ConnectionError as error:
         print(f"verify: {error}", file=sys.stderr)
         return 1
     print(f"verify: {len(compared)} {side} record(s) of {args.compare} against suite {suite['name']}, "
-          f"camera {args.camera}, on {where}; report in {out}", file=sys.stderr, flush=True)
+          f"camera {args.camera}, on {pool.where}; report in {out}", file=sys.stderr, flush=True)
     try:
-        simulated = cli.evaluate(suite_name, args, executor, out)
+        simulated = evaluation.evaluate(suite_name, args, pool.executor, out)
     finally:
-        if executor is not None and client is None:
-            executor.shutdown()
-        if client is not None:
-            client.close()
+        pool.close()
     report.write_jsonl(os.path.join(out, "compared_runs.jsonl"), compared)
     c = comparison(compared, simulated["records"])
     try:
@@ -252,7 +237,7 @@ def main(args, argv: Sequence[str]) -> int:
         plots = []
     meta = {"command": "bash bench/verify " + " ".join(argv), "compared": os.path.abspath(args.compare),
             "suite": f"{suite['name']}: {suite['description']}", "camera": args.camera,
-            "guidance": args.guidance or "config/docking.yaml's", "executor": where, "date": stamp}
+            "guidance": args.guidance or "config/docking.yaml's", "executor": pool.where, "date": stamp}
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(markdown(c, meta, plots + simulated["plots"]))
     print(f"verify: report {os.path.join(out, 'summary.md')}", file=sys.stderr)

@@ -20,7 +20,7 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Sequence
 
-from ..guidance import VARIANTS
+from ..core.guidance import VARIANTS
 from . import report, runner, suites
 
 SUITES = ("thesis", "wide", "faults")

@@ -30,8 +30,8 @@ from typing import Any, Dict, List, Mapping, Sequence
 
 import numpy as np
 
-from .. import mount_calibration as mc
-from ..robot_model import default_urdf_file, load_robot_geometry
+from ..tools import mount_calibration as mc
+from ..core.robot_model import default_urdf_file, load_robot_geometry
 from . import runner, suites
 
 FIRST_TRIAL = (2.0, 0.005)          # deg, m: the camera turned left and shifted left

@@ -15,7 +15,7 @@ from typing import Any, Dict, Iterable, List, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 Z95 = 1.959963984540054     # two-sided 95 % normal quantile
 
@@ -120,7 +120,7 @@ def write_jsonl(path: str, records: Iterable[Mapping[str, Any]]) -> None:
 
 def read_jsonl(path: str) -> List[Dict[str, Any]]:
     """The checked records of a runs.jsonl (records.read_records: a bad line is named)."""
-    from .records import read_records
+    from ..cycles.records import read_records
     return read_records(path)
 
 

@@ -36,7 +36,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from . import report, runner
-from .records import RecordError
+from ..cycles.records import RecordError
 
 SEED_MODULUS = 2 ** 31 - 16        # the nodes' seeds (ROS int parameters) are seed .. seed + 4
 

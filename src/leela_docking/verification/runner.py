@@ -28,20 +28,20 @@ from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Tuple
 
 import numpy as np
 
-from ..config import dataclass_from_params
-from ..errors import ConfigError, DockingCommand, DockingResult
-from ..geometry import Pose2D, Transform3D
-from ..safety import LidarSafetyCore, LidarSafetyParams
-from ..session import DockingSession, read_core_params
-from ..session_log import SessionRecorder
+from ..core.config import dataclass_from_params
+from ..core.errors import ConfigError, DockingCommand, DockingResult
+from ..core.geometry import Pose2D, Transform3D
+from ..safety.zones import LidarSafetyCore, LidarSafetyParams
+from ..core.session import DockingSession, read_core_params
+from ..core.session_log import SessionRecorder
 from ..sim.camera_model import mount_error, rotation_from_vector
-from ..robot_model import load_robot_geometry
+from ..core.robot_model import load_robot_geometry
 from ..sim.diff_drive import check_motor_params
 from ..sim.lidar import check_lidar_params
 from ..sim.lockstep import FakeCamera, FaultParams, LockstepWorld, SensorTiming, seeds
 from ..sim.node_params import NODES
 from ..sim.simulator import Simulator
-from ..station import StationDatabase
+from ..core.station import StationDatabase
 
 CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "config"))
 WALL_LIMIT = 300.0             # s of wall time one run may take before it is stopped as hung

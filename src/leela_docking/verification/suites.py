@@ -55,7 +55,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..geometry import Pose2D, wrap_angle
+from ..core.geometry import Pose2D, wrap_angle
 from ..sim.lockstep import FaultParams, SensorTiming
 
 SUITE_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..",
@@ -79,8 +79,8 @@ FROM_ROOM = ("room", "room_first")
 
 
 def room_far_points(station: str, which: str, where: str) -> List[List[float]]:
-    from ..errors import ConfigError
-    from ..room import load_room
+    from ..core.errors import ConfigError
+    from ..core.room import load_room
     try:
         points = [list(p) for p in load_room().far_points_of(station)]
     except ConfigError as error:
@@ -205,10 +205,10 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
     for k, v in suite["timing"].items():
         _number(f"{source}: timing.{k}", v, 0)
     suite["docking"] = dict(suite.get("docking") or {})
-    from ..safety import LidarSafetyParams
+    from ..safety.zones import LidarSafetyParams
     suite["lidar"] = dict(_check_overrides(f"{source}: lidar", suite.get("lidar"),
                                            [f.name for f in fields(LidarSafetyParams)]))
-    from ..errors import ConfigError
+    from ..core.errors import ConfigError
     try:
         LidarSafetyParams.from_params(suite["lidar"], "lidar.")
     except ConfigError as error:
@@ -363,8 +363,8 @@ def draw_runs(suite: Mapping[str, Any], runs: int, stations, camera: str = "fake
     """The configurations of runs ``first`` .. ``first + runs - 1`` of ``suite``."""
     if camera not in CAMERAS:
         raise SuiteError("camera", f"must be one of {list(CAMERAS)}, got {camera!r}")
-    from ..robot_model import load_robot_geometry
-    from ..room import load_room
+    from ..core.robot_model import load_robot_geometry
+    from ..core.room import load_room
     room, radius = load_room(), load_robot_geometry().radius
     configs = []
     groups = groups_of_runs(suite, first + runs)

@@ -65,11 +65,11 @@ def section_classes(section: str) -> List[type]:
         from ..sim.lockstep import SensorTiming
         return [SensorTiming]
     if section == "docking":
-        from ..docking import DockingParams
-        from ..session import CoreNodeParams, SessionParams
+        from ..core.docking import DockingParams
+        from ..core.session import CoreNodeParams, SessionParams
         return [CoreNodeParams, SessionParams, DockingParams]
     if section == "lidar":
-        from ..safety import LidarSafetyParams
+        from ..safety.zones import LidarSafetyParams
         return [LidarSafetyParams]
     raise SweepError(f"unknown section {section!r} (sections: {', '.join(SECTIONS)})")
 
@@ -77,7 +77,7 @@ def section_classes(section: str) -> List[type]:
 def _excluded(section: str) -> Sequence[str]:
     """Fields of a section's classes that are no keys of it (set from elsewhere)."""
     if section == "docking":
-        from ..docking import MOVED_PARAMETERS
+        from ..core.docking import MOVED_PARAMETERS
         return tuple(MOVED_PARAMETERS)
     return ()
 

@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 
 from ...camera.model import CameraModel
-from ...geometry import Transform3D
-from ...station import Station
+from ...core.geometry import Transform3D
+from ...core.station import Station
 from ..occlusion import Prism, station_prism
 from .bodies import BodyPainter, prisms_key
 from .effects import blur, motion_kernel

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from ...camera.model import CameraModel
-from ...geometry import Transform3D
+from ...core.geometry import Transform3D
 from ..occlusion import Prism, convex_polygon
 from .effects import blur
 from .params import RenderParams

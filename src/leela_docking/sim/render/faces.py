@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from ...camera.model import CameraModel
-from ...geometry import Transform3D
+from ...core.geometry import Transform3D
 from ..camera_model import map_T_station3d
 from .effects import blur
 from .params import RenderParams

@@ -1,13 +1,13 @@
 """The renderer's parameters and those of nodes/camera_renderer: their defaults are written to
-config/camera_renderer.yaml from here (``leela_docking.config_files``)."""
+config/camera_renderer.yaml from here (``leela_docking.params.config_files``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import cv2
 
-from ...config import in_range, non_negative, one_of, positive, probability
-from ...station import body_home
+from ...core.config import in_range, non_negative, one_of, positive, probability
+from ...core.station import body_home
 
 
 @dataclass

@@ -14,8 +14,8 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ...camera.model import CameraModel
-from ...geometry import Transform3D
-from ...station import Station
+from ...core.geometry import Transform3D
+from ...core.station import Station
 from ..camera_model import map_T_marker
 from ..occlusion import Prism, paint_order, station_prism
 from .background import Background

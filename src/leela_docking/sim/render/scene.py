@@ -10,7 +10,7 @@ import numpy as np
 
 from ...camera.model import CameraModel
 from ...camera.pnp import marker_object_points
-from ...station import Station
+from ...core.station import Station
 from ..camera_model import map_T_marker
 from .params import RenderParams
 

@@ -12,7 +12,7 @@ from typing import Dict, Optional, Tuple
 import cv2
 import numpy as np
 
-from ...station import Station
+from ...core.station import Station
 from ..camera_model import map_T_station3d
 from .params import RenderParams
 

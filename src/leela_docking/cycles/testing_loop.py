@@ -14,15 +14,15 @@ import statistics
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
 
-from .config import non_negative, one_of, positive
-from .errors import DockingResult
-from .geometry import Pose2D
-from .room import Room
-from .robot_model import CONNECTOR_X_HOME, default_connector_x
-from .connector import SupplyStatus
-from .sim.world import ConnectorAlignment, connector_alignment
-from .station import Station
-from .verification.records import RECORD_VERSION, SOURCES
+from ..core.config import non_negative, one_of, positive
+from ..core.errors import DockingResult
+from ..core.geometry import Pose2D
+from ..core.room import Room
+from ..core.robot_model import CONNECTOR_X_HOME, default_connector_x
+from ..hardware.connector import SupplyStatus
+from ..core.station import ConnectorAlignment, connector_alignment
+from ..core.station import Station
+from .records import RECORD_VERSION, SOURCES
 
 # actionlib_msgs/GoalStatus values (test_ros_testing_loop.py checks them against the message).
 GOAL_STATUS_NAMES = {0: "PENDING", 1: "ACTIVE", 2: "PREEMPTED", 3: "SUCCEEDED", 4: "ABORTED",
@@ -35,7 +35,7 @@ RECORD_SOURCES = tuple(s for s in SOURCES if s != "lockstep")   # the test loop 
 @dataclass
 class TestingParams:
     """Parameters of leela_docking_testing. Their defaults, units and meanings are written to
-    config/testing.yaml from here (leela_docking.config_files)."""
+    config/testing.yaml from here (leela_docking.params.config_files)."""
 
     __test__ = False                   # not a pytest test class, whatever its name
 
@@ -380,7 +380,7 @@ def _result_name(code: Optional[int]) -> str:
 def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optional[ConnectorAlignment],
                     estimate: Optional[ConnectorAlignment], path: Sequence[Sequence[float]],
                     ros_time_s: float, wall_time_s: float) -> Dict[str, Any]:
-    """One cycle of the test loop as a bench/verify run record (verification.records).
+    """One cycle of the test loop as a bench/verify run record (cycles.records).
 
     ``cycle`` is the node's cycle record: ``cycle`` (its number), ``far_point`` (map), ``docked``,
     ``dock_result``, ``dock_message``, ``dock_phase`` (the core's last state during the dock

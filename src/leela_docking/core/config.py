@@ -23,7 +23,7 @@ def package_file(*parts: str) -> str:
     the source tree this module lives in (also a catkin devel space), else where rospkg finds the
     installed package."""
     here = os.path.dirname(os.path.abspath(__file__))
-    path = os.path.normpath(os.path.join(here, "..", "..", *parts))
+    path = os.path.normpath(os.path.join(here, "..", "..", "..", *parts))
     if os.path.exists(path):
         return path
     try:

@@ -33,7 +33,7 @@ import json
 import math
 from typing import Any, Callable, Dict, List, Mapping, Optional
 
-from ..config import all_of, non_negative
+from ..core.config import all_of, non_negative
 
 RECORD_VERSION = 1     # the same as runner.RECORD_VERSION (test_verification_compare checks)
 SOURCES = ("lockstep", "ros", "robot")

@@ -28,8 +28,8 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
-from .config import at_least, in_range, non_negative, one_of, positive
-from .errors import DockingState
+from ..core.config import at_least, in_range, non_negative, one_of, positive
+from ..core.errors import DockingState
 
 START_BYTE = 0x05
 REQUEST_SIZE = 4             # bytes of a request frame
@@ -301,7 +301,7 @@ class SupplyHealth(enum.IntEnum):
 @dataclass
 class ConnectorParams:
     """Parameters of the dock_connector node. The defaults, with their units, are written to
-    config/dock_connector.yaml from here (leela_docking.config_files)."""
+    config/dock_connector.yaml from here (leela_docking.params.config_files)."""
 
     port: str = "/dev/usbDock"          # serial device: the udev symlink of the CP2102 BR_DOCK_01
                                         #   (thesis 7.5)

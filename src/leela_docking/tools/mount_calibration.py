@@ -44,11 +44,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from .config import at_least, dataclass_from_params, in_range, positive
-from .errors import DockingCommand, DockingResult
-from .geometry import Pose2D, Transform3D, wrap_angle
-from .robot_model import rotation_from_rpy
-from .session_log import read_log, transform_from_log
+from ..core.config import at_least, dataclass_from_params, in_range, positive
+from ..core.errors import DockingCommand, DockingResult
+from ..core.geometry import Pose2D, Transform3D, wrap_angle
+from ..core.robot_model import rotation_from_rpy
+from ..core.session_log import read_log, transform_from_log
 
 CALIBRATION_KEY = "camera_mount_calibration"
 FILE_VERSION = 1
@@ -600,7 +600,7 @@ def calibrate_from_logs(log_paths: Sequence[str], urdf_xml: str,
     """(calibration file content, estimate) from session logs, for the URDF the robot runs.
     CalibrationRefused when the cycles do not support it or were logged with another mount than
     ``urdf_xml``'s; ValueError for an unreadable log or URDF."""
-    from .robot_model import robot_geometry_from_urdf
+    from ..core.robot_model import robot_geometry_from_urdf
     base_T_optical = robot_geometry_from_urdf(urdf_xml).base_T_camera
     cycles = cycles_from_log_files(log_paths, params)
     for cycle in cycles:

@@ -44,7 +44,7 @@ from .geometry import Pose2D, Transform3D, wrap_angle
 from .perception import (PoseHistory, StationTracker, TrackerParams, estimate_station_in_base,
                          observation_from_camera)
 from .robot_model import RobotGeometry
-from .safety import UNKNOWN_CODE
+from .obstacle_code import UNKNOWN_CODE
 from .station import Station, StationDatabase
 
 LATE_STEP_PERIODS = 3.0   # a gap between two steps beyond this many control periods: a stalled process
@@ -53,7 +53,7 @@ LATE_STEP_PERIODS = 3.0   # a gap between two steps beyond this many control per
 @dataclass
 class CoreNodeParams:
     """leela_docking_core's ROS-side parameters (topics, services, rates). Their defaults, units and
-    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
+    meanings are written to config/docking.yaml from here (leela_docking.params.config_files)."""
 
     stations_file: str = ""               # set by the launch file; default: config/stations.yaml here
     station: str = "room301"              # which station of config/stations.yaml to dock to
@@ -70,7 +70,7 @@ class CoreNodeParams:
                                           #   TIME_STOPPED (use_sim_time true with no /clock, a hung simulator)
     diagnostic_period: float = 1.0        # s between diagnostics (state, input ages, drops, mux owner)
     session_log: str = ""                 # file for every docking-session input and output, as JSON lines,
-                                          #   to replay them into the pure core (leela_docking.session_log);
+                                          #   to replay them into the pure core (leela_docking.core.session_log);
                                           #   "" = off
     # The station manager's lease (nodes/station_manager): from a DOCK goal for a station until the
     # UNDOCK that leaves it, the core renews the robot's reservation (docs/several_robots.md).
@@ -83,7 +83,7 @@ class CoreNodeParams:
 @dataclass
 class SessionParams:
     """Input freshness, plausibility and the station filter. Units: s, m. Their defaults, units and
-    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
+    meanings are written to config/docking.yaml from here (leela_docking.params.config_files)."""
 
     control_rate: float = 10.0            # Hz, state machine and command rate (thesis 7.3.4: 10 Hz)
     tracker_smoothing: float = 0.4        # weight of a new detection in the filtered station pose (0..1]

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Mapping, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from .config import read_number, read_string, reject_unknown
 from .errors import ConfigError
-from .geometry import Pose2D, Transform3D
+from .geometry import Pose2D, Transform3D, wrap_angle
 
 # A marker's axes (msg/ArMarker.msg: x right and y up for a viewer facing it, z out of the face)
 # as columns in the station frame: x_m = y_s, y_m = z_s, z_m = x_s.
@@ -294,3 +294,20 @@ class StationDatabase:
 
     def __len__(self):
         return len(self.stations)
+
+
+class ConnectorAlignment(NamedTuple):
+    """The robot's plates relative to a station's plates (station frame, SI units)."""
+
+    distance_m: float      # along the normal: robot plates minus station face (> 0 in front)
+    lateral_m: float       # robot plates off the station normal (station y, + to the left)
+    yaw_error_rad: float   # robot heading minus facing the station (pi), wrapped to [-pi, pi)
+
+
+def connector_alignment(station: Station, map_T_base: Pose2D,
+                        robot_connector_x: float) -> ConnectorAlignment:
+    """Where the robot's plates are with respect to ``station``'s, for a ground-truth pose."""
+    station_T_base = map_T_base.relative_to(station.pose)
+    px, py = station_T_base.transform_point(robot_connector_x, 0.0)
+    return ConnectorAlignment(px - station.connector_offset, py,
+                              wrap_angle(station_T_base.yaw - math.pi))

@@ -45,8 +45,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import Optional, Sequence, Tuple
 
-from .clock import STALL_TIMEOUT
-from .config import at_least, in_range, non_negative, positive
+from ..core.clock import STALL_TIMEOUT
+from ..core.config import at_least, in_range, non_negative, positive
 
 Command = Tuple[float, float, float, float, float, float]
 COMPONENTS = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
@@ -85,7 +85,7 @@ class NonFiniteCommandError(ValueError):
 @dataclass(frozen=True)
 class WatchdogParams:
     """Parameters of the cmd_vel_watchdog node. The defaults, with their units, are written to
-    config/cmd_vel_watchdog.yaml from here (leela_docking.config_files)."""
+    config/cmd_vel_watchdog.yaml from here (leela_docking.params.config_files)."""
 
     timeout: float = 0.3        # s, a command older than this is stale: zero is commanded
     # The backstop for a ROS time that stops (/use_sim_time true and no /clock, a stalled
@@ -427,7 +427,7 @@ LATE_TICKS = 3.0
 @dataclass(frozen=True)
 class StandbyParams:
     """Parameters of the cmd_vel_standby node. The defaults, with their units, are written to
-    config/cmd_vel_standby.yaml from here (leela_docking.config_files)."""
+    config/cmd_vel_standby.yaml from here (leela_docking.params.config_files)."""
 
     # cmd_vel alone is no sign of life: while the watchdog forwards a slow sender (10 Hz of ROS
     # time at a quarter of real time) it publishes only every 0.4 s of wall time. Its heartbeat

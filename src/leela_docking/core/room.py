@@ -4,7 +4,7 @@ config/rooms.yaml lists the rooms (map frame, metres, radians): each an axis-par
 walls and, per station, the far points the dock -> charge -> undock loop starts from (thesis 8.3,
 Fig 8.4). The simulated lidar casts its scans against these walls, the rendered camera paints
 them, config/map/room301.pgm is drawn from them (``occupancy_grid``, ``python3 -m
-leela_docking.room``), the test loop takes its far points from them and the verifier can read all
+leela_docking.core.room``), the test loop takes its far points from them and the verifier can read all
 of it with ``load_room``.
 
 The stations stand in the room where config/stations.yaml puts them; ``check_room`` holds the two
@@ -234,7 +234,7 @@ def map_files(room: Room, stations: Sequence[Station], name: str,
     pgm = header.encode("ascii") + grid.tobytes()
     yaml_text = (
         f"# Map of {room.name} for map_server (thesis 5.1.3: yaml + pgm), drawn by\n"
-        f"# `python3 -m leela_docking.room --write-map` from the simulated room (config/rooms.yaml:\n"
+        f"# `python3 -m leela_docking.core.room --write-map` from the simulated room (config/rooms.yaml:\n"
         f"# walls x {room.min_x:g}..{room.max_x:g}, y {room.min_y:g}..{room.max_y:g} m) and the stations' bodies\n"
         f"# (config/stations.yaml); on the real robot replace it with a map made in the room (gmapping).\n"
         f"image: {name}\n"

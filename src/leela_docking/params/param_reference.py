@@ -1,11 +1,11 @@
 """docs/parameters.md, the parameter reference: one table per node, written from the dataclasses.
 
-It reads what ``leela_docking.config_files`` writes to config/*.yaml (the same specs, the same
+It reads what ``leela_docking.params.config_files`` writes to config/*.yaml (the same specs, the same
 fields, the same defaults and comments, through ``param_yaml``), so the reference, the YAML files
 and the nodes' readers cannot disagree. After changing a default or its comment::
 
-    python3 -m leela_docking.param_reference --write     # rewrite docs/parameters.md
-    python3 -m leela_docking.param_reference --check     # exit 1 if it differs
+    python3 -m leela_docking.params.param_reference --write     # rewrite docs/parameters.md
+    python3 -m leela_docking.params.param_reference --check     # exit 1 if it differs
 
 A field's unit is the first word of its comment when that is a unit (``s``, ``m``, ``rad/s``,
 ``1`` for a pure number, ...); the rest of the comment is its meaning.
@@ -19,7 +19,7 @@ import sys
 from dataclasses import fields
 from typing import Iterator, List, Optional, Tuple
 
-from .config import package_file
+from ..core.config import package_file
 from .config_files import PARAM_FILES
 from .param_yaml import Block, FieldComments, ParamFile, default_of, field_comments, yaml_value
 
@@ -50,10 +50,10 @@ HEADER = """# Parameter reference
 
 Every parameter of every node, with its unit, default and meaning, one table per node. Generated
 from the parameter dataclasses (the one home of each default) by
-`python3 -m leela_docking.param_reference --write`; a unit test fails while this file differs
+`python3 -m leela_docking.params.param_reference --write`; a unit test fails while this file differs
 from what they write, so change a default or its comment in the dataclass, not here. The same
 values, with longer notes on groups of parameters, are in the YAML files under `config/` the
-launch files load (`python3 -m leela_docking.config_files` writes them). Names with a `/` are in
+launch files load (`python3 -m leela_docking.params.config_files` writes them). Names with a `/` are in
 a sub-namespace of the node's private namespace (`~motor/deadband`). Unit `1`: a plain number.
 Parameters the launch files set themselves (`stations_file`, a start pose, seeds) are not listed.
 """
@@ -160,7 +160,7 @@ def main(argv=None) -> int:
         return 0
     if is_stale(path):
         print(f"{os.path.relpath(os.path.realpath(path))} is not what the parameter dataclasses write: "
-              "run python3 -m leela_docking.param_reference --write", file=sys.stderr)
+              "run python3 -m leela_docking.params.param_reference --write", file=sys.stderr)
         return 1
     return 0
 

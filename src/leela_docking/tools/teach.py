@@ -14,12 +14,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
-from .config import at_least, in_range, positive
-from .errors import ConfigError
-from .geometry import Pose2D, circular_mean, wrap_angle
-from .perception import estimate_station_in_base, observation_from_camera
-from .session import MarkerDetection
-from .station import Station, StationDatabase, StationMarker
+from ..core.config import at_least, in_range, positive
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D, circular_mean, wrap_angle
+from ..core.perception import estimate_station_in_base, observation_from_camera
+from ..core.session import MarkerDetection
+from ..core.station import Station, StationDatabase, StationMarker
 
 
 class TeachError(Exception):
@@ -29,7 +29,7 @@ class TeachError(Exception):
 @dataclass
 class TeachParams:
     """Parameters of nodes/teach_station (private namespace). The tuning defaults are written to
-    config/teach_station.yaml (leela_docking.config_files); the station's own description (name,
+    config/teach_station.yaml (leela_docking.params.config_files); the station's own description (name,
     markers, sizes, files) comes from the launch file's args (``STATION_FIELDS``)."""
 
     window: float = 3.0                   # s (ROS time) of camera frames collected: 42 frames at

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import Callable, NamedTuple, Optional, Tuple
 
-from .geometry import Transform3D
-from .throttle import WarningThrottle
+from ..core.geometry import Transform3D
+from ..core.throttle import WarningThrottle
 
 # One tf lookup of map_T_lidar: the transform and its stamp (s); LookupError (why) without one.
 Lookup = Callable[[], Tuple[Transform3D, float]]

@@ -6,7 +6,7 @@ deeper than the field continue that comment; comment lines at the field's own in
 it head it (a section's title or the reason for a default), and a blank line above it in the
 class stays a blank line in the file. ``render_file`` turns such classes into the YAML file a
 launch file loads, with the same values and the same comments, so the file can be generated and
-checked rather than kept equal by hand (``leela_docking.config_files``).
+checked rather than kept equal by hand (``leela_docking.params.config_files``).
 """
 from __future__ import annotations
 

@@ -44,30 +44,16 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import dataclass_from_params, in_range, positive
-from .geometry import TWO_PI, Transform3D, rotation_from_quaternion
+from ..core.config import dataclass_from_params, in_range, positive
+from ..core.geometry import TWO_PI, Transform3D, rotation_from_quaternion
+from ..core.obstacle_code import (ALL_ZONES, BOTH_ZONES, DOCK_ZONE, NO_OBSTACLE, TURN_ZONE,  # noqa: F401
+                                  UNDOCK_ZONE, UNKNOWN, UNKNOWN_CODE)
 
 N_BINS = 360                      # beams of the thesis' precomputed limits: one per degree
 BIN_WIDTH = TWO_PI / N_BINS       # rad
 # Bins are widened by this much when their limit is computed, so that a beam whose angle lands
 # on a bin boundary after floating-point rounding is still judged by a limit covering it.
 _BIN_PAD = 1e-9                   # rad
-
-# Bits of the /obstacle_detected code (thesis table 7.1), defined here, where the code is made;
-# docking reads them from here.
-NO_OBSTACLE = 0
-DOCK_ZONE = 1
-UNDOCK_ZONE = 2
-BOTH_ZONES = DOCK_ZONE | UNDOCK_ZONE
-# The project's addition: the circle the body sweeps turning in place about base_link (plus
-# turn_clearance). The thesis' codes 0..3 keep their meaning in the low bits.
-TURN_ZONE = 4
-ALL_ZONES = DOCK_ZONE | UNDOCK_ZONE | TURN_ZONE
-# Set with every zone when the lidar cannot tell (silent, an unknown sector, a stale code): the
-# core then waits for it, where a body seen in the way ends the goal sooner (APPROACH_BLOCKED).
-UNKNOWN = 8
-UNKNOWN_CODE = ALL_ZONES | UNKNOWN                 # 15: what a stale, silent or blind lidar means
-
 
 class Zone(NamedTuple):
     """A rectangle around the lidar, sides parallel to base_link's axes (m, all > 0)."""
@@ -492,7 +478,7 @@ class ScanMonitor:
 @dataclass
 class LidarSafetyParams:
     """Parameters of the lidarSafety node (m, s, Hz, rad). The defaults, with their units and
-    reasons, are written to config/lidar_safety.yaml from here (leela_docking.config_files)."""
+    reasons, are written to config/lidar_safety.yaml from here (leela_docking.params.config_files)."""
 
     aD: float = 0.35              # m, dock zone front (ahead of the lidar): the robot drives forward
                                   #    while approaching and mating; 17 cm ahead of the body's front =

@@ -4,8 +4,8 @@ The dataclasses are the one home of every default, its unit and its meaning (``p
 The YAML files launch files load are written from them, so they cannot disagree: a test checks
 that each file is what its dataclasses write. After changing a default or its comment::
 
-    python3 -m leela_docking.config_files --write     # rewrite config/*.yaml
-    python3 -m leela_docking.config_files --check     # exit 1 naming any file that differs
+    python3 -m leela_docking.params.config_files --write     # rewrite config/*.yaml
+    python3 -m leela_docking.params.config_files --check     # exit 1 naming any file that differs
 
 A robot's own values belong in a file of its own, not in these: the launch files' ``*_params``
 args load it in place of the shipped file (the keys it leaves out keep their dataclass defaults).
@@ -17,33 +17,33 @@ import os
 import sys
 from typing import List, Mapping, Tuple
 
-from .camera.activity import DetectionActivityParams
-from .camera.detector import DetectorParams, MarkerDetectorNodeParams
-from .camera.relay_conventions import AprilTagRelayParams, FiducialRelayParams
-from .config import package_file
-from .connector import ConnectorParams
-from .docking import MOVED_PARAMETERS, DockingParams
+from ..camera.activity import DetectionActivityParams
+from ..camera.detector import DetectorParams, MarkerDetectorNodeParams
+from ..camera.relay_conventions import AprilTagRelayParams, FiducialRelayParams
+from ..core.config import package_file
+from ..hardware.connector import ConnectorParams
+from ..core.docking import MOVED_PARAMETERS, DockingParams
 from .param_yaml import Block, ParamFile, render_file
-from .preflight import PreflightParams
-from .safety import LidarSafetyParams
-from .session import CoreNodeParams, SessionParams
-from .sim.battery import BatteryParams
-from .sim.camera_model import CameraParams
-from .sim.diff_drive import MotorParams
-from .sim.lidar import LIDAR_MOVED, LidarParams
-from .sim.navigation_standin import NavigationParams
-from .sim.node_params import FakeMarkerNodeParams, FakeMoveBaseNodeParams, SimulatorNodeParams
-from .sim.render.params import RENDER_MOVED, CameraRendererNodeParams, RenderParams
-from .sim.world import WORLD_MOVED, WorldParams
-from .site.manager import StationManagerParams
-from .teach import STATION_FIELDS, TeachParams
-from .testing_loop import TESTING_MOVED, TestingParams
-from .watchdog import StandbyParams, WatchdogParams
+from ..tools.preflight import PreflightParams
+from ..safety.zones import LidarSafetyParams
+from ..core.session import CoreNodeParams, SessionParams
+from ..sim.battery import BatteryParams
+from ..sim.camera_model import CameraParams
+from ..sim.diff_drive import MotorParams
+from ..sim.lidar import LIDAR_MOVED, LidarParams
+from ..sim.navigation_standin import NavigationParams
+from ..sim.node_params import FakeMarkerNodeParams, FakeMoveBaseNodeParams, SimulatorNodeParams
+from ..sim.render.params import RENDER_MOVED, CameraRendererNodeParams, RenderParams
+from ..sim.world import WORLD_MOVED, WorldParams
+from ..site.manager import StationManagerParams
+from ..tools.teach import STATION_FIELDS, TeachParams
+from ..cycles.testing_loop import TESTING_MOVED, TestingParams
+from ..safety.watchdog import StandbyParams, WatchdogParams
 
 GENERATED_NOTE = """
 
-Generated from the parameter dataclasses by `python3 -m leela_docking.config_files --write`:
-change a default there, not here (leela_docking/config_files.py names the classes)."""
+Generated from the parameter dataclasses by `python3 -m leela_docking.params.config_files --write`:
+change a default there, not here (leela_docking/params/config_files.py names the classes)."""
 
 
 def _fields_of(cls, names: Mapping[str, str]) -> Tuple[str, ...]:
@@ -238,7 +238,7 @@ def main(argv=None) -> int:
     stale = stale_files(specs)
     for spec in stale:
         print(f"{os.path.relpath(config_path(spec))} is not what its dataclasses write: "
-              "run python3 -m leela_docking.config_files --write", file=sys.stderr)
+              "run python3 -m leela_docking.params.config_files --write", file=sys.stderr)
     return 1 if stale else 0
 
 

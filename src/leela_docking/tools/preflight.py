@@ -16,16 +16,15 @@ from typing import Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from .camera.detector import MarkerDetectorNodeParams
-from .config import in_range, positive
-from .connector import ConnectorParams
-from .docking import DockingParams, DockingStateMachine
-from .errors import ConfigError
-from .geometry import Pose2D, Transform3D
-from .safety import DOCK_ZONE, LidarMount, LidarSafetyCore, LidarSafetyParams
-from .session import SessionParams
-from .sim.node_params import FakeMarkerNodeParams, SimulatorNodeParams
-from .station import Station, StationDatabase
+from ..camera.detector import MarkerDetectorNodeParams
+from ..core.config import in_range, positive
+from ..hardware.connector import ConnectorParams
+from ..core.docking import DockingParams, DockingStateMachine
+from ..core.errors import ConfigError
+from ..core.geometry import Pose2D, Transform3D
+from ..safety.zones import DOCK_ZONE, LidarMount, LidarSafetyCore, LidarSafetyParams
+from ..core.session import SessionParams
+from ..core.station import Station, StationDatabase
 
 PASS, WARN, SKIP, FAIL = "pass", "warn", "skip", "FAIL"
 STATUSES = (PASS, WARN, SKIP, FAIL)
@@ -54,7 +53,7 @@ class CheckResult:
 @dataclass
 class PreflightParams:
     """Parameters of nodes/preflight (private namespace). The defaults, with their units and
-    reasons, are written to config/preflight.yaml from here (leela_docking.config_files)."""
+    reasons, are written to config/preflight.yaml from here (leela_docking.params.config_files)."""
 
     window: float = 3.0                   # s of wall time listening to the graph: 3 periods of the
                                           #   slowest input (dock_connector's 1 Hz) and 2 diagnostics
@@ -75,12 +74,12 @@ class PreflightParams:
     odom_rate: float = SessionParams.control_rate  # Hz, the docking core's step rate: it
                                           #   reads the latest odometry each step (the simulator
                                           #   sends 50 Hz; Leela's odometry node is the driver's)
-    scan_rate: float = SimulatorNodeParams.scan_rate  # Hz, the simulated RPLidar A1's; the real one
+    scan_rate: float = 10.0               # Hz, the RPLidar A1's nominal (the simulator's); the real one
                                           #   runs at 5.5-10 Hz
-    image_rate: float = FakeMarkerNodeParams.rate  # Hz, cv_camera's in leela_docking_301.launch
-                                          #   and the simulated camera's
-    camera_info_rate: float = FakeMarkerNodeParams.rate  # Hz, cv_camera sends one with each image
-    detections_rate: float = FakeMarkerNodeParams.rate  # Hz, one ArMarkers per camera frame
+    image_rate: float = 14.0              # Hz, cv_camera's in leela_docking_301.launch (the thesis'
+                                          #   webcam) and the simulated camera's
+    camera_info_rate: float = 14.0        # Hz, cv_camera sends one with each image
+    detections_rate: float = 14.0         # Hz, one ArMarkers per camera frame
     endstop_rate: float = ConnectorParams.slow_rate  # Hz, dock_connector's slow polling
                                           #   (20 Hz while docking; the simulator's 20 Hz)
     battery_rate: float = ConnectorParams.slow_rate  # Hz, one battery_state per connector
@@ -350,7 +349,7 @@ def judge_camera_info(info: Optional[CameraInfoFacts], image_size: Optional[Tupl
         return camera_skipped(name)
     if info is None:
         return CheckResult(name, FAIL, "no camera_info received", FIX_CAMERA_INFO)
-    from .camera.model import CameraInfoError, CameraModel   # cv2: only when a camera is checked
+    from ..camera.model import CameraInfoError, CameraModel   # cv2: only when a camera is checked
     try:
         model = CameraModel.from_camera_info(info.K, info.D, info.distortion_model, info.width, info.height)
     except CameraInfoError as error:

@@ -24,8 +24,8 @@ from __future__ import annotations
 import random
 from typing import Any, Dict, Optional
 
-from . import connector
-from .sim.battery import Battery, BatteryParams, BatteryReading
+from ..hardware import connector
+from .battery import Battery, BatteryParams, BatteryReading
 
 # Control commands this object handles (the emulator adds "noise" and "unplug", which act on its
 # pseudo-terminal: ``Firmware.noise`` and ``unplug_seconds`` read their arguments).

@@ -7,7 +7,7 @@ their ids above them; corner cut marks around the strip of markers; ticks at the
 and at the centre marker's height; a 100 mm scale-check line; the centre marker's height above the
 floor, and the note to print at 100 %.
 
-    python3 -m leela_docking.marker_sheet [--station room301] [--stations-file config/stations.yaml]
+    python3 -m leela_docking.tools.marker_sheet [--station room301] [--stations-file config/stations.yaml]
         [--page A4] [--orientation auto] [--dpi 600] [--out-dir DIR] [--formats pdf,png]
 
 Layout (``layout_sheet``) is pure geometry in millimetres on the page (origin top-left, x right,
@@ -41,9 +41,9 @@ from matplotlib.patches import PathPatch
 from matplotlib.path import Path
 from matplotlib.textpath import text_to_path
 
-from .config import package_file
-from .errors import ConfigError
-from .station import Station, StationDatabase
+from ..core.config import package_file
+from ..core.errors import ConfigError
+from ..core.station import Station, StationDatabase
 
 MM_PER_INCH = 25.4
 PT_PER_MM = 72.0 / MM_PER_INCH
@@ -473,7 +473,7 @@ def write_sheet(station: Station, out_dir: str, page: str = "A4", orientation: s
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python3 -m leela_docking.marker_sheet",
+        prog="python3 -m leela_docking.tools.marker_sheet",
         description="Write a station's markers as PDF and PNG at exact physical size, for printing "
                     "at 100 % / actual size.")
     parser.add_argument("--station", action="append", default=None,

@@ -25,15 +25,16 @@ from typing import NamedTuple, Optional, Tuple
 from .config import dataclass_from_params, in_range, non_negative, one_of, positive
 from .control import (STOP, HeadingControllerParams, Twist2D, VelocityLimiter, floor_wheel_speeds,
                       heading_control)
-from .errors import (ApproachBlockedError, ConfigError, ConnectorUnavailableError, DockingCommand, DockingError, DockingResult,
-                     DockingState, DockingTimeoutError, InvalidCommandError, MarkersLostError, MatingTimeoutError,
-                     NotChargingError, NotDockedError, ObstacleTimeoutError, OdometryLostError,
-                     StationNotFoundError, StationOccludedError, StillDockedError, UndockTimeoutError)
+from .errors import (ApproachBlockedError, ConfigError, ConnectorUnavailableError, DockingCommand,
+                     DockingError, DockingResult, DockingState, DockingTimeoutError, InvalidCommandError,
+                     MarkersLostError, MatingTimeoutError, NotChargingError, NotDockedError,
+                     ObstacleTimeoutError, OdometryLostError, StationNotFoundError, StationOccludedError,
+                     StillDockedError, UndockTimeoutError)
 from .geometry import TWO_PI, Pose2D, wrap_angle
 from .guidance import VARIANTS, GracefulParams, distance_to_mating, make_guidance
 from .robot_model import (CONNECTOR_X_HOME, TURN_RADIUS_HOME, RobotGeometry, default_connector_x,
                           default_turn_radius)
-from .safety import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE, UNKNOWN
+from .obstacle_code import DOCK_ZONE, TURN_ZONE, UNDOCK_ZONE, UNKNOWN
 from .station import Station
 
 BACK_OFF_LIMIT = 2.0     # a retry's back-off ends after this many retry_distance driven at most
@@ -47,7 +48,7 @@ MOVED_PARAMETERS = {"robot_connector_x": CONNECTOR_X_HOME, "robot_turn_radius": 
 @dataclass
 class DockingParams:
     """Parameters of the state machine. Units: m, s, rad, m/s, rad/s. Their defaults, units and
-    meanings are written to config/docking.yaml from here (leela_docking.config_files)."""
+    meanings are written to config/docking.yaml from here (leela_docking.params.config_files)."""
 
     # Thesis 7.3.3 variant: "1" straight at the centre marker; "2a" straight to the target point T
     # on the normal, then "1" (the thesis' choice); "2b" as 2a with T as far out as keeps the centre
