@@ -53,7 +53,7 @@ from leela_docking.core.geometry import Transform3D
 from leela_docking.camera.detector import set_threads
 from leela_docking.camera.model import CameraModel
 from leela_docking.camera.pnp import rotation_angle
-from leela_docking.sim.camera_model import map_T_marker, map_T_station3d
+from leela_docking.sim.fake_marker import map_T_marker, map_T_station3d
 from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.rendered_camera import RenderedCamera
 from leela_docking.core.station import StationDatabase

@@ -26,7 +26,7 @@ groups:
       facing_away: 0.0                    # 1
       mirrored: 0.5                       # 1, fraction of the starts on the other side of the normal
 noise:
-  camera:                  # fake_marker's detection model (leela_docking/sim/camera_model.py)
+  camera:                  # fake_marker's detection model (leela_docking/sim/fake_marker.py)
     position_noise_along: 0.004     # 1/m: sigma along the view ray = k d^2 (4 mm at 1 m)
     position_noise_lateral: 0.0015  # 1/m: sigma across the view ray = k d^2 (1.5 mm at 1 m)
     position_noise_floor: 0.001     # m, sigma added in quadrature at every distance

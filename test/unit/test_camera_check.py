@@ -11,7 +11,7 @@ from leela_docking.camera.check import (FAIL, PASS, SKIP, CameraInfoFields, Chec
 from leela_docking.camera.model import CameraModel
 from leela_docking.core.config import package_file
 from leela_docking.core.geometry import Transform3D
-from leela_docking.sim.camera_model import map_T_marker
+from leela_docking.sim.fake_marker import map_T_marker
 from leela_docking.sim.render.params import RenderParams
 from leela_docking.sim.render.renderer import CameraRenderer
 from leela_docking.core.station import StationDatabase

@@ -17,7 +17,7 @@ from leela_docking.camera.relay_conventions import (APRILTAG_RELAY_CHECKS, APRIL
 from leela_docking.core.config import dataclass_from_params
 from leela_docking.core.errors import ConfigError
 from leela_docking.core.geometry import Pose2D, Transform3D, quaternion_from_rotation
-from leela_docking.sim.camera_model import map_T_marker
+from leela_docking.sim.fake_marker import map_T_marker
 from leela_docking.core.station import StationDatabase
 
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")

@@ -16,7 +16,7 @@ from leela_docking.core.geometry import Pose2D, Transform3D  # noqa: E402
 from leela_docking.core.robot_model import load_robot_geometry  # noqa: E402
 from leela_docking.core.room import (OCCUPIED, Room, body_corners, check_room, load_room,  # noqa: E402
                                 map_files, occupancy_grid)
-from leela_docking.sim.camera_model import CameraParams, observe_markers  # noqa: E402
+from leela_docking.sim.fake_marker import CameraParams, observe_markers  # noqa: E402
 from leela_docking.core.station import StationDatabase  # noqa: E402
 from leela_docking.cycles.testing_loop import TestingParams, far_points_for  # noqa: E402
 

@@ -9,7 +9,7 @@ import pytest
 from leela_docking.core.docking import DockingParams
 from leela_docking.core.errors import ConfigError, DockingCommand, DockingError, DockingResult, DockingState
 from leela_docking.core.geometry import Pose2D, Transform3D
-from leela_docking.core.session import (LATE_STEP_PERIODS, DockingSession, MarkerDetection, SessionParams,
+from leela_docking.core.session import (LATE_STEP_PERIODS, DockingSession, MarkerSighting, SessionParams,
                                         read_core_params)
 from leela_docking.core.station import StationDatabase
 
@@ -34,7 +34,7 @@ def detections(station_T_base: Pose2D, ids=(0, 1, 2), scale=1.0):
     for marker_id in ids:
         camera_T_marker = BASE_T_CAMERA.inverse().compose(base_T_station).compose(
             STATION.marker(marker_id).station_T_marker())
-        out.append(MarkerDetection(marker_id, BASE_T_CAMERA,
+        out.append(MarkerSighting(marker_id, BASE_T_CAMERA,
                                    Transform3D(camera_T_marker.rotation, camera_T_marker.translation * scale)))
     return out
 
@@ -134,8 +134,8 @@ def test_a_marker_at_1e9_m_does_not_move_an_existing_estimate():
 def test_non_finite_and_unknown_id_detections_are_dropped():
     s = fed()
     nan = Transform3D(np.eye(3), np.array([np.nan, 0.0, 1.0]))
-    problems = s.on_markers(10.0, 10.0, [MarkerDetection(1, BASE_T_CAMERA, nan),
-                                         MarkerDetection(999, BASE_T_CAMERA, Transform3D.identity())])
+    problems = s.on_markers(10.0, 10.0, [MarkerSighting(1, BASE_T_CAMERA, nan),
+                                         MarkerSighting(999, BASE_T_CAMERA, Transform3D.identity())])
     assert sorted(r for r, _ in problems) == ["not_finite", "unknown_id"]
     assert s.tracker.odom_T_station is None
 

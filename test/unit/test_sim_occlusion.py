@@ -1,5 +1,5 @@
 """Bodies that hide markers from the simulated cameras (leela_docking.sim.occlusion) and the fake
-detector (camera_model.observe_markers) and lockstep world that use them: another station's
+detector (fake_marker.observe_markers) and lockstep world that use them: another station's
 body, a robot, a person; beside and above a body the markers stay in view, and a station's own
 body never hides its markers."""
 import math
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from leela_docking.core.geometry import Pose2D, Transform3D
-from leela_docking.sim.camera_model import CameraParams, map_T_marker, observe_markers
+from leela_docking.sim.fake_marker import CameraParams, map_T_marker, observe_markers
 from leela_docking.sim.fleet import body_at
 from leela_docking.sim.lidar import box_segments
 from leela_docking.sim.occlusion import (Occluders, PrismSet, box_prism, cylinder_prism, in_front,

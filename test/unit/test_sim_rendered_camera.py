@@ -13,7 +13,7 @@ from leela_docking.core.geometry import Pose2D, Transform3D  # noqa: E402
 from leela_docking.camera.detector import published_markers  # noqa: E402
 from leela_docking.camera.model import CameraModel  # noqa: E402
 from leela_docking.camera.pnp import rotation_angle  # noqa: E402
-from leela_docking.sim.camera_model import map_T_marker  # noqa: E402
+from leela_docking.sim.fake_marker import map_T_marker  # noqa: E402
 from leela_docking.sim.rendered_camera import RenderedCamera  # noqa: E402
 from leela_docking.core.station import StationDatabase  # noqa: E402
 

@@ -7,7 +7,7 @@ import yaml
 
 from leela_docking.core.config import package_file
 from leela_docking.core.geometry import Pose2D, Transform3D, wrap_angle
-from leela_docking.core.session import MarkerDetection
+from leela_docking.core.session import MarkerSighting
 from leela_docking.core.station import Station, StationDatabase, StationMarker
 from leela_docking.tools.teach import (TeachError, TeachFrame, TeachParams, appended_text,
                                        check_names_and_ids, check_new_station, format_report, marker_ids_of,
@@ -47,8 +47,8 @@ def frame(map_T_base: Pose2D, stamp=0.0, rng=None, position_sigma=0.0, angle_sig
         if rng is not None:
             r = rotation(rng.normal(size=3), rng.normal(0.0, angle_sigma)) @ camera_T_marker.rotation
             camera_T_marker = Transform3D(r, camera_T_marker.translation + rng.normal(0.0, position_sigma, 3))
-        detections.append(MarkerDetection(m.id, BASE_T_CAMERA, camera_T_marker))
-    detections.append(MarkerDetection(99, BASE_T_CAMERA, Transform3D(np.eye(3), np.array([0.0, 0.0, 1.0]))))
+        detections.append(MarkerSighting(m.id, BASE_T_CAMERA, camera_T_marker))
+    detections.append(MarkerSighting(99, BASE_T_CAMERA, Transform3D(np.eye(3), np.array([0.0, 0.0, 1.0]))))
     return TeachFrame(stamp, map_T_base, tuple(detections))
 
 

@@ -11,8 +11,8 @@ import numpy as np
 
 from leela_docking.core.geometry import Pose2D
 from leela_docking.core.robot_model import load_robot_geometry
-from leela_docking.core.session import MarkerDetection
-from leela_docking.sim.camera_model import observe_markers
+from leela_docking.core.session import MarkerSighting
+from leela_docking.sim.fake_marker import observe_markers
 from leela_docking.sim.lockstep import pose3d
 from leela_docking.tools.teach import TeachFrame, TeachParams, check_new_station, teach
 from leela_docking.verification import runner, suites
@@ -32,7 +32,7 @@ def taught_station(seed: int = 0, frames: int = 42):
     recorded = []
     for i in range(frames):                          # 3 s at the camera's 14 Hz
         seen = observe_markers(list(world), pose3d(base).compose(mount), camera, rng)
-        recorded.append(TeachFrame(i / 14.0, base, tuple(MarkerDetection(o.marker_id, mount, o.camera_T_marker)
+        recorded.append(TeachFrame(i / 14.0, base, tuple(MarkerSighting(o.marker_id, mount, o.camera_T_marker)
                                                          for o in seen)))
     params = TeachParams(name=NAME, marker_ids="3,4,5")
     result = teach(recorded, params)

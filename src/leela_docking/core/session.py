@@ -156,7 +156,7 @@ def read_core_params(source, prefix: str = "", robot: Optional[RobotGeometry] = 
     return node, session, machine
 
 
-class MarkerDetection(NamedTuple):
+class MarkerSighting(NamedTuple):
     """One marker of a camera frame: its id, base_link <- camera and camera <- marker."""
 
     marker_id: int
@@ -328,7 +328,7 @@ class DockingSession:
         return self.dropped[reason]
 
     def on_markers(self, now: float, stamp: float,
-                   detections: Sequence[MarkerDetection]) -> List[Tuple[str, str]]:
+                   detections: Sequence[MarkerSighting]) -> List[Tuple[str, str]]:
         """One camera frame's detections. Returns (reason, text) for each one dropped."""
         self._clock(now)
         self.last_camera_frame = now

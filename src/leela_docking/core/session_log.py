@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import DockingError, DockingResult
 from .geometry import Pose2D, Transform3D
-from .session import DockingSession, MarkerDetection
+from .session import DockingSession, MarkerSighting
 
 # Calls with plain (JSON) arguments, logged and replayed as they are.
 PLAIN_CALLS = ("on_endstop", "on_obstacle", "on_battery", "on_mux_selected", "mux_taken", "mux_released",
@@ -114,7 +114,7 @@ def replay(calls: Iterable[Dict[str, Any]], session: DockingSession) -> "tuple[i
         if name == "on_odometry":
             session.on_odometry(args[0], Pose2D(*args[1]))
         elif name == "on_markers":
-            session.on_markers(args[0], args[1], [MarkerDetection(d[0], transform_from_log(d[1]), transform_from_log(d[2]))
+            session.on_markers(args[0], args[1], [MarkerSighting(d[0], transform_from_log(d[1]), transform_from_log(d[2]))
                                                   for d in args[2]])
         elif name == "step":
             out = _output(session.step(args[0]))

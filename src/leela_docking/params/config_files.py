@@ -28,7 +28,7 @@ from ..tools.preflight import PreflightParams
 from ..safety.zones import LidarSafetyParams
 from ..core.session import CoreNodeParams, SessionParams
 from ..sim.battery import BatteryParams
-from ..sim.camera_model import CameraParams
+from ..sim.fake_marker import CameraParams
 from ..sim.diff_drive import MotorParams
 from ..sim.lidar import LIDAR_MOVED, LidarParams
 from ..sim.navigation_standin import NavigationParams

@@ -7,7 +7,7 @@ ticks (``SensorTiming.physics_step``). Each tick, in this order:
    command it got, the station face that blocks, the endstop contact, the battery);
 2. every sensor whose next sample is due takes it from the ground truth, each at its own rate
    and with its own latency: odometry (50 Hz), the camera (14 Hz: the fake detection model of
-   ``camera_model`` or the rendered image read by the real detector, through a ``CameraSource``),
+   ``fake_marker`` or the rendered image read by the real detector, through a ``CameraSource``),
    the lidar (10 Hz, judged by lidarSafety's ``LidarSafetyCore``), the endstop (20 Hz) and the
    battery (5 Hz); a sample is delivered ``latency`` later, in the order it was taken;
 3. the deliveries due are handed to the robot's software: the very ``DockingSession`` the
@@ -37,10 +37,10 @@ from ..core.docking import DockingOutput
 from ..core.errors import DockingCommand, DockingResult, DockingState
 from ..core.geometry import Pose2D, Transform3D, wrap_angle
 from ..safety.zones import LidarMount, LidarSafetyCore, station_pose_3d
-from ..core.session import DockingSession, MarkerDetection
+from ..core.session import DockingSession, MarkerSighting
 from ..core.station import Station
 from ..safety.watchdog import CommandWatchdog, WatchdogParams
-from .camera_model import CameraParams, observe_markers
+from .fake_marker import CameraParams, observe_markers
 from .lidar import LaserMount, circle_segments
 from .navigation_standin import GoalDriver, NavigationParams, make_planner
 from .occlusion import Occluders, Prism, person_prisms
@@ -127,7 +127,7 @@ class CameraSource:
 
 
 class FakeCamera(CameraSource):
-    """fake_marker's detection model (``camera_model.observe_markers``), as the node runs it."""
+    """fake_marker's detection model (``fake_marker.observe_markers``), as the node runs it."""
 
     def __init__(self, stations: Sequence[Station], params: CameraParams, rng: np.random.Generator,
                  occluders: Optional[Occluders] = None):
@@ -347,7 +347,7 @@ class LockstepWorld:
         if blacked_out:
             self.counts["frames_blacked_out"] += 1
             seen = []
-        detections = [MarkerDetection(marker_id, self.base_T_camera, camera_T_marker)
+        detections = [MarkerSighting(marker_id, self.base_T_camera, camera_T_marker)
                       for marker_id, camera_T_marker in seen]
         session = self.session
         self._deliver_later(t.camera_latency, lambda: session.on_markers(self.now, now, detections))

@@ -15,7 +15,7 @@ from ..core.config import at_least, in_range, non_negative, positive
 from ..core.errors import ConfigError
 from ..core.geometry import Pose2D
 from .battery import BATTERY_CHECKS, BatteryParams
-from .camera_model import CAMERA_CHECKS, CameraParams
+from .fake_marker import CAMERA_CHECKS, CameraParams
 from .diff_drive import MOTOR_CHECKS, MotorParams
 from .lidar import LIDAR_CHECKS, LIDAR_MOVED, LidarParams
 from .navigation_standin import NAVIGATION_CHECKS, NavigationParams

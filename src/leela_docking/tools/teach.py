@@ -18,7 +18,7 @@ from ..core.config import at_least, in_range, positive
 from ..core.errors import ConfigError
 from ..core.geometry import Pose2D, circular_mean, wrap_angle
 from ..core.perception import estimate_station_in_base, observation_from_camera
-from ..core.session import MarkerDetection
+from ..core.session import MarkerSighting
 from ..core.station import Station, StationDatabase, StationMarker
 
 
@@ -116,7 +116,7 @@ class TeachFrame(NamedTuple):
 
     stamp: float
     map_T_base: Pose2D
-    detections: Tuple[MarkerDetection, ...]
+    detections: Tuple[MarkerSighting, ...]
 
 
 class Scatter(NamedTuple):

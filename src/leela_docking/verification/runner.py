@@ -34,7 +34,7 @@ from ..core.geometry import Pose2D, Transform3D
 from ..safety.zones import LidarSafetyCore, LidarSafetyParams
 from ..core.session import DockingSession, read_core_params
 from ..core.session_log import SessionRecorder
-from ..sim.camera_model import mount_error, rotation_from_vector
+from ..sim.fake_marker import mount_error, rotation_from_vector
 from ..core.robot_model import load_robot_geometry
 from ..sim.diff_drive import check_motor_params
 from ..sim.lidar import check_lidar_params

@@ -276,7 +276,7 @@ def check_suite(data: Mapping[str, Any], source: str = "suite", stations=None) -
 
 def noise_class(section: str):
     """The model dataclass of a ``noise`` section (one of NOISE_SECTIONS)."""
-    from ..sim.camera_model import CameraParams
+    from ..sim.fake_marker import CameraParams
     from ..sim.diff_drive import MotorParams
     from ..sim.navigation_standin import NavigationParams
     return {"camera": CameraParams, "motor": MotorParams, "navigation": NavigationParams}[section]

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...camera.model import CameraModel
 from ...core.geometry import Transform3D
-from ..camera_model import map_T_station3d
+from ..fake_marker import map_T_station3d
 from .effects import blur
 from .params import RenderParams
 from .scene import NEAR, clip_polygon, rays

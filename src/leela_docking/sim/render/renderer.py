@@ -16,7 +16,7 @@ import numpy as np
 from ...camera.model import CameraModel
 from ...core.geometry import Transform3D
 from ...core.station import Station
-from ..camera_model import map_T_marker
+from ..fake_marker import map_T_marker
 from ..occlusion import Prism, paint_order, station_prism
 from .background import Background
 from .effects import CameraEffects, motion_kernel

@@ -11,7 +11,7 @@ import numpy as np
 from ...camera.model import CameraModel
 from ...camera.pnp import marker_object_points
 from ...core.station import Station
-from ..camera_model import map_T_marker
+from ..fake_marker import map_T_marker
 from .params import RenderParams
 
 NEAR = 0.005     # m, near clipping distance of the face warp

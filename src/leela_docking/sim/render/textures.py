@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from ...core.station import Station
-from ..camera_model import map_T_station3d
+from ..fake_marker import map_T_station3d
 from .params import RenderParams
 
 

@@ -89,7 +89,7 @@ CAMERA_CHECKS = {
 }
 
 
-class MarkerObservation(NamedTuple):
+class SimulatedDetection(NamedTuple):
     """One detected marker: its id and its pose in the camera optical frame."""
 
     marker_id: int
@@ -184,7 +184,7 @@ def mount_error(params, rng: np.random.Generator) -> Transform3D:
 
 def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, params: CameraParams,
                     rng: Optional[np.random.Generator] = None,
-                    camera_angular_speed: float = 0.0, occluders=None) -> List[MarkerObservation]:
+                    camera_angular_speed: float = 0.0, occluders=None) -> List[SimulatedDetection]:
     """Every marker of ``stations`` the detector reports from ``map_T_camera`` (optical frame),
     noisy; ``rng`` None means no noise and no dropout. ``camera_angular_speed`` (rad/s) raises
     the dropout above ``params.blur_angular_speed``. ``occluders``: bodies besides the stations'
@@ -270,11 +270,11 @@ def observe_markers(stations: Iterable[Station], map_T_camera: Transform3D, para
             continue
         true_pose = Transform3D(rotation, np.array(position))
         if rng is None:
-            seen.append(MarkerObservation(marker_id, true_pose))
+            seen.append(SimulatedDetection(marker_id, true_pose))
             continue
         if rng.random() < dropout:
             continue
-        seen.append(MarkerObservation(marker_id, add_noise(true_pose, params, rng)))
+        seen.append(SimulatedDetection(marker_id, add_noise(true_pose, params, rng)))
     return seen
 
 

@@ -1,12 +1,12 @@
-"""Visibility and noise of the fake marker detector (leela_docking.sim.camera_model)."""
+"""Visibility and noise of the fake marker detector (leela_docking.sim.fake_marker)."""
 import math
 
 import numpy as np
 import pytest
 
 from leela_docking.core.geometry import Pose2D, Transform3D
-from leela_docking.sim.camera_model import (DETECTION_RANGE_TABLE, CameraParams, detection_range,
-                                            observe_markers)
+from leela_docking.sim.fake_marker import (DETECTION_RANGE_TABLE, CameraParams, detection_range,
+                                           observe_markers)
 from leela_docking.core.station import Station, StationMarker
 
 STATION = Station(name="room301", pose=Pose2D(-0.14, -0.69, 0.0),
@@ -143,7 +143,7 @@ def test_dropout_and_fast_turns_hide_markers():
 
 
 def test_mount_error_is_a_small_yaw_and_shift_of_the_optical_frame():
-    from leela_docking.sim.camera_model import mount_error
+    from leela_docking.sim.fake_marker import mount_error
     params = CameraParams(mount_yaw_error_deg=0.5, mount_lateral_error=0.002)
     errors = [mount_error(params, np.random.default_rng(seed)) for seed in range(200)]
     yaws = [math.degrees(math.atan2(e.rotation[0, 2], e.rotation[0, 0])) for e in errors]
