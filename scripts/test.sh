@@ -8,12 +8,18 @@
 #   bash scripts/test.sh vermin          minimum-Python-version check (3.8) of src nodes bench scripts
 #   bash scripts/test.sh lint            catkin_lint and ruff (ruff.toml) over src nodes bench scripts test
 #   bash scripts/test.sh ruff            ruff alone
-#   bash scripts/test.sh integration     each test/integration/*.test through rostest
+#   bash scripts/test.sh integration     rostest, then integration_pytest
+#   bash scripts/test.sh rostest         each test/integration/*.test through rostest
+#   bash scripts/test.sh integration_pytest
+#                                        pytest test/integration/ros_graph: tests that start a ROS graph of their
+#                                        own (roslaunch); not rostest nodes, so not in a *.test file
 #   bash scripts/test.sh PATH...         a *.test file through rostest, anything else through pytest
 #
 # Convention: unit tests that import rospy or generated messages live in test/unit/test_ros_*.py;
-# the Python 3.8 stage leaves those out. Set LEELA_ROSTEST_TIMEOUT (s, default 600) to change the
-# time limit of one rostest file.
+# the Python 3.8 stage leaves those out. test/integration/*.py are rostest nodes (each named by a
+# *.test file); a test that launches ROS itself goes in test/integration/ros_graph/ instead. Set
+# LEELA_ROSTEST_TIMEOUT (s, default 600) to change the time limit of one rostest file (and of the
+# integration_pytest stage).
 set -uo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -25,8 +31,11 @@ source "$REPO/scripts/env.sh"
 
 RUN_DIR="$REPO/.ws/test_runs/$(date +%Y%m%d-%H%M%S)-$$"
 mkdir -p "$RUN_DIR"
-# Keep the last 10 runs' logs.
-ls -1d "$REPO"/.ws/test_runs/*/ 2>/dev/null | head -n -10 | xargs -r rm -rf
+# Keep the last 10 runs' logs, and any younger than two hours (another test.sh may still be
+# writing into its own: deleting it would fail that run).
+ls -1d "$REPO"/.ws/test_runs/*/ 2>/dev/null | head -n -10 | while read -r old; do
+  if [ -n "$(find "$old" -maxdepth 0 -mmin +120)" ]; then rm -rf "$old"; fi
+done
 ROSTEST_TIMEOUT="${LEELA_ROSTEST_TIMEOUT:-600}"
 PASSED=0
 FAILED=0
@@ -169,7 +178,7 @@ run_rostest() {
   count "$name" "$p" "$f" 0
 }
 
-stage_integration() {
+stage_rostest() {
   local files=() t
   shopt -s nullglob
   files=(test/integration/*.test)
@@ -181,6 +190,13 @@ stage_integration() {
   for t in "${files[@]}"; do run_rostest "$t"; done
 }
 
+# Tests that start their own roslaunch (and master), run by pytest rather than by rostest.
+stage_integration_pytest() {
+  run_pytest "integration-pytest" timeout -k 15 "$ROSTEST_TIMEOUT" "$REPO/.venv/bin/python" -m pytest test/integration/ros_graph
+}
+
+stage_integration() { stage_rostest; stage_integration_pytest; }
+
 if [ "$#" -eq 0 ]; then set -- unit py38 vermin lint integration; fi
 for arg in "$@"; do
   case "$arg" in
@@ -190,7 +206,9 @@ for arg in "$@"; do
     lint) stage_lint ;;
     catkin_lint) stage_catkin_lint ;;
     ruff) stage_ruff ;;
-    integration|rostest) stage_integration ;;
+    integration) stage_integration ;;
+    rostest) stage_rostest ;;
+    integration_pytest|integration-pytest) stage_integration_pytest ;;
     *.test) run_rostest "$arg" ;;
     *)
       if [ -e "${arg%%::*}" ]; then stage_unit "$arg"

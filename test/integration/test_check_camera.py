@@ -28,7 +28,7 @@ def run_check(*args):
     out = proc.stdout.decode(errors="replace")
     # What the check printed, kept in the ROS log folder (rostest does not keep a test's stdout).
     folder = os.environ.get("ROS_LOG_DIR") or tempfile.gettempdir()
-    with open(os.path.join(folder, f"test_check_camera_run{next(_runs)}.txt"), "w") as f:
+    with open(os.path.join(folder, f"test_check_camera_{os.getpid()}_run{next(_runs)}.txt"), "w") as f:
         f.write(" ".join(args) + "\n" + out)
     return proc.returncode, out
 

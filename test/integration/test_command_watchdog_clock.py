@@ -54,7 +54,8 @@ class WatchdogWithStoppedRosTime(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diagnostics, queue_size=20)
         wait_until(lambda: cls.pub.get_num_connections() > 0, "cmd_vel_watchdog subscribing to /cmd_vel_mux", 30.0)
         wait_until(lambda: cls.sub.get_num_connections() > 0, "cmd_vel_watchdog publishing /cmd_vel", 30.0)
-        time.sleep(0.5)            # both connections settled
+        # Both connections through: the stale watchdog's zeros (at its check rate) arrive here.
+        wait_until(lambda: cls.received, "the watchdog's first message on /cmd_vel", 30.0)
 
     @classmethod
     def on_cmd_vel(cls, msg):

@@ -145,6 +145,9 @@ class StandbyFaults(unittest.TestCase):
     def assert_standby_falls_silent(self, t_back):
         """The standby stops once the watchdog is back (at most one zero of its own in flight) and
         the watchdog forwards the feed again; returns the standby's messages after t_back."""
+        wait_until(lambda: any(v[0] == SPEED for _, _, v in self.since(t_back, caller=WATCHDOG)),
+                   "the watchdog forwarding the feed again", 10.0)
+        # What must not happen can only be watched for: 1.5 s of wall time from the return.
         time.sleep(max(0.0, t_back + 1.5 - time.monotonic()))
         after = self.since(t_back, caller=STANDBY)
         self.assertLessEqual(len(after), 1, f"the standby spoke {len(after)} times after the watchdog's return")

@@ -51,10 +51,13 @@ class NamespacedDocking(Scenario):
     def test_2_frames_are_prefixed(self):
         buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(buffer)
-        self.world.sleep(2.0)
+        # can_transform waits for each prefixed frame; then a window (sim s) for an unprefixed one
+        # to show, which can only be watched for, not waited on.
         for frame in ROBOT_FRAMES:
             self.assertTrue(buffer.can_transform("map", f"{ROBOT}/{frame}", rospy.Time(0), rospy.Duration(10.0)),
                             f"no transform map -> {ROBOT}/{frame}")
+        self.world.sleep(2.0)
+        for frame in ROBOT_FRAMES:
             self.assertFalse(buffer._frameExists(frame), f"unprefixed frame '{frame}' on /tf")
         self.assertFalse(buffer._frameExists(f"{ROBOT}/map"), "the map frame is shared, not the robot's")
 

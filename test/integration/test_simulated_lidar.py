@@ -36,6 +36,8 @@ from leela_docking.core.station import StationDatabase
 CONNECTOR_X = load_robot_geometry().connector_x   # m, the robot's plates ahead of base_link (URDF)
 SETTLE = 1.0             # sim s after a change: a few scans (10 Hz) pass through lidarSafety
 HOLD = 2.0               # sim s over which the expected code must hold in every message
+SETTLE_LIMIT = 5.0       # sim s for a change to show: a limit for what never comes, not a measurement
+STABLE = 3               # messages in a row that show it
 BOX_IDS = {"behind": 1, "beside": 2, "ahead": 3, "screen": 4}
 
 
@@ -88,6 +90,14 @@ class SimulatedLidar(unittest.TestCase):
         start, wall_end = rospy.get_time(), time.monotonic() + 20.0 + 3.0 * sim_seconds / self.rtf
         while rospy.get_time() - start < sim_seconds:
             self.assertLess(time.monotonic(), wall_end, "the sim clock stopped")
+            time.sleep(0.01)
+
+    def wait_sim(self, predicate, what, sim_limit, detail=lambda: ""):
+        """Poll until ``predicate()``; fails naming ``what`` (and ``detail()``) after ``sim_limit`` sim s."""
+        start, wall_end = rospy.get_time(), time.monotonic() + 20.0 + 3.0 * sim_limit / self.rtf
+        while not predicate():
+            if rospy.get_time() - start > sim_limit or time.monotonic() > wall_end:
+                self.fail(f"not within {sim_limit:g} sim s: {what}; {detail()}")
             time.sleep(0.01)
 
     def station_pose(self, distance, turned=0.0):
@@ -149,8 +159,15 @@ class SimulatedLidar(unittest.TestCase):
             return [c for t, c in self.codes if t >= t0]
 
     def assert_code(self, expected, what):
-        """After SETTLE, every /obstacle_detected over HOLD sim s equals ``expected``."""
-        self.sleep(SETTLE)
+        """Once STABLE /obstacle_detected in a row equal ``expected`` (within SETTLE_LIMIT sim s),
+        every one over the next HOLD sim s does too."""
+        t_change = rospy.get_time()
+
+        def settled():
+            codes = self.codes_since(t_change)
+            return len(codes) >= STABLE and set(codes[-STABLE:]) == {expected}
+        self.wait_sim(settled, f"{what}: obstacle_detected settling on {expected}", SETTLE_LIMIT,
+                      lambda: f"last codes {self.codes_since(t_change)[-10:]}")
         t0 = rospy.get_time()
         self.sleep(HOLD)
         codes = self.codes_since(t0)
@@ -238,19 +255,23 @@ class SimulatedLidar(unittest.TestCase):
         self.start_at(self.station.approach_pose())
         ids = sorted(self.station.marker_ids)
 
-        def markers_over_hold():
-            self.sleep(SETTLE)
-            t0 = rospy.get_time()
-            self.sleep(HOLD)
+        def seen_since(t0):
             with self.lock:
                 return [m for t, m in self.seen if t >= t0]
-        self.assertIn(ids, markers_over_hold())
+
+        def wait_seen(check, what):
+            t0 = rospy.get_time()
+            self.wait_sim(lambda: check(seen_since(t0)), what, SETTLE_LIMIT, lambda: f"seen {seen_since(t0)[-5:]}")
+        wait_seen(lambda seen: ids in seen, f"markers {ids} seen from the approach point")
         screen = self.box("screen", 0.45, 0.0, 0.04, 0.5)
-        seen = markers_over_hold()
+        wait_seen(lambda seen: len(seen) >= STABLE and not any(seen[-STABLE:]), "no marker seen with the box placed")
+        t0 = rospy.get_time()
+        self.sleep(HOLD)
+        seen = seen_since(t0)
         self.assertGreater(len(seen), 10)
         self.assertEqual([m for m in seen if m], [], "markers seen through the box")
         self.remove(screen)
-        self.assertIn(ids, markers_over_hold())
+        wait_seen(lambda seen: ids in seen, f"markers {ids} seen again with the box removed")
 
     def test_scan_messages(self):
         self.start_at(self.station.approach_pose())

@@ -13,7 +13,9 @@ Modules, from pure to heavy:
 - ``accuracy``: the command line: ``python3 -m leela_docking.analysis.accuracy --help``.
 
 Also: ``trajectories`` (the docking paths of a simulation run) and ``soak`` (bench/soak's
-per-node memory and fd samples, growth, deaths and RESULT line; /proc read, no ROS).
+per-node memory and fd samples, growth, deaths and RESULT line; /proc read, no ROS), and
+``doc_figures`` (the docs' measured figures written from the benches' saved output in
+docs/results/).
 
 Nothing here imports rospy.
 """
