@@ -30,7 +30,6 @@ import actionlib
 import rosgraph
 import rosnode
 import rospy
-from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -39,6 +38,7 @@ from std_srvs.srv import SetBool
 
 from leela_docking.core.errors import DockingCommand, DockingResult, DockingState
 from leela_docking.core.geometry import Pose2D, wrap_angle
+from leela_docking.core.goal_status import goal_status_name
 from leela_docking.msg import ArMarkers, leela_dockingAction, leela_dockingActionFeedback, leela_dockingGoal
 from leela_docking.ros.conversions import pose2d_from_pose
 from leela_docking.ros.params import default_stations_file, load_robot_geometry_param
@@ -46,7 +46,6 @@ from leela_docking.core.station import ConnectorAlignment, connector_alignment
 from leela_docking.core.station import StationDatabase
 
 NAV_INPUT = "cmd_vel_nav"
-STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
 # Wall seconds a message about something that already happened may take to arrive: a limit for
 # never-arriving messages, not a measurement (they take milliseconds on an idle machine).
 DELIVERY_TIMEOUT = 20.0
@@ -319,8 +318,8 @@ class Scenario(unittest.TestCase):
         self.assertIsNotNone(status, f"no result within {timeout} s (sim); feedback states "
                              f"{sorted(set(self.world.feedback_states()))}")
         message = self.world.client.get_result().message if self.world.client.get_result() else ""
-        self.assertEqual((STATUS_NAMES.get(status, status), DockingResult(result).name),
-                         (STATUS_NAMES[expected_status], DockingResult(expected_result).name),
+        self.assertEqual((goal_status_name(status), DockingResult(result).name),
+                         (goal_status_name(expected_status), DockingResult(expected_result).name),
                          f"goal ended with '{message}'")
 
     # -- final state --------------------------------------------------------------------

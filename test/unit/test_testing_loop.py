@@ -21,7 +21,8 @@ from leela_docking.cycles.records import check_record
 from leela_docking.hardware.connector import SupplyStatus
 from leela_docking.cycles.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
                                                TestingParams, battery_full, cycle_line, estimate_alignment,
-                                               fleet_results, fleet_summary, summary, verifier_record)
+                                               fleet_results, fleet_summary, result_name, summary,
+                                               verifier_record)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
@@ -273,6 +274,15 @@ def test_the_dock_result_of_a_failed_dock_is_kept():
     r = verifier_record(context(), cycle(failed_step="dock", docked=False, dock_result=8, undock_result=None),
                         None, None, [], 1.0, 1.0)
     assert (r["result"], r["result_name"], r["failure"]) == (8, "PREEMPTED", "PREEMPTED")
+
+
+def test_result_codes_are_named_by_docking_result_and_unknown_ones_kept():
+    assert [result_name(c) for c in (None, 11, 99)] == ["-", "NOT_CHARGING(11)", "99"]
+    r = verifier_record(context(), cycle(failed_step="dock", docked=False, dock_result=99, undock_result=None),
+                        None, None, [], 1.0, 1.0)
+    assert (r["result"], r["result_name"], r["failure"]) == (99, "UNKNOWN_99", "UNKNOWN_99")
+    r = verifier_record(context(), cycle(failed_step="undock", undock_result=None), None, ESTIMATE, [], 1.0, 1.0)
+    assert r["failure"] == "undock_NONE"
 
 
 def test_a_robot_of_several_is_named_and_the_fleet_line_adds_every_cycle_and_the_collisions():

@@ -49,14 +49,14 @@ from dataclasses import dataclass
 from typing import Iterable, NamedTuple, Optional
 
 from ..core.config import non_negative, one_of, positive
+from ..core.goal_status import GOAL_STATUS_NAMES, GoalStatusCode
 
 DETECT_MODES = ("always", "while_docking")
 
-# actionlib_msgs/GoalStatus codes (the message's constants), without importing ROS.
-PENDING, ACTIVE, PREEMPTED, SUCCEEDED, ABORTED, REJECTED, PREEMPTING, RECALLING, RECALLED, LOST = range(10)
-STATUS_NAMES = {PENDING: "PENDING", ACTIVE: "ACTIVE", PREEMPTED: "PREEMPTED", SUCCEEDED: "SUCCEEDED",
-                ABORTED: "ABORTED", REJECTED: "REJECTED", PREEMPTING: "PREEMPTING",
-                RECALLING: "RECALLING", RECALLED: "RECALLED", LOST: "LOST"}
+# actionlib_msgs/GoalStatus codes, without importing ROS (core/goal_status.py: the one table).
+(PENDING, ACTIVE, PREEMPTED, SUCCEEDED, ABORTED, REJECTED, PREEMPTING, RECALLING, RECALLED,
+ LOST) = (int(code) for code in GoalStatusCode)
+STATUS_NAMES = GOAL_STATUS_NAMES
 # A goal in one of these will drive the robot (or still does): it needs the camera.
 NEEDS_FRAMES = (ACTIVE, PREEMPTING, PENDING)     # the order says which one a reason names
 

@@ -17,16 +17,13 @@ from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional, Seq
 from ..core.config import non_negative, one_of, positive
 from ..core.errors import DockingResult
 from ..core.geometry import Pose2D
+from ..core.goal_status import goal_status_name
 from ..core.room import Room
 from ..core.robot_model import CONNECTOR_X_HOME, default_connector_x
 from ..hardware.connector import SupplyStatus
 from ..core.station import ConnectorAlignment, connector_alignment
 from ..core.station import Station
 from .records import RECORD_VERSION, SOURCES
-
-# actionlib_msgs/GoalStatus values (test_ros_testing_loop.py checks them against the message).
-GOAL_STATUS_NAMES = {0: "PENDING", 1: "ACTIVE", 2: "PREEMPTED", 3: "SUCCEEDED", 4: "ABORTED",
-                     5: "REJECTED", 6: "PREEMPTING", 7: "RECALLING", 8: "RECALLED", 9: "LOST"}
 
 CHARGE_UNTIL = ("time", "full")
 RECORD_SOURCES = tuple(s for s in SOURCES if s != "lockstep")   # the test loop runs on ROS
@@ -126,7 +123,8 @@ TESTING_CHECKS = {
 # -- goals ------------------------------------------------------------------------------------
 
 def status_name(status: Optional[int]) -> str:
-    return GOAL_STATUS_NAMES.get(status, str(status))
+    """A goal's actionlib status as the records name it (core.goal_status)."""
+    return goal_status_name(status)
 
 
 def attempt_name(outcome) -> str:
@@ -241,13 +239,22 @@ def _status(value: int) -> str:
 
 # -- the report -------------------------------------------------------------------------------
 
+def _docking_result(code: Optional[int]) -> Optional[DockingResult]:
+    """The DockingResult of a goal's result code; None for no code or one the action does not define."""
+    if code is None:
+        return None
+    try:
+        return DockingResult(code)
+    except ValueError:
+        return None
+
+
 def result_name(code: Optional[int]) -> str:
+    """A result code as the cycle line shows it: ``NAME(code)``, ``-`` for none."""
     if code is None:
         return "-"
-    try:
-        return f"{DockingResult(code).name}({code})"
-    except ValueError:
-        return str(code)
+    result = _docking_result(code)
+    return str(code) if result is None else f"{result.name}({code})"
 
 
 def _goal_text(record: Dict[str, Any], which: str) -> str:
@@ -369,12 +376,11 @@ CHARGE_FIELDS = ("charge_end", "charge_s", "charging_seen", "charge_current_a", 
 
 
 def _result_name(code: Optional[int]) -> str:
+    """A result code as the records name it: its DockingResult name, "" for none."""
     if code is None:
         return ""
-    try:
-        return DockingResult(code).name
-    except ValueError:
-        return f"UNKNOWN_{code}"
+    result = _docking_result(code)
+    return f"UNKNOWN_{code}" if result is None else result.name
 
 
 def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optional[ConnectorAlignment],

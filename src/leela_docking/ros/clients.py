@@ -14,10 +14,9 @@ from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 
 from ..core.errors import DockingCommand, DockingResult
 from ..core.geometry import Pose2D
+from ..core.goal_status import goal_status_name
 from .clock import ros_time_advancing, wait_until
 from .conversions import pose2d_from_transform, pose_from_pose2d
-
-STATUS_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
 
 
 class Outcome(NamedTuple):
@@ -79,7 +78,7 @@ def move_base_to(client: actionlib.SimpleActionClient, pose: Pose2D, timeout: fl
         return Outcome(False, f"move_base did not reach ({pose.x:.2f}, {pose.y:.2f}) {why}")
     state = client.get_state()
     if state != GoalStatus.SUCCEEDED:
-        return Outcome(False, f"move_base to ({pose.x:.2f}, {pose.y:.2f}) ended {STATUS_NAMES.get(state, state)}")
+        return Outcome(False, f"move_base to ({pose.x:.2f}, {pose.y:.2f}) ended {goal_status_name(state)}")
     return Outcome(True, f"move_base reached ({pose.x:.2f}, {pose.y:.2f})")
 
 
@@ -129,7 +128,7 @@ def judge_docking_result(command: int, status: int, result) -> Outcome:
     A goal cancelled before it ran ends RECALLED; a result without a code, or a SUCCESS code
     under any other status, is a failure (PREEMPTED when there is no code).
     """
-    status_name = STATUS_NAMES.get(status, str(status))
+    status_name = goal_status_name(status)
     if result is None:
         return Outcome(False, f"docking goal ended {status_name} without a result", int(DockingResult.PREEMPTED))
     code = result.docking_result
