@@ -446,6 +446,16 @@ class DockingStateMachine:
                 setattr(self, name, value + shift)
         self._blocked_log = deque((t + shift, d) for t, d in self._blocked_log)
 
+    def _lasting(self, since: str, now: float) -> float:
+        """s a condition has held, timed by the attribute named ``since`` (one of ``_TIMES``):
+        0 when it begins now (the attribute is set), else the time since it began. Its caller
+        clears the attribute when the condition ends."""
+        began = getattr(self, since)
+        if began is None:
+            setattr(self, since, now)
+            return 0.0
+        return now - began
+
     def _odometry_silent_for(self, inputs: DockingInputs, dt: float) -> float:
         """s odometry has been silent: the newest message's age when it is new, then every step's
         time except what the caller was absent (``inputs.absent``). On regular steps that is the
@@ -689,17 +699,13 @@ class DockingStateMachine:
             room = self._make_room(inputs)
             if room is not None:
                 return room
-            if self._turn_blocked_since is None:
-                self._turn_blocked_since = inputs.now
-            elif inputs.now - self._turn_blocked_since > p.turn_blocked_timeout:
+            if self._lasting("_turn_blocked_since", inputs.now) > p.turn_blocked_timeout:
                 raise ApproachBlockedError(
                     f"no room to turn in place: something within {p.robot_turn_radius:.2f} m of base_link "
                     f"(the turning circle) for {p.turn_blocked_timeout:g} s, and no way back "
                     f"({self._room_backed:.2f} m of {p.turn_backoff_distance:g} m backed away){note}")
         elif self.state == DockingState.DOCKING_STATION and p.approach_blocked_timeout > 0.0:
-            if self._approach_blocked_since is None:
-                self._approach_blocked_since = inputs.now
-            elif inputs.now - self._approach_blocked_since > p.approach_blocked_timeout:
+            if self._lasting("_approach_blocked_since", inputs.now) > p.approach_blocked_timeout:
                 way = "backing off for a retry: a body in the undock zone" if zone == UNDOCK_ZONE \
                     else "a body in the dock zone"
                 raise ApproachBlockedError(f"approach blocked ({way}) for {p.approach_blocked_timeout:g} s{note}")
@@ -781,9 +787,7 @@ class DockingStateMachine:
         if not in_view:
             self._in_view_since = None
             return False
-        if self._in_view_since is None:
-            self._in_view_since = inputs.now
-        elif inputs.now - self._in_view_since > p.occluded_timeout:
+        if self._lasting("_in_view_since", inputs.now) > p.occluded_timeout:
             raise StationOccludedError(
                 f"the map puts station '{self.station.name}' in view ({distance:.1f} m ahead, "
                 f"{math.degrees(bearing):+.0f} deg off the camera axis), but no marker of it was seen in "
@@ -847,9 +851,7 @@ class DockingStateMachine:
                      f"{p.blind_distance:g} m)")
         if p.reacquire_timeout <= 0.0:
             raise MarkersLostError(lost)
-        if self._reacquire_since is None:
-            self._reacquire_since = inputs.now
-        if inputs.now - self._reacquire_since > p.reacquire_timeout:
+        if self._lasting("_reacquire_since", inputs.now) > p.reacquire_timeout:
             raise MarkersLostError(f"{lost}, and a {p.reacquire_timeout:g} s re-acquire turn toward the "
                                    f"estimated station found nothing")
         # Turn in place toward the station's centre, as estimated, at the searching rate (in
@@ -948,9 +950,7 @@ class DockingStateMachine:
         if inputs.endstop is None:
             # Contact could not be seen: pushing on blind would end against the station.
             reason = inputs.endstop_note or "no fresh dock_endstop; is dock_connector running?"
-            if self._endstop_unknown_since is None:
-                self._endstop_unknown_since = inputs.now
-            if inputs.now - self._endstop_unknown_since > p.endstop_wait_timeout:
+            if self._lasting("_endstop_unknown_since", inputs.now) > p.endstop_wait_timeout:
                 raise ConnectorUnavailableError(f"endstop reading unknown for more than {p.endstop_wait_timeout:g} s "
                                                 f"while mating, contact cannot be seen: {reason}")
             self._notice = f"endstop reading unknown, mating paused: {reason}"
@@ -985,9 +985,7 @@ class DockingStateMachine:
                 self._finish(DockingResult.SUCCESS, f"undocked: {p.undock_distance:g} m from the station")
                 return None
             # Driven by odometry, but not away: wait a moment for the endstop to open, never drive on.
-            if self._release_wait_since is None:
-                self._release_wait_since = inputs.now
-            if inputs.now - self._release_wait_since > p.endstop_wait_timeout:
+            if self._lasting("_release_wait_since", inputs.now) > p.endstop_wait_timeout:
                 raise StillDockedError(f"drove back {p.undock_distance:g} m by odometry, but {still}: "
                                        f"the robot may still be in the station (wheels slipping, "
                                        f"odometry restarted?)")
