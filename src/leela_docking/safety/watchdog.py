@@ -119,18 +119,24 @@ WATCHDOG_CHECKS = {
 }
 
 
+def _past_stop_deadline(name: str, timeout: float, rate_name: str, rate: float,
+                        after: str) -> Optional[Tuple[str, str]]:
+    """(name, problem) when a silence of ``timeout`` s noticed within one check at ``rate`` Hz
+    could zero the motors later than STOP_DEADLINE after ``after``; else None."""
+    worst = timeout + 1.0 / rate
+    if worst > STOP_DEADLINE + 1e-9:
+        return (name, f"{name} + 1/{rate_name} must be <= {STOP_DEADLINE:g} s (the latest zero after "
+                      f"{after}), got {timeout:g} + {1.0 / rate:g} = {worst:g} s")
+    return None
+
+
 def check_watchdog_params(p: WatchdogParams) -> Optional[Tuple[str, str]]:
     """Checks across parameters: (name, problem) or None."""
-    worst = p.timeout + 1.0 / p.check_rate
-    if worst > STOP_DEADLINE + 1e-9:
-        return ("timeout", f"timeout + 1/check_rate must be <= {STOP_DEADLINE:g} s (the latest "
-                f"zero after the last command), got {p.timeout:g} + {1.0 / p.check_rate:g} = "
-                f"{worst:g} s")
-    worst = p.wall_timeout + 1.0 / p.check_rate
-    if worst > STOP_DEADLINE + 1e-9:
-        return ("wall_timeout", f"wall_timeout + 1/check_rate must be <= {STOP_DEADLINE:g} s (the latest "
-                f"zero after the last command by wall time, whatever ROS time does), got "
-                f"{p.wall_timeout:g} + {1.0 / p.check_rate:g} = {worst:g} s")
+    problem = (_past_stop_deadline("timeout", p.timeout, "check_rate", p.check_rate, "the last command")
+               or _past_stop_deadline("wall_timeout", p.wall_timeout, "check_rate", p.check_rate,
+                                      "the last command by wall time, whatever ROS time does"))
+    if problem:
+        return problem
     if p.wall_timeout < p.timeout:
         return ("wall_timeout", f"wall_timeout must be >= timeout ({p.timeout:g} s): on a robot ROS "
                 f"time is wall time, and the wall-clock backstop would replace the timeout, got "
@@ -448,12 +454,7 @@ STANDBY_CHECKS = {
 
 def check_standby_params(p: StandbyParams) -> Optional[Tuple[str, str]]:
     """Checks across parameters: (name, problem) or None."""
-    worst = p.silence_timeout + 1.0 / p.rate
-    if worst > STOP_DEADLINE + 1e-9:
-        return ("silence_timeout", f"silence_timeout + 1/rate must be <= {STOP_DEADLINE:g} s (the "
-                f"latest zero after the watchdog fell silent), got {p.silence_timeout:g} + "
-                f"{1.0 / p.rate:g} = {worst:g} s")
-    return None
+    return _past_stop_deadline("silence_timeout", p.silence_timeout, "rate", p.rate, "the watchdog fell silent")
 
 
 @dataclass
