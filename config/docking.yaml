@@ -179,6 +179,9 @@ goal_timeout: 600.0            # s from a goal's start to its end, whatever it w
                                #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
                                #   UNDOCK_TIMEOUT for an UNDOCK goal
 odometry_timeout: 1.0          # s without odometry while active -> ODOMETRY_LOST
+odometry_wait: 5.0             # s a goal stands still waiting for a first odometry message
+                               #   (none since the node started or the clock stepped back)
+                               #   -> ODOMETRY_LOST: a goal sent as the graph comes up
 cruise_speed: 0.25             # m/s, forward speed of the approach (Leela cruises at 0.5,
                                #   SPEC 1; opennav's graceful docking at 0.10-0.25)
 min_speed: 0.05                # m/s, slowest approach speed (weak motors stall below; above

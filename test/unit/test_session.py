@@ -335,6 +335,38 @@ def test_a_stalled_process_waking_before_its_odometry_is_not_a_lost_odometry():
     assert s.step(11.6).result is None and s.late_steps == 1
 
 
+def test_a_goal_sent_before_any_odometry_stands_still_and_waits_for_it():
+    """A goal sent as the graph comes up (the core not yet connected to /odom) waits, standing
+    still, up to odometry_wait; odometry arriving within it lets the goal go on."""
+    s = session()
+    s.on_obstacle(0.9, 0)
+    s.on_endstop(0.9, False)
+    s.start(DockingCommand.DOCK, 1.0)
+    out = s.step(1.0)
+    assert out.result is None and out.command == (0.0, 0.0) and "no odometry received yet" in out.notice
+    out = s.step(1.0 + s.machine.params.odometry_wait - 0.1)
+    assert out.result is None and out.command == (0.0, 0.0)
+    now = 1.0 + s.machine.params.odometry_wait
+    s.on_odometry(now, APPROACH)
+    s.on_obstacle(now, 0)
+    s.on_endstop(now, False)
+    assert s.step(now).result is None
+
+
+def test_a_goal_without_any_odometry_ends_odometry_lost_after_odometry_wait():
+    s = session()
+    s.start(DockingCommand.DOCK, 1.0)
+    t = 1.0
+    while True:
+        out = s.step(t)
+        if out.result is not None:
+            break
+        t += 0.1
+    wait = s.machine.params.odometry_wait
+    assert out.result == DockingResult.ODOMETRY_LOST and "none received yet" in out.message
+    assert wait < t - 1.0 <= wait + 0.15 and out.command == (0.0, 0.0)
+
+
 def test_odometry_that_stopped_is_lost_even_when_every_step_is_late():
     """Steps every 0.5 s (5 periods) while odometry is dead: each counts 3 periods of silence."""
     s = fed()

@@ -165,6 +165,9 @@ class DockingParams:
                                           #   (obstacles, odometry, the endstop) -> DOCKING_TIMEOUT, or
                                           #   UNDOCK_TIMEOUT for an UNDOCK goal
     odometry_timeout: float = 1.0         # s without odometry while active -> ODOMETRY_LOST
+    odometry_wait: float = 5.0            # s a goal stands still waiting for a first odometry message
+                                          #   (none since the node started or the clock stepped back)
+                                          #   -> ODOMETRY_LOST: a goal sent as the graph comes up
     cruise_speed: float = 0.25            # m/s, forward speed of the approach (Leela cruises at 0.5,
                                           #   SPEC 1; opennav's graceful docking at 0.10-0.25)
     min_speed: float = 0.05               # m/s, slowest approach speed (weak motors stall below; above
@@ -223,7 +226,7 @@ class DockingParams:
                            "search_turns", "search_timeout",
                            "centre_marker_max_age", "markers_lost_timeout", "docking_timeout", "search_step",
                            "mating_speed", "mating_timeout", "undock_distance", "undock_speed",
-                           "undock_timeout", "obstacle_timeout", "odometry_timeout", "cruise_speed",
+                           "undock_timeout", "obstacle_timeout", "odometry_timeout", "odometry_wait", "cruise_speed",
                            "heading_gain", "max_angular_speed", "turn_in_place_error",
                            "max_linear_accel", "max_angular_accel", "contact_tolerance",
                            "contact_heading_tolerance", "endstop_wait_timeout", "charge_timeout",
@@ -456,13 +459,20 @@ class DockingStateMachine:
             return 0.0
         return now - began
 
+    @staticmethod
+    def _no_odometry_yet(inputs: DockingInputs) -> bool:
+        """No odometry ever received (not one forgotten at a clock step: its time is known)."""
+        return inputs.odom_pose is None and inputs.odom_stamp == -math.inf
+
     def _odometry_silent_for(self, inputs: DockingInputs, dt: float) -> float:
         """s odometry has been silent: the newest message's age when it is new, then every step's
         time except what the caller was absent (``inputs.absent``). On regular steps that is the
-        age itself; a stalled process that wakes before its odometry thread does is not a loss."""
-        if inputs.odom_stamp != self._odom_heard:
-            self._odom_heard = inputs.odom_stamp
-            self._odom_silence = inputs.now - inputs.odom_stamp
+        age itself; a stalled process that wakes before its odometry thread does is not a loss.
+        Without any odometry yet (none ever received), the silence counts from the goal's start."""
+        stamp = self._goal_started if self._no_odometry_yet(inputs) else inputs.odom_stamp
+        if stamp != self._odom_heard:
+            self._odom_heard = stamp
+            self._odom_silence = inputs.now - stamp
         else:
             self._odom_silence += max(0.0, dt - inputs.absent)
         return self._odom_silence
@@ -550,11 +560,16 @@ class DockingStateMachine:
                                    DockingState.MATING) and self._check_contact(inputs)):
                 self._confirm_charge(inputs)  # in contact the robot stands still
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
-            if odometry_silence > self.params.odometry_timeout:
+            no_odometry_yet = self._no_odometry_yet(inputs)
+            if no_odometry_yet and odometry_silence > self.params.odometry_wait:
+                raise OdometryLostError(f"no odometry within {self.params.odometry_wait:g} s of the goal's "
+                                        f"start (none received yet)")
+            if not no_odometry_yet and odometry_silence > self.params.odometry_timeout:
                 raise OdometryLostError(f"no odometry for more than {self.params.odometry_timeout} s")
             if inputs.odom_pose is None:
-                # Forgotten at a clock step (odom_stamp: when): stand still, wait for a new message.
-                self._notice = "odometry forgotten at a clock step: waiting for a new message"
+                # None yet, or forgotten at a clock step (odom_stamp: when): stand still, wait for one.
+                self._notice = ("no odometry received yet: waiting for a first message" if no_odometry_yet else
+                                "odometry forgotten at a clock step: waiting for a new message")
                 return self._output(self.limiter.stop(), False, inputs.station_pose)
             if self.state == DockingState.UNDOCKING and not self._undock_checked:
                 self._check_docked_for_undock(inputs)
