@@ -54,6 +54,17 @@ def fed(now=10.0, **params):
     return s
 
 
+def step_until_result(s, t, period, limit=60.0):
+    """Step ``s`` every ``period`` s from ``t`` until a step ends the goal: (that output, its time)."""
+    end = t + limit
+    while t < end:
+        out = s.step(t)
+        if out.result is not None:
+            return out, t
+        t += period
+    raise AssertionError(f"no result within {limit:g} s")
+
+
 def test_fresh_inputs_pass_through():
     s = fed()
     i = s.inputs(10.0)
@@ -313,12 +324,7 @@ def test_a_clock_step_back_makes_every_input_stale_until_it_arrives_again():
     s2 = fed()
     s2.start(DockingCommand.DOCK, 10.0)
     s2.step(10.0)
-    t = -10.0
-    while True:
-        out = s2.step(t)
-        if out.result is not None:
-            break
-        t += 0.1
+    out, t = step_until_result(s2, -10.0, 0.1)
     assert out.result == DockingResult.ODOMETRY_LOST and t - (-10.0) <= 1.0 + 0.15
 
 
@@ -356,12 +362,7 @@ def test_a_goal_sent_before_any_odometry_stands_still_and_waits_for_it():
 def test_a_goal_without_any_odometry_ends_odometry_lost_after_odometry_wait():
     s = session()
     s.start(DockingCommand.DOCK, 1.0)
-    t = 1.0
-    while True:
-        out = s.step(t)
-        if out.result is not None:
-            break
-        t += 0.1
+    out, t = step_until_result(s, 1.0, 0.1)
     wait = s.machine.params.odometry_wait
     assert out.result == DockingResult.ODOMETRY_LOST and "none received yet" in out.message
     assert wait < t - 1.0 <= wait + 0.15 and out.command == (0.0, 0.0)
@@ -371,12 +372,7 @@ def test_odometry_that_stopped_is_lost_even_when_every_step_is_late():
     """Steps every 0.5 s (5 periods) while odometry is dead: each counts 3 periods of silence."""
     s = fed()
     s.start(DockingCommand.DOCK, 10.0)
-    t = 10.0
-    while True:
-        out = s.step(t)
-        if out.result is not None:
-            break
-        t += 0.5
+    out, t = step_until_result(s, 10.0, 0.5)
     assert out.result == DockingResult.ODOMETRY_LOST and out.command == (0.0, 0.0)
     assert t - 10.0 <= 1.0 / (LATE_STEP_PERIODS * 0.1) * 0.5 + 0.5 and s.late_steps >= 3
 
