@@ -7,7 +7,8 @@ cycles: 3                      # dock -> charge -> undock cycles; 0 runs forever
 mode: cycle                    # cycle: far point, approach point, dock, charge, undock; dock: one
                                #   docking goal where the robot stands (bench/verify --ros runs);
                                #   dock_retry: that goal, then while it fails leela_dock's
-                               #   attempts (move_base to the approach point, docking goal)
+                               #   attempts (move_base to the approach point, docking goal);
+                               #   dock_undock: dock where the robot stands, charge, undock
 attempts: 5                    # dock_retry: docking goals at most (leela_dock's attempts)
 # The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
 # E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a

@@ -128,3 +128,28 @@ def test_the_mount_table_reads_the_benchs_lines(tmp_path):
         "|---|---|---|---|",
         "| URDF as shipped, camera 2 deg / 5 mm off | -0.68 +- 0.26 | +6.77 +- 0.92 | 40/40 |",
         "| calibrated from 10 cycles | -0.08 +- 0.43 | -0.09 +- 0.96 | 39/40 |"]
+
+
+def test_the_trials_table_reads_each_trial_line_and_skips_a_refused_one(tmp_path):
+    (tmp_path / "mount.txt").write_text(
+        "# bash bench/calibrate_mount   (2026-12-24)\n"
+        "trial 0: true +2.000 deg / +5.00 mm, 10/10 docked: estimate +2.007 deg / +5.13 mm (error +0.007 deg, "
+        "+0.13 mm sideways, -0.06 mm forward (not applied); sigma 0.023 deg, 0.31 mm; odometry turns x 1.0148; 9.1 s)\n"
+        "trial 1: true -1.200 deg / +3.10 mm, 4/10 docked: REFUSED: too few docked cycles\n"
+        "RESULT mount_calibration trials=2 cycles=10 refused=1\n")
+    assert render("mount.txt", "table:mount_trials", str(tmp_path)) == [
+        "| trial | camera off its URDF mount | docked | estimate | error | sigma |",
+        "|---|---|---|---|---|---|",
+        "| 0 | +2.000 deg / +5.00 mm | 10/10 | +2.007 deg / +5.13 mm | +0.007 deg / +0.13 mm | 0.023 deg / 0.31 mm |"]
+
+
+def test_the_station_manager_table_has_a_row_per_run(tmp_path):
+    line = ("RESULT station_manager requests=400 clients=8 granted=400 refused=0 errors=0 violations=0 "
+            "reserve_ms_p50={p50} reserve_ms_p95=40.1 release_ms_p50=9.0 rps={rps} burst=100 "
+            "burst_reserve_ms_p95=1500 burst_reserve_ms_max=3020 burst_warm_reserve_ms_p95=300 "
+            "burst_warm_reserve_ms_max=410 map_cost_ms=2.10\n")
+    (tmp_path / "sm.txt").write_text("# bash bench/station_manager   (2026-12-24)\n"
+                                     + line.format(p50=11.0, rps=166.0) + line.format(p50=28.0, rps=388.0))
+    rows = render("sm.txt", "table:station_manager", str(tmp_path))
+    assert len(rows) == 4 and rows[2].startswith("| 166.0 | 11.0 / 40.1 | 9.0 | 3020 | 410 | 2.10 | 0 | 0 |")
+    assert rows[3].startswith("| 388.0 | 28.0 / 40.1 |")

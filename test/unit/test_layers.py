@@ -110,3 +110,26 @@ def test_package_files_are_found_in_the_source_tree_from_a_layer_folder():
     from leela_docking.core.config import package_file
     assert package_file("package.xml") == str(PACKAGE.parents[1] / "package.xml")
     assert package_file("config", "stations.yaml") == str(PACKAGE.parents[1] / "config" / "stations.yaml")
+
+
+NODES = PACKAGE.parents[1] / "nodes"
+SIMULATION_NODES = {"camera_renderer", "dock_connector_emulator", "fake_marker", "fake_move_base", "leela_simulator"}
+
+
+def node_violations(name: str, source: str):
+    """What the node ``name`` may not import: a robot's node never the simulation, the verifier or
+    the analysis (the simulation's own nodes, SIMULATION_NODES, may import sim/)."""
+    allowed = ROBOT | {"ros", "msg", "srv"} | ({"sim"} if name in SIMULATION_NODES else set())
+    return [f"nodes/{name} imports {module} ({module.split('.')[1]}/ is not the robot's)"
+            for module in imports_of(source, f"nodes.{name}")
+            if module.startswith("leela_docking.") and module.split(".")[1] not in allowed]
+
+
+def test_the_robots_nodes_import_only_the_robots_layers():
+    nodes = sorted(p for p in NODES.iterdir() if p.is_file())
+    assert SIMULATION_NODES <= {p.name for p in nodes}
+    found = [v for path in nodes for v in node_violations(path.name, path.read_text())]
+    assert found == []
+    assert node_violations("leela_docking_testing", "from leela_docking.sim.world import connector_alignment\n") == [
+        "nodes/leela_docking_testing imports leela_docking.sim.world (sim/ is not the robot's)"]
+    assert node_violations("fake_marker", "from leela_docking.sim.world import connector_alignment\n") == []

@@ -17,12 +17,10 @@ from leela_docking.core.errors import ConfigError
 from leela_docking.core.geometry import Pose2D
 from leela_docking.core.station import connector_alignment
 from leela_docking.core.station import StationDatabase
-from leela_docking.cycles.records import check_record
 from leela_docking.hardware.connector import SupplyStatus
-from leela_docking.cycles.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, RecordContext,
-                                               TestingParams, battery_full, cycle_line, estimate_alignment,
-                                               fleet_results, fleet_summary, result_name, summary,
-                                               verifier_record)
+from leela_docking.cycles.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, TestingParams,
+                                               battery_full, cycle_line, estimate_alignment, fleet_results,
+                                               fleet_summary, result_name, summary)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
@@ -188,101 +186,8 @@ def test_an_estimate_off_by_5_mm_to_the_side_sees_the_plates_5_mm_the_other_way(
     assert connector_alignment(STATION, docked, CONNECTOR_X).lateral_m == pytest.approx(0.0, abs=1e-9)
 
 
-# -- the verifier's record ----------------------------------------------------------------------
-
-def context(source="robot", **kw):
-    values = dict(source=source, suite="thesis", group="station1_B", session=f"{source}-20190520-101500",
-                  seed=4, station=STATION, config={"far_points": [[1.6, 0.4, 0.0]], "charge_time": 90.0})
-    values.update(kw)
-    return RecordContext(**values)
-
-
-def cycle(**kw):
-    record = {"cycle": 7, "far_point": [1.6, 0.4, 0.0], "docked": True, "dock_result": 0,
-              "dock_status": "SUCCEEDED", "dock_message": "dock: SUCCESS (0) docked", "dock_phase": "MATING",
-              "undock_result": 0, "undock_status": "SUCCEEDED", "undock_message": "undock: SUCCESS (0)",
-              "dock_time_s": 21.4, "charge_end": "time", "charge_s": 90.0, "charge_current_a": 1.5}
-    record.update(kw)
-    return record
-
-
-# Facing the station straight (yaw pi): the plates are base_link's y off the normal.
-ESTIMATE = connector_alignment(STATION, STATION.pose.compose(Pose2D(0.36, -0.0031, math.pi)), CONNECTOR_X)
-TRUTH = connector_alignment(STATION, STATION.pose.compose(Pose2D(0.358, 0.0012, math.pi)), CONNECTOR_X)
-
-
-def test_a_docked_cycle_on_the_robot_is_a_successful_record_measured_on_the_estimate():
-    r = verifier_record(context(), cycle(), None, ESTIMATE, [[0.6, 0.01, 3.1], [0.36, 0.0, 3.14]], 130.0, 130.2)
-    assert check_record(r) is None
-    assert r["run_id"] == "robot-20190520-101500-00007" and r["source"] == "robot"
-    assert (r["suite"], r["group"], r["seed"]) == ("thesis", "station1_B", 4)
-    assert r["success"] and r["failure"] == "" and r["result"] == 0 and r["result_name"] == "SUCCESS"
-    assert r["alignment_source"] == "station_estimate"
-    assert r["lateral_mm"] == pytest.approx(-3.1, abs=1e-3)
-    assert r["longitudinal_mm"] == pytest.approx(ESTIMATE.distance_m * 1000.0, abs=1e-3)
-    assert r["yaw_deg"] == pytest.approx(0.0, abs=1e-4)
-    assert r["alignment"] == {"ground_truth": None, "station_estimate": {
-        "lateral_mm": r["lateral_mm"], "longitudinal_mm": r["longitudinal_mm"], "yaw_deg": r["yaw_deg"]}}
-    assert r["dock_time_s"] == 21.4 and r["undock_result"] == 0
-    far = Pose2D(1.6, 0.4, 0.0).relative_to(STATION.pose)
-    assert r["start_station_frame"] == pytest.approx([far.x, far.y, far.yaw], abs=1e-4)
-    assert r["path"] == [[0.6, 0.01, 3.1], [0.36, 0.0, 3.14]] and r["faults"] == {}
-    assert (r["sim_time_s"], r["wall_time_s"]) == (130.0, 130.2)
-    assert r["config"]["start"] == [1.6, 0.4, 0.0] and r["config"]["mode"] == "cycle"
-    assert r["config"]["station"] == "room301" and r["config"]["charge_time"] == 90.0
-    assert r["charge"] == {"charge_end": "time", "charge_s": 90.0, "charge_current_a": 1.5}
-    json.loads(json.dumps(r))
-
-
-def test_in_the_ros_simulation_the_ground_truth_measures_and_the_estimate_is_kept():
-    r = verifier_record(context("ros"), cycle(), TRUTH, ESTIMATE, [], 40.0, 10.0)
-    assert check_record(r) is None and r["source"] == "ros"
-    assert r["alignment_source"] == "ground_truth"
-    assert r["lateral_mm"] == pytest.approx(1.2, abs=1e-3)
-    assert r["alignment"]["station_estimate"]["lateral_mm"] == pytest.approx(-3.1, abs=1e-3)
-    assert r["alignment"]["ground_truth"]["lateral_mm"] == r["lateral_mm"]
-
-
-def test_a_docked_cycle_without_any_measurement_has_empty_errors():
-    r = verifier_record(context(), cycle(), None, None, [], 1.0, 1.0)
-    assert check_record(r) is None and r["success"]
-    assert r["lateral_mm"] is r["longitudinal_mm"] is r["yaw_deg"] is None
-    assert r["alignment_source"] == "station_estimate"
-
-
-@pytest.mark.parametrize("changes, failure, phase, message", [
-    ({"failed_step": "far point", "docked": False, "dock_result": None, "undock_result": None,
-      "failure": "move_base to (1.60, 0.40) ended ABORTED"}, "move_base", "far_point", "move_base to (1.60, 0.40) ended ABORTED"),
-    ({"failed_step": "approach point", "docked": False, "dock_result": None, "undock_result": None,
-      "failure": "move_base did not reach"}, "move_base", "move_base", "move_base did not reach"),
-    ({"failed_step": "dock", "docked": False, "dock_result": 3, "dock_phase": "DOCKING_STATION",
-      "dock_message": "dock: MARKERS_LOST (3) lost", "undock_result": None}, "MARKERS_LOST", "DOCKING_STATION",
-     "dock: MARKERS_LOST (3) lost"),
-    ({"failed_step": "undock", "undock_result": 4, "undock_message": "undock: OBSTACLE_TIMEOUT (4)"},
-     "undock_OBSTACLE_TIMEOUT", "UNDOCKING", "undock: OBSTACLE_TIMEOUT (4)"),
-])
-def test_a_failed_cycle_names_its_class_as_the_lockstep_runner_does(changes, failure, phase, message):
-    r = verifier_record(context(), cycle(**changes), None, ESTIMATE, [], 60.0, 60.0)
-    assert check_record(r) is None
-    assert not r["success"]
-    assert (r["failure"], r["phase"], r["message"]) == (failure, phase, message)
-    if not changes.get("docked", True):
-        assert r["lateral_mm"] is None and r["dock_time_s"] is None
-
-
-def test_the_dock_result_of_a_failed_dock_is_kept():
-    r = verifier_record(context(), cycle(failed_step="dock", docked=False, dock_result=8, undock_result=None),
-                        None, None, [], 1.0, 1.0)
-    assert (r["result"], r["result_name"], r["failure"]) == (8, "PREEMPTED", "PREEMPTED")
-
-
-def test_result_codes_are_named_by_docking_result_and_unknown_ones_kept():
+def test_result_codes_are_named_by_docking_result_and_unknown_ones_kept_in_the_line():
     assert [result_name(c) for c in (None, 11, 99)] == ["-", "NOT_CHARGING(11)", "99"]
-    r = verifier_record(context(), cycle(failed_step="dock", docked=False, dock_result=99, undock_result=None),
-                        None, None, [], 1.0, 1.0)
-    assert (r["result"], r["result_name"], r["failure"]) == (99, "UNKNOWN_99", "UNKNOWN_99")
-    r = verifier_record(context(), cycle(failed_step="undock", undock_result=None), None, ESTIMATE, [], 1.0, 1.0)
-    assert r["failure"] == "undock_NONE"
 
 
 def test_a_robot_of_several_is_named_and_the_fleet_line_adds_every_cycle_and_the_collisions():

@@ -1,5 +1,5 @@
-"""leela_dock's attempts as the test loop runs them (testing_loop.dock_attempts, mode dock_retry)
-and the dock_retry cycle as a bench/verify record. No ROS."""
+"""leela_dock's attempts (cycles.cycle.dock_attempts: leela_dock's own loop, and the cycle's in mode
+dock_retry) and the test loop's dock_retry parameters. No ROS."""
 from __future__ import annotations
 
 import os
@@ -10,9 +10,8 @@ import pytest
 from leela_docking.core.config import dataclass_from_params
 from leela_docking.core.errors import ConfigError, DockingResult
 from leela_docking.core.station import StationDatabase
-from leela_docking.cycles.testing_loop import (MODES, TESTING_CHECKS, RecordContext, TestingParams,
-                                               attempt_name, dock_attempts, verifier_record)
-from leela_docking.cycles.records import check_record
+from leela_docking.cycles.cycle import MODES, attempt_name, dock_attempts
+from leela_docking.cycles.testing_loop import TESTING_CHECKS, TestingParams
 from leela_docking.verification.suites import MODES as SUITE_MODES
 
 STATION = StationDatabase.from_yaml_file(
@@ -70,7 +69,7 @@ def test_no_attempt_after_a_stop():
 
 
 def test_attempt_names_are_the_lockstep_records():
-    # runner._run's dock_retry: DockingResult(result).name, or "move_base" for a failed navigation
+    # DockingResult(result).name, or "move_base" for a failed navigation
     assert attempt_name(BLOCKED) == DockingResult.APPROACH_BLOCKED.name
     assert attempt_name(NO_PATH) == "move_base"
 
@@ -82,34 +81,3 @@ def test_the_test_loop_runs_the_suites_dock_retry_mode():
     assert (params.mode, params.attempts) == ("dock_retry", 3)
     with pytest.raises(ConfigError, match="parameter 't/attempts'"):
         dataclass_from_params(TestingParams, {"attempts": 0}, prefix="t/", checks=TESTING_CHECKS)
-
-
-def context():
-    return RecordContext(source="ros", suite="thesis", group="", session="ros-20261224-000000", seed=3,
-                         station=STATION, config={"far_points": [[1.6, 0.4, 0.0]]})
-
-
-def retry_cycle(**kw):
-    record = {"cycle": 1, "mode": "dock_retry", "far_point": [1.6, 0.4, 0.0], "docked": True,
-              "dock_result": 0, "dock_message": "dock: SUCCESS (0) docked", "dock_phase": "MATING",
-              "undock_result": None, "dock_time_s": 30.3, "attempts": ["APPROACH_BLOCKED", "SUCCESS"]}
-    record.update(kw)
-    return record
-
-
-def test_a_docked_retry_cycle_is_a_success_without_an_undock_and_keeps_its_attempts():
-    r = verifier_record(context(), retry_cycle(), None, None, [], 31.0, 9.0)
-    assert check_record(r) is None
-    assert r["success"] and r["failure"] == "" and r["config"]["mode"] == "dock_retry"
-    assert r["attempts"] == ["APPROACH_BLOCKED", "SUCCESS"] and r["dock_time_s"] == 30.3
-
-
-def test_a_retry_cycle_that_never_docked_fails_with_its_last_docking_result():
-    r = verifier_record(context(), retry_cycle(
-        docked=False, failed_step="dock", dock_result=16, dock_message="dock: APPROACH_BLOCKED (16)",
-        dock_phase="SEARCHING_STATION", failure="move_base to (1.00, 0.00) ended ABORTED",
-        attempts=["APPROACH_BLOCKED", "move_base"]), None, None, [], 60.0, 20.0)
-    assert check_record(r) is None and not r["success"]
-    assert (r["failure"], r["result_name"], r["phase"]) == ("APPROACH_BLOCKED", "APPROACH_BLOCKED",
-                                                            "SEARCHING_STATION")
-    assert r["attempts"] == ["APPROACH_BLOCKED", "move_base"] and r["dock_time_s"] is None

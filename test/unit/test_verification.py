@@ -261,7 +261,7 @@ def test_summary_and_result_line():
 
 def test_jsonl_round_trip_and_a_bad_line_named(tmp_path):
     path = str(tmp_path / "runs.jsonl")
-    records = [dict(runner._blank_record({"run_id": name, "suite": "s"}), failure="MARKERS_LOST") for name in "ab"]
+    records = [dict(runner.blank_run_record({"run_id": name, "suite": "s"}), failure="MARKERS_LOST") for name in "ab"]
     report.write_jsonl(path, records)
     assert [r["run_id"] for r in report.read_jsonl(path)] == ["a", "b"]
     with open(path, "a") as f:

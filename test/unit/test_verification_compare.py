@@ -7,7 +7,8 @@ import pytest
 
 from leela_docking.core.geometry import Pose2D
 from leela_docking.core.station import connector_alignment
-from leela_docking.cycles.testing_loop import RecordContext, verifier_record
+from leela_docking.cycles.cycle import CycleResult, GoalEnd, cycle_record
+from leela_docking.cycles.testing_loop import RecordContext
 from leela_docking.cycles import records
 from leela_docking.verification import cli, compare, runner, suites
 
@@ -23,18 +24,20 @@ def robot_records(n, docked, group="station1_B", far=FAR_B, session="robot-20190
     out = []
     for i in range(1, n + 1):
         ok = i <= docked
-        cycle = {"cycle": i, "far_point": far, "docked": ok, "dock_result": 0 if ok else 3,
-                 "dock_message": "dock", "dock_phase": "MATING" if ok else "DOCKING_STATION",
-                 "undock_result": 0 if ok else None, "undock_message": "undock", "dock_time_s": 20.0 + i,
-                 "failed_step": None if ok else "dock"}
         base = STATION.pose.compose(STATION.mating_pose(0.18)).compose(Pose2D(0.0, 0.001 * (i % 5 - 2), 0.0))
-        estimate = connector_alignment(STATION, base, 0.18) if ok else None
-        out.append(verifier_record(ctx, cycle, None, estimate, [], 130.0, 130.5))
+        result = CycleResult("cycle", start=Pose2D(*far), dock_time_s=20.0 + i,
+                             dock=GoalEnd(ok, "dock", 0 if ok else 3, "MATING" if ok else "DOCKING_STATION"),
+                             estimate=connector_alignment(STATION, base, 0.18) if ok else None)
+        if ok:
+            result.undock = GoalEnd(True, "undock", 0)
+        else:
+            result.failed_step, result.failed = "dock", result.dock
+        out.append(cycle_record(ctx.identity(i, STATION, "cycle", Pose2D(*far)), STATION, result, 130.0, 130.5))
     return out
 
 
 def simulated_records(n, docked, group="station1_B"):
-    blank = runner._blank_record({"suite": "thesis", "group": group, "seed": 1})
+    blank = runner.blank_run_record({"suite": "thesis", "group": group, "seed": 1})
     out = []
     for i in range(n):
         r = dict(blank, run_id=f"thesis-{i:05d}", success=i < docked, start_station_frame=[1.0, 0.5, 3.0],
@@ -43,7 +46,7 @@ def simulated_records(n, docked, group="station1_B"):
             r.update(result=0, result_name="SUCCESS", lateral_mm=0.5 * (i % 7 - 3), longitudinal_mm=1.0,
                      yaw_deg=0.1, dock_time_s=10.0)
         else:
-            r.update(failure="move_base", phase="move_base")
+            r.update(failure="move_base", phase="approach_point")
         out.append(r)
     return out
 
@@ -58,8 +61,7 @@ def write(path, lines):
 # -- the record ----------------------------------------------------------------------------------
 
 def test_the_record_fields_are_the_lockstep_runners():
-    assert records.RECORD_VERSION == runner.RECORD_VERSION
-    assert set(records.FIELDS) == set(runner._blank_record({}))
+    assert set(records.FIELDS) == set(runner.blank_run_record({}))
 
 
 def test_a_lockstep_record_and_a_harness_error_are_valid_records():

@@ -85,6 +85,22 @@ TABLES: Dict[str, TableSpec] = {
                 r"contact yaw (?P<yaw>.+?) deg, lateral (?P<lateral>.+?) mm$",
         labels={"uncalibrated": "URDF as shipped, camera 2 deg / 5 mm off",
                 "calibrated": "calibrated from 10 cycles"}),
+    # bench/calibrate_mount's trials: one "trial N: true ... estimate ... (error ...)" line each.
+    "mount_trials": TableSpec(
+        columns=(("trial", "{trial}"), ("camera off its URDF mount", "{true_deg} deg / {true_mm} mm"),
+                 ("docked", "{docked}"), ("estimate", "{est_deg} deg / {est_mm} mm"),
+                 ("error", "{err_deg} deg / {err_mm} mm"), ("sigma", "{sigma_deg} deg / {sigma_mm} mm")),
+        pattern=r"^trial (?P<trial>\d+): true (?P<true_deg>\S+) deg / (?P<true_mm>\S+) mm, (?P<docked>\S+) docked: "
+                r"estimate (?P<est_deg>\S+) deg / (?P<est_mm>\S+) mm \(error (?P<err_deg>\S+) deg, "
+                r"(?P<err_mm>\S+) mm sideways, .*?sigma (?P<sigma_deg>\S+) deg, (?P<sigma_mm>\S+) mm;"),
+    # bench/station_manager's RESULT line, one row per run.
+    "station_manager": TableSpec(
+        columns=(("requests/s", "{rps}"), ("reserve ms p50 / p95", "{reserve_ms_p50} / {reserve_ms_p95}"),
+                 ("release ms p50", "{release_ms_p50}"),
+                 ("burst of 100 new: slowest ms", "{burst_reserve_ms_max}"),
+                 ("burst of 100 connected: slowest ms", "{burst_warm_reserve_ms_max}"),
+                 ("map cost ms", "{map_cost_ms}"), ("errors", "{errors}"), ("violations", "{violations}")),
+        kind="RESULT station_manager"),
 }
 
 RENDERINGS = ("lines", "verbatim") + tuple(f"table:{name}" for name in TABLES)

@@ -1,8 +1,8 @@
 """The verifier's run record: its fields, the check of one record, and reading a file of them.
 
-A record is one JSON object per line (``<suite>_runs.jsonl``). Three writers produce them:
-``runner`` for the lockstep world (``source`` "lockstep"), and leela_docking_testing, one record
-per dock -> charge -> undock cycle, in the ROS simulation ("ros") and on the robot ("robot").
+A record is one JSON object per line (``<suite>_runs.jsonl``), one per cycle, written by
+cycles.cycle.cycle_record for its three sources: ``runner`` in the lockstep world (``source``
+"lockstep"), and leela_docking_testing in the ROS simulation ("ros") and on the robot ("robot").
 ``bench/verify --compare`` reads the latter, so every field is checked here and a bad line is
 named. Plain Python (no numpy, no rospy): the robot's test loop imports it.
 
@@ -15,8 +15,10 @@ Fields (SI units in the names; station frame: x out of the face along its normal
 ``config``               what the run was asked to do (a mapping)
 ``success``              the whole run succeeded; then ``failure`` is "", otherwise its class
 ``result``, ``result_name``  the dock goal's docking_result and its name (null, "" if none ran)
-``failure``, ``phase``, ``message``  the failure class (a DockingResult name, "move_base",
-                         "undock_<NAME>", "harness_error", ...), where it happened, the text
+``failure``, ``phase``, ``message``  the failure class (cycles.cycle.failure_of: a DockingResult
+                         name, "move_base", "no_station", "undock_<NAME>"; the lockstep
+                         harness's "harness_error", "harness_timeout"), where it happened (the
+                         core's state, or the step: far_point, approach_point, station), the text
 ``lateral_mm``, ``longitudinal_mm``, ``yaw_deg``  the plates' alignment at contact (null when
                          the robot did not dock), measured as ``alignment_source`` says:
                          "ground_truth" (simulation) or "station_estimate" (the docking core's
@@ -26,16 +28,20 @@ Fields (SI units in the names; station frame: x out of the face along its normal
 ``path``                 [[x, y, yaw], ...] during the dock goal, station frame
 ``faults``               injected faults' counts (a mapping; {} outside the lockstep world)
 ``sim_time_s``, ``wall_time_s``  the run's simulated (ROS: ROS time) and wall-clock duration
+
+Beside these (not required of a record): ``alignment`` (the errors at contact from the ground
+truth and from the station estimate, each null where there is none), ``charge`` (the charge
+step's fields, null without one) and ``attempts`` (dock_retry: each attempt's name).
 """
 from __future__ import annotations
 
 import json
 import math
-from typing import Any, Callable, Dict, List, Mapping, Optional
+from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional
 
 from ..core.config import all_of, non_negative
 
-RECORD_VERSION = 1     # the same as runner.RECORD_VERSION (test_verification_compare checks)
+RECORD_VERSION = 1
 SOURCES = ("lockstep", "ros", "robot")
 ALIGNMENT_SOURCES = ("ground_truth", "station_estimate")
 
@@ -134,6 +140,30 @@ FIELDS: Dict[str, Callable[[Any], Optional[str]]] = {
     "sim_time_s": _duration,
     "wall_time_s": _duration,
 }
+
+
+class RecordIdentity(NamedTuple):
+    """What names a run and what it was asked to do (the fields every record starts with)."""
+
+    run_id: str
+    suite: str
+    group: str
+    seed: Optional[int]
+    source: str                  # one of SOURCES
+    config: Mapping[str, Any]
+
+
+def blank_record(identity: RecordIdentity) -> Dict[str, Any]:
+    """A record of a run that did nothing yet: failed, with no failure class (the writer names
+    one). Its alignment is measured on the ground truth, except on the robot (the station estimate)."""
+    return {"version": RECORD_VERSION, "run_id": identity.run_id, "suite": identity.suite,
+            "group": identity.group, "seed": identity.seed, "source": identity.source,
+            "config": dict(identity.config), "success": False, "result": None, "result_name": "",
+            "failure": "", "phase": "", "message": "", "lateral_mm": None, "longitudinal_mm": None,
+            "yaw_deg": None,
+            "alignment_source": "station_estimate" if identity.source == "robot" else "ground_truth",
+            "dock_time_s": None, "undock_result": None, "start_station_frame": None, "path": [],
+            "faults": {}, "sim_time_s": 0.0, "wall_time_s": 0.0}
 
 
 def check_record(record: Any) -> Optional[str]:

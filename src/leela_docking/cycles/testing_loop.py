@@ -2,9 +2,9 @@
 
 Its parameters (config/testing.yaml), how a goal is judged (status AND result code), the charge
 step (stand for a time, or until the battery is full), the per-cycle line and the RESULT
-summary it prints, and each cycle as one record of bench/verify (``verifier_record``), with the
-alignment at contact from the ground truth (simulation) or from the docking core's station
-estimate (``estimate_alignment``, on the robot). Times in seconds of the caller's clock (the
+summary it prints, the node's own record of a cycle (``loop_record``; the cycle and its
+bench/verify record are cycles.cycle's), and the alignment at contact from the docking core's
+station estimate (``estimate_alignment``, on the robot). Times in seconds of the caller's clock (the
 node: ROS time, sim time in simulation).
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import statistics
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence
 
 from ..core.config import non_negative, one_of, positive
 from ..core.errors import DockingResult
@@ -23,7 +23,8 @@ from ..core.robot_model import CONNECTOR_X_HOME, default_connector_x
 from ..hardware.connector import SupplyStatus
 from ..core.station import ConnectorAlignment, connector_alignment
 from ..core.station import Station
-from .records import RECORD_VERSION, SOURCES
+from .cycle import MODES, CycleResult
+from .records import SOURCES, RecordIdentity
 
 CHARGE_UNTIL = ("time", "full")
 RECORD_SOURCES = tuple(s for s in SOURCES if s != "lockstep")   # the test loop runs on ROS
@@ -40,7 +41,8 @@ class TestingParams:
     mode: str = "cycle"                # cycle: far point, approach point, dock, charge, undock; dock: one
                                        #   docking goal where the robot stands (bench/verify --ros runs);
                                        #   dock_retry: that goal, then while it fails leela_dock's
-                                       #   attempts (move_base to the approach point, docking goal)
+                                       #   attempts (move_base to the approach point, docking goal);
+                                       #   dock_undock: dock where the robot stands, charge, undock
     attempts: int = 5                  # dock_retry: docking goals at most (leela_dock's attempts)
     # The far points: [] takes the station's from the room (config/rooms.yaml: room301's B, and D,
     # E, F of room301_middle), the first of them, or all with triple (one at random per cycle); a
@@ -102,8 +104,6 @@ def far_points_for(params: TestingParams, room: Room) -> List[Pose2D]:
 # Former parameters of leela_docking_testing, and where their values live now.
 TESTING_MOVED = {"robot_connector_x": CONNECTOR_X_HOME}
 
-MODES = ("cycle", "dock", "dock_retry")
-DOCK_MODES = ("dock", "dock_retry")   # from where the robot stands: no far point, no charge, no undock
 
 TESTING_CHECKS = {
     "mode": one_of(MODES),
@@ -125,30 +125,6 @@ TESTING_CHECKS = {
 def status_name(status: Optional[int]) -> str:
     """A goal's actionlib status as the records name it (core.goal_status)."""
     return goal_status_name(status)
-
-
-def attempt_name(outcome) -> str:
-    """One attempt as the records' ``attempts`` name it: the docking goal's result (DockingResult
-    name), or ``move_base`` when the attempt ended before its docking goal (no result code)."""
-    code = getattr(outcome, "docking_result", None)
-    return "move_base" if code is None else _result_name(code)
-
-
-def dock_attempts(first: Callable[[], Any], again: Callable[[], Any], attempts: int,
-                  stopped: Callable[[], bool] = lambda: False,
-                  report: Callable[[int, Any], None] = lambda n, outcome: None) -> Tuple[Any, List[str]]:
-    """leela_dock's attempts: ``first()``, then ``again()`` while the last one failed, up to
-    ``attempts`` in all (none more once ``stopped()``); ``report(n, outcome)`` after attempt n
-    (from 1). Each returns an outcome with ``ok`` and ``docking_result`` (ros.clients.Outcome).
-    (The last outcome, each attempt's name: ``attempt_name``.)"""
-    outcome = first()
-    names = [attempt_name(outcome)]
-    report(1, outcome)
-    while not outcome.ok and len(names) < attempts and not stopped():
-        outcome = again()
-        names.append(attempt_name(outcome))
-        report(len(names), outcome)
-    return outcome, names
 
 
 # -- the charge step ---------------------------------------------------------------------------
@@ -266,17 +242,18 @@ def _goal_text(record: Dict[str, Any], which: str) -> str:
 
 
 def charge_text(record: Dict[str, Any]) -> str:
+    """The cycle line's charge part ("" without a charge step; fields it lacks are not shown)."""
     if "charge_end" not in record:
         return ""
-    if record["charge_current_a"] is None:
+    if record.get("charge_current_a") is None:
         return f" charge={record['charge_end']} (no battery_state)"
     text = f" charge_A={record['charge_current_a']:+.2f}"
-    if record["voltage_after_v"] is not None:
+    if record.get("voltage_after_v") is not None:
         text += f" after_V={record['voltage_after_v']:.2f}"
-    if record["soc_after"] is not None:
+    if record.get("soc_after") is not None:
         text += f" after_soc={100.0 * record['soc_after']:.1f}%"
     if record["charge_end"] != "time":
-        text += f" charge={record['charge_end']}({record['charge_s']:.0f}s)"
+        text += f" charge={record['charge_end']}({record.get('charge_s', 0.0):.0f}s)"
     return text
 
 
@@ -336,7 +313,7 @@ def fleet_results(results_by_robot: Mapping[str, Mapping[str, Any]],
                        for robot, results in results_by_robot.items()}}
 
 
-# -- the verifier's record ----------------------------------------------------------------------
+# -- the records ----------------------------------------------------------------------------------
 
 def estimate_alignment(station: Station, odom_T_station: Pose2D, odom_T_base: Pose2D,
                        robot_connector_x: float) -> ConnectorAlignment:
@@ -347,15 +324,6 @@ def estimate_alignment(station: Station, odom_T_station: Pose2D, odom_T_base: Po
     station_T_base = odom_T_base.relative_to(odom_T_station)
     return connector_alignment(replace(station, pose=Pose2D(0.0, 0.0, 0.0)), station_T_base,
                                robot_connector_x)
-
-
-def alignment_fields(a: Optional[ConnectorAlignment]) -> Optional[Dict[str, float]]:
-    """``lateral_mm``, ``longitudinal_mm``, ``yaw_deg`` of an alignment (None for None), rounded
-    as the lockstep runner rounds them."""
-    if a is None:
-        return None
-    return {"lateral_mm": round(a.lateral_m * 1000.0, 3), "longitudinal_mm": round(a.distance_m * 1000.0, 3),
-            "yaw_deg": round(math.degrees(a.yaw_error_rad), 4)}
 
 
 class RecordContext(NamedTuple):
@@ -369,77 +337,35 @@ class RecordContext(NamedTuple):
     station: Station
     config: Mapping[str, Any]   # the session's configuration (far points, charge, limits, ...)
 
-
-CHARGE_FIELDS = ("charge_end", "charge_s", "charging_seen", "charge_current_a", "charge_status",
-                 "voltage_at_contact_v", "soc_at_contact", "voltage_after_v", "current_after_a",
-                 "soc_after")
-
-
-def _result_name(code: Optional[int]) -> str:
-    """A result code as the records name it: its DockingResult name, "" for none."""
-    if code is None:
-        return ""
-    result = _docking_result(code)
-    return f"UNKNOWN_{code}" if result is None else result.name
+    def identity(self, n: int, station: Station, mode: str, start: Optional[Pose2D]) -> RecordIdentity:
+        """The record identity of cycle ``n`` (at ``station``, from ``start``)."""
+        config = dict(self.config, mode=mode, station=station.name, index=n,
+                      start=list(start) if start is not None else None)
+        return RecordIdentity(f"{self.session}-{n:05d}", self.suite, self.group, int(self.seed), self.source, config)
 
 
-def verifier_record(ctx: RecordContext, cycle: Mapping[str, Any], truth: Optional[ConnectorAlignment],
-                    estimate: Optional[ConnectorAlignment], path: Sequence[Sequence[float]],
-                    ros_time_s: float, wall_time_s: float) -> Dict[str, Any]:
-    """One cycle of the test loop as a bench/verify run record (cycles.records).
-
-    ``cycle`` is the node's cycle record: ``cycle`` (its number), ``far_point`` (map), ``docked``,
-    ``dock_result``, ``dock_message``, ``dock_phase`` (the core's last state during the dock
-    goal), ``undock_result``, ``undock_message``, ``failed_step`` ("far point", "approach
-    point", "dock", "undock" or absent), ``failure`` (its text), the charge fields and, in
-    dock_retry mode, ``attempts`` (each attempt's name, as the lockstep record has them; the
-    dock fields are then the last docking goal's, ``dock_time_s`` from the first goal's start).
-    ``truth`` and ``estimate``: the alignment at contact from the ground truth and from the
-    station estimate (None where there is none); the record's errors are the ground truth's
-    when there is one (``alignment_source``), both are kept under ``alignment``. ``path``: the
-    dock goal's [x, y, yaw] in the station frame. A cycle succeeds when it docked and undocked,
-    as a lockstep cycle does; move_base failures count (the thesis counted them).
-    """
-    n = int(cycle["cycle"])
-    far = list(cycle["far_point"])
-    step = cycle.get("failed_step")
-    code = cycle.get("dock_result")
-    record: Dict[str, Any] = {
-        "version": RECORD_VERSION, "run_id": f"{ctx.session}-{n:05d}", "suite": ctx.suite,
-        "group": ctx.group, "seed": int(ctx.seed), "source": ctx.source,
-        "config": dict(ctx.config, mode=cycle.get("mode", "cycle"), station=ctx.station.name, start=far, index=n),
-        "success": False, "result": code, "result_name": _result_name(code), "failure": "",
-        "phase": "", "message": cycle.get("dock_message") or "", "lateral_mm": None,
-        "longitudinal_mm": None, "yaw_deg": None,
-        # The robot has no ground truth; the ROS simulation has, unless it was not published.
-        "alignment_source": "station_estimate" if ctx.source == "robot" else "ground_truth",
-        "dock_time_s": None, "undock_result": cycle.get("undock_result"),
-        "start_station_frame": [round(v, 4) for v in Pose2D(*far).relative_to(ctx.station.pose)],
-        "path": [[round(float(v), 4) for v in p] for p in path], "faults": {},
-        "sim_time_s": round(max(ros_time_s, 0.0), 3), "wall_time_s": round(max(wall_time_s, 0.0), 3),
-        "alignment": {"ground_truth": alignment_fields(truth), "station_estimate": alignment_fields(estimate)},
-        "charge": {k: cycle[k] for k in CHARGE_FIELDS if k in cycle} or None,
-    }
-    if "attempts" in cycle:                  # dock_retry: each attempt's result (attempt_name)
-        record["attempts"] = list(cycle["attempts"])
-    if step in ("far point", "approach point"):
-        record.update(failure="move_base", phase="far_point" if step == "far point" else "move_base",
-                      message=cycle.get("failure", ""))
-    elif not cycle.get("docked"):
-        record.update(failure=_result_name(code) or "dock", phase=cycle.get("dock_phase") or "",
-                      message=cycle.get("dock_message") or cycle.get("failure", ""))
-    else:
-        record["dock_time_s"] = cycle.get("dock_time_s")
-        measured = truth if truth is not None else estimate
-        if measured is not None:
-            record.update(alignment_fields(measured))
-            record["alignment_source"] = "ground_truth" if truth is not None else "station_estimate"
-        undock = cycle.get("undock_result")
-        if cycle.get("mode") in DOCK_MODES:     # docking goals only, no undock
-            record["success"] = True
-        elif undock == DockingResult.SUCCESS and step != "undock":
-            record["success"] = True
-        else:
-            record.update(failure="undock_" + (_result_name(undock) or "NONE"), phase="UNDOCKING",
-                          message=cycle.get("undock_message") or cycle.get("failure", ""))
+def loop_record(n: int, result: CycleResult, station: str, map_path: Sequence[Sequence[float]]) -> Dict[str, Any]:
+    """The node's own record of cycle ``n`` (its line, its results_file): each goal's result code,
+    actionlib status and text, the step that failed, the alignment at contact, the charge fields,
+    and the DOCK goals' path in the map (``map_path``)."""
+    record: Dict[str, Any] = {"cycle": n, "mode": result.mode, "station": station, "docked": result.docked,
+                              "dock_result": None, "undock_result": None,
+                              "far_point": list(result.start) if result.start is not None else None}
+    for which, end in (("dock", result.dock), ("undock", result.undock)):
+        if end is not None:
+            record.update({f"{which}_result": end.docking_result, f"{which}_status": end.status,
+                           f"{which}_message": end.text})
+    if result.dock_time_s is not None:
+        record.update(dock_phase=result.dock.phase if result.dock is not None else "",
+                      dock_time_s=round(result.dock_time_s, 2), path=[list(p) for p in map_path])
+    if result.attempts is not None:
+        record["attempts"] = list(result.attempts)
+    measured = result.truth if result.truth is not None else result.estimate
+    if result.docked and measured is not None:
+        record.update(lateral_mm=round(measured.lateral_m * 1000.0, 2),
+                      yaw_deg=round(math.degrees(measured.yaw_error_rad), 3),
+                      alignment_source="ground_truth" if result.truth is not None else "station_estimate")
+    record.update(result.charge or {})
+    if result.failed_step:
+        record.update(failed_step=result.failed_step, failure=result.failed.text if result.failed else "")
     return record

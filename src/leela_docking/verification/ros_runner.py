@@ -36,6 +36,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from . import report, runner
+from ..cycles.cycle import station_frame
 from ..cycles.records import RecordError
 
 SEED_MODULUS = 2 ** 31 - 16        # the nodes' seeds (ROS int parameters) are seed .. seed + 4
@@ -161,8 +162,7 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, 15)
             process.wait(30)
-    record = runner._blank_record(config)
-    record["source"] = "ros"
+    record = runner.blank_run_record(config, source="ros")
     record["wall_time_s"] = round(time.monotonic() - started, 3)
     try:
         records = report.read_jsonl(files["results"]) if os.path.exists(files["results"]) else []
@@ -177,7 +177,7 @@ def ros_run(config: Mapping[str, Any], timeout: float = 600.0, keep: Optional[st
     # Where the run started, as the lockstep record has it (the loop reads it from the ground
     # truth, which may not have reached it yet in dock mode).
     station = runner.package_files()["stations"].get(config["station"])
-    got["start_station_frame"] = runner._station_frame(station, config["start"])
+    got["start_station_frame"] = station_frame(station, config["start"])
     got["source"] = "ros"
     got["ros_log"] = files["log"]
     return got

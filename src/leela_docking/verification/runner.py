@@ -3,14 +3,11 @@
 ``run_one(config)`` builds a ``LockstepWorld`` from the package's own configuration files (the
 stations, config/docking.yaml for the core, config/simulation.yaml for the world's models,
 config/lidar_safety.yaml, the URDF's camera and lidar mounts) plus the run's overrides, and runs
-it: in ``dock`` mode one docking goal from the start pose (``dock_retry``: then, while it fails,
-leela_dock's further attempts: move_base to the approach point and a docking goal, up to
-``attempts`` goals, each named in the record's ``attempts``; ``dock_undock``: then stand
-``charge_time`` s and undock, as the camera mount calibration's cycles); in ``cycle`` mode the cycle of
-leela_docking_testing from a far point (move_base to the approach point, dock, stand
-``charge_time`` s, undock). It never raises: a run that raises or exceeds its wall-clock budget
-is a failed record whose ``failure`` says so. Records are JSON-able dicts (one JSON line each in
-the report's runs.jsonl).
+its ``mode``'s cycle there (cycles.cycle.run_cycle on ``LockstepCycle``, the same cycle the ROS
+test loop runs: ``dock``, ``dock_retry``, ``dock_undock`` from the start pose, ``cycle`` from a
+far point), whose record is cycles.cycle.cycle_record's. It never raises: a run that raises or
+exceeds its wall-clock budget is a failed record whose ``failure`` says so. Records are JSON-able
+dicts (one JSON line each in the report's runs.jsonl).
 
 ``run_many`` maps ``run_one`` over an executor (a ``concurrent.futures`` process pool, or a Dask
 ``Client.get_executor()``: the same code path) and yields the records as they complete.
@@ -24,12 +21,14 @@ import math
 import os
 import time
 import traceback
-from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Tuple
 
 import numpy as np
 
 from ..core.config import dataclass_from_params
-from ..core.errors import ConfigError, DockingCommand, DockingResult
+from ..core.errors import ConfigError, DockingCommand
+from ..cycles.cycle import CycleBackend, CyclePlan, GoalEnd, cycle_record, run_cycle, station_frame
+from ..cycles.records import RecordIdentity, blank_record
 from ..core.geometry import Pose2D, Transform3D
 from ..safety.zones import LidarSafetyCore, LidarSafetyParams
 from ..core.session import DockingSession, read_core_params
@@ -45,7 +44,6 @@ from ..core.station import StationDatabase
 
 CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "config"))
 WALL_LIMIT = 300.0             # s of wall time one run may take before it is stopped as hung
-RECORD_VERSION = 1
 
 
 class HarnessTimeout(RuntimeError):
@@ -194,19 +192,61 @@ def rendered_camera(stations, rng):
     return RenderedCamera.from_package(stations, rng)
 
 
-def _station_frame(station, pose) -> list:
-    p = Pose2D(*pose).relative_to(station.pose)
-    return [round(p.x, 4), round(p.y, 4), round(p.yaw, 4)]
+def run_identity(config: Mapping[str, Any], source: str = "lockstep") -> RecordIdentity:
+    """The identity of a verification run's record (records.RecordIdentity)."""
+    return RecordIdentity(config.get("run_id", ""), config.get("suite", ""), config.get("group", ""),
+                          config.get("seed"), source, config)
 
 
-def _blank_record(config: Mapping[str, Any]) -> Dict[str, Any]:
-    return {"version": RECORD_VERSION, "run_id": config.get("run_id", ""), "suite": config.get("suite", ""),
-            "group": config.get("group", ""), "seed": config.get("seed"), "source": "lockstep",
-            "config": dict(config), "success": False, "result": None, "result_name": "",
-            "failure": "", "phase": "", "message": "", "lateral_mm": None, "longitudinal_mm": None,
-            "yaw_deg": None, "alignment_source": "ground_truth", "dock_time_s": None,
-            "undock_result": None, "start_station_frame": None, "path": [], "faults": {},
-            "sim_time_s": 0.0, "wall_time_s": 0.0}
+def blank_run_record(config: Mapping[str, Any], source: str = "lockstep") -> Dict[str, Any]:
+    """The record of a run that did not get to run its cycle (its failure still to be named)."""
+    return blank_record(run_identity(config, source))
+
+
+class LockstepCycle(CycleBackend):
+    """The cycle's goals in the lockstep world (cycles.cycle.run_cycle), as the ROS graph's nodes
+    run them: fake_move_base's stand-in, the docking session, the watchdog zeroing the motors
+    while the robot stands in the station."""
+
+    def __init__(self, world: LockstepWorld, station, machine, config: Mapping[str, Any]):
+        self.world, self.station, self.machine = world, station, machine
+        self.limits = config["time_limits"]
+        self.start = Pose2D(*config["start"])
+        self.charge_time = float(config.get("charge_time", 0.0))
+        self.path: List[List[float]] = []
+
+    def settle(self) -> Pose2D:
+        self.world.stand(0.5)    # sensors come up: odometry, a first scan, the endstop, the battery
+        return self.start
+
+    def now(self) -> float:
+        return self.world.now
+
+    def navigate(self, goal: Pose2D) -> GoalEnd:
+        outcome = self.world.navigate(goal, self.limits["navigation"], self.world.navigation_rng)
+        return GoalEnd(outcome.ok, outcome.message)
+
+    def approach_pose(self) -> Pose2D:
+        return self.station.approach_pose()
+
+    def docking_goal(self, command: int) -> GoalEnd:
+        docking = command == DockingCommand.DOCK
+        limit = self.limits["dock"] if docking else self.limits["undock"]
+        outcome = self.world.dock_goal(command, limit, record_path=docking)
+        if docking:
+            self.path += [station_frame(self.station, p) for p in self.world.path]
+        return GoalEnd(outcome.ok, outcome.message, outcome.result, outcome.phase)
+
+    def dock_path(self) -> List[List[float]]:
+        return self.path
+
+    def contact(self):
+        truth = next(s for s in self.world.sim.stations if s.name == self.station.name)   # where it really stands
+        return self.world.alignment(truth, self.machine.robot_connector_x), None
+
+    def charge(self) -> Dict[str, Any]:
+        self.world.stand(self.charge_time)
+        return {"charge_end": "time", "charge_s": round(self.charge_time, 3)}
 
 
 def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT, session_log=None) -> Dict[str, Any]:
@@ -223,12 +263,12 @@ def run_one(config: Mapping[str, Any], wall_limit: float = WALL_LIMIT, session_l
 
 
 def _run_one(config: Mapping[str, Any], wall_limit: float, session_log) -> Dict[str, Any]:
-    record = _blank_record(config)
+    record = blank_run_record(config)
     started = time.perf_counter()
     world = None
     try:
         world, station, machine = build_world(config, session_log)
-        record["start_station_frame"] = _station_frame(station, config["start"])
+        record["start_station_frame"] = station_frame(station, config["start"])
         deadline = started + wall_limit
 
         def watch() -> None:
@@ -247,7 +287,9 @@ def _run_one(config: Mapping[str, Any], wall_limit: float, session_log) -> Dict[
             if multiprocessing.parent_process() is not None:
                 os._exit(3)
             raise RuntimeError("harness_fault: crash (in-process: raised instead)")
-        _run(world, station, machine, config, record)
+        plan = CyclePlan(config["mode"], Pose2D(*config["start"]), int(config.get("attempts", 5)))
+        record = cycle_record(run_identity(config), station,
+                              run_cycle(LockstepCycle(world, station, machine, config), plan))
     except Exception as error:  # a broken run is a record, never a stop
         record["success"] = False
         record["failure"] = "harness_timeout" if isinstance(error, HarnessTimeout) else "harness_error"
@@ -258,57 +300,6 @@ def _run_one(config: Mapping[str, Any], wall_limit: float, session_log) -> Dict[
         record["sim_time_s"] = round(world.now, 3)
         record["faults"] = world.fault_counts()
     return record
-
-
-def _run(world: LockstepWorld, station, machine, config: Mapping[str, Any], record: Dict[str, Any]) -> None:
-    limits = config["time_limits"]
-    world.stand(0.5)    # sensors come up: odometry, a first scan, the endstop, the battery
-    if config["mode"] == "cycle":
-        # leela_docking_testing's legs 1 and 2: move_base to the far point (where the run starts),
-        # then to the approach point.
-        for goal in (Pose2D(*config["start"]), station.approach_pose()):
-            outcome = world.navigate(goal, limits["navigation"], world.navigation_rng)
-            if not outcome.ok:
-                record.update(failure="move_base", phase="move_base", message=outcome.message)
-                return
-    dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
-    path = list(world.path)
-    if config["mode"] == "dock_retry":
-        # leela_dock's attempts after the first: move_base to the approach point, then dock.
-        results = [DockingResult(dock.result).name]
-        started = world.now - dock.duration
-        while not dock.ok and len(results) < int(config.get("attempts", 5)):
-            outcome = world.navigate(station.approach_pose(), limits["navigation"], world.navigation_rng)
-            if not outcome.ok:
-                results.append("move_base")
-                continue
-            dock = world.dock_goal(DockingCommand.DOCK, limits["dock"], record_path=True)
-            path += world.path
-            results.append(DockingResult(dock.result).name)
-        record["attempts"] = results
-        dock = dock._replace(duration=world.now - started)
-    record["path"] = [_station_frame(station, p) for p in path]
-    record["result"] = dock.result
-    record["result_name"] = DockingResult(dock.result).name
-    record["message"] = dock.message
-    if not dock.ok:
-        record.update(failure=DockingResult(dock.result).name, phase=dock.phase)
-        return
-    record["dock_time_s"] = round(dock.duration, 3)
-    truth = next(s for s in world.sim.stations if s.name == station.name)   # where it really stands
-    a = world.alignment(truth, machine.robot_connector_x)
-    record["lateral_mm"] = round(a.lateral_m * 1000.0, 3)
-    record["longitudinal_mm"] = round(a.distance_m * 1000.0, 3)
-    record["yaw_deg"] = round(math.degrees(a.yaw_error_rad), 4)
-    if config["mode"] in ("cycle", "dock_undock"):
-        world.stand(config["charge_time"])
-        undock = world.dock_goal(DockingCommand.UNDOCK, limits["undock"])
-        record["undock_result"] = undock.result
-        if not undock.ok:
-            record.update(failure="undock_" + DockingResult(undock.result).name, phase="UNDOCKING",
-                          message=undock.message)
-            return
-    record["success"] = True
 
 
 # -- many runs -------------------------------------------------------------------------------
@@ -361,7 +352,7 @@ def run_many(configs: Iterable[Mapping[str, Any]], executor: Optional[concurrent
 
 
 def _worker_failed(config: Mapping[str, Any], error: Exception) -> Dict[str, Any]:
-    record = _blank_record(config)
+    record = blank_run_record(config)
     record["failure"] = "harness_error"
     record["message"] = f"the worker failed: {type(error).__name__}: {error}"
     return record
