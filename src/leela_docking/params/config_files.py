@@ -12,8 +12,6 @@ args load it in place of the shipped file (the keys it leaves out keep their dat
 """
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 from typing import List, Mapping, Tuple
 
@@ -23,6 +21,7 @@ from ..camera.relay_conventions import AprilTagRelayParams, FiducialRelayParams
 from ..core.config import package_file
 from ..hardware.connector import ConnectorParams
 from ..core.docking import MOVED_PARAMETERS, DockingParams
+from .generated import GeneratedFile, main as generated_main, stale, write
 from .param_yaml import Block, ParamFile, render_file
 from ..tools.preflight import PreflightParams
 from ..safety.zones import LidarSafetyParams
@@ -191,55 +190,25 @@ def select(names=()) -> Tuple[ParamFile, ...]:
     return tuple(known[name] for name in names) if names else PARAM_FILES
 
 
+def generated(specs: Tuple[ParamFile, ...] = PARAM_FILES) -> List[GeneratedFile]:
+    return [GeneratedFile(config_path(spec), lambda spec=spec: render_file(spec)) for spec in specs]
+
+
 def stale_files(specs: Tuple[ParamFile, ...] = PARAM_FILES) -> List[ParamFile]:
     """The specs whose file on disk is not what their dataclasses write."""
-    stale = []
-    for spec in specs:
-        try:
-            with open(config_path(spec)) as handle:
-                current = handle.read()
-        except OSError:
-            current = None
-        if current != render_file(spec):
-            stale.append(spec)
-    return stale
+    paths = {file.path for file in stale(generated(specs))}
+    return [spec for spec in specs if config_path(spec) in paths]
 
 
 def write_files(specs: Tuple[ParamFile, ...] = PARAM_FILES) -> List[str]:
     """Rewrite the files of ``specs`` that differ; return their paths."""
-    written = []
-    for spec in stale_files(specs):
-        with open(config_path(spec), "w") as handle:
-            handle.write(render_file(spec))
-        written.append(config_path(spec))
-    return written
+    return write(generated(specs))
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    action = parser.add_mutually_exclusive_group(required=True)
-    action.add_argument("--write", action="store_true", help="rewrite the files that differ")
-    action.add_argument("--check", action="store_true", help="exit 1 if a file differs")
-    action.add_argument("--print", action="store_true", help="print the files' text")
-    parser.add_argument("files", nargs="*", help="file names, e.g. docking.yaml (default: all)")
-    args = parser.parse_args(argv)
-    try:
-        specs = select(args.files)
-    except ValueError as error:
-        parser.error(str(error))
-    if args.print:
-        for spec in specs:
-            sys.stdout.write(render_file(spec))
-        return 0
-    if args.write:
-        for path in write_files(specs):
-            print(f"wrote {os.path.relpath(path)}")
-        return 0
-    stale = stale_files(specs)
-    for spec in stale:
-        print(f"{os.path.relpath(config_path(spec))} is not what its dataclasses write: "
-              "run python3 -m leela_docking.params.config_files --write", file=sys.stderr)
-    return 1 if stale else 0
+    return generated_main(argv, __doc__.split("\n")[0], "leela_docking.params.config_files", "its dataclasses",
+                          lambda names: generated(select(names)),
+                          names_help="file names, e.g. docking.yaml (default: all)")
 
 
 if __name__ == "__main__":

@@ -12,8 +12,6 @@ A field's unit is the first word of its comment when that is a unit (``s``, ``m`
 """
 from __future__ import annotations
 
-import argparse
-import os
 import re
 import sys
 from dataclasses import fields
@@ -21,6 +19,7 @@ from typing import Iterator, List, Optional, Tuple
 
 from ..core.config import package_file
 from .config_files import PARAM_FILES
+from .generated import GeneratedFile, main as generated_main, stale
 from .param_yaml import Block, FieldComments, ParamFile, default_of, field_comments, yaml_value
 
 # The node whose private namespace each file fills; None: each top-level block's key is a node
@@ -134,35 +133,12 @@ def reference_path() -> str:
 
 def is_stale(path: Optional[str] = None) -> bool:
     """Whether the file at ``path`` (default docs/parameters.md) is not what ``render`` writes."""
-    try:
-        with open(path or reference_path()) as handle:
-            return handle.read() != render()
-    except OSError:
-        return True
+    return bool(stale([GeneratedFile(path or reference_path(), render)]))
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    action = parser.add_mutually_exclusive_group(required=True)
-    action.add_argument("--write", action="store_true", help="rewrite docs/parameters.md if it differs")
-    action.add_argument("--check", action="store_true", help="exit 1 if docs/parameters.md differs")
-    action.add_argument("--print", action="store_true", help="print the reference")
-    args = parser.parse_args(argv)
-    path = reference_path()
-    if args.print:
-        sys.stdout.write(render())
-        return 0
-    if args.write:
-        if is_stale(path):
-            with open(path, "w") as handle:
-                handle.write(render())
-            print(f"wrote {os.path.relpath(os.path.realpath(path))}")
-        return 0
-    if is_stale(path):
-        print(f"{os.path.relpath(os.path.realpath(path))} is not what the parameter dataclasses write: "
-              "run python3 -m leela_docking.params.param_reference --write", file=sys.stderr)
-        return 1
-    return 0
+    return generated_main(argv, __doc__.split("\n")[0], "leela_docking.params.param_reference",
+                          "the parameter dataclasses", lambda names: [GeneratedFile(reference_path(), render)])
 
 
 if __name__ == "__main__":
