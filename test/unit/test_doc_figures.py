@@ -153,3 +153,12 @@ def test_the_station_manager_table_has_a_row_per_run(tmp_path):
     rows = render("sm.txt", "table:station_manager", str(tmp_path))
     assert len(rows) == 4 and rows[2].startswith("| 166.0 | 11.0 / 40.1 | 9.0 | 3020 | 410 | 2.10 | 0 | 0 |")
     assert rows[3].startswith("| 388.0 | 28.0 / 40.1 |")
+
+
+def test_a_table_can_show_only_the_lines_it_names(tmp_path):
+    row = ("RESULT variant={v} behaviour={b} suite=wide runs=200 success=199/200 ci95_low=97.2 lateral_mm_p50=1.5 "
+           "lateral_mm_p99=4.6 yaw_deg_p50=0.2 yaw_deg_p99=1.1 dock_s_p50=12.0 rtf=100\n")
+    (tmp_path / "g.txt").write_text("# bash bench/guidance_table   (2026-12-24)\n" + row.format(v="1", b="thesis")
+                                    + row.format(v="graceful", b="extended"))
+    rows = render("g.txt", "table:guidance_extended", str(tmp_path))
+    assert rows[2:] == ["| graceful | wide | 199/200 | 1.5 / 4.6 | 0.2 / 1.1 | 12.0 |"]

@@ -35,7 +35,11 @@ The saved files and the commands that produce them:
   (the table of the report folder's ``sweep.md``);
 - ``soak_200.txt``: ``bash bench/soak --cycles 200`` (its last line);
 - ``calibrate_mount.txt``: ``bash bench/calibrate_mount --picture docs/images/mount_calibration_contact.png``
-  (its ``uncalibrated:`` and ``calibrated:`` lines).
+  (its ``trial N:``, ``uncalibrated:``, ``calibrated:`` and RESULT lines);
+- ``guidance_table.txt``: ``bash bench/guidance_table --runs 200`` (its RESULT lines);
+- ``detector_idle.txt``, ``render.txt``: ``bash bench/detector_idle``, ``bash bench/render`` (their
+  RESULT lines);
+- ``station_manager.txt``: ``bash bench/station_manager``, run three times (the RESULT line of each).
 
 Pure Python, no ROS.
 """
@@ -63,11 +67,13 @@ class TableSpec(NamedTuple):
     """A table, one row per line of a result file. ``columns``: (header, template) with the
     line's fields (``str.format``). The fields are a line's ``key=value`` pairs (lines that
     start with ``kind``), or, with ``pattern``, the named groups of the lines it matches.
-    ``labels``: a ``label`` field from the value of the row's first field."""
+    ``labels``: a ``label`` field from the value of the row's first field. ``only``: the lines
+    whose fields have these values (the others are not rows)."""
     columns: Sequence[Tuple[str, str]]
     kind: str = "RESULT"
     pattern: Optional[str] = None
     labels: Optional[Mapping[str, str]] = None
+    only: Optional[Mapping[str, str]] = None
 
 
 TABLES: Dict[str, TableSpec] = {
@@ -93,6 +99,12 @@ TABLES: Dict[str, TableSpec] = {
         pattern=r"^trial (?P<trial>\d+): true (?P<true_deg>\S+) deg / (?P<true_mm>\S+) mm, (?P<docked>\S+) docked: "
                 r"estimate (?P<est_deg>\S+) deg / (?P<est_mm>\S+) mm \(error (?P<err_deg>\S+) deg, "
                 r"(?P<err_mm>\S+) mm sideways, .*?sigma (?P<sigma_deg>\S+) deg, (?P<sigma_mm>\S+) mm;"),
+    # bench/guidance_table's RESULT lines of the variants with the behaviours beyond the thesis.
+    "guidance_extended": TableSpec(
+        columns=(("variant", "{variant}"), ("suite", "{suite}"), ("docked", "{success}"),
+                 ("lateral mm p50 / p99", "{lateral_mm_p50} / {lateral_mm_p99}"),
+                 ("yaw deg p50 / p99", "{yaw_deg_p50} / {yaw_deg_p99}"), ("dock s p50", "{dock_s_p50}")),
+        only={"behaviour": "extended"}),
     # bench/station_manager's RESULT line, one row per run.
     "station_manager": TableSpec(
         columns=(("requests/s", "{rps}"), ("reserve ms p50 / p95", "{reserve_ms_p50} / {reserve_ms_p95}"),
@@ -164,6 +176,8 @@ def render_table(spec: TableSpec, lines: Sequence[str], where: str) -> List[str]
             if not line.startswith(spec.kind + " "):
                 continue
             values = fields_of(line)
+        if spec.only and any(values.get(k) != v for k, v in spec.only.items()):
+            continue
         if spec.labels is not None:
             first = next(iter(values.values()), "")
             values["label"] = spec.labels.get(first, first)
