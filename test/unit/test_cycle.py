@@ -169,7 +169,7 @@ def test_no_attempt_after_a_stop():
 # -- the failure classes and the record --------------------------------------------------------------
 
 def robot(n=7) -> RecordIdentity:
-    ctx = RecordContext("robot", "thesis", "station1_B", "robot-20190520-101500", 4, STATION,
+    ctx = RecordContext("robot", "thesis", "station1_B", "robot-20190520-101500", 4,
                         {"far_points": [list(FAR)], "charge_time": 90.0})
     return ctx.identity(n, STATION, "cycle", FAR)
 

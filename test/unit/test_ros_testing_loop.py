@@ -5,7 +5,6 @@ import pytest
 GoalStatus = pytest.importorskip("actionlib_msgs.msg").GoalStatus
 
 from leela_docking.core.goal_status import GOAL_STATUS_NAMES, GoalStatusCode, goal_status_name  # noqa: E402
-from leela_docking.cycles.testing_loop import status_name  # noqa: E402
 
 
 def test_goal_status_codes_are_the_messages():
@@ -15,6 +14,6 @@ def test_goal_status_codes_are_the_messages():
     assert GOAL_STATUS_NAMES == {value: name for name, value in constants.items()}
 
 
-def test_status_names_of_the_loop_and_unknown_codes():
-    assert status_name(GoalStatus.ABORTED) == goal_status_name(GoalStatus.ABORTED) == "ABORTED"
-    assert status_name(42) == "42" and status_name(None) == "None"
+def test_status_names_and_unknown_codes():
+    assert goal_status_name(GoalStatus.ABORTED) == "ABORTED"
+    assert goal_status_name(42) == "42" and goal_status_name(None) == "None"

@@ -20,7 +20,7 @@ from leela_docking.core.station import StationDatabase
 from leela_docking.hardware.connector import SupplyStatus
 from leela_docking.cycles.testing_loop import (TESTING_CHECKS, BatterySample, ChargeStep, TestingParams,
                                                battery_full, cycle_line, estimate_alignment, fleet_results,
-                                               fleet_summary, result_name, summary)
+                                               fleet_summary, result_label, summary)
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "testing.yaml")
 STATIONS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "config", "stations.yaml")
@@ -187,7 +187,7 @@ def test_an_estimate_off_by_5_mm_to_the_side_sees_the_plates_5_mm_the_other_way(
 
 
 def test_result_codes_are_named_by_docking_result_and_unknown_ones_kept_in_the_line():
-    assert [result_name(c) for c in (None, 11, 99)] == ["-", "NOT_CHARGING(11)", "99"]
+    assert [result_label(c) for c in (None, 11, 99)] == ["-", "NOT_CHARGING(11)", "99"]
 
 
 def test_a_robot_of_several_is_named_and_the_fleet_line_adds_every_cycle_and_the_collisions():

@@ -20,7 +20,7 @@ FAR_B, FAR_D = [1.6, 0.4, 0.0], [0.9, 0.9, 1.57]
 def robot_records(n, docked, group="station1_B", far=FAR_B, session="robot-20190520-101500"):
     """``n`` robot cycles as leela_docking_testing writes them, the first ``docked`` successful,
     the others failed with MARKERS_LOST; errors from the station estimate."""
-    ctx = RecordContext("robot", "thesis", group, session, 0, STATION, {"far_points": [far], "charge_time": 90.0})
+    ctx = RecordContext("robot", "thesis", group, session, 0, {"far_points": [far], "charge_time": 90.0})
     out = []
     for i in range(1, n + 1):
         ok = i <= docked

@@ -240,13 +240,10 @@ def failure_of(result: CycleResult) -> Tuple[str, str, str]:
         return MOVE_BASE, step, text
     if step == STATION:
         return NO_STATION, step, text
-    if step == DOCK:
+    if step == DOCK:                # the last docking goal's (a last attempt may have failed in move_base)
         dock = result.dock
-        if dock is None:            # dock_retry can only fail after a docking goal; kept for safety
-            return NO_RESULT, "", text
-        return result_name(dock.docking_result) or NO_RESULT, dock.phase, dock.text or text
-    undock = result.undock
-    return "undock_" + (result_name(undock.docking_result if undock else None) or "NONE"), "UNDOCKING", text
+        return result_name(dock.docking_result) or NO_RESULT, dock.phase, dock.text
+    return "undock_" + (result_name(result.undock.docking_result) or "NONE"), "UNDOCKING", text
 
 
 def alignment_fields(a: Optional[ConnectorAlignment]) -> Optional[Dict[str, float]]:
@@ -255,6 +252,16 @@ def alignment_fields(a: Optional[ConnectorAlignment]) -> Optional[Dict[str, floa
         return None
     return {"lateral_mm": round(a.lateral_m * 1000.0, 3), "longitudinal_mm": round(a.distance_m * 1000.0, 3),
             "yaw_deg": round(math.degrees(a.yaw_error_rad), 4)}
+
+
+def measured_alignment(result: CycleResult) -> Tuple[Optional[ConnectorAlignment], str]:
+    """The alignment at contact a record reports and where it comes from: the ground truth's when
+    there is one, else the station estimate's; (None, "") when neither is known."""
+    if result.truth is not None:
+        return result.truth, "ground_truth"
+    if result.estimate is not None:
+        return result.estimate, "station_estimate"
+    return None, ""
 
 
 def station_frame(station: Station, pose: Sequence[float]) -> List[float]:
@@ -287,9 +294,8 @@ def cycle_record(identity: RecordIdentity, station: Station, result: CycleResult
     if result.attempts is not None:
         record["attempts"] = list(result.attempts)
     if result.docked:
-        record["dock_time_s"] = round(result.dock_time_s, 3) if result.dock_time_s is not None else None
-        measured = result.truth if result.truth is not None else result.estimate
+        record["dock_time_s"] = round(result.dock_time_s, 3)
+        measured, source = measured_alignment(result)
         if measured is not None:
-            record.update(alignment_fields(measured))
-            record["alignment_source"] = "ground_truth" if result.truth is not None else "station_estimate"
+            record.update(alignment_fields(measured), alignment_source=source)
     return record

@@ -15,15 +15,13 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence
 
 from ..core.config import non_negative, one_of, positive
-from ..core.errors import DockingResult
 from ..core.geometry import Pose2D
-from ..core.goal_status import goal_status_name
 from ..core.room import Room
 from ..core.robot_model import CONNECTOR_X_HOME, default_connector_x
 from ..hardware.connector import SupplyStatus
 from ..core.station import ConnectorAlignment, connector_alignment
 from ..core.station import Station
-from .cycle import MODES, CycleResult
+from .cycle import MODES, CycleResult, alignment_fields, measured_alignment, result_name
 from .records import SOURCES, RecordIdentity
 
 CHARGE_UNTIL = ("time", "full")
@@ -122,11 +120,6 @@ TESTING_CHECKS = {
 
 # -- goals ------------------------------------------------------------------------------------
 
-def status_name(status: Optional[int]) -> str:
-    """A goal's actionlib status as the records name it (core.goal_status)."""
-    return goal_status_name(status)
-
-
 # -- the charge step ---------------------------------------------------------------------------
 
 class BatterySample(NamedTuple):
@@ -215,26 +208,17 @@ def _status(value: int) -> str:
 
 # -- the report -------------------------------------------------------------------------------
 
-def _docking_result(code: Optional[int]) -> Optional[DockingResult]:
-    """The DockingResult of a goal's result code; None for no code or one the action does not define."""
-    if code is None:
-        return None
-    try:
-        return DockingResult(code)
-    except ValueError:
-        return None
-
-
-def result_name(code: Optional[int]) -> str:
-    """A result code as the cycle line shows it: ``NAME(code)``, ``-`` for none."""
+def result_label(code: Optional[int]) -> str:
+    """A result code as the cycle line shows it: ``NAME(code)``, the bare code for one the action
+    does not define, ``-`` for none."""
     if code is None:
         return "-"
-    result = _docking_result(code)
-    return str(code) if result is None else f"{result.name}({code})"
+    name = result_name(code)
+    return str(code) if name.startswith("UNKNOWN_") else f"{name}({code})"
 
 
 def _goal_text(record: Dict[str, Any], which: str) -> str:
-    text = result_name(record.get(f"{which}_result"))
+    text = result_label(record.get(f"{which}_result"))
     status = record.get(f"{which}_status")
     if status is not None and status != "SUCCEEDED":
         text = f"{status}:{text}"
@@ -334,7 +318,6 @@ class RecordContext(NamedTuple):
     group: str                  # its part (thesis: station1_B, station2_DEF)
     session: str                # the run ids' prefix, unique per session (e.g. robot-20190520-101500)
     seed: int                   # the far-point seed
-    station: Station
     config: Mapping[str, Any]   # the session's configuration (far points, charge, limits, ...)
 
     def identity(self, n: int, station: Station, mode: str, start: Optional[Pose2D]) -> RecordIdentity:
@@ -360,11 +343,9 @@ def loop_record(n: int, result: CycleResult, station: str, map_path: Sequence[Se
                       dock_time_s=round(result.dock_time_s, 2), path=[list(p) for p in map_path])
     if result.attempts is not None:
         record["attempts"] = list(result.attempts)
-    measured = result.truth if result.truth is not None else result.estimate
+    measured, source = measured_alignment(result)
     if result.docked and measured is not None:
-        record.update(lateral_mm=round(measured.lateral_m * 1000.0, 2),
-                      yaw_deg=round(math.degrees(measured.yaw_error_rad), 3),
-                      alignment_source="ground_truth" if result.truth is not None else "station_estimate")
+        record.update(alignment_fields(measured), alignment_source=source)
     record.update(result.charge or {})
     if result.failed_step:
         record.update(failed_step=result.failed_step, failure=result.failed.text if result.failed else "")
