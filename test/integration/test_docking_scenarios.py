@@ -14,17 +14,24 @@ from leela_docking.core.errors import DockingCommand, DockingResult, DockingStat
 
 DOCK_TIMEOUT = 150.0     # sim s: search + docking_timeout 90 s + mating, with a margin
 DOCKING_INPUT = "/cmd_vel_docking"
+GRAPH_LATENCY = 0.5      # sim s the core's stop may reach the simulator late (0.125 s of wall time)
 
 
 class DockingScenarios(Scenario):
     # The core's floor under each wheel's speed and the wheels' separation (its parameters).
+    # The control period and the simulated motors' lag bound how far a turn runs on after the
+    # core commands a stop.
     min_wheel_speed = 0.0
     wheel_separation = 1.0
+    control_period = 0.1
+    motor_lag = 0.0
 
     @classmethod
     def setUpClass(cls):
         cls.min_wheel_speed = float(rospy.get_param("leela_docking_core/min_wheel_speed"))
         cls.wheel_separation = float(rospy.get_param("leela_docking_core/wheel_separation"))
+        cls.control_period = 1.0 / float(rospy.get_param("leela_docking_core/control_rate"))
+        cls.motor_lag = float(rospy.get_param("leela_simulator/motor/time_constant"))
 
     def test_dock_from_approach_point(self):
         w = self.world
@@ -73,12 +80,17 @@ class DockingScenarios(Scenario):
         t1 = rospy.get_time()
         self.assertEqual(set(w.feedback_states()) - {DockingState.IDLE}, {DockingState.SEARCHING_STATION})
         self.assert_still()
-        turned = yaw_travel([p for _, p in w.truth.since(t0)])
-        self.assertLessEqual(turned, 2 * 2 * math.pi + 0.1, "searched more than two full turns")
-        self.assertGreater(turned, 1.5 * 2 * math.pi, "gave up long before two full turns")
         # The search turns in bursts the weak motors can do (each wheel at min_wheel_speed at
         # least), stopping to look between them.
         burst = max(0.15, 2.0 * self.min_wheel_speed / self.wheel_separation)
+        # The core counts two turns in its odometry and stops in that period; the robot runs on
+        # for up to one period, coasts through the motors' lag, and the graph's latency adds up
+        # to GRAPH_LATENCY of sim time (real_time_factor 4 on a loaded machine).
+        run_on = burst * (self.control_period + self.motor_lag + GRAPH_LATENCY)
+        turned = yaw_travel([p for _, p in w.truth.since(t0)])
+        self.assertLessEqual(turned, 2 * 2 * math.pi + run_on,
+                             f"searched more than two full turns (+{run_on:.2f} rad to stop)")
+        self.assertGreater(turned, 1.5 * 2 * math.pi, "gave up long before two full turns")
         for name, recorder in (("cmd_vel_docking", w.cmd_docking), ("/cmd_vel", w.cmd_vel)):
             commands = [c for _, c in recorder.since(t0, t1)]
             self.assertTrue(commands, f"no command on {name} during the search")
