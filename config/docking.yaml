@@ -91,10 +91,12 @@ graceful_beta: 0.2             # 1, how fast the speed falls with the path's cur
                                #   (opennav: 0.4 at 0.10-0.25 m/s; 0.2 keeps 0.12 m/s on a
                                #   0.5 m radius at the 0.25 m/s cruise)
 graceful_lambda: 2.0           # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
-graceful_final_distance: 0.1   # m before the mating point: the staging point on the normal,
+graceful_final_distance: 0.2   # m before the mating point: the staging point on the normal,
                                #   where the final leg starts ...
-graceful_handover_distance: 0.12 # m, ... this near which the final leg (straight at the
-                                 #   centre marker) starts
+graceful_handover_distance: 0.16 # m, ... this near which the final leg starts: a
+                                 #   final leg of about 0.2-0.35 m converges onto the
+                                 #   normal before contact (bench/verify sweeps: yaw p99
+                                 #   on wide 1.01 deg at 0.10 / 0.12, 0.81 at 0.20 / 0.16)
 graceful_final_lookahead: 0.15 # m, the final leg aims at the point of the normal this far
                                #   ahead of the robot, so it arrives along the normal
                                #   (0: straight at the centre marker, which arrives
@@ -144,8 +146,11 @@ max_retries: 2                 # re-approaches after a bad alignment at the mati
 precontact_margin: 0.8         # 1: mating starts only if the plates are predicted within
                                #   this share of the station's contact tolerances
                                #   (else a retry, if any is left) ...
-precontact_yaw: 0.02           # rad, ... and the heading within this (0: precontact_margin x
-                               #   the station's contact_yaw_tolerance)
+precontact_yaw: 0.03           # rad, ... and the heading within this (0: precontact_margin x
+                               #   the station's contact_yaw_tolerance). On the final leg
+                               #   the estimate's heading is off the true one by the
+                               #   camera's mount yaw, which a retry cannot mend: 0.02
+                               #   retried a camera 1.5 deg off on every approach
 retry_distance: 0.4            # m from the mating point the robot backs off to before it retries
                                #   (room for the approach to line up again at its speed)
 undock_distance: 0.5           # m to drive back when undocking

@@ -141,7 +141,8 @@ def test_variant_2a_passes_through_the_target_point():
 @pytest.mark.parametrize("min_wheel_speed", [0.0, 0.04])
 def test_commands_respect_speed_and_acceleration_limits(min_wheel_speed):
     """Speed limits always; acceleration limits except where the wheel floor lifts a wheel to
-    min_wheel_speed at once (weak motors start no slower)."""
+    min_wheel_speed at once (weak motors start no slower) or stops one (a pivot on that wheel:
+    its stop is immediate, as a full stop is, and its restart lifts it to the floor at once)."""
     w = World(robot=Pose2D(0.80, 0.1, math.pi + 0.2), min_wheel_speed=min_wheel_speed)
     w.run(0)
     p = w.params
@@ -149,7 +150,8 @@ def test_commands_respect_speed_and_acceleration_limits(min_wheel_speed):
     for out in w.commands:
         assert abs(out.command.linear) <= p.cruise_speed + 1e-9
         assert abs(out.command.angular) <= p.max_angular_speed + 1e-9
-        floor_jump = min_wheel_speed > 0 and previous == Twist2D()
+        pivot = any(min(map(abs, wheels(c, p))) <= 1e-12 for c in (previous, out.command))
+        floor_jump = min_wheel_speed > 0 and pivot
         if out.command != Twist2D() and not floor_jump:   # stops are immediate on purpose
             assert abs(out.command.linear - previous.linear) <= p.max_linear_accel * DT + 1e-9
             assert abs(out.command.angular - previous.angular) <= p.max_angular_accel * DT + 1e-9
@@ -159,6 +161,12 @@ def test_commands_respect_speed_and_acceleration_limits(min_wheel_speed):
 def wheels(command, p):
     half = 0.5 * p.wheel_separation * command.angular
     return command.linear - half, command.linear + half
+
+
+def off_the_floor(commands, p):
+    """The wheel speeds of ``commands`` between zero and min_wheel_speed. A wheel the floor stopped
+    comes back from (v, w) as a round-off of 1e-17 m/s, which counts as zero."""
+    return [u for c in commands for u in map(abs, wheels(c, p)) if 1e-12 < u < p.min_wheel_speed - 1e-9]
 
 
 @pytest.mark.parametrize("start, visible", [
@@ -174,13 +182,12 @@ def test_no_wheel_is_asked_for_less_than_its_breakaway(start, visible):
     w.run(0)
     p = w.params
     speeds = [abs(u) for o in w.commands for u in wheels(o.command, p)]
-    assert all(u == 0.0 or u >= p.min_wheel_speed - 1e-9 for u in speeds)
+    assert off_the_floor([o.command for o in w.commands], p) == []
     assert any(u > 0 for u in speeds)
     w = World(robot=DOCKED)
     w.endstop = True
     assert w.run(2).result == DockingResult.SUCCESS
-    assert all(u == 0.0 or abs(u) >= p.min_wheel_speed - 1e-9
-               for o in w.commands for u in wheels(o.command, p))
+    assert off_the_floor([o.command for o in w.commands], p) == []
 
 
 def test_station_out_of_view_is_found_by_rotation():
@@ -1012,7 +1019,7 @@ def test_the_re_acquire_turn_turns_in_bursts_the_motors_can_do():
     turning = [o for o in outs if "turning" in o.notice]
     assert turning and any(o.command == Twist2D() for o in turning)          # pauses to look
     p = w.params
-    assert all(u == 0.0 or abs(u) >= p.min_wheel_speed - 1e-9 for o in outs for u in wheels(o.command, p))
+    assert off_the_floor([o.command for o in outs], p) == []
     assert abs(wrap_angle(w.robot.bearing_to(0.0, 0.0) - w.robot.yaw)) < math.radians(45)
 
 

@@ -94,22 +94,27 @@ def test_graceful_turns_toward_the_normal_from_either_side():
 
 
 def drive(guidance, start, dt=0.05, limit=60.0):
-    """An ideal unicycle following the guidance with the docking defaults' heading control up to
-    the mating start: (the pose where the final leg started, the pose at the mating start);
-    None for one never reached."""
+    """An ideal unicycle following the guidance as the core steers it: the docking defaults'
+    heading control up to the mating start, then the mating speed with its heading correction
+    (DockingStateMachine._mating) up to contact: (the pose where the final leg started, the
+    pose at contact); None for one never reached."""
     from leela_docking.core.control import heading_control
     from leela_docking.core.docking import DockingParams
     from leela_docking.sim.diff_drive import integrate
     p = DockingParams()
     params, robot, handover = p.heading_params(), start, None
     for _ in range(int(limit / dt)):
-        if robot.x - MATING.x <= p.mating_start_distance:
+        if robot.x <= MATING.x:
             return handover, robot
         aim = guidance.aim(robot, MATING)
         if aim.phase == "centre_marker" and handover is None:
             handover = robot
-        cmd = heading_control(aim.heading_error, aim.distance - p.mating_start_distance, params,
-                              speed=aim.speed, curvature=aim.curvature)
+        if robot.x - MATING.x > p.mating_start_distance:
+            cmd = heading_control(aim.heading_error, aim.distance - p.mating_start_distance, params,
+                                  speed=aim.speed, curvature=aim.curvature)
+        else:
+            cmd = heading_control(aim.heading_error, math.inf, params, speed=p.mating_speed,
+                                  curvature=aim.curvature)._replace(linear=p.mating_speed)
         robot = integrate(robot, cmd.linear, cmd.angular, dt)
     return handover, None
 
@@ -120,8 +125,8 @@ def drive(guidance, start, dt=0.05, limit=60.0):
 def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_normal_deg, heading_off_deg):
     """Most of the wide suite's funnel (0.6-1.5 m from the face, +-60 deg off the normal, heading
     +-30 deg from facing the station): the final leg starts near the staging point, roughly
-    facing the station, and the robot reaches the mating start with its plates on the normal and
-    facing the station."""
+    facing the station, and the robot reaches contact with its plates on the normal and facing
+    the station."""
     a = math.radians(off_normal_deg)
     x, y = distance * math.cos(a), distance * math.sin(a)
     facing = math.atan2(-y, -x)
@@ -132,7 +137,7 @@ def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_
     assert handover is not None, "the final leg never started"
     assert handover.distance_to(MATING.x + params.final_distance, 0.0) <= params.handover_distance + 0.01
     assert abs(wrap_angle(handover.yaw - math.pi)) <= HANDOVER_HEADING
-    assert end is not None, "the mating start was never reached"
+    assert end is not None, "contact was never reached"
     plates_y = end.y + 0.18 * math.sin(end.yaw)
     assert abs(plates_y) < 0.002                        # m off the normal
     assert abs(wrap_angle(end.yaw - math.pi)) < math.radians(1.0)
@@ -140,27 +145,13 @@ def test_graceful_converges_onto_the_normal_from_a_grid_of_starts(distance, off_
 
 # -- the final leg ---------------------------------------------------------------------------------
 def final_leg_to_contact(lookahead, start, dt=0.02):
-    """An ideal unicycle on graceful's final leg (handed over at once) from ``start`` to contact,
-    steered as the core steers it: the docking defaults' heading control up to the mating start,
-    then the mating speed with its heading correction (DockingStateMachine._mating)."""
-    from leela_docking.core.control import heading_control
-    from leela_docking.core.docking import DockingParams
-    from leela_docking.sim.diff_drive import integrate
-    p = DockingParams()
+    """An ideal unicycle on graceful's final leg from ``start`` (handed over at once) to contact,
+    steered as the core steers it (``drive``)."""
     g = make_guidance("graceful", 0.45, 0.05, graceful=GracefulParams(final_lookahead=lookahead))
-    robot = start
-    for _ in range(int(20.0 / dt)):
-        if robot.x <= MATING.x:
-            return robot
-        aim = g.aim(robot, MATING)
-        assert aim.phase == "centre_marker"
-        if robot.x - MATING.x > p.mating_start_distance:
-            cmd = heading_control(aim.heading_error, aim.distance - p.mating_start_distance, p.heading_params())
-        else:
-            cmd = heading_control(aim.heading_error, math.inf, p.heading_params(), speed=p.mating_speed)
-            cmd = cmd._replace(linear=p.mating_speed)
-        robot = integrate(robot, cmd.linear, cmd.angular, dt)
-    raise AssertionError("contact was never reached")
+    handover, contact = drive(g, start, dt=dt, limit=20.0)
+    assert handover == start, "the final leg did not start at once"
+    assert contact is not None, "contact was never reached"
+    return contact
 
 
 def test_final_leg_aims_at_the_marker_or_at_the_normal_ahead():

@@ -67,10 +67,12 @@ class DockingParams:
                                           #   (opennav: 0.4 at 0.10-0.25 m/s; 0.2 keeps 0.12 m/s on a
                                           #   0.5 m radius at the 0.25 m/s cruise)
     graceful_lambda: float = 2.0          # 1, ... and how sharply: v = cruise / (1 + beta |k|^lambda)
-    graceful_final_distance: float = 0.10  # m before the mating point: the staging point on the normal,
+    graceful_final_distance: float = 0.20  # m before the mating point: the staging point on the normal,
                                           #   where the final leg starts ...
-    graceful_handover_distance: float = 0.12  # m, ... this near which the final leg (straight at the
-                                          #   centre marker) starts
+    graceful_handover_distance: float = 0.16  # m, ... this near which the final leg starts: a
+                                          #   final leg of about 0.2-0.35 m converges onto the
+                                          #   normal before contact (bench/verify sweeps: yaw p99
+                                          #   on wide 1.01 deg at 0.10 / 0.12, 0.81 at 0.20 / 0.16)
     graceful_final_lookahead: float = 0.15  # m, the final leg aims at the point of the normal this far
                                           #   ahead of the robot, so it arrives along the normal
                                           #   (0: straight at the centre marker, which arrives
@@ -130,8 +132,11 @@ class DockingParams:
     precontact_margin: float = 0.8        # 1: mating starts only if the plates are predicted within
                                           #   this share of the station's contact tolerances
                                           #   (else a retry, if any is left) ...
-    precontact_yaw: float = 0.02          # rad, ... and the heading within this (0: precontact_margin x
-                                          #   the station's contact_yaw_tolerance)
+    precontact_yaw: float = 0.03          # rad, ... and the heading within this (0: precontact_margin x
+                                          #   the station's contact_yaw_tolerance). On the final leg
+                                          #   the estimate's heading is off the true one by the
+                                          #   camera's mount yaw, which a retry cannot mend: 0.02
+                                          #   retried a camera 1.5 deg off on every approach
     retry_distance: float = 0.40          # m from the mating point the robot backs off to before it retries
                                           #   (room for the approach to line up again at its speed)
     undock_distance: float = 0.50         # m to drive back when undocking
