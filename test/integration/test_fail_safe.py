@@ -132,8 +132,11 @@ class FailSafe(Scenario):
         after = self.tf_buffer.lookup_transform("odom", "station_estimate", rospy.Time(0), rospy.Duration(2.0))
         a, b = before.transform.translation, after.transform.translation
         self.assertLess(math.hypot(a.x - b.x, a.y - b.y), 0.05, "the station estimate jumped")
+        # A station estimate pulled toward a marker 1e9 m away would turn the robot toward it at up
+        # to max_angular_speed; the approach from the approach point stays well below half of that.
+        hard = 0.5 * float(rospy.get_param("/leela_docking_core/max_angular_speed"))
         turns = [abs(c[1]) for _, c in w.cmd_docking.since(rospy.get_time() - 0.5)]
-        self.assertLess(max(turns, default=0.0), 0.2, "the robot turned hard after the bad marker")
+        self.assertLess(max(turns, default=0.0), hard, "the robot turned hard after the bad marker")
         # The core's diagnostics count the drops and report its inputs.
         self.assertTrue(w.wait(lambda: int(self.core_diagnostics().get("dropped: out_of_range", 0)) >= 5, 5.0),
                         f"diagnostics: {self.core_diagnostics()}")
