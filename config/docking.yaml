@@ -150,7 +150,7 @@ precontact_yaw: 0.03           # rad, ... and the heading within this (0: precon
                                #   the station's contact_yaw_tolerance). On the final leg
                                #   the estimate's heading is off the true one by the
                                #   camera's mount yaw, which a retry cannot mend: 0.02
-                               #   retried a camera 1.5 deg off on every approach
+                               #   retried a camera 1.5 deg off on most approaches
 retry_distance: 0.4            # m from the mating point the robot backs off to before it retries
                                #   (room for the approach to line up again at its speed)
 undock_distance: 0.5           # m to drive back when undocking

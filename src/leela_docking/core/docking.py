@@ -136,7 +136,7 @@ class DockingParams:
                                           #   the station's contact_yaw_tolerance). On the final leg
                                           #   the estimate's heading is off the true one by the
                                           #   camera's mount yaw, which a retry cannot mend: 0.02
-                                          #   retried a camera 1.5 deg off on every approach
+                                          #   retried a camera 1.5 deg off on most approaches
     retry_distance: float = 0.40          # m from the mating point the robot backs off to before it retries
                                           #   (room for the approach to line up again at its speed)
     undock_distance: float = 0.50         # m to drive back when undocking
