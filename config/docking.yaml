@@ -95,8 +95,8 @@ graceful_final_distance: 0.2   # m before the mating point: the staging point on
                                #   where the final leg starts ...
 graceful_handover_distance: 0.16 # m, ... this near which the final leg starts: a
                                  #   final leg of about 0.2-0.35 m converges onto the
-                                 #   normal before contact (bench/verify sweeps: yaw p99
-                                 #   on wide 1.01 deg at 0.10 / 0.12, 0.81 at 0.20 / 0.16)
+                                 #   normal before contact (bench/verify --suite wide:
+                                 #   yaw p99 1.01 deg at 0.10 / 0.12, 0.83 at 0.20 / 0.16)
 graceful_final_lookahead: 0.15 # m, the final leg aims at the point of the normal this far
                                #   ahead of the robot, so it arrives along the normal
                                #   (0: straight at the centre marker, which arrives

@@ -150,7 +150,7 @@ def test_commands_respect_speed_and_acceleration_limits(min_wheel_speed):
     for out in w.commands:
         assert abs(out.command.linear) <= p.cruise_speed + 1e-9
         assert abs(out.command.angular) <= p.max_angular_speed + 1e-9
-        pivot = any(min(map(abs, wheels(c, p))) <= 1e-12 for c in (previous, out.command))
+        pivot = any(min(map(abs, wheels(c, p))) <= STOPPED_WHEEL for c in (previous, out.command))
         floor_jump = min_wheel_speed > 0 and pivot
         if out.command != Twist2D() and not floor_jump:   # stops are immediate on purpose
             assert abs(out.command.linear - previous.linear) <= p.max_linear_accel * DT + 1e-9
@@ -163,10 +163,13 @@ def wheels(command, p):
     return command.linear - half, command.linear + half
 
 
+# m/s: a wheel the floor stopped comes back from (v, w) as a round-off of about 1e-17 m/s.
+STOPPED_WHEEL = 1e-12
+
+
 def off_the_floor(commands, p):
-    """The wheel speeds of ``commands`` between zero and min_wheel_speed. A wheel the floor stopped
-    comes back from (v, w) as a round-off of 1e-17 m/s, which counts as zero."""
-    return [u for c in commands for u in map(abs, wheels(c, p)) if 1e-12 < u < p.min_wheel_speed - 1e-9]
+    """The wheel speeds of ``commands`` between zero (STOPPED_WHEEL) and min_wheel_speed."""
+    return [u for c in commands for u in map(abs, wheels(c, p)) if STOPPED_WHEEL < u < p.min_wheel_speed - 1e-9]
 
 
 @pytest.mark.parametrize("start, visible", [
